@@ -1,0 +1,33 @@
+"""ament_python package tdc_control: the Python packages tdc_control and tdc_plant_sim."""
+
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = 'tdc_control'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    package_dir={'': 'src'},
+    packages=find_packages('src'),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name + '/config', glob('config/*.yaml')),
+        ('share/' + package_name + '/config/models', glob('config/models/*')),
+    ],
+    install_requires=['setuptools', 'numpy', 'scipy', 'control', 'pyyaml', 'matplotlib',
+                      'mcap', 'zstandard'],
+    extras_require={'mujoco': ['mujoco']},
+    zip_safe=True,
+    maintainer='tdc_control maintainers',
+    maintainer_email='tdc_control@example.com',
+    description='Time-delay control (TDC, TDCIM, iPID, filtered TDC) for ROS 2 joints.',
+    license='Apache-2.0',
+    entry_points={
+        'console_scripts': [
+            'tdc = tdc_control.cli:main',
+        ],
+    },
+)

@@ -1,0 +1,72 @@
+"""The integrated PID (iPID) on θ*, paper 000 section 3.2: exactly TDCIM in PID clothes."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from tdc_control.laws.base import COMMON_SPECS, Array, Law
+from tdc_control.laws.gains import TDC_GAIN_SPECS, ipid_gains_from_tdcim
+from tdc_control.params import ParamSpec, joint_array
+
+IPID_SPECS: tuple[ParamSpec, ...] = (
+    ParamSpec('ipid.k', [], 'double_array',
+              'iPID gain K (N·m/(rad·s); Table 1: M̄·K_D/L²); empty: derived from '
+              'm_bar, k_d, k_p by Table 1.', min_value=0.0),
+    ParamSpec('ipid.t_d', [], 'double_array',
+              'iPID derivative time T_D (s); empty: 1/K_D (Table 1).', min_value=0.0),
+    ParamSpec('ipid.t_i', [], 'double_array',
+              'iPID integral time T_I (s); empty: K_D/K_P (Table 1).', min_value=0.0),
+)
+
+
+class IPid(Law):
+    """Discrete iPID of 000-eq. (32), in incremental form:
+
+        τ(k) = τ(k−1) + L·τ_PID(k),
+        τ_PID(k) = K·(T_D·(e*(k) − e*(k−1))/L + e*(k) + T_I⁻¹·L·Σ_{j≤k} e*(j)),
+
+    with e*(k) = θ_d(k) − θ*(k) and θ*(k) = 2θ(k) − θ(k−1) (eqs. 26, 28). Summed from k = 1
+    this is eq. (32), τ(k) = τ(0) + L·Σ τ_PID(j); the incremental form lets τ(k−1) be the
+    effort actually applied, so saturation does not wind the outer sum up. With the gains
+    of Table 1 it equals TDCIM, eq. (13), to round-off. (Eq. (31) is printed with e*(t) in
+    the inner integral; the integrand is e*(σ). Eq. (30) as printed, with the outer L·Σ and
+    M̄/L inside τ†, is off by a factor L and diverges; eq. (32) is the correct form.)
+    """
+
+    name = 'ipid'
+    SPECS = COMMON_SPECS + TDC_GAIN_SPECS + IPID_SPECS
+
+    def __init__(self, n_joints: int, sample_period: float, m_bar: Any = 0.5,
+                 k_d: Any = 20.0, k_p: Any = 100.0, ipid_k: Any = (), ipid_t_d: Any = (),
+                 ipid_t_i: Any = (), effort_limit: Any = float('inf')) -> None:
+        given = [np.size(v) > 0 for v in (ipid_k, ipid_t_d, ipid_t_i)]
+        if any(given) and not all(given):
+            raise ValueError('ipid.k, ipid.t_d, ipid.t_i: give all three or none (none: '
+                             f'derived from m_bar, k_d, k_p by Table 1); got {ipid_k!r}, '
+                             f'{ipid_t_d!r}, {ipid_t_i!r}')
+        if not all(given):
+            ipid_k, ipid_t_d, ipid_t_i = ipid_gains_from_tdcim(
+                joint_array('m_bar', m_bar, n_joints, positive=True),
+                joint_array('k_d', k_d, n_joints, positive=True),
+                joint_array('k_p', k_p, n_joints, positive=True), sample_period)
+        self.k = joint_array('ipid.k', ipid_k, n_joints, positive=True)
+        self.t_d = joint_array('ipid.t_d', ipid_t_d, n_joints, non_negative=True)
+        self.t_i = joint_array('ipid.t_i', ipid_t_i, n_joints, positive=True)
+        super().__init__(n_joints, sample_period, effort_limit)
+        # Constant factors of τ(k) − τ(k−1) = L·K·(T_D·Δe*/L + e* + L·Σe*/T_I).
+        period = self.sample_period
+        self._c_derivative = self.k * self.t_d
+        self._c_proportional = self.k * period
+        self._c_integral = self.k * period * period / self.t_i
+
+    def _compute(self, theta_d: Array, theta: Array, velocity_ref: Any,
+                 acceleration_ref: Any) -> Array:
+        error_star = self._error_star(theta_d, theta)                             # eq. (28)
+        error_star_prev = self._ref1 - 2.0 * self._theta1 + self._theta2
+        self._error_star_sum = self._error_star_sum + error_star
+        self._tde = self._nan
+        return self._effort_prev + (self._c_derivative * (error_star - error_star_prev)
+                                    + self._c_proportional * error_star
+                                    + self._c_integral * self._error_star_sum)    # eq. (32)

@@ -1,0 +1,56 @@
+"""Time-delay control with internal model (TDCIM), paper 000 sections 2.2 and 3.1."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from tdc_control.laws.base import COMMON_SPECS, Array, Law, LawHistory
+from tdc_control.laws.gains import TDC_GAIN_SPECS, TdcGains
+
+
+class Tdcim(Law):
+    """Discrete TDCIM in its structural form, 000-eq. (13):
+
+        τ(k) = τ(k−1) − M̄·θ̈(k−1)
+               + M̄·(θ̈_δ(k) + K_D·(θ̇_δ(k) − θ̇(k)) + K_P·(θ_δ(k) − θ(k)))
+
+    with θ̈(k−1) by eq. (14), θ̇(k) by eq. (15), the IMC state of eq. (17)
+    θ_δ(k) = θ_δ(k−1) + θ_d(k) − θ(k), and its differences of eq. (18):
+    θ̇_δ(k) = (θ_d(k) − θ(k))/L, θ̈_δ(k) = (θ_d(k) − θ_d(k−1) − θ(k) + θ(k−1))/L².
+
+    ``reset()`` sets θ_δ(k−1) = θ(k−1), i.e. the IMC feedback θ_δ(k−1) − θ(k) is zero before
+    control starts, which gives θ_δ(0) = θ_d(0) as in eq. (20). (The paper's text says
+    "k < 10" there: a transcription error for "k < 1".) Eq. (13) needs no assumption
+    θ_d(0) = θ(0); eq. (24) does, and iPID matches this form exactly without it because the
+    shared state Σe* = θ_δ − θ is carried across (see :class:`~tdc_control.laws.ipid.IPid`).
+    """
+
+    name = 'tdcim'
+    SPECS = COMMON_SPECS + TDC_GAIN_SPECS
+
+    def __init__(self, n_joints: int, sample_period: float, m_bar: Any = 0.5,
+                 k_d: Any = 20.0, k_p: Any = 100.0, effort_limit: Any = float('inf')) -> None:
+        self.gains = TdcGains(n_joints, m_bar, k_d, k_p)
+        super().__init__(n_joints, sample_period, effort_limit)
+
+    def _reset_law_state(self, history: LawHistory | None) -> None:
+        # θ_δ(k−1) = θ(k−1) + Σ_{j≤k−1} e*(j): the IMC state in terms of the shared sum.
+        self._theta_delta = self._theta1 + self._error_star_sum
+
+    def _compute(self, theta_d: Array, theta: Array, velocity_ref: Any,
+                 acceleration_ref: Any) -> Array:
+        g = self.gains
+        error = theta_d - theta
+        theta_delta = self._theta_delta + error                                  # eq. (17)
+        theta_delta_rate = error * self._inv_l                                   # eq. (18)
+        theta_delta_acc = (error - self._ref1 + self._theta1) * self._inv_l2     # eq. (18)
+        self._tde = self._effort_prev - g.m_bar * self._acceleration_prev(theta)  # eq. (4)
+        self._theta_delta = theta_delta
+        return self._tde + g.m_bar * (theta_delta_acc
+                                      + g.k_d * (theta_delta_rate - self._velocity(theta))
+                                      + g.k_p * (theta_delta - theta))          # eq. (13)
+
+    def history(self) -> LawHistory:
+        history = super().history()
+        history.error_star_sum = self._theta_delta - self._theta1
+        return history

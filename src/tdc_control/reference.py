@@ -1,0 +1,109 @@
+"""Reference generators θ_d(t), evaluated at the control tick's time.
+
+All work in radians, per joint (parameters of length 1 broadcast). Where the generator has
+closed-form derivatives θ̇_d, θ̈_d it gives them (TDC uses them, 000-eq. 5); a step does not.
+
+- ``eq33``: paper 000 eq. (33), θ_d = A·(1 − e^(−2πf·s))·sin(−2πf·s), s = t − t₀, with
+  A = 10° = 0.1745 rad and f = 1/5 Hz in the paper (it writes degrees; we work in radians).
+- ``step``: θ_d = offset + A for t ≥ t₀, else offset.
+- ``sine``: θ_d = offset + A·sin(2πf·s) for t ≥ t₀, else offset.
+- ``hold``: θ_d = offset.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from tdc_control.params import ParamSpec, check_choice, finite_float, joint_array
+
+Array = np.ndarray
+
+GENERATORS = ('eq33', 'step', 'sine', 'hold')
+
+REFERENCE_SPECS: tuple[ParamSpec, ...] = (
+    ParamSpec('reference.generator', 'eq33', 'string',
+              'Built-in reference: eq33 (paper 000 eq. 33), step, sine, hold.',
+              choices=GENERATORS),
+    ParamSpec('reference.amplitude', [math.radians(10.0)], 'double_array',
+              'Amplitude A per joint (rad); eq33 in the paper: 10° = 0.1745 rad.'),
+    ParamSpec('reference.frequency', [0.2], 'double_array',
+              'Frequency f per joint (Hz) for eq33 and sine; eq33 in the paper: 1/5 Hz.',
+              min_value=0.0),
+    ParamSpec('reference.start_time', 0.0, 'double',
+              'Time t₀ (s) at which the motion (or the step) starts.'),
+    ParamSpec('reference.offset', [0.0], 'double_array',
+              'Offset per joint (rad): the held position before t₀ and for hold.'),
+)
+
+
+@dataclass(frozen=True)
+class ReferenceSample:
+    """θ_d, and θ̇_d, θ̈_d where the generator defines them (else None)."""
+
+    position: Array
+    velocity: Array | None
+    acceleration: Array | None
+
+
+class Reference:
+    """A built-in generator; ``sample(t)`` for one tick, ``sample_many(times)`` for a grid."""
+
+    def __init__(self, generator: str, n_joints: int, amplitude: Any = math.radians(10.0),
+                 frequency: Any = 0.2, start_time: float = 0.0, offset: Any = 0.0) -> None:
+        self.generator = check_choice('reference.generator', generator, GENERATORS)
+        self.n_joints = n_joints
+        self.amplitude = joint_array('reference.amplitude', amplitude, n_joints)
+        self.frequency = joint_array('reference.frequency', frequency, n_joints,
+                                     non_negative=True)
+        self.start_time = finite_float('reference.start_time', start_time)
+        self.offset = joint_array('reference.offset', offset, n_joints)
+        self._omega = 2.0 * math.pi * self.frequency
+
+    @classmethod
+    def from_params(cls, params: Mapping[str, Any], n_joints: int) -> Reference:
+        def get(name: str) -> Any:
+            spec = next(s for s in REFERENCE_SPECS if s.name == name)
+            return params.get(name, spec.default)
+        return cls(get('reference.generator'), n_joints, get('reference.amplitude'),
+                   get('reference.frequency'), get('reference.start_time'),
+                   get('reference.offset'))
+
+    @property
+    def has_derivatives(self) -> bool:
+        return self.generator != 'step'
+
+    def sample(self, time_s: float) -> ReferenceSample:
+        position, velocity, acceleration = self.sample_many(np.array([time_s]))
+        return ReferenceSample(position[0], None if velocity is None else velocity[0],
+                               None if acceleration is None else acceleration[0])
+
+    def sample_many(self, times_s: Array) -> tuple[Array, Array | None, Array | None]:
+        """θ_d, θ̇_d, θ̈_d at each time: arrays of shape (len(times), n_joints)."""
+        s = np.asarray(times_s, dtype=float).reshape(-1, 1) - self.start_time
+        started = s >= 0.0
+        s = np.where(started, s, 0.0)
+        a, w = self.amplitude, self._omega
+        zeros = np.zeros((s.shape[0], self.n_joints))
+        if self.generator == 'hold':
+            return self.offset + zeros, zeros, zeros.copy()
+        if self.generator == 'step':
+            return self.offset + np.where(started, a, 0.0), None, None
+        ws = w * s
+        sin, cos = np.sin(ws), np.cos(ws)
+        if self.generator == 'sine':
+            position = a * sin
+            velocity = a * w * cos
+            acceleration = -a * w * w * sin
+        else:
+            # eq. (33): θ = −A(1 − e)sin(ws), e = e^(−ws); derivatives in closed form.
+            decay = np.exp(-ws)
+            position = -a * (1.0 - decay) * sin
+            velocity = -a * w * (decay * sin + (1.0 - decay) * cos)
+            acceleration = -a * w * w * (2.0 * decay * cos - sin)
+        return (self.offset + np.where(started, position, 0.0),
+                np.where(started, velocity, 0.0), np.where(started, acceleration, 0.0))

@@ -1,0 +1,190 @@
+"""The 1-DOF manipulator of paper 000, section 4 (Fig. 6), with exact stick–slip friction.
+
+A point mass m at the tip of a massless link of length l, θ measured from the horizontal
+(the reading stated in shared/seeds/README.md; the paper does not say), joint friction
+viscous c·θ̇ plus Coulomb F_c·sgn θ̇ with a static (breakaway) level F_s ≥ F_c:
+
+    J·θ̈ = τ − m·g·l·cos θ − c·θ̇ − F,   J = m·l²,
+    F = F_c·sgn θ̇ when moving; when stuck (θ̇ = 0) F balances the rest while it is ≤ F_s.
+
+Integration: a fixed number of sub-steps h per control period, each semi-implicit in the
+friction (friction as a set-valued sign, Moreau-style): with p = J·θ̇ + h·(τ − G(θ)),
+    |p| ≤ h·F_c           → θ̇⁺ = 0 (the arm stops and sticks inside the step),
+    otherwise             → θ̇⁺ = (p − h·F_c·sgn p) / (J + h·c),
+and a stuck arm (θ̇ = 0) stays stuck while |τ − G(θ)| ≤ F_s. Then θ⁺ = θ + h·θ̇⁺. There is no
+regularising band and no chattering: sticking is exact (θ̇ = 0.0, θ constant).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+
+from tdc_control.params import ParamSpec, finite_float, positive_float, positive_int
+from tdc_plant_sim.plant import Array, Measurement, Plant, joint_names_from
+
+GRAVITY_M_S2 = 9.80665
+
+
+@dataclass(frozen=True)
+class Arm1DofParams:
+    """Immutable physical parameters (SI units)."""
+
+    mass_kg: float = 1.0
+    length_m: float = 1.0
+    gravity_m_s2: float = GRAVITY_M_S2
+    viscous_nm_s_rad: float = 5.0
+    coulomb_nm: float = 5.0
+    static_nm: float | None = None  # None: equal to coulomb_nm
+    substeps: int = 100
+
+    def __post_init__(self) -> None:
+        positive_float('mass', self.mass_kg)
+        positive_float('length', self.length_m)
+        finite_float('gravity', self.gravity_m_s2)
+        for name, value in (('viscous_friction', self.viscous_nm_s_rad),
+                            ('coulomb_friction', self.coulomb_nm)):
+            if finite_float(name, value) < 0:
+                raise ValueError(f'{name}: {value!r} must be >= 0')
+        if self.static_nm is not None and finite_float(
+                'static_friction', self.static_nm) < self.coulomb_nm:
+            raise ValueError(f'static_friction: {self.static_nm!r} must be >= '
+                             f'coulomb_friction ({self.coulomb_nm!r})')
+        positive_int('substeps', self.substeps)
+
+    @property
+    def breakaway_nm(self) -> float:
+        """F_s: the static friction level (F_c when not given)."""
+        return self.coulomb_nm if self.static_nm is None else self.static_nm
+
+    @property
+    def inertia_kg_m2(self) -> float:
+        return self.mass_kg * self.length_m ** 2
+
+    @property
+    def gravity_torque_nm(self) -> float:
+        """m·g·l: the gravity torque amplitude (at θ = 0, the horizontal)."""
+        return self.mass_kg * self.gravity_m_s2 * self.length_m
+
+
+@dataclass(frozen=True)
+class Arm1DofState:
+    """θ (rad), θ̇ (rad/s) and the effort applied over the last step (N·m)."""
+
+    position_rad: float
+    velocity_rad_s: float
+    effort_nm: float
+
+
+def arm_1dof_step(state: Arm1DofState, effort_nm: float, params: Arm1DofParams,
+                  duration_s: float) -> Arm1DofState:
+    """Advance the arm by ``duration_s`` under constant ``effort_nm`` (zero-order hold)."""
+    h = duration_s / params.substeps
+    inertia = params.inertia_kg_m2
+    mgl = params.gravity_torque_nm
+    coulomb_impulse = h * params.coulomb_nm
+    static = params.breakaway_nm
+    damped_inertia = inertia + h * params.viscous_nm_s_rad
+    theta = state.position_rad
+    omega = state.velocity_rad_s
+    cos = math.cos
+    for _ in range(params.substeps):
+        drive = effort_nm - mgl * cos(theta)
+        if omega == 0.0 and -static <= drive <= static:
+            continue                                  # stuck: static friction holds it
+        momentum = inertia * omega + h * drive
+        if momentum > coulomb_impulse:
+            omega = (momentum - coulomb_impulse) / damped_inertia
+        elif momentum < -coulomb_impulse:
+            omega = (momentum + coulomb_impulse) / damped_inertia
+        else:
+            omega = 0.0                               # stops inside this sub-step
+        theta += h * omega
+    return Arm1DofState(theta, omega, effort_nm)
+
+
+class Arm1Dof(Plant):
+    """The section-4 arm as a :class:`Plant` (one joint)."""
+
+    model = 'arm_1dof'
+    SPECS = (
+        ParamSpec('joints', ['joint1'], 'string_array', 'Joint name (one joint).',
+                  read_only=True),
+        ParamSpec('mass', 1.0, 'double', 'Point mass at the link tip m (kg).',
+                  min_value=1e-9),
+        ParamSpec('length', 1.0, 'double', 'Link length l (m).', min_value=1e-9),
+        ParamSpec('gravity', GRAVITY_M_S2, 'double', 'Gravity g (m/s²).'),
+        ParamSpec('viscous_friction', 5.0, 'double', 'Viscous friction c (N·m·s/rad).',
+                  min_value=0.0),
+        ParamSpec('coulomb_friction', 5.0, 'double', 'Coulomb friction F_c (N·m).',
+                  min_value=0.0),
+        ParamSpec('static_friction', -1.0, 'double',
+                  'Static (breakaway) friction F_s ≥ F_c (N·m); negative: equal to F_c.'),
+        ParamSpec('substeps', 100, 'integer', 'Integrator sub-steps per control period.',
+                  min_value=1, read_only=True),
+        ParamSpec('initial_position', 0.0, 'double', 'θ(0) from the horizontal (rad).'),
+    )
+    RUNTIME_PARAMS = ('mass', 'viscous_friction', 'coulomb_friction', 'static_friction')
+
+    def __init__(self, params: Arm1DofParams = Arm1DofParams(),
+                 joint_names: tuple[str, ...] = ('joint1',), initial_position: float = 0.0
+                 ) -> None:
+        if len(joint_names) != 1:
+            raise ValueError(f'joints: {list(joint_names)!r} must name exactly one joint '
+                             'for model arm_1dof')
+        self.params = params
+        self.joint_names = tuple(joint_names)
+        self.reset([initial_position])
+
+    # params-file name → Arm1DofParams field
+    _FIELDS = {'mass': 'mass_kg', 'length': 'length_m', 'gravity': 'gravity_m_s2',
+               'viscous_friction': 'viscous_nm_s_rad', 'coulomb_friction': 'coulomb_nm',
+               'static_friction': 'static_nm', 'substeps': 'substeps'}
+
+    @classmethod
+    def _physical(cls, params: Mapping[str, Any], base: Arm1DofParams) -> Arm1DofParams:
+        changes: dict[str, Any] = {}
+        for name, field in cls._FIELDS.items():
+            if name not in params:
+                continue
+            value = params[name]
+            if name == 'substeps':
+                changes[field] = positive_int(name, value)
+            elif name == 'static_friction' and value is not None and float(value) < 0:
+                changes[field] = None
+            else:
+                changes[field] = None if value is None else finite_float(name, value)
+        return replace(base, **changes)
+
+    @classmethod
+    def from_params(cls, params: Mapping[str, Any]) -> Arm1Dof:
+        physical = cls._physical(params, Arm1DofParams())
+        return cls(physical, joint_names_from(params, ('joint1',)),
+                   finite_float('initial_position', params.get('initial_position', 0.0)))
+
+    def set_runtime_params(self, params: Mapping[str, Any]) -> None:
+        super().set_runtime_params(params)
+        self.params = self._physical(params, self.params)
+
+    def reset(self, position: Any) -> None:
+        theta = finite_float('position', np.asarray(position, dtype=float).reshape(-1)[0])
+        self.state = Arm1DofState(theta, 0.0, float(self.holding_effort([theta])[0]))
+
+    def holding_effort(self, position: Any) -> Array:
+        theta = float(np.asarray(position, dtype=float).reshape(-1)[0])
+        return np.array([self.params.gravity_torque_nm * math.cos(theta)])
+
+    def step(self, effort: Any, duration: float) -> None:
+        value = float(np.asarray(effort, dtype=float).reshape(-1)[0])
+        if not math.isfinite(value):
+            raise ValueError(f'effort: {value!r} must be finite')
+        self.state = arm_1dof_step(self.state, value, self.params, duration)
+
+    def measure(self) -> Measurement:
+        s = self.state
+        return Measurement(np.array([s.position_rad]), np.array([s.velocity_rad_s]),
+                           np.array([s.effort_nm]))
