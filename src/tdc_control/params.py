@@ -14,6 +14,7 @@ against them. No ROS import here.
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -49,6 +50,26 @@ class ParamSpec:
                              f'{PARAM_TYPES}')
 
 
+class _ParamsLoader(yaml.SafeLoader):
+    """YAML as rcl's params-file parser reads it: ``1e7`` and ``1.0e7`` are doubles (plain
+    PyYAML, following YAML 1.1, reads them as strings)."""
+
+
+_ParamsLoader.add_implicit_resolver(
+    'tag:yaml.org,2002:float',
+    re.compile(r"""^(?:[-+]?[0-9][0-9_]*\.[0-9_]*(?:[eE][-+]?[0-9]+)?
+                   |[-+]?[0-9][0-9_]*[eE][-+]?[0-9]+
+                   |[-+]?\.[0-9_]+(?:[eE][-+]?[0-9]+)?
+                   |[-+]?\.(?:inf|Inf|INF)
+                   |\.(?:nan|NaN|NAN))$""", re.X),
+    list('-+0123456789.'))
+
+
+def yaml_load(text: str) -> Any:
+    """Parse YAML text with the params-file number rules."""
+    return yaml.load(text, Loader=_ParamsLoader)
+
+
 class ConfigError(ValueError):
     """A configuration file or override that cannot be used; the message says why."""
 
@@ -77,7 +98,7 @@ def load_params_file(path: str | Path, node_name: str | None = None) -> Params:
     except OSError as exc:
         raise ConfigError(f'{path}: cannot read params file ({exc.strerror})') from None
     try:
-        document = yaml.safe_load(text)
+        document = yaml_load(text)
     except yaml.YAMLError as exc:
         raise ConfigError(f'{path}: not valid YAML ({exc})') from None
     if not isinstance(document, Mapping):
@@ -110,7 +131,7 @@ def parse_override(text: str) -> tuple[str, Any]:
     if not sep or not name:
         raise ConfigError(f'--set {text!r}: expected NAME=VALUE, e.g. k_d=[35.0]')
     try:
-        value = yaml.safe_load(raw) if raw.strip() else ''
+        value = yaml_load(raw) if raw.strip() else ''
     except yaml.YAMLError as exc:
         raise ConfigError(f'--set {text!r}: value is not valid YAML ({exc})') from None
     return name, value

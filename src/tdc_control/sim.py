@@ -49,6 +49,11 @@ class SimResult:
     def duration(self) -> float:
         return float(len(self.time_s) * self.sample_period)
 
+    @property
+    def diverged(self) -> bool:
+        """True when the run was stopped early because the loop blew up."""
+        return bool(self.meta.get('diverged', False))
+
     def summary(self) -> dict[str, Any]:
         """RMS and max |e| (rad) and max |τ| per joint, with the run's law, L and duration."""
         error = self.error
@@ -60,12 +65,21 @@ class SimResult:
             'rms_error_rad': np.sqrt(np.mean(error**2, axis=0)).tolist(),
             'max_error_rad': np.max(np.abs(error), axis=0).tolist(),
             'max_abs_effort': np.max(np.abs(self.effort), axis=0).tolist(),
+            'diverged': self.diverged,
         }
+
+
+# A loop whose position leaves this bound (rad) has blown up; the run stops there.
+DIVERGENCE_BOUND_RAD = 1e6
 
 
 def run_closed_loop(law: Law, plant: Plant, reference: Reference, duration_s: float,
                     use_reference_derivatives: bool = True) -> SimResult:
-    """Run ``law`` on ``plant`` tracking ``reference`` for ``duration_s`` seconds."""
+    """Run ``law`` on ``plant`` tracking ``reference`` for ``duration_s`` seconds.
+
+    An unstable loop is stopped at the first tick whose position or effort is non-finite or
+    beyond ``DIVERGENCE_BOUND_RAD``; the result then has ``diverged`` set and ends there.
+    """
     duration_s = positive_float('duration', duration_s)
     if law.n_joints != plant.n_joints or reference.n_joints != plant.n_joints:
         raise ValueError(f'joints: law has {law.n_joints}, reference {reference.n_joints}, '
@@ -87,8 +101,12 @@ def run_closed_loop(law: Law, plant: Plant, reference: Reference, duration_s: fl
     plant.reset(ref_pos[0])
     law.reset(plant.measure().position, plant.holding_effort(ref_pos[0]))
     step_law, step_plant, measure = law.step, plant.step, plant.measure
+    diverged = False
     for k in range(ticks):
         m = measure()
+        if not np.all(np.abs(m.position) < DIVERGENCE_BOUND_RAD):
+            diverged, ticks = True, k
+            break
         tau = step_law(ref_pos[k], m.position,
                        None if ref_vel is None else ref_vel[k],
                        None if ref_acc is None else ref_acc[k], m.effort)
@@ -98,9 +116,13 @@ def run_closed_loop(law: Law, plant: Plant, reference: Reference, duration_s: fl
         effort[k] = tau
         raw[k] = law.effort_unsaturated
         tde[k] = law.time_delay_estimate
+        if not np.all(np.isfinite(tau)):
+            diverged, ticks = True, k + 1
+            break
         step_plant(tau, period)
-    return SimResult(law.name, period, plant.joint_names, times, ref_pos, position,
-                     velocity, effort, raw, tde)
+    return SimResult(law.name, period, plant.joint_names, times[:ticks], ref_pos[:ticks],
+                     position[:ticks], velocity[:ticks], effort[:ticks], raw[:ticks],
+                     tde[:ticks], {'diverged': diverged})
 
 
 def check_joints(controller: Mapping[str, Any], plant: Plant) -> None:

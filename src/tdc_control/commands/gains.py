@@ -9,12 +9,12 @@ import yaml
 
 from tdc_control.commands.common import print_json
 from tdc_control.laws import ipid_gains_from_tdcim, tdcim_gains_from_ipid
-from tdc_control.params import dump_params_yaml
+from tdc_control.params import dump_params_yaml, yaml_load
 
 
 def _floats(text: str) -> list[float]:
     try:
-        value = yaml.safe_load(text)
+        value = yaml_load(text)
     except yaml.YAMLError:
         raise argparse.ArgumentTypeError(f'{text!r} is not a number or a list') from None
     values = value if isinstance(value, list) else [value]
