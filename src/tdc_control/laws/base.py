@@ -149,11 +149,20 @@ class Law(abc.ABC):
         clamped output of the previous sample is used. ``velocity_ref`` and
         ``acceleration_ref`` (θ̇_d, θ̈_d) are used by laws that take them.
         """
-        theta_d = self._vector('reference', reference)
-        theta = self._vector('position', position)
+        theta_d = self._as_vector('reference', reference)
+        theta = self._as_vector('position', position)
+        effort_prev = self._effort_prev
         if applied_effort is not None:
-            self._effort_prev = self._vector('applied_effort', applied_effort)
+            self._effort_prev = self._as_vector('applied_effort', applied_effort)
         raw = self._compute(theta_d, theta, velocity_ref, acceleration_ref)
+        # Any NaN or ±inf among the inputs propagates into τ, so one check of the output
+        # covers them all (the inputs are searched only when it fails).
+        if not math.isfinite(np.add.reduce(raw)):
+            self._effort_prev = effort_prev
+            self._reject_non_finite(raw, reference=reference, position=position,
+                                    velocity_ref=velocity_ref,
+                                    acceleration_ref=acceleration_ref,
+                                    applied_effort=applied_effort)
         if self._limited:
             effort = np.minimum(np.maximum(raw, -self.effort_limit), self.effort_limit)
         else:
@@ -173,10 +182,19 @@ class Law(abc.ABC):
         """Return the unsaturated τ(k); history attributes still hold k−1 and k−2.
 
         Sets ``self._tde`` to the time-delay estimate Ĥ(k) (NaN where the law has none).
+        Law state is committed in :meth:`_after_step`, not here: a sample rejected for a
+        non-finite value must leave the law as it was.
         """
 
     def _after_step(self, theta_d: Array, theta: Array, raw: Array, effort: Array) -> None:
-        """Hook after saturation (e.g. filter states that must see the applied effort)."""
+        """Commit law state after an accepted sample (saturation already applied)."""
+
+    def _reject_non_finite(self, raw: Array, **inputs: Any) -> None:
+        for name, value in inputs.items():
+            if value is not None and not np.all(np.isfinite(np.asarray(value, dtype=float))):
+                raise ValueError(f'{name}: {value!r} must be finite')
+        raise ValueError(f'effort: the law computed a non-finite τ {raw!r} from finite inputs '
+                         '(the loop has blown up)')
 
     # ----------------------------------------------------------------- shared estimates
     def _acceleration_prev(self, theta: Array) -> Array:
@@ -219,6 +237,13 @@ class Law(abc.ABC):
 
     def _vector(self, name: str, value: Any) -> Array:
         """``value`` as a finite float array of length n, or a ValueError naming ``name``."""
+        array = self._as_vector(name, value)
+        if not math.isfinite(np.add.reduce(array)):
+            raise ValueError(f'{name}: {value!r} must be finite')
+        return array
+
+    def _as_vector(self, name: str, value: Any) -> Array:
+        """``value`` as a float array of length n (a copy), or a ValueError naming ``name``."""
         if type(value) is np.ndarray and value.dtype == np.float64 and value.shape == (
                 self.n_joints,):
             array = value.copy()
@@ -232,6 +257,4 @@ class Law(abc.ABC):
             if array.shape != (self.n_joints,):
                 raise ValueError(f'{name}: {value!r} has {array.size} values; expected '
                                  f'{self.n_joints}')
-        if not math.isfinite(np.add.reduce(array)):
-            raise ValueError(f'{name}: {value!r} must be finite')
         return array

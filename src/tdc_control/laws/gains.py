@@ -34,6 +34,15 @@ class TdcGains:
         self.m_bar = joint_array('m_bar', m_bar, n_joints, positive=True)
         self.k_d = joint_array('k_d', k_d, n_joints, non_negative=True)
         self.k_p = joint_array('k_p', k_p, n_joints, non_negative=True)
+        self._scaled: tuple[float, tuple[Array, Array, Array]] | None = None
+
+    def scaled(self, sample_period: float) -> tuple[Array, Array, Array]:
+        """(M̄/L², M̄·K_D/L, M̄·K_P) per joint: the constant factors of eqs. (5) and (13)."""
+        if self._scaled is None or self._scaled[0] != sample_period:
+            m = self.m_bar
+            self._scaled = (sample_period, (m / sample_period**2, m * self.k_d / sample_period,
+                                            m * self.k_p))
+        return self._scaled[1]
 
 
 def ipid_gains_from_tdcim(m_bar: Any, k_d: Any, k_p: Any,

@@ -65,8 +65,12 @@ class IPid(Law):
                  acceleration_ref: Any) -> Array:
         error_star = self._error_star(theta_d, theta)                             # eq. (28)
         error_star_prev = self._ref1 - 2.0 * self._theta1 + self._theta2
-        self._error_star_sum = self._error_star_sum + error_star
+        error_star_sum = self._error_star_sum + error_star
+        self._error_star_sum_next = error_star_sum
         self._tde = self._nan
         return self._effort_prev + (self._c_derivative * (error_star - error_star_prev)
                                     + self._c_proportional * error_star
-                                    + self._c_integral * self._error_star_sum)    # eq. (32)
+                                    + self._c_integral * error_star_sum)          # eq. (32)
+
+    def _after_step(self, theta_d: Array, theta: Array, raw: Array, effort: Array) -> None:
+        self._error_star_sum = self._error_star_sum_next

@@ -38,7 +38,10 @@ class Tdc(Law):
             acceleration_ref = (theta_d - 2.0 * self._ref1 + self._ref2) * self._inv_l2
         else:
             acceleration_ref = self._vector('acceleration_ref', acceleration_ref)
-        self._tde = self._effort_prev - g.m_bar * self._acceleration_prev(theta)  # eq. (4)
-        error_rate = velocity_ref - self._velocity(theta)
-        return self._tde + g.m_bar * (acceleration_ref + g.k_d * error_rate
-                                      + g.k_p * (theta_d - theta))
+        m_l2, m_kd_l, m_kp = g.scaled(self.sample_period)
+        # Ĥ(k) = τ(k−1) − M̄·θ̈(k−1), θ̈(k−1) by eq. (14)                         eq. (4)
+        self._tde = self._effort_prev - m_l2 * (theta - 2.0 * self._theta1 + self._theta2)
+        # M̄·K_D·ė(k) with θ̇(k) = (θ(k) − θ(k−1))/L, eq. (15)
+        m_error_rate = g.m_bar * g.k_d * velocity_ref - m_kd_l * (theta - self._theta1)
+        return (self._tde + g.m_bar * acceleration_ref + m_error_rate
+                + m_kp * (theta_d - theta))                                    # eq. (5)

@@ -39,16 +39,23 @@ class Tdcim(Law):
 
     def _compute(self, theta_d: Array, theta: Array, velocity_ref: Any,
                  acceleration_ref: Any) -> Array:
-        g = self.gains
+        # Each term carries its constant factor precomputed per joint (M̄/L², M̄·K_D/L, M̄·K_P):
+        # the same arithmetic with fewer array operations on the hot path.
+        m_l2, m_kd_l, m_kp = self.gains.scaled(self.sample_period)
+        theta1 = self._theta1
         error = theta_d - theta
-        theta_delta = self._theta_delta + error                                  # eq. (17)
-        theta_delta_rate = error * self._inv_l                                   # eq. (18)
-        theta_delta_acc = (error - self._ref1 + self._theta1) * self._inv_l2     # eq. (18)
-        self._tde = self._effort_prev - g.m_bar * self._acceleration_prev(theta)  # eq. (4)
-        self._theta_delta = theta_delta
-        return self._tde + g.m_bar * (theta_delta_acc
-                                      + g.k_d * (theta_delta_rate - self._velocity(theta))
-                                      + g.k_p * (theta_delta - theta))          # eq. (13)
+        theta_delta = self._theta_delta + error                                   # eq. (17)
+        # M̄·θ̈_δ(k) = M̄·(θ_d(k) − θ_d(k−1) − θ(k) + θ(k−1))/L²                     eq. (18)
+        m_acc_delta = m_l2 * (error - self._ref1 + theta1)
+        # M̄·K_D·(θ̇_δ(k) − θ̇(k)) = M̄·K_D·((θ_d(k) − θ(k)) − (θ(k) − θ(k−1)))/L     eqs. (15, 18)
+        m_rate = m_kd_l * (error - theta + theta1)
+        # Ĥ(k) = τ(k−1) − M̄·θ̈(k−1), θ̈(k−1) = (θ(k) − 2θ(k−1) + θ(k−2))/L²           eqs. (4, 14)
+        self._tde = self._effort_prev - m_l2 * (theta - 2.0 * theta1 + self._theta2)
+        self._theta_delta_next = theta_delta
+        return self._tde + m_acc_delta + m_rate + m_kp * (theta_delta - theta)   # eq. (13)
+
+    def _after_step(self, theta_d: Array, theta: Array, raw: Array, effort: Array) -> None:
+        self._theta_delta = self._theta_delta_next
 
     def history(self) -> LawHistory:
         history = super().history()
