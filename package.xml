@@ -27,9 +27,12 @@
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-mcap-pip</exec_depend>
   <exec_depend>python3-zstandard</exec_depend>
+  <!-- CDR (de)serialisation of offline-written bags and bag analysis -->
+  <exec_depend>python3-rosbags-pip</exec_depend>
+  <!-- the mujoco plant model (optional: the other plants work without it) -->
+  <exec_depend>python3-mujoco-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
-  <test_depend>python3-rosbags-pip</test_depend>
   <test_depend>python3-mcap-ros2-support-pip</test_depend>
 
   <export>

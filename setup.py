@@ -18,7 +18,7 @@ setup(
         ('share/' + package_name + '/config/models', glob('config/models/*')),
     ],
     install_requires=['setuptools', 'numpy', 'scipy', 'control', 'pyyaml', 'matplotlib',
-                      'mcap', 'zstandard'],
+                      'mcap', 'zstandard', 'rosbags'],
     extras_require={'mujoco': ['mujoco']},
     zip_safe=True,
     maintainer='tdc_control maintainers',
@@ -28,6 +28,8 @@ setup(
     entry_points={
         'console_scripts': [
             'tdc = tdc_control.cli:main',
+            'tdc_controller = tdc_control.controller_node:main',
+            'tdc_plant_sim = tdc_plant_sim.plant_node:main',
         ],
     },
 )

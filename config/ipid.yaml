@@ -1,6 +1,8 @@
 # iPID (paper 000, eq. 32), equal to TDCIM by Table 1, with the section-4 gains:
 # M̄ = 0.5, K_D = 20, K_P = 100, L = 1 ms,
 # tracking eq. (33) (10°, period 5 s; the package works in radians: 10° = 0.17453 rad).
+# Stability bound (`tdc analyze --law tdcim`, ZOH pure inertia M): with these K_D, K_P, L the
+# loop is stable only for M̄/M < 0.6253; M̄ = 0.5 on the 1 kg·m² arm is at 80 % of it.
 /**:
   ros__parameters:
     law: ipid

@@ -1,6 +1,8 @@
 # Plain TDC (paper 000, eq. 5), the baseline TDCIM improves on, with the section-4 gains:
 # M̄ = 0.5, K_D = 20, K_P = 100, L = 1 ms,
 # tracking eq. (33) (10°, period 5 s; the package works in radians: 10° = 0.17453 rad).
+# Stability bound (`tdc analyze --law tdc`, ZOH pure inertia M): with these K_D, K_P, L the
+# loop is stable only for M̄/M < 1.960 (M̄ < 1.96 kg·m² on the 1 kg·m² arm).
 /**:
   ros__parameters:
     law: tdc

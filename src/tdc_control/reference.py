@@ -41,6 +41,22 @@ REFERENCE_SPECS: tuple[ParamSpec, ...] = (
 )
 
 
+def tick_time_s(delta_ns: int | Any, sample_period: float) -> Any:
+    """Generator time (s) of a tick stamped ``delta_ns`` after the first one.
+
+    k·L when the stamp is on the period grid — bit for bit the in-process loop's time
+    (Δns·1e-9 differs from k·L in the last bit for about a third of the ticks) — else
+    Δns·1e-9. Works on an int or an integer numpy array.
+    """
+    period_ns = int(round(sample_period * 1e9))
+    ticks, rest = np.divmod(delta_ns, period_ns)
+    on_grid = ticks * sample_period
+    off_grid = np.asarray(delta_ns) * 1e-9
+    if np.ndim(delta_ns) == 0:
+        return float(on_grid) if rest == 0 else float(off_grid)
+    return np.where(rest == 0, on_grid, off_grid)
+
+
 @dataclass(frozen=True)
 class ReferenceSample:
     """θ_d, and θ̇_d, θ̈_d where the generator defines them (else None)."""
@@ -78,32 +94,43 @@ class Reference:
         return self.generator != 'step'
 
     def sample(self, time_s: float) -> ReferenceSample:
-        position, velocity, acceleration = self.sample_many(np.array([time_s]))
-        return ReferenceSample(position[0], None if velocity is None else velocity[0],
-                               None if acceleration is None else acceleration[0])
+        """θ_d, θ̇_d, θ̈_d at one tick: arrays of shape (n_joints,).
+
+        The per-tick path of the nodes; the same element-wise arithmetic as
+        :meth:`sample_many`, so a live loop and the in-process loop agree bit for bit.
+        """
+        s = time_s - self.start_time
+        zeros = np.zeros(self.n_joints)
+        if self.generator == 'step':
+            return ReferenceSample(self.offset + (self.amplitude if s >= 0.0 else 0.0),
+                                   None, None)
+        if self.generator == 'hold' or s < 0.0:
+            return ReferenceSample(self.offset + zeros, zeros, zeros.copy())
+        position, velocity, acceleration = self._motion(s)
+        return ReferenceSample(self.offset + position, velocity, acceleration)
 
     def sample_many(self, times_s: Array) -> tuple[Array, Array | None, Array | None]:
         """θ_d, θ̇_d, θ̈_d at each time: arrays of shape (len(times), n_joints)."""
         s = np.asarray(times_s, dtype=float).reshape(-1, 1) - self.start_time
         started = s >= 0.0
-        s = np.where(started, s, 0.0)
-        a, w = self.amplitude, self._omega
         zeros = np.zeros((s.shape[0], self.n_joints))
         if self.generator == 'hold':
             return self.offset + zeros, zeros, zeros.copy()
         if self.generator == 'step':
-            return self.offset + np.where(started, a, 0.0), None, None
+            return self.offset + np.where(started, self.amplitude, 0.0), None, None
+        position, velocity, acceleration = self._motion(np.where(started, s, 0.0))
+        return (self.offset + np.where(started, position, 0.0),
+                np.where(started, velocity, 0.0), np.where(started, acceleration, 0.0))
+
+    def _motion(self, s: Any) -> tuple[Array, Array, Array]:
+        """θ_d − offset, θ̇_d, θ̈_d of sine and eq33 after an elapsed time s ≥ 0."""
+        a, w = self.amplitude, self._omega
         ws = w * s
         sin, cos = np.sin(ws), np.cos(ws)
         if self.generator == 'sine':
-            position = a * sin
-            velocity = a * w * cos
-            acceleration = -a * w * w * sin
-        else:
-            # eq. (33): θ = −A(1 − e)sin(ws), e = e^(−ws); derivatives in closed form.
-            decay = np.exp(-ws)
-            position = -a * (1.0 - decay) * sin
-            velocity = -a * w * (decay * sin + (1.0 - decay) * cos)
-            acceleration = -a * w * w * (2.0 * decay * cos - sin)
-        return (self.offset + np.where(started, position, 0.0),
-                np.where(started, velocity, 0.0), np.where(started, acceleration, 0.0))
+            return a * sin, a * w * cos, -a * w * w * sin
+        # eq. (33): θ = −A(1 − e)sin(ws), e = e^(−ws); derivatives in closed form.
+        decay = np.exp(-ws)
+        return (-a * (1.0 - decay) * sin,
+                -a * w * (decay * sin + (1.0 - decay) * cos),
+                -a * w * w * (2.0 * decay * cos - sin))

@@ -38,6 +38,9 @@ class SimResult:
     effort: Array
     effort_unsaturated: Array
     time_delay_estimate: Array
+    # The effort the plant reports it applied over the period before each tick (what a
+    # live plant puts in joint_states.effort); None where a run was not recorded with it.
+    applied_effort: Array | None = None
     meta: dict[str, Any] = field(default_factory=dict)
 
     @property
@@ -95,6 +98,7 @@ def run_closed_loop(law: Law, plant: Plant, reference: Reference, duration_s: fl
     position = np.empty((ticks, n))
     velocity = np.full((ticks, n), np.nan)
     effort = np.empty((ticks, n))
+    applied = np.empty((ticks, n))
     raw = np.empty((ticks, n))
     tde = np.empty((ticks, n))
 
@@ -111,6 +115,7 @@ def run_closed_loop(law: Law, plant: Plant, reference: Reference, duration_s: fl
                        None if ref_vel is None else ref_vel[k],
                        None if ref_acc is None else ref_acc[k], m.effort)
         position[k] = m.position
+        applied[k] = m.effort
         if m.velocity is not None:
             velocity[k] = m.velocity
         effort[k] = tau
@@ -122,7 +127,7 @@ def run_closed_loop(law: Law, plant: Plant, reference: Reference, duration_s: fl
         step_plant(tau, period)
     return SimResult(law.name, period, plant.joint_names, times[:ticks], ref_pos[:ticks],
                      position[:ticks], velocity[:ticks], effort[:ticks], raw[:ticks],
-                     tde[:ticks], {'diverged': diverged})
+                     tde[:ticks], applied[:ticks], {'diverged': diverged})
 
 
 def check_joints(controller: Mapping[str, Any], plant: Plant) -> None:

@@ -7,10 +7,16 @@ from typing import Any
 
 from tdc_control.params import ParamSpec, check_choice
 from tdc_plant_sim.arm_1dof import Arm1Dof
+from tdc_plant_sim.arm_2link import Arm2Link
+from tdc_plant_sim.azimuth_stage import AzimuthStage
+from tdc_plant_sim.mujoco_plant import MujocoPlant
 from tdc_plant_sim.plant import Plant
 
 PLANTS: dict[str, type[Plant]] = {
     Arm1Dof.model: Arm1Dof,
+    AzimuthStage.model: AzimuthStage,
+    Arm2Link.model: Arm2Link,
+    MujocoPlant.model: MujocoPlant,
 }
 
 MODEL_SPEC = ParamSpec('model', 'arm_1dof', 'string',

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import json
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from typing import Any
 
 import numpy as np
@@ -58,5 +58,5 @@ def print_json(data: Any) -> None:
     print(json.dumps(data, default=default, allow_nan=True))
 
 
-def format_joint_values(values: Sequence[float], fmt: str = '{:.6g}') -> str:
+def format_joint_values(values: Iterable[float], fmt: str = '{:.6g}') -> str:
     return ', '.join(fmt.format(v) for v in values)

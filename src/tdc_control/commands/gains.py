@@ -44,6 +44,9 @@ def register(subparsers: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     period = args.sample_period
+    m_bar: Any
+    k_d: Any
+    k_p: Any
     if args.from_ipid:
         missing = [f for f in ('k', 't_d', 't_i') if getattr(args, f) is None]
         if missing:

@@ -7,6 +7,7 @@ from typing import Any
 
 from tdc_control.commands.common import format_joint_values, load_configs, print_json
 from tdc_control.sim import SimResult, simulate
+from tdc_control.step_metrics import step_metrics
 
 
 def register(subparsers: Any) -> None:
@@ -23,16 +24,30 @@ def register(subparsers: Any) -> None:
     parser.add_argument('--duration', type=float, default=10.0, metavar='S',
                         help='simulated time in seconds (default 10)')
     parser.add_argument('--json', action='store_true', help='print one JSON object')
+    parser.add_argument('--output', metavar='DIR', help='also write the run as a bag '
+                        '(the topics, types and stamps of a live lockstep run) to new DIR')
     parser.set_defaults(func=run)
 
 
 def summarise(result: SimResult) -> dict[str, Any]:
-    return result.summary()
+    """The run's summary; for a step reference also overshoot (%), 2 % settling time (s) and
+    steady-state error (rad) per joint (:mod:`tdc_control.step_metrics`)."""
+    summary = result.summary()
+    metrics = step_metrics(result.time_s, result.reference, result.position)
+    if metrics is not None:
+        summary['step_time_s'] = metrics.step_time_s
+        summary['overshoot_pct'] = metrics.overshoot_pct
+        summary['settling_time_s'] = metrics.settling_time_s
+        summary['steady_state_error_rad'] = metrics.steady_state_error_rad
+    return summary
 
 
 def run(args: argparse.Namespace) -> int:
     controller, plant = load_configs(args.controller, args.plant, args.overrides)
     result = simulate(controller, plant, args.duration)
+    if args.output:
+        from tdc_control.sim_bag import write_sim_bag
+        write_sim_bag(result, args.output)
     summary = summarise(result)
     if args.json:
         print_json(summary)
@@ -42,4 +57,9 @@ def run(args: argparse.Namespace) -> int:
     print(f'  RMS tracking error  [rad]: {format_joint_values(summary["rms_error_rad"])}')
     print(f'  max tracking error  [rad]: {format_joint_values(summary["max_error_rad"])}')
     print(f'  max |effort|             : {format_joint_values(summary["max_abs_effort"])}')
+    if 'overshoot_pct' in summary:
+        print(f'  step at {summary["step_time_s"]:g} s: overshoot [%]: '
+              f'{format_joint_values(summary["overshoot_pct"])}; 2 % settling time [s]: '
+              f'{format_joint_values(summary["settling_time_s"])}; steady-state error '
+              f'[rad]: {format_joint_values(summary["steady_state_error_rad"])}')
     return 0

@@ -10,8 +10,10 @@ from collections.abc import Mapping
 from typing import Any
 
 from tdc_control.laws.base import Law, LawHistory, LawInternals
+from tdc_control.laws.filtered_tdc import FilteredTdc
 from tdc_control.laws.gains import ipid_gains_from_tdcim, tdcim_gains_from_ipid
 from tdc_control.laws.ipid import IPid
+from tdc_control.laws.lqr_integral import LqrIntegral
 from tdc_control.laws.tdc import Tdc
 from tdc_control.laws.tdcim import Tdcim
 from tdc_control.params import ParamSpec, check_choice
@@ -20,6 +22,8 @@ LAWS: dict[str, type[Law]] = {
     Tdcim.name: Tdcim,
     IPid.name: IPid,
     Tdc.name: Tdc,
+    FilteredTdc.name: FilteredTdc,
+    LqrIntegral.name: LqrIntegral,
 }
 
 LAW_SPEC = ParamSpec('law', 'tdcim', 'string',
@@ -41,5 +45,6 @@ def build_law(params: Mapping[str, Any], n_joints: int) -> Law:
     return LAWS[name].from_params(params, n_joints)
 
 
-__all__ = ['LAWS', 'LAW_SPEC', 'IPid', 'Law', 'LawHistory', 'LawInternals', 'Tdc', 'Tdcim',
+__all__ = ['LAWS', 'LAW_SPEC', 'FilteredTdc', 'IPid', 'Law', 'LawHistory', 'LawInternals',
+           'LqrIntegral', 'Tdc', 'Tdcim',
            'build_law', 'ipid_gains_from_tdcim', 'law_specs', 'tdcim_gains_from_ipid']

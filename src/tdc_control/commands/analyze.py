@@ -1,0 +1,286 @@
+"""``tdc analyze``: discrete stability of a configured loop (margins, critical gain, poles).
+
+- ``filtered_tdc`` on the azimuth stage (paper 001, eq. 14, Fig. 4): gain and phase margins,
+  the critical (smallest stable) b̂, the closed-loop poles; ``--sweep b_hat=A:B:N`` gives one
+  entry per value, ``--plot FILE.png`` the Nyquist curves with and without the filter.
+  b̂ is in rad/(V·s²) like the configs; ``--deg`` reads and prints it in the paper's
+  deg/(V·s²) (``--deg --sweep b_hat=300:1500:5``).
+- ``tdc``, ``tdcim``, ``ipid`` on a pure inertia M (paper 000): the closed-loop poles at the
+  configured M̄/M and the critical ratio M̄/M above which the loop is unstable. M comes from
+  the plant config (arm_1dof: m·l²) or ``--inertia``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from typing import Any
+
+import numpy as np
+
+from tdc_control.commands.common import load_configs, print_json
+from tdc_control.laws import LAWS, build_law
+from tdc_control.laws.filtered_tdc import FilteredTdc
+from tdc_control.laws.gains import TdcGains, tdcim_gains_from_ipid
+from tdc_control.params import Params, apply_defaults, check_choice, positive_float
+from tdc_control.stability import (
+    INERTIA_LAWS,
+    FilteredTdcLoop,
+    analyze_filtered_tdc,
+    analyze_inertia_loop,
+    critical_b_hat,
+    filtered_tdc_open_loop,
+    plot_nyquist,
+)
+from tdc_plant_sim import build_plant
+from tdc_plant_sim.arm_1dof import Arm1Dof
+from tdc_plant_sim.azimuth_stage import AzimuthStage
+
+DEG = math.pi / 180.0
+ANALYZED_LAWS = ('filtered_tdc',) + INERTIA_LAWS
+LOOP_SWEEPS = ('b_hat', 'omega_c', 'omega_r', 'zeta_r', 'k_p', 'k_d', 'b')
+INERTIA_SWEEPS = ('m_bar', 'k_d', 'k_p', 'inertia')
+
+
+def register(subparsers: Any) -> None:
+    parser = subparsers.add_parser(
+        'analyze', help='discrete stability of a configured loop: margins, critical b̂ or '
+        'M̄/M, closed-loop poles, sweeps, Nyquist plot')
+    parser.add_argument('--controller', required=True, metavar='CONFIG',
+                        help='controller params file (e.g. config/filtered_tdc.yaml)')
+    parser.add_argument('--plant', required=True, metavar='CONFIG',
+                        help='plant params file (e.g. config/azimuth_stage.yaml)')
+    parser.add_argument('--set', action='append', default=[], metavar='NAME=VALUE',
+                        dest='overrides', help='override a parameter of either file')
+    parser.add_argument('--law', choices=ANALYZED_LAWS,
+                        help="analyse this law instead of the controller config's `law`")
+    parser.add_argument('--inertia', type=float, metavar='M',
+                        help="true inertia M (kg·m²) for tdc/tdcim/ipid (default: the plant's)")
+    parser.add_argument('--sweep', metavar='NAME=START:STOP:N',
+                        help='evaluate N values from START to STOP (linear), e.g. '
+                        'b_hat=5.236:26.18:5; names: ' + ', '.join(LOOP_SWEEPS) + ' (001), '
+                        + ', '.join(INERTIA_SWEEPS) + ' (000)')
+    parser.add_argument('--deg', action='store_true',
+                        help="b̂ and b in deg/(V·s²) (the paper's unit) for --sweep and output")
+    parser.add_argument('--plot', metavar='FILE.png',
+                        help='Nyquist plot of G(z) with and without the filter (filtered_tdc)')
+    parser.add_argument('--json', action='store_true', help='print one JSON object')
+    parser.set_defaults(func=run)
+
+
+def parse_sweep(text: str, names: tuple[str, ...]) -> tuple[str, np.ndarray]:
+    """``NAME=START:STOP:N`` → (name, N values)."""
+    name, sep, spec = text.partition('=')
+    parts = spec.split(':')
+    if not sep or len(parts) != 3:
+        raise ValueError(f'--sweep {text!r}: expected NAME=START:STOP:N, e.g. b_hat=5:26:5')
+    check_choice('--sweep name', name.strip(), names)
+    try:
+        start, stop, count = float(parts[0]), float(parts[1]), int(parts[2])
+    except ValueError:
+        raise ValueError(f'--sweep {text!r}: START and STOP must be numbers, N an integer'
+                         ) from None
+    if count < 1 or not (math.isfinite(start) and math.isfinite(stop)):
+        raise ValueError(f'--sweep {text!r}: N must be >= 1 and START, STOP finite')
+    return name.strip(), np.linspace(start, stop, count)
+
+
+def _poles(poles: np.ndarray) -> list[list[float]]:
+    return [[float(p.real), float(p.imag)] for p in poles]
+
+
+# ------------------------------------------------------------------ paper 001
+def filtered_tdc_loop(law: FilteredTdc, plant: AzimuthStage, joint: int = 0) -> FilteredTdcLoop:
+    """The loop of 001-eq. (14) for ``law``'s joint on ``plant`` (its present added mass)."""
+    p = plant.params
+    return FilteredTdcLoop(p.b, p.omega_n, p.zeta_n, float(law.b_hat[joint]),
+                           float(law.omega_r[joint]), float(law.zeta_r[joint]),
+                           float(law.omega_c[joint]), float(law.k_p[joint]),
+                           float(law.k_d[joint]), law.sample_period, law.filter_placement)
+
+
+def _loop_entry(loop: FilteredTdcLoop, unit: float) -> dict[str, Any]:
+    result = analyze_filtered_tdc(loop)
+    return {'b_hat': loop.b_hat / unit, 'omega_c': loop.omega_c,
+            'gain_margin_db': result.gain_margin_db,
+            'phase_margin_deg': result.phase_margin_deg,
+            'phase_crossover_rad_s': result.phase_crossover_rad_s,
+            'gain_crossover_rad_s': result.gain_crossover_rad_s,
+            'stable': result.stable, 'poles': _poles(result.poles)}
+
+
+def analyze_001(args: argparse.Namespace, controller: Params, plant_params: Params
+                ) -> dict[str, Any]:
+    plant = build_plant(plant_params)
+    if not isinstance(plant, AzimuthStage):
+        raise ValueError(f'model: {plant_params.get("model")!r}: filtered_tdc is analysed on '
+                         'the azimuth_stage plant (b, ω_n, ζ_n)')
+    law = build_law({**controller, 'law': 'filtered_tdc'}, plant.n_joints)
+    assert isinstance(law, FilteredTdc)
+    loop = filtered_tdc_loop(law, plant)
+    unit = DEG if args.deg else 1.0
+    summary: dict[str, Any] = {
+        'law': 'filtered_tdc', 'b_hat_unit': 'deg/(V*s^2)' if args.deg else 'rad/(V*s^2)',
+        'plant': {'b': loop.b / unit, 'omega_n': loop.omega_n, 'zeta_n': loop.zeta_n,
+                  'added_mass': plant.params.added_mass},
+        'omega_r': loop.omega_r, 'zeta_r': loop.zeta_r, 'k_p': loop.k_p, 'k_d': loop.k_d,
+        'sample_period': loop.sample_period, 'filter_placement': loop.filter_placement,
+        'a_f1': loop.filter_coefficients[1]}
+    summary.update(_loop_entry(loop, unit))
+    summary['critical_b_hat'] = critical_b_hat(loop) / unit
+    unfiltered = loop.with_(omega_c=math.inf)
+    summary['critical_b_hat_unfiltered'] = critical_b_hat(unfiltered) / unit
+    values: list[float] = []
+    if args.sweep:
+        name, grid = parse_sweep(args.sweep, LOOP_SWEEPS)
+        scale = unit if name in ('b_hat', 'b') else 1.0
+        sweep = []
+        for value in grid:
+            point = loop.with_(**{name: float(value) * scale})
+            entry = {name: float(value), **_loop_entry(point, unit)}
+            plain = analyze_filtered_tdc(point.with_(omega_c=math.inf))
+            entry['unfiltered'] = {'gain_margin_db': plain.gain_margin_db,
+                                   'phase_margin_deg': plain.phase_margin_deg,
+                                   'stable': plain.stable}
+            sweep.append(entry)
+        summary['sweep_name'] = name
+        summary['sweep'] = sweep
+        if name == 'b_hat':
+            values = [float(v) * unit for v in grid]
+    if args.plot:
+        b_hats = values if values else [loop.b_hat]
+        curves = []
+        for b_hat in b_hats:
+            label = f'b̂ = {b_hat / unit:g} {"deg" if args.deg else "rad"}/(V·s²)'
+            curves.append((f'{label}, w/o filter',
+                           filtered_tdc_open_loop(loop.with_(b_hat=b_hat, omega_c=math.inf))))
+            curves.append((f'{label}, w/ filter ({loop.filter_placement})',
+                           filtered_tdc_open_loop(loop.with_(b_hat=b_hat))))
+        plot_nyquist(curves, args.plot)
+        summary['plot'] = args.plot
+    return summary
+
+
+def print_001(summary: dict[str, Any]) -> None:
+    unit = summary['b_hat_unit']
+    plant = summary['plant']
+    print(f'filtered_tdc on azimuth_stage: b = {plant["b"]:.6g} {unit}, ω_n = '
+          f'{plant["omega_n"]:.4g} rad/s, ζ_n = {plant["zeta_n"]:.4g}, added mass '
+          f'{plant["added_mass"]:g} kg')
+    print(f'  b̂ = {summary["b_hat"]:.6g} {unit}, ω_r = {summary["omega_r"]:g}, ζ_r = '
+          f'{summary["zeta_r"]:g}, ω_c = {summary["omega_c"]:g} rad/s (a_f1 = '
+          f'{summary["a_f1"]:.4g}, {summary["filter_placement"]}), K_p = {summary["k_p"]:.4g}, '
+          f'K_d = {summary["k_d"]:.4g}, L = {summary["sample_period"] * 1e3:g} ms')
+    print(f'  gain margin {summary["gain_margin_db"]:.3f} dB, phase margin '
+          f'{summary["phase_margin_deg"]:.2f}°, {"stable" if summary["stable"] else "UNSTABLE"}')
+    print(f'  critical b̂ (smallest stable): {summary["critical_b_hat"]:.6g} {unit} '
+          f'(without filter: {summary["critical_b_hat_unfiltered"]:.6g})')
+    print('  closed-loop poles: ' + ', '.join(f'{complex(*p):.5f}' for p in summary['poles']
+                                               if abs(complex(*p)) > 1e-12))
+    if 'sweep' in summary:
+        name = summary['sweep_name']
+        print(f'  {"":12} {"with filter":-^38}  {"without filter":-^26}')
+        print(f'  {name:>12} {"GM [dB]":>9} {"PM [deg]":>9} {"max|pole|":>10} {"stable":>7}'
+              f'  {"GM [dB]":>9} {"PM [deg]":>9} {"stable":>6}')
+        for entry in summary['sweep']:
+            radius = max(abs(complex(*p)) for p in entry['poles'])
+            plain = entry['unfiltered']
+            print(f'  {entry[name]:12.6g} {entry["gain_margin_db"]:9.3f} '
+                  f'{entry["phase_margin_deg"]:9.2f} {radius:10.6f} {str(entry["stable"]):>7}'
+                  f'  {plain["gain_margin_db"]:9.3f} {plain["phase_margin_deg"]:9.2f} '
+                  f'{str(plain["stable"]):>6}')
+    if 'plot' in summary:
+        print(f'  Nyquist plot: {summary["plot"]}')
+
+
+# ------------------------------------------------------------------ paper 000
+def _inertia(args: argparse.Namespace, plant_params: Params) -> float:
+    if args.inertia is not None:
+        return float(args.inertia)
+    plant = build_plant(plant_params)
+    if isinstance(plant, Arm1Dof):
+        return plant.params.inertia_kg_m2
+    raise ValueError(f'model: {plant_params.get("model")!r}: give the true inertia with '
+                     '--inertia M (the pure-inertia analysis knows M of arm_1dof only)')
+
+
+def _tdc_gains(law_name: str, controller: Params) -> tuple[float, float, float, float]:
+    """(M̄, K_D, K_P, L) of joint 0; an iPID given as (K, T_D, T_I) is mapped by Table 1."""
+    params = apply_defaults(controller, LAWS[law_name].specs())
+    period = positive_float('sample_period', params['sample_period'])
+    if law_name == 'ipid' and np.size(params['ipid.k']) > 0:
+        m_bar, k_d, k_p = tdcim_gains_from_ipid(params['ipid.k'], params['ipid.t_d'],
+                                                params['ipid.t_i'], period)
+    else:
+        gains = TdcGains(1, np.atleast_1d(params['m_bar'])[:1],
+                         np.atleast_1d(params['k_d'])[:1], np.atleast_1d(params['k_p'])[:1])
+        m_bar, k_d, k_p = gains.m_bar, gains.k_d, gains.k_p
+    return float(m_bar[0]), float(k_d[0]), float(k_p[0]), period
+
+
+def _inertia_entry(law_name: str, m_bar: float, inertia: float, k_d: float, k_p: float,
+                   period: float) -> dict[str, Any]:
+    result = analyze_inertia_loop(law_name, m_bar, inertia, k_d, k_p, period)
+    return {'m_bar': m_bar, 'inertia': inertia, 'k_d': k_d, 'k_p': k_p,
+            'inertia_ratio': result.inertia_ratio, 'stable': result.stable,
+            'critical_inertia_ratio': result.critical_inertia_ratio,
+            'critical_m_bar': result.critical_inertia_ratio * inertia,
+            'poles': _poles(result.poles)}
+
+
+def analyze_000(args: argparse.Namespace, law_name: str, controller: Params,
+                plant_params: Params) -> dict[str, Any]:
+    m_bar, k_d, k_p, period = _tdc_gains(law_name, controller)
+    inertia = _inertia(args, plant_params)
+    summary: dict[str, Any] = {'law': law_name, 'sample_period': period}
+    summary.update(_inertia_entry(law_name, m_bar, inertia, k_d, k_p, period))
+    if args.sweep:
+        name, grid = parse_sweep(args.sweep, INERTIA_SWEEPS)
+        base = {'m_bar': m_bar, 'inertia': inertia, 'k_d': k_d, 'k_p': k_p}
+        sweep = []
+        for value in grid:
+            point = {**base, name: float(value)}
+            sweep.append({name: float(value), **_inertia_entry(
+                law_name, point['m_bar'], point['inertia'], point['k_d'], point['k_p'],
+                period)})
+        summary['sweep_name'] = name
+        summary['sweep'] = sweep
+    return summary
+
+
+def print_000(summary: dict[str, Any]) -> None:
+    print(f'{summary["law"]} on a pure inertia M = {summary["inertia"]:g} kg·m²: M̄ = '
+          f'{summary["m_bar"]:g}, K_D = {summary["k_d"]:g}, K_P = {summary["k_p"]:g}, '
+          f'L = {summary["sample_period"] * 1e3:g} ms')
+    print(f'  M̄/M = {summary["inertia_ratio"]:.4g}: '
+          f'{"stable" if summary["stable"] else "UNSTABLE"}; critical M̄/M = '
+          f'{summary["critical_inertia_ratio"]:.6g} (M̄ < {summary["critical_m_bar"]:.6g})')
+    print('  closed-loop poles: ' + ', '.join(f'{complex(*p):.5f}' for p in summary['poles']))
+    if 'sweep' in summary:
+        name = summary['sweep_name']
+        print(f'  {name:>10} {"M̄/M":>8} {"crit M̄/M":>10} {"max|pole|":>10}  stable')
+        for entry in summary['sweep']:
+            radius = max(abs(complex(*p)) for p in entry['poles'])
+            print(f'  {entry[name]:10.6g} {entry["inertia_ratio"]:8.4g} '
+                  f'{entry["critical_inertia_ratio"]:10.6g} {radius:10.6f}  {entry["stable"]}')
+
+
+def run(args: argparse.Namespace) -> int:
+    controller, plant = load_configs(args.controller, args.plant, args.overrides)
+    law_name = args.law or controller.get('law', 'tdcim')
+    check_choice('law', law_name, tuple(LAWS))
+    if law_name not in ANALYZED_LAWS:
+        raise ValueError(f'law: {law_name!r}: tdc analyze handles {", ".join(ANALYZED_LAWS)}')
+    if law_name == 'filtered_tdc':
+        summary = analyze_001(args, controller, plant)
+        printer = print_001
+    else:
+        if args.plot:
+            raise ValueError('--plot: the Nyquist plot is for filtered_tdc (paper 001)')
+        summary = analyze_000(args, law_name, controller, plant)
+        printer = print_000
+    if args.json:
+        print_json(summary)
+    else:
+        printer(summary)
+    return 0

@@ -1,0 +1,128 @@
+"""``tdc rerun BAG --params-file CONFIG [-o DIR]``: what a law would have commanded on a recording.
+
+The recorded ``/joint_states`` (θ, stamps and the applied effort) are fed, in order, through
+the law CONFIG builds, exactly as the controller node feeds them: the law is reset from the
+first sample (θ, applied effort), the reference generator runs on stamp − first stamp, and
+every step gets the recorded applied effort τ(k−1). The efforts it computes are set beside the
+recorded ``/effort_commands`` (matched by stamp); with the recording's own config a lockstep
+bag is reproduced to round-off.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from tdc_control.commands.common import CONTROLLER_NODE, print_json
+from tdc_control.params import load_params_file, parse_override
+
+
+def register(subparsers: Any) -> None:
+    parser = subparsers.add_parser(
+        'rerun', help="feed a bag's joint_states through a law in-process and compare its "
+        'efforts with the recorded ones')
+    parser.add_argument('bag', metavar='BAG', help='bag directory')
+    parser.add_argument('--params-file', required=True, metavar='CONFIG',
+                        help='controller params file (e.g. config/ipid.yaml)')
+    parser.add_argument('--set', action='append', default=[], metavar='NAME=VALUE',
+                        dest='overrides', help='override a controller parameter')
+    parser.add_argument('-o', '--output', metavar='DIR',
+                        help='write DIR/rerun.csv: time, recorded and re-run effort per joint')
+    parser.add_argument('--json', action='store_true', help='print one JSON object')
+    parser.set_defaults(func=run)
+
+
+def rerun_bag(bag: str, params: dict[str, Any]) -> dict[str, Any]:
+    """Re-run the law of ``params`` on ``bag``; arrays and the max difference per joint."""
+    from tdc_control.bag.metadata import BagError
+    from tdc_control.bag.reader import BagReader
+    from tdc_control.bag.series import EFFORT_COMMANDS, JOINT_STATES, joint_series
+    from tdc_control.laws import build_law
+    from tdc_control.reference import Reference, tick_time_s
+
+    reader = BagReader(bag)
+    states = joint_series(reader, JOINT_STATES, params.get('joints'))
+    if states.position is None:
+        raise BagError(f'{bag}: {JOINT_STATES} carries no positions')
+    joints = states.joints
+    n = len(joints)
+    law = build_law(params, n)
+    reference = Reference.from_params(params, n)
+    # The generator's time of each tick exactly as the controller node computes it.
+    ref_pos, ref_vel, ref_acc = reference.sample_many(
+        tick_time_s(states.stamp_ns - states.stamp_ns[0], law.sample_period))
+    use_effort = bool(params.get('use_measured_effort', True)) and states.effort is not None
+    applied = states.effort if use_effort else None
+    law.reset(states.position[0],
+              applied[0] if applied is not None else np.zeros(n))
+    efforts = np.empty((len(states.stamp_ns), n))
+    for k in range(len(states.stamp_ns)):
+        efforts[k] = law.step(ref_pos[k], states.position[k],
+                              None if ref_vel is None else ref_vel[k],
+                              None if ref_acc is None else ref_acc[k],
+                              None if applied is None else applied[k])
+    recorded = np.full_like(efforts, np.nan)
+    if EFFORT_COMMANDS in reader.topics:
+        commands = joint_series(reader, EFFORT_COMMANDS, joints, unique_stamps=False)
+        if commands.effort is not None:
+            # The last command sent for a stamp is the one that was applied.
+            by_stamp = {int(s): e for s, e in zip(commands.stamp_ns, commands.effort)}
+            for k, stamp in enumerate(states.stamp_ns):
+                if int(stamp) in by_stamp:
+                    recorded[k] = by_stamp[int(stamp)]
+    matched = ~np.isnan(recorded).any(axis=1)
+    diff = np.abs(efforts - recorded)[matched]
+    return {
+        'bag': bag, 'law': law.name, 'joints': list(joints), 'samples': int(len(efforts)),
+        'matched': int(matched.sum()),
+        'max_abs_difference': (diff.max(axis=0) if diff.size else np.full(n, np.nan)).tolist(),
+        'time_s': states.time_s, 'rerun_effort': efforts, 'recorded_effort': recorded,
+    }
+
+
+def _write_csv(directory: str, result: dict[str, Any]) -> Path:
+    out = Path(directory)
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / 'rerun.csv'
+    if path.exists():
+        raise ValueError(f'--output: {path} exists; not overwritten')
+    with open(path, 'x', newline='') as handle:
+        writer = csv.writer(handle)
+        header = ['time_s']
+        for joint in result['joints']:
+            header += [f'recorded_effort_{joint}', f'rerun_effort_{joint}']
+        writer.writerow(header)
+        for k, t in enumerate(result['time_s']):
+            row = [repr(float(t))]
+            for j in range(len(result['joints'])):
+                row += [repr(float(result['recorded_effort'][k, j])),
+                        repr(float(result['rerun_effort'][k, j]))]
+            writer.writerow(row)
+    return path
+
+
+def run(args: argparse.Namespace) -> int:
+    params = load_params_file(args.params_file, CONTROLLER_NODE)
+    for text in args.overrides:
+        name, value = parse_override(text)
+        params[name] = value
+    result = rerun_bag(args.bag, params)
+    path = _write_csv(args.output, result) if args.output else None
+    summary = {k: v for k, v in result.items() if not isinstance(v, np.ndarray)}
+    if path is not None:
+        summary['csv'] = str(path)
+    if args.json:
+        print_json(summary)
+        return 0
+    diffs = ', '.join(f'{j}: {d:.3g}' for j, d in zip(summary['joints'],
+                                                     summary['max_abs_difference']))
+    print(f'rerun of {args.bag} with law {summary["law"]}: {summary["samples"]} samples, '
+          f'{summary["matched"]} matched to recorded effort_commands')
+    print(f'  max |τ_rerun − τ_recorded|: {diffs}')
+    if path is not None:
+        print(f'  wrote {path}')
+    return 0

@@ -1,0 +1,159 @@
+"""Time-delay control with state feedback and a first-order filter, paper 001 section 3.2.
+
+Defaults for the state feedback (the paper gives none): K_p, K_d place the inner loop
+(plant + u_s) at ω = 30 rad/s, ζ = 0.7 on the nominal azimuth stage (b = 26.18 rad/(V·s²),
+ω_n = 5 rad/s, ζ_n = 0.05): θ̈ + (2ζ_nω_n + b·K_d)·θ̇ + (ω_n² + b·K_p)·θ = b·u_T gives
+
+    K_p = (ω² − ω_n²)/b = 33.42 V/rad,   K_d = (2ζω − 2ζ_nω_n)/b = 1.585 V·s/rad
+
+(:func:`state_feedback_gains`).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from tdc_control.laws.base import COMMON_SPECS, Array, Law, LawHistory
+from tdc_control.params import ParamSpec, check_choice, joint_array
+
+FILTER_PLACEMENTS = ('tde_loop', 'command')
+
+# Nominal azimuth stage of paper 001 (see tdc_plant_sim.azimuth_stage): b = 1500 deg/(V·s²).
+NOMINAL_B = 1500.0 * math.pi / 180.0
+NOMINAL_OMEGA_N = 5.0
+NOMINAL_ZETA_N = 0.05
+INNER_OMEGA = 30.0
+INNER_ZETA = 0.7
+
+
+def state_feedback_gains(b: float, omega_n: float, zeta_n: float, omega: float,
+                         zeta: float) -> tuple[float, float]:
+    """(K_p, K_d) placing θ̈ + 2ζωθ̇ + ω²θ = b·u_T for the plant of 001-eq. (2) under
+    u = u_T − K_p·θ − K_d·θ̇:  K_p = (ω² − ω_n²)/b,  K_d = (2ζω − 2ζ_nω_n)/b."""
+    return (omega**2 - omega_n**2) / b, (2.0 * zeta * omega - 2.0 * zeta_n * omega_n) / b
+
+
+DEFAULT_K_P, DEFAULT_K_D = state_feedback_gains(NOMINAL_B, NOMINAL_OMEGA_N, NOMINAL_ZETA_N,
+                                                INNER_OMEGA, INNER_ZETA)
+
+
+def filter_coefficients(omega_c: Array, sample_period: float) -> tuple[Array, Array]:
+    """001-eq. (10): a_f0 = 1/(1 + ω_c·L), a_f1 = ω_c·L/(1 + ω_c·L) (ω_c = ∞: no filter)."""
+    a_f1 = 1.0 / (1.0 + 1.0 / (omega_c * sample_period))
+    return 1.0 - a_f1, a_f1
+
+
+FILTERED_TDC_SPECS: tuple[ParamSpec, ...] = (
+    ParamSpec('b_hat', [NOMINAL_B], 'double_array',
+              'b̂: estimate of the control input gain (rad/(V·s²)), per joint; paper 001 '
+              'section 4: 1500 deg/(V·s²) = 26.18 rad/(V·s²).', min_value=0.0),
+    ParamSpec('omega_r', [20.0], 'double_array',
+              'ω_r: natural frequency of the reference model, 001-eq. (7) (rad/s).',
+              min_value=0.0),
+    ParamSpec('zeta_r', [1.0], 'double_array',
+              'ζ_r: damping ratio of the reference model, 001-eq. (7).', min_value=0.0),
+    ParamSpec('omega_c', [500.0], 'double_array',
+              'ω_c: cut-off of the first-order filter, 001-eq. (10) (rad/s); .inf: none.',
+              min_value=0.0),
+    ParamSpec('state_feedback.k_p', [DEFAULT_K_P], 'double_array',
+              'K_p of u_s = −K_p·θ − K_d·θ̇, 001-eq. (11) (V/rad); default places the inner '
+              'loop at ω = 30 rad/s, ζ = 0.7 on the nominal plant: (ω² − ω_n²)/b.'),
+    ParamSpec('state_feedback.k_d', [DEFAULT_K_D], 'double_array',
+              'K_d of u_s (V·s/rad); default (2ζω − 2ζ_nω_n)/b.'),
+    ParamSpec('filter_placement', 'tde_loop', 'string',
+              'tde_loop: the filter inside the time-delay estimate as 001-eqs. (9)–(10) write '
+              'it (exactly b̂ → b̂/a_f1, no low-pass); command: the same filter on the '
+              'command, outside the estimate (a real low-pass).', choices=FILTER_PLACEMENTS),
+)
+
+
+class FilteredTdc(Law):
+    """Discrete TDC with state feedback, 001-eqs. (9)–(11) (hats as corrected in the README):
+
+        u_s(k)  = −K_p·θ(k) − K_d·θ̇̂(k)                                           (11)
+        Δ(k)    = (1/b̂)·[−θ̈̂(k−1) − ω_r²·θ(k) − 2ζ_rω_r·θ̇̂(k) + ω_r²·θ_r(k)]
+        u_T'(k) = u_T(k−1) + Δ(k)                                                 (9)
+        u_T(k)  = a_f0·u_T(k−1) + a_f1·u_T'(k)                                   (10)
+        u(k)    = u_T(k) + u_s(k)                                                 (11)
+
+    with θ̇̂(k) = (θ(k) − θ(k−1))/L, θ̈̂(k−1) = (θ(k) − 2θ(k−1) + θ(k−2))/L². The bracket makes
+    the closed loop follow the reference model of eq. (7), θ̈ + 2ζ_rω_rθ̇ + ω_r²θ = ω_r²θ_r.
+
+    Because a_f0 + a_f1 = 1, eqs. (9)–(10) collapse to u_T(k) = u_T(k−1) + a_f1·Δ(k): with
+    ``filter_placement = 'tde_loop'`` (the paper's form, default) this law *is* the unfiltered
+    law (ω_c = ∞) with b̂ replaced by b̂/a_f1, to round-off (tested). It raises the margins
+    but does not low-pass anything. ``'command'`` instead runs the unfiltered TDC
+    (u_T(k) = u_T(k−1) + Δ(k)) and passes the command v = u_T + u_s through the same filter,
+    u(k) = a_f0·u(k−1) + a_f1·v(k): a real low-pass outside the estimate.
+
+    No windup, bumpless start: u_T(k−1) is never a stored controller output but is recovered
+    from the effort actually applied, u_T(k−1) = u(k−1) − u_s(k−1) (tde_loop), or
+    v(k−1) = (u(k−1) − a_f0·u(k−2))/a_f1, u_T(k−1) = v(k−1) − u_s(k−1) (command), with
+    u_s(k−1) from θ(k−1), θ(k−2). So a saturated or externally limited effort enters the
+    time-delay estimate as applied, and the law starts from any other law's history
+    (u(k−2) = u(k−1) when that history does not carry it). ``velocity_ref`` and
+    ``acceleration_ref`` are not used: the reference model shapes the response to θ_r.
+    ``time_delay_estimate`` is u_T(k−1) − θ̈̂(k−1)/b̂ (V), the estimate of eq. (9).
+    """
+
+    name = 'filtered_tdc'
+    SPECS = COMMON_SPECS + FILTERED_TDC_SPECS
+
+    def __init__(self, n_joints: int, sample_period: float, b_hat: Any = NOMINAL_B,
+                 omega_r: Any = 20.0, zeta_r: Any = 1.0, omega_c: Any = 500.0,
+                 state_feedback_k_p: Any = DEFAULT_K_P, state_feedback_k_d: Any = DEFAULT_K_D,
+                 filter_placement: str = 'tde_loop', effort_limit: Any = float('inf')) -> None:
+        self.b_hat = joint_array('b_hat', b_hat, n_joints, positive=True)
+        self.omega_r = joint_array('omega_r', omega_r, n_joints, positive=True)
+        self.zeta_r = joint_array('zeta_r', zeta_r, n_joints, non_negative=True)
+        self.omega_c = joint_array('omega_c', omega_c, n_joints, positive=True,
+                                   allow_inf=True)
+        self.k_p = joint_array('state_feedback.k_p', state_feedback_k_p, n_joints)
+        self.k_d = joint_array('state_feedback.k_d', state_feedback_k_d, n_joints)
+        self.filter_placement = check_choice('filter_placement', filter_placement,
+                                             FILTER_PLACEMENTS)
+        super().__init__(n_joints, sample_period, effort_limit)
+        self.a_f0, self.a_f1 = filter_coefficients(self.omega_c, self.sample_period)
+        self._inv_b = 1.0 / self.b_hat
+        self._w2 = self.omega_r**2
+        self._2zw = 2.0 * self.zeta_r * self.omega_r
+        self._in_loop = self.filter_placement == 'tde_loop'
+
+    # ----------------------------------------------------------------- state
+    def _reset_law_state(self, history: LawHistory | None) -> None:
+        # u(k−2): the filter state of the command placement (u(k−1) when not known).
+        self._effort_prev2 = self._effort_prev.copy()
+        if history is not None and history.law == self.name and 'effort_prev2' in history.extra:
+            self._effort_prev2 = self._vector('effort_prev2', history.extra['effort_prev2'])
+
+    def _law_state(self) -> dict[str, Array]:
+        return {'effort_prev2': self._effort_prev2.copy()}
+
+    # ----------------------------------------------------------------- one sample
+    def _state_feedback(self, theta: Array, theta_prev: Array) -> Array:
+        """u_s = −K_p·θ − K_d·(θ − θ_prev)/L, 001-eq. (11)."""
+        return -self.k_p * theta - self.k_d * (theta - theta_prev) * self._inv_l
+
+    def _compute(self, theta_d: Array, theta: Array, velocity_ref: Any,
+                 acceleration_ref: Any) -> Array:
+        u_s = self._state_feedback(theta, self._theta1)
+        u_s_prev = self._state_feedback(self._theta1, self._theta2)
+        if self._in_loop:
+            u_t_prev = self._effort_prev - u_s_prev
+        else:
+            v_prev = (self._effort_prev - self.a_f0 * self._effort_prev2) / self.a_f1
+            u_t_prev = v_prev - u_s_prev
+        acceleration = self._acceleration_prev(theta)
+        self._tde = u_t_prev - acceleration * self._inv_b
+        delta = self._inv_b * (-acceleration - self._w2 * theta
+                               - self._2zw * self._velocity(theta) + self._w2 * theta_d)
+        if self._in_loop:
+            u_t_in = u_t_prev + delta                                   # eq. (9)
+            u_t = self.a_f0 * u_t_prev + self.a_f1 * u_t_in             # eq. (10)
+            return u_t + u_s                                            # eq. (11)
+        command = u_t_prev + delta + u_s                                # eqs. (9), (11)
+        return self.a_f0 * self._effort_prev + self.a_f1 * command      # filter on command
+
+    def _after_step(self, theta_d: Array, theta: Array, raw: Array, effort: Array) -> None:
+        self._effort_prev2 = self._effort_prev

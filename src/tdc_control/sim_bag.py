@@ -1,0 +1,110 @@
+"""Write an in-process run (:class:`tdc_control.sim.SimResult`) as the bag a live lockstep run
+records: the same topics, types and stamps, so ``tdc plot``/``tdc rerun`` read both alike.
+
+Per tick k (t = k·L, the plant's sim time from 0, as ``tdc_plant_sim`` stamps it):
+
+- ``/clock`` (rosgraph_msgs/Clock) = t;
+- ``/joint_states`` (sensor_msgs/JointState): stamp t, θ(k), θ̇(k) (empty where the plant
+  measures none), effort = the effort the plant reports it applied over the last period
+  (``SimResult.applied_effort``: the holding effort at k = 0, then τ(k−1));
+- ``/effort_commands`` (sensor_msgs/JointState): stamp t, name + τ(k);
+- ``/tdc_controller/controller_state`` (std_msgs/Float64MultiArray, :mod:`tdc_control.
+  state_layout`);
+- ``/diagnostics`` (diagnostic_msgs/DiagnosticArray) once per simulated second, as the
+  controller node's 1 Hz timer does.
+
+``log_time`` = ``publish_time`` = t. The CDR bytes come from :mod:`tdc_control.bag.cdr`
+(rosbags' serialiser on the installed definitions), not from rclpy's ``serialize_message``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from tdc_control.bag.cdr import typestore
+from tdc_control.bag.metadata import BagMetadata, default_qos
+from tdc_control.bag.writer import BagWriter
+from tdc_control.laws.base import LawInternals
+from tdc_control.sim import SimResult
+from tdc_control.state_layout import layout_for, pack
+
+JOINT_STATES = '/joint_states'
+EFFORT_COMMANDS = '/effort_commands'
+CONTROLLER_STATE = '/tdc_controller/controller_state'
+CLOCK = '/clock'
+DIAGNOSTICS = '/diagnostics'
+TOPICS = {
+    CLOCK: 'rosgraph_msgs/msg/Clock',
+    JOINT_STATES: 'sensor_msgs/msg/JointState',
+    EFFORT_COMMANDS: 'sensor_msgs/msg/JointState',
+    CONTROLLER_STATE: 'std_msgs/msg/Float64MultiArray',
+    DIAGNOSTICS: 'diagnostic_msgs/msg/DiagnosticArray',
+}
+
+
+def write_sim_bag(result: SimResult, output: str | Path,
+                  compression: str = 'zstd') -> BagMetadata:
+    """Write ``result`` to the new bag directory ``output``; returns its metadata."""
+    if result.applied_effort is None:
+        raise ValueError('write_sim_bag: the run has no applied_effort (joint_states.effort)')
+    store = typestore(*TOPICS.values())
+    types = store.types
+    time_t, header_t = types['builtin_interfaces/msg/Time'], types['std_msgs/msg/Header']
+    joint_t = types['sensor_msgs/msg/JointState']
+    array_t = types['std_msgs/msg/Float64MultiArray']
+    layout_t, dim_t = types['std_msgs/msg/MultiArrayLayout'], types[
+        'std_msgs/msg/MultiArrayDimension']
+    clock_t = types['rosgraph_msgs/msg/Clock']
+    serialize = store.serialize_cdr
+
+    names = list(result.joint_names)
+    n = len(names)
+    layout = layout_for(names)
+    dims = layout_t([dim_t(layout.field_label, layout.n_fields, layout.n_fields * n),
+                     dim_t(layout.joint_label, n, n)], 0)
+    period_ns = int(round(result.sample_period * 1e9))
+    applied = result.applied_effort
+    has_velocity = ~np.isnan(result.velocity).any(axis=1)
+    empty = np.zeros(0)
+    position_prev = np.vstack((result.position[:1], result.position[:-1]))
+    error_star = result.reference - 2.0 * result.position + position_prev   # 000-eq. (26)
+
+    writer = BagWriter(output, compression)
+    try:
+        for topic, type_name in TOPICS.items():
+            writer.add_topic(topic, type_name, [default_qos()])
+        for k in range(len(result.time_s)):
+            t_ns = k * period_ns
+            stamp = time_t(*divmod(t_ns, 1_000_000_000))
+            header = header_t(stamp, '')
+            writer.write(CLOCK, bytes(serialize(clock_t(stamp), clock_t.__msgtype__)), t_ns)
+            state = joint_t(header, names, result.position[k],
+                            result.velocity[k] if has_velocity[k] else empty, applied[k])
+            writer.write(JOINT_STATES, bytes(serialize(state, joint_t.__msgtype__)), t_ns)
+            command = joint_t(header, names, empty, empty, result.effort[k])
+            writer.write(EFFORT_COMMANDS, bytes(serialize(command, joint_t.__msgtype__)), t_ns)
+            internals = LawInternals(
+                result.reference[k], result.position[k],
+                result.reference[k] - result.position[k], error_star[k],
+                result.time_delay_estimate[k], result.effort_unsaturated[k], result.effort[k])
+            data = array_t(dims, pack(t_ns * 1e-9, internals))
+            writer.write(CONTROLLER_STATE, bytes(serialize(data, array_t.__msgtype__)), t_ns)
+            if t_ns % 1_000_000_000 < period_ns:
+                writer.write(DIAGNOSTICS, _diagnostics(store, header, result), t_ns)
+    finally:
+        metadata = writer.close()
+    return metadata
+
+
+def _diagnostics(store: Any, header: Any, result: SimResult) -> bytes:
+    types = store.types
+    status_t = types['diagnostic_msgs/msg/DiagnosticStatus']
+    value_t = types['diagnostic_msgs/msg/KeyValue']
+    array_t = types['diagnostic_msgs/msg/DiagnosticArray']
+    status = status_t(0, 'tdc_controller: control loop', 'running (in-process simulation)',
+                      'tdc sim', [value_t('law', result.law),
+                                  value_t('sample_period', f'{result.sample_period:g}')])
+    return bytes(store.serialize_cdr(array_t(header, [status]), array_t.__msgtype__))

@@ -1,0 +1,226 @@
+"""tdc_controller as a separate process, driven by this process as a fake plant over DDS.
+
+One controller process for the module (two joints); each test starts its own run with an
+earlier stamp than the last one (time going backwards resets the controller, which is
+itself under test).
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import time
+from collections.abc import Iterator, Sequence
+from pathlib import Path
+
+import numpy as np
+import pytest
+from diagnostic_msgs.msg import DiagnosticStatus
+from test_ros_support import (
+    CONFIG,
+    Client,
+    Processes,
+    joint_state,
+    module_ros_env,
+    stamp_ns,
+    values,
+)
+
+from tdc_control.reference import Reference
+
+__all__ = ['module_ros_env']
+pytestmark = pytest.mark.ros
+
+JOINTS = ('a', 'b')
+PERIOD_NS = 1_000_000
+PARAMS = {'joints': list(JOINTS), 'max_stamp_gap': 0.05, 'state_timeout': 0.3,
+          'reference.generator': 'eq33'}
+_bases = itertools.count()
+
+
+def fresh_base() -> int:
+    """A stamp (ns) earlier than any used before in this module: a new run."""
+    return (5000 - 100 * next(_bases)) * 1_000_000_000
+
+
+@pytest.fixture(scope='module')
+def rig(module_ros_env: dict[str, str], tmp_path_factory: pytest.TempPathFactory
+        ) -> Iterator[tuple[Client, Processes]]:
+    procs = Processes(module_ros_env, Path(tmp_path_factory.mktemp('controller')))
+    client = Client(module_ros_env)
+    try:
+        procs.start('controller', 'tdc_controller', [CONFIG / 'tdcim.yaml'], PARAMS)
+        assert client.spin_until(lambda: client.command_sub.get_publisher_count() > 0
+                                 and client.node.count_subscribers('joint_states') > 0,
+                                 30.0), procs.log('controller')
+        run(client, 9000 * 1_000_000_000, 3)             # warm-up: every path matched
+        yield client, procs
+    finally:
+        client.close()
+        procs.kill_all()
+
+
+def tick(client: Client, msg: object, timeout: float = 2.0, reliable: bool = True
+         ) -> np.ndarray | None:
+    """Publish one joint_states message; the effort answering it (by stamp) or None."""
+    from sensor_msgs.msg import JointState
+    stamp = stamp_ns(msg)  # type: ignore[arg-type]
+    seen = len(client.commands)
+    publisher = client.publisher('joint_states', JointState, reliable)
+    publisher.publish(msg)
+    answered: list[np.ndarray] = []
+
+    def done() -> bool:
+        for command in client.commands[seen:]:
+            if stamp_ns(command) == stamp:
+                effort = dict(zip(command.name, command.effort))
+                answered.append(np.array([effort[j] for j in JOINTS]))
+                return True
+        return False
+    if client.spin_until(done, min(timeout, 0.25)):
+        return answered[0]
+    # re-sent with the same stamp, as the lockstep plant does: answered once, never stepped
+    # twice (a message can be lost while a new publisher is being matched)
+    publisher.publish(msg)
+    return answered[0] if client.spin_until(done, timeout) else None
+
+
+def run(client: Client, base: int, ticks: int, names: Sequence[str] = JOINTS,
+        extra: bool = False, reliable: bool = True) -> np.ndarray:
+    """Feed ``ticks`` samples of a plant that tracks perfectly and reports as effort the
+    last command; return the efforts (ticks × joints)."""
+    reference = Reference('eq33', 2)
+    efforts: list[np.ndarray] = []
+    last = np.array([0.0, 0.0])
+    for k in range(ticks):
+        sample = reference.sample(k * 1e-3)
+        pos = dict(zip(JOINTS, sample.position + np.array([0.001, -0.002]) * k / ticks))
+        vel = dict(zip(JOINTS, sample.velocity))
+        eff = dict(zip(JOINTS, last))
+        order = list(names) + (['extra_joint'] if extra else [])
+        msg = joint_state(order, [pos.get(n, 9.0) for n in order],
+                          [vel.get(n, 0.0) for n in order], [eff.get(n, 0.0) for n in order],
+                          base + k * PERIOD_NS)
+        effort = tick(client, msg, reliable=reliable)
+        assert effort is not None, f'tick {k} not answered'
+        efforts.append(effort)
+        last = effort
+    return np.array(efforts)
+
+
+def wait_diag(client: Client, predicate: object, timeout: float = 3.0) -> dict[str, str]:
+    found: list[dict[str, str]] = []
+
+    def done() -> bool:
+        status = client.latest_diagnostic('tdc_controller')
+        if status is not None and predicate(values(status), status):  # type: ignore[operator]
+            found.append(values(status))
+            return True
+        return False
+    assert client.spin_until(done, timeout), client.latest_diagnostic('tdc_controller')
+    return found[0]
+
+
+def test_permuted_order_and_extra_joints_give_identical_efforts(rig: tuple) -> None:
+    client, _ = rig
+    in_order = run(client, fresh_base(), 30)
+    permuted = run(client, fresh_base(), 30, names=('b', 'a'), extra=True)
+    assert np.abs(in_order).max() > 0.1            # the law did something
+    np.testing.assert_array_equal(permuted, in_order)
+
+
+def test_best_effort_and_reliable_publishers_are_both_answered(rig: tuple) -> None:
+    client, _ = rig
+    reliable = run(client, fresh_base(), 10, reliable=True)
+    best_effort = run(client, fresh_base(), 10, reliable=False)
+    np.testing.assert_array_equal(best_effort, reliable)
+
+
+@pytest.mark.parametrize('kind', ['non_finite', 'missing_joint', 'duplicate_names',
+                                  'length_mismatch'])
+def test_bad_sample_gives_no_command_and_is_counted(rig: tuple, kind: str) -> None:
+    client, _ = rig
+    base = fresh_base()
+    run(client, base, 5)
+    stamp = base + 5 * PERIOD_NS
+    bad = {
+        'non_finite': joint_state(JOINTS, [0.0, math.nan], [], [], stamp),
+        'missing_joint': joint_state(['a'], [0.0], [], [], stamp),
+        'duplicate_names': joint_state(['a', 'b', 'a'], [0.0, 0.0, 0.0], [], [], stamp),
+        'length_mismatch': joint_state(JOINTS, [0.0, 0.0], [0.0], [], stamp),
+    }[kind]
+    before = client.latest_diagnostic('tdc_controller')
+    count_before = int(values(before).get(f'rejected.{kind}', 0)) if before else 0
+    assert tick(client, bad, timeout=0.5) is None
+    # the loop goes on: the next good sample is answered
+    assert tick(client, joint_state(JOINTS, [0.0, 0.0], [0.0, 0.0], [0.0, 0.0],
+                                    stamp + PERIOD_NS)) is not None
+    counted = wait_diag(client, lambda v, s: int(v.get(f'rejected.{kind}', 0)) > count_before)
+    assert int(counted[f'rejected.{kind}']) == count_before + 2   # tick() sent it twice
+    for command in client.commands:
+        assert all(math.isfinite(e) for e in command.effort)
+
+
+def test_stamp_gap_faults_and_resumes_without_a_spike(rig: tuple) -> None:
+    client, _ = rig
+    base = fresh_base()
+    before = run(client, base, 40)
+    steps = np.abs(np.diff(before, axis=0)).max()
+    faults = int(values(client.latest_diagnostic('tdc_controller')).get('fault.stamp_gap', 0))
+    # one second later (1000 ticks missing), the arm still tracking the reference
+    gap_base = base + 1040 * PERIOD_NS
+    reference = Reference('eq33', 2)
+    last = before[-1]
+    after = []
+    for k in range(5):
+        t = 1.04 + k * 1e-3
+        sample = reference.sample(t)
+        effort = tick(client, joint_state(JOINTS, sample.position, sample.velocity, last,
+                                          gap_base + k * PERIOD_NS))
+        assert effort is not None
+        after.append(effort)
+        last = effort
+    diag = wait_diag(client, lambda v, s: int(v.get('fault.stamp_gap', 0)) > faults)
+    assert int(diag['fault.stamp_gap']) == faults + 1
+    jumps = np.abs(np.diff(np.vstack([before[-1:], after]), axis=0)).max()
+    assert jumps <= 3.0 * steps + 1e-9, (jumps, steps)
+
+
+def test_state_timeout_puts_the_controller_in_its_fault_state(rig: tuple) -> None:
+    client, _ = rig
+    run(client, fresh_base(), 5)
+    stopped = time.monotonic()
+    seen_at: list[float] = []
+
+    def faulted() -> bool:
+        for at, array in client.diagnostics:
+            for status in array.status:
+                if (at > stopped and 'tdc_controller' in status.name
+                        and status.level == DiagnosticStatus.ERROR
+                        and values(status).get('state') == 'fault'):
+                    seen_at.append(at)
+                    return True
+        return False
+    assert client.spin_until(faulted, 3.0)
+    assert seen_at[0] - stopped <= 0.3 + 0.15          # state_timeout + watchdog/DDS slack
+    assert values(client.latest_diagnostic('tdc_controller'))['last_fault'].startswith(
+        'no joint_states')
+    run(client, fresh_base(), 3)                        # and it recovers
+
+
+def test_parameter_changes_are_checked_and_explained(rig: tuple) -> None:
+    client, _ = rig
+    bad = client.set_parameters({'k_p': [-1.0]})[0]
+    assert not bad.successful and 'k_p' in bad.reason and '-1.0' in bad.reason
+    bad = client.set_parameters({'law': 'no_such_law'})[0]
+    assert not bad.successful and 'no_such_law' in bad.reason and 'tdcim' in bad.reason
+    bad = client.set_parameters({'joints': ['x', 'y']})[0]
+    assert not bad.successful and 'read-only' in bad.reason
+    bad = client.set_parameters({'m_bar': [0.5, 0.5, 0.5]})[0]   # 3 values, 2 joints
+    assert not bad.successful and 'm_bar' in bad.reason and 'expected 1 or 2' in bad.reason
+    run(client, fresh_base(), 3)                        # still running, old configuration
+    applied = int(values(client.latest_diagnostic('tdc_controller'))['configs_applied'])
+    good = client.set_parameters({'k_p': [150.0]})[0]
+    assert good.successful, good.reason
+    run(client, fresh_base(), 3)
+    wait_diag(client, lambda v, s: int(v['configs_applied']) == applied + 1)

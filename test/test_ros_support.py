@@ -1,0 +1,211 @@
+"""Shared pieces of the DDS tests (no tests here): processes, a client node, a domain.
+
+Every process is started with the test's environment (private ROS_DOMAIN_ID, localhost
+discovery) and killed in ``finally``; every wait has a timeout.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import time
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from rcl_interfaces.msg import Parameter as ParameterMsg
+from rcl_interfaces.srv import SetParameters
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+from tdc_control.commands.demo import executable, private_domain, ros_args
+from tdc_control.ros_params import DedicatedSubscription
+from tdc_control.state_layout import unpack
+
+REPO = Path(__file__).resolve().parents[1]
+CONFIG = REPO / 'config'
+
+
+@pytest.fixture(scope='module')
+def module_ros_env() -> Iterator[dict[str, str]]:
+    """Like conftest's ``ros_env`` (same lock files) but shared by a module's tests, so
+    they can share process start-ups."""
+    base = {k: v for k, v in os.environ.items() if k != 'ROS_DOMAIN_ID'}
+    base['RMW_IMPLEMENTATION'] = 'rmw_fastrtps_cpp'
+    keys = ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE', 'RMW_IMPLEMENTATION')
+    saved = {k: os.environ.get(k) for k in keys}
+    with private_domain(base) as env:
+        # this process's nodes must discover the same way as the subprocesses
+        os.environ.update({k: env[k] for k in keys})
+        try:
+            yield env
+        finally:
+            for key, value in saved.items():
+                if value is None:
+                    os.environ.pop(key, None)
+                else:
+                    os.environ[key] = value
+
+
+class Processes:
+    """Node processes of one test; :meth:`kill_all` in ``finally``."""
+
+    def __init__(self, env: Mapping[str, str], log_dir: Path) -> None:
+        self.env = dict(env)
+        self.log_dir = log_dir
+        self.procs: dict[str, subprocess.Popen[bytes]] = {}
+
+    def start(self, name: str, program: str, files: Sequence[Path | str] = (),
+              params: Mapping[str, Any] | None = None,
+              command: Sequence[str] | None = None) -> subprocess.Popen[bytes]:
+        log = open(self.log_dir / f'{name}.log', 'ab')
+        argv = list(command) if command is not None else [executable(program)]
+        proc = subprocess.Popen(argv + ros_args(files, params or {}), env=self.env,
+                                stdout=log, stderr=subprocess.STDOUT)
+        log.close()
+        self.procs[name] = proc
+        return proc
+
+    def log(self, name: str) -> str:
+        return (self.log_dir / f'{name}.log').read_text(errors='replace')
+
+    def kill(self, name: str, sig: int = signal.SIGKILL) -> None:
+        proc = self.procs[name]
+        if proc.poll() is None:
+            proc.send_signal(sig)
+            try:
+                proc.wait(10.0)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait(5.0)
+
+    def wait(self, name: str, timeout: float) -> int:
+        return self.procs[name].wait(timeout)
+
+    def kill_all(self) -> None:
+        for name in list(self.procs):
+            self.kill(name, signal.SIGINT)
+
+
+class Client:
+    """A node in the test process: fake plant, recorder, parameter client."""
+
+    def __init__(self, env: Mapping[str, str], name: str = 'test_client',
+                 controller: str = '/tdc_controller',
+                 record: Sequence[str] = ('commands', 'states', 'joint_states')) -> None:
+        self.context = Context()
+        rclpy.init(context=self.context, domain_id=int(env['ROS_DOMAIN_ID']))
+        self.node = rclpy.create_node(name, context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.controller = controller
+        deep = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100_000,
+                          reliability=ReliabilityPolicy.RELIABLE)
+        self.commands: list[JointState] = []
+        self.states: list[dict[str, np.ndarray]] = []
+        self.joint_states: list[JointState] = []
+        self.diagnostics: list[tuple[float, DiagnosticArray]] = []
+        # The 1 kHz topics are taken by threads of their own (as the nodes do): through the
+        # executor this process alone would need most of a core and starve the loop.
+        topics = {
+            'commands': (JointState, 'effort_commands', self.commands.append, deep),
+            'states': (Float64MultiArray, f'{controller}/controller_state', self._on_state,
+                       deep),
+            'joint_states': (JointState, 'joint_states', self.joint_states.append,
+                             QoSProfile(depth=100_000,
+                                        reliability=ReliabilityPolicy.BEST_EFFORT))}
+        self._inputs = [DedicatedSubscription(self.node, *topics[key]) for key in record]
+        subs = dict(zip(record, (i.subscription for i in self._inputs)))
+        self.command_sub = subs.get('commands')
+        self.state_sub = subs.get('states')
+        self.joint_sub = subs.get('joint_states')
+        self.node.create_subscription(DiagnosticArray, '/diagnostics',
+                                      lambda m: self.diagnostics.append((time.monotonic(), m)),
+                                      deep)
+        self.publishers: dict[str, Any] = {}
+        self._set_client = self.node.create_client(SetParameters,
+                                                   f'{controller}/set_parameters')
+
+    def _on_state(self, msg: Float64MultiArray) -> None:
+        self.states.append(unpack(msg.layout.dim[0].label, msg.layout.dim[1].label,
+                                  msg.data)[1])
+
+    def publisher(self, topic: str, msg_type: Any, reliable: bool = True) -> Any:
+        key = f'{topic}:{reliable}'
+        if key not in self.publishers:
+            qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE if reliable
+                             else ReliabilityPolicy.BEST_EFFORT)
+            publisher = self.node.create_publisher(msg_type, topic, qos)
+            # matched before the first message, or that message is lost
+            own = sum(1 for sub in [*self.node.subscriptions,
+                                    *(i.subscription for i in self._inputs)]
+                      if sub.topic_name == publisher.topic_name)
+            self.spin_until(lambda: publisher.get_subscription_count() > own, 10.0)
+            self.publishers[key] = publisher
+        return self.publishers[key]
+
+    def spin_until(self, done: Callable[[], bool], timeout: float) -> bool:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if done():
+                return True
+            self.executor.spin_once(timeout_sec=0.005)
+        return bool(done())
+
+    def spin_for(self, seconds: float) -> None:
+        self.spin_until(lambda: False, seconds)
+
+    def set_parameters(self, values: Mapping[str, Any], timeout: float = 10.0) -> list[Any]:
+        """Call ``<controller>/set_parameters``; returns the SetParametersResult list."""
+        assert self._set_client.wait_for_service(timeout_sec=timeout), 'no parameter service'
+        request = SetParameters.Request()
+        for name, value in values.items():
+            if isinstance(value, list) and not value:
+                parameter = Parameter(name, Parameter.Type.DOUBLE_ARRAY, [])
+            else:
+                parameter = Parameter(name, value=value)
+            msg: ParameterMsg = parameter.to_parameter_msg()
+            request.parameters.append(msg)
+        future = self._set_client.call_async(request)
+        assert self.spin_until(future.done, timeout), 'set_parameters timed out'
+        return list(future.result().results)
+
+    def latest_diagnostic(self, name_contains: str) -> Any:
+        for _, array in reversed(self.diagnostics):
+            for status in array.status:
+                if name_contains in status.name:
+                    return status
+        return None
+
+    def close(self) -> None:
+        for dedicated in self._inputs:
+            dedicated.close()
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self.context.try_shutdown()
+
+
+def joint_state(names: Sequence[str], position: Sequence[float],
+                velocity: Sequence[float] = (), effort: Sequence[float] = (),
+                stamp_ns: int = 0) -> JointState:
+    msg = JointState(name=list(names), position=[float(v) for v in position],
+                     velocity=[float(v) for v in velocity], effort=[float(v) for v in effort])
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
+    return msg
+
+
+def stamp_ns(msg: JointState) -> int:
+    return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+
+
+def values(status: Any) -> dict[str, str]:
+    return {kv.key: kv.value for kv in status.values}

@@ -1,0 +1,159 @@
+"""``tdc tune``: M̄ from the model, stable over the workspace; 20 % above its bound is not."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tdc_control import cli
+from tdc_control.commands.tune import tune_plant
+from tdc_control.params import dump_params_yaml, load_params_file
+from tdc_control.sim import simulate
+from tdc_control.stability import critical_inertia_ratio, inertia_closed_loop_poles
+from tdc_control.tune import lowest_stable_ratio, tune_m_bar, workspace_samples
+from tdc_plant_sim import build_plant
+
+CONFIG = Path(__file__).resolve().parents[1] / 'config'
+FRICTIONLESS = {'viscous_friction': [0.0, 0.0], 'coulomb_friction': [0.0, 0.0]}
+K_D, K_P = 10.0, 25.0             # the gains of config/tdcim_arm_2link.yaml
+
+
+def probe_controller(m_bar: np.ndarray, offset: np.ndarray, n: int) -> dict:
+    """A small sine about ``offset``: excites every mode at that configuration."""
+    return {'law': 'tdcim', 'joints': [f'joint{j + 1}' for j in range(n)],
+            'sample_period': 0.001, 'm_bar': list(m_bar), 'k_d': [K_D], 'k_p': [K_P],
+            'effort_limit': [1e6], 'reference.generator': 'sine',
+            'reference.amplitude': [0.05], 'reference.frequency': [0.5],
+            'reference.offset': list(offset)}
+
+
+def late_error(controller: dict, plant: dict, duration: float = 2.0) -> float:
+    result = simulate(controller, plant, duration)
+    if result.diverged:
+        return np.inf
+    error = result.error
+    return float(np.abs(error[len(error) // 2:]).max())
+
+
+@pytest.fixture
+def arm_2link() -> dict:
+    return load_params_file(CONFIG / 'arm_2link.yaml')
+
+
+def test_workspace_samples_are_deterministic_and_inside() -> None:
+    lower, upper = np.array([-1.0, 0.0, -3.0]), np.array([1.0, 2.0, 3.0])
+    a = workspace_samples(lower, upper, 64)
+    assert a.shape == (64, 3)
+    assert np.array_equal(a, workspace_samples(lower, upper, 64))
+    assert (a >= lower).all() and (a <= upper).all()
+    assert np.allclose(a[-1], (lower + upper) / 2)
+    assert (a.max(axis=0) - a.min(axis=0) > 0.9 * (upper - lower)).all()   # spread out
+    with pytest.raises(ValueError, match='lower'):
+        workspace_samples(upper, lower, 8)
+
+
+def test_lower_edge_of_the_stable_window() -> None:
+    """TDCIM is unstable for too small M̄/M as well as too large: the window's edges."""
+    top = critical_inertia_ratio('tdcim', K_D, K_P, 0.001)
+    low = lowest_stable_ratio('tdcim', K_D, K_P, 0.001)
+    assert 0.0 < low < top
+    for ratio, stable in ((0.97 * low, False), (1.03 * low, True), (0.97 * top, True),
+                          (1.03 * top, False)):
+        poles = inertia_closed_loop_poles('tdcim', ratio, 1.0, K_D, K_P, 0.001)
+        assert (np.abs(poles).max() < 1.0) == stable
+
+
+def test_decoupled_inertia_gives_the_scalar_bound() -> None:
+    """A constant diagonal M: κ = 1 and the bound is r_crit·M_jj exactly."""
+    inertia = np.diag([2.0, 0.5])
+    result = tune_m_bar(lambda q: inertia, [-1.0, -1.0], [1.0, 1.0], ('a', 'b'),
+                        'tdc', [20.0, 40.0], [100.0, 400.0], 0.001, 16, 0.5)
+    assert result.coupling == pytest.approx(1.0, rel=1e-12)
+    ratios = [critical_inertia_ratio('tdc', 20.0, 100.0, 0.001),
+              critical_inertia_ratio('tdc', 40.0, 400.0, 0.001)]
+    assert np.allclose(result.bound, np.array(ratios) * [2.0, 0.5], rtol=1e-12)
+    assert np.allclose(result.m_bar, 0.5 * result.bound, rtol=1e-15)
+    with pytest.raises(ValueError, match='safety'):
+        tune_m_bar(lambda q: inertia, [-1.0, -1.0], [1.0, 1.0], ('a', 'b'), safety=1.5)
+
+
+def test_tuned_m_bar_is_within_the_bounds_on_every_sample(arm_2link) -> None:
+    result = tune_plant(arm_2link, 'tdcim', K_D, K_P, samples=128, safety=0.5)
+    assert result.feasible
+    r = critical_inertia_ratio('tdcim', K_D, K_P, 0.001)
+    # The issue's rule holds (M̄_j ≤ safety·r·min M_jj) and, stricter, every coupled mode
+    # of M(θ)⁻¹M̄ is inside the stable window on every sample.
+    assert (result.m_bar <= 0.5 * r * result.diagonal_min).all()
+    root = np.sqrt(result.m_bar)
+    plant = build_plant(arm_2link)
+    modes = np.array([np.linalg.eigvalsh(np.linalg.inv(plant.mass_matrix(q))
+                                         * np.outer(root, root)) for q in result.samples])
+    assert modes.max() <= 0.5 * r * (1 + 1e-12)
+    assert modes.min() >= result.lowest_ratio.max()
+    assert result.coupling > 1.5                               # the 2-link is coupled
+
+
+@pytest.mark.parametrize('friction', [{}, FRICTIONLESS], ids=['nominal', 'frictionless'])
+def test_tuned_m_bar_is_stable_on_every_sampled_configuration(arm_2link, friction) -> None:
+    plant = {**arm_2link, **friction}
+    result = tune_plant(plant, 'tdcim', K_D, K_P, samples=12, safety=0.5)
+    errors = [late_error(probe_controller(result.m_bar, q, 2), plant, 1.5)
+              for q in result.samples]
+    assert max(errors) < 1e-3                                  # 0.05 rad sine, tracked
+
+
+def test_twenty_percent_above_the_bound_is_unstable(arm_2link, tmp_path,
+                                                    capsys) -> None:
+    """`tdc tune` reports the bound; M̄ = 1.2 × bound diverges in a `tdc sim` run at the
+    configuration it names, while M̄ = bound itself (and the tuned M̄) still track there."""
+    plant_file = CONFIG / 'arm_2link.yaml'
+    assert cli.main(['tune', '--plant', str(plant_file), '--k-d', str(K_D), '--k-p', str(K_P),
+                     '--workspace', '128', '--set', 'viscous_friction=[0.0, 0.0]',
+                     '--set', 'coulomb_friction=[0.0, 0.0]', '--json']) == 0
+    report = json.loads(capsys.readouterr().out)
+    bound = np.array(report['bound'])
+    worst = report['worst_configuration']
+    controller_file = tmp_path / 'tuned.yaml'
+    controller_file.write_text(dump_params_yaml(report['params']))
+
+    def tdc_sim(m_bar: np.ndarray, duration: float = 3.0) -> dict:
+        args = ['sim', '--controller', str(controller_file), '--plant', str(plant_file),
+                '--duration', str(duration), '--json',
+                '--set', 'viscous_friction=[0.0, 0.0]', '--set', 'coulomb_friction=[0.0, 0.0]',
+                '--set', f'm_bar={m_bar.tolist()}', '--set', 'reference.generator=sine',
+                '--set', 'reference.amplitude=[0.05]', '--set', 'reference.frequency=[0.5]',
+                '--set', f'reference.offset={list(worst)}', '--set', 'effort_limit=[1e6]']
+        assert cli.main(args) == 0
+        return json.loads(capsys.readouterr().out)
+
+    tuned = tdc_sim(np.array(report['m_bar']))
+    at_bound = tdc_sim(0.95 * bound)
+    above = [tdc_sim(1.2 * bound, duration) for duration in (2.0, 4.0)]
+    assert not tuned['diverged'] and max(tuned['max_error_rad']) < 0.005
+    assert not at_bound['diverged'] and max(at_bound['max_error_rad']) < 0.005
+    # Exponential growth: ×10 and more from 2 s to 4 s, far beyond the stable runs.
+    short, long = (max(run['max_error_rad']) for run in above)
+    assert long > 10 * short and long > 20 * max(at_bound['max_error_rad'])
+    assert max(above[1]['max_abs_effort']) > 50 * max(at_bound['max_abs_effort'])
+
+
+def test_tune_prints_a_loadable_params_yaml(tmp_path, capsys) -> None:
+    assert cli.main(['tune', '--plant', str(CONFIG / 'arm6.yaml'), '--workspace',
+                     '32', '--k-d', '[30,30,30,40,40,40]',
+                     '--k-p', '[225,225,225,400,400,400]']) == 0
+    out = capsys.readouterr().out
+    assert '# min diag M(θ)' in out and '# coupling κ' in out
+    path = tmp_path / 'out.yaml'
+    path.write_text(out)
+    params = load_params_file(path)
+    assert params['joints'] == [f'joint{j}' for j in range(1, 7)]
+    m_bar, k_d = np.array(params['m_bar']), np.array(params['k_d'])
+    assert np.allclose(params['ipid.k'], m_bar * k_d / 0.001**2, rtol=1e-12)  # Table 1
+    assert np.allclose(params['ipid.t_d'], 1.0 / k_d, rtol=1e-12)
+    other = tmp_path / 'stage.yaml'
+    other.write_text('/**:\n  ros__parameters:\n    model: azimuth_stage\n')
+    assert cli.main(['tune', '--plant', str(other)]) == 2
+    assert 'no mass matrix' in capsys.readouterr().err
