@@ -108,13 +108,12 @@ def test_sigkill_then_recover_loses_nothing_older_than_the_flush_interval(
 
 def start_when_recording(player: subprocess.Popen[str], recorder: subprocess.Popen[str],
                          topics: list[str] | tuple[str, ...]) -> None:
-    """The player waits paused (``--start-paused``) until the recorder has subscribed to
-    its topics and the subscriptions had time to match (volatile QoS: a message published
-    before the match is not delivered); SIGUSR1 then starts it."""
+    """The player (``--wait-for-subscribers 1 --start-paused``) announces 'playing' once
+    its publishers have matched the recorder's subscriptions (volatile QoS: a message
+    published before the match is not delivered), then waits paused; SIGUSR1 starts it."""
     assert player.stdout is not None
-    wait_for_line(player.stdout, lambda line: line.startswith('playing'), 30)
-    wait_recording(recorder, topics, timeout=30)
-    time.sleep(1.0)
+    wait_recording(recorder, topics, timeout=60)
+    wait_for_line(player.stdout, lambda line: line.startswith('playing'), 60)
     player.send_signal(signal.SIGUSR1)
 
 
@@ -130,8 +129,9 @@ def test_record_play_record_is_identical_and_keeps_timing(ros_env: dict[str, str
         recorder = start_recorder(ros_env, bag, *TOPICS, '/clock')
         player = None
         try:
-            player = start([TDC, 'bag', 'play', str(first), '--start-paused', '--rate',
-                            str(rate), '--clock', '50'], ros_env)
+            player = start([TDC, 'bag', 'play', str(first), '--start-paused',
+                            '--wait-for-subscribers', '1', '--rate', str(rate), '--clock',
+                            '50'], ros_env)
             start_when_recording(player, recorder, TOPICS)
             out, err = player.communicate(timeout=60)
             assert player.returncode == 0, err
@@ -172,9 +172,10 @@ def test_play_topics_remap_offset(ros_env: dict[str, str], tmp_path: Path) -> No
     recorder = start_recorder(ros_env, played, '/replayed')
     player = None
     try:
-        player = start([TDC, 'bag', 'play', str(first), '--start-paused', '--rate', '4',
-                        '--topics', '/joint_states', '--start-offset', '1.0',
-                        '--remap', '/joint_states:=/replayed'], ros_env)
+        player = start([TDC, 'bag', 'play', str(first), '--start-paused',
+                        '--wait-for-subscribers', '1', '--rate', '4', '--topics',
+                        '/joint_states', '--start-offset', '1.0', '--remap',
+                        '/joint_states:=/replayed'], ros_env)
         start_when_recording(player, recorder, ['/replayed'])
         out, err = player.communicate(timeout=60)
         assert player.returncode == 0, err

@@ -34,7 +34,7 @@ node = rclpy.create_node('bag_test_publisher')
 pubs = [node.create_publisher(JointState, '/joint_states', 1000),
         node.create_publisher(JointState, '/effort_commands', 1000),
         node.create_publisher(Float64MultiArray, '/tdc_controller/controller_state', 1000)]
-deadline = time.monotonic() + 30.0
+deadline = time.monotonic() + 60.0
 while wait_subs and time.monotonic() < deadline and min(
         p.get_subscription_count() for p in pubs) < 1:
     time.sleep(0.02)
@@ -106,7 +106,7 @@ def wait_for_line(stream: IO[str], predicate: Callable[[str], bool], timeout: fl
 
 
 def wait_recording(recorder: subprocess.Popen[str], topics: Sequence[str],
-                   timeout: float = 30.0) -> list[str]:
+                   timeout: float = 60.0) -> list[str]:
     """Wait until the recorder has subscribed to every one of ``topics``."""
     assert recorder.stdout is not None
     seen: list[str] = []

@@ -6,7 +6,6 @@ discovery) and killed in ``finally``; every wait has a timeout.
 
 from __future__ import annotations
 
-import os
 import signal
 import subprocess
 import time
@@ -17,6 +16,7 @@ from typing import Any
 import numpy as np
 import pytest
 import rclpy
+from conftest import isolated_ros_env
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import Parameter as ParameterMsg
 from rcl_interfaces.srv import SetParameters
@@ -27,7 +27,7 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from tdc_control.commands.demo import executable, private_domain, ros_args
+from tdc_control.commands.demo import executable, ros_args
 from tdc_control.ros_params import DedicatedSubscription
 from tdc_control.state_layout import unpack
 
@@ -39,21 +39,8 @@ CONFIG = REPO / 'config'
 def module_ros_env() -> Iterator[dict[str, str]]:
     """Like conftest's ``ros_env`` (same lock files) but shared by a module's tests, so
     they can share process start-ups."""
-    base = {k: v for k, v in os.environ.items() if k != 'ROS_DOMAIN_ID'}
-    base['RMW_IMPLEMENTATION'] = 'rmw_fastrtps_cpp'
-    keys = ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE', 'RMW_IMPLEMENTATION')
-    saved = {k: os.environ.get(k) for k in keys}
-    with private_domain(base) as env:
-        # this process's nodes must discover the same way as the subprocesses
-        os.environ.update({k: env[k] for k in keys})
-        try:
-            yield env
-        finally:
-            for key, value in saved.items():
-                if value is None:
-                    os.environ.pop(key, None)
-                else:
-                    os.environ[key] = value
+    with isolated_ros_env() as env:
+        yield env
 
 
 class Processes:

@@ -12,8 +12,12 @@ from tdc_control import cli
 from tdc_control.commands.tune import tune_plant
 from tdc_control.params import dump_params_yaml, load_params_file
 from tdc_control.sim import simulate
-from tdc_control.stability import critical_inertia_ratio, inertia_closed_loop_poles
-from tdc_control.tune import lowest_stable_ratio, tune_m_bar, workspace_samples
+from tdc_control.stability import (
+    critical_inertia_ratio,
+    inertia_closed_loop_poles,
+    lowest_stable_ratio,
+)
+from tdc_control.tune import tune_m_bar, workspace_samples
 from tdc_plant_sim import build_plant
 
 CONFIG = Path(__file__).resolve().parents[1] / 'config'

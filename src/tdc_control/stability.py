@@ -161,10 +161,11 @@ def _inertia_stable(law: str, ratio: float, k_d: float, k_p: float, period: floa
 def critical_inertia_ratio(law: str, k_d: float, k_p: float, sample_period: float) -> float:
     """Largest stable M̄/M for ``law`` in {'tdc', 'tdcim', 'ipid'} on a pure inertia.
 
-    The loop is stable for 0 < M̄/M < r_crit (it is marginal as M̄/M → 0: the poles go to
-    z = 1). Found by a logarithmic scan from 10⁻³ to 10⁴ and bisection of the first
-    stable → unstable edge to a relative 1e-9. Returns ``inf`` if the loop stays stable over
-    the scan and 0.0 if it is never stable.
+    The stable window is r_low < M̄/M < r_crit, r_low from :func:`lowest_stable_ratio`
+    (TDCIM/iPID have a real lower edge, 0.041 at K_D = 20, K_P = 100, L = 1 ms; TDC's is
+    far lower; as M̄/M → 0 the poles go to z = 1). Found by a logarithmic scan from 10⁻³
+    to 10⁴ and bisection of the first stable → unstable edge to a relative 1e-9. Returns
+    ``inf`` if the loop stays stable over the scan and 0.0 if it is never stable.
     """
     law = check_choice('law', law, INERTIA_LAWS)
     period = positive_float('sample_period', sample_period)
@@ -187,6 +188,33 @@ def critical_inertia_ratio(law: str, k_d: float, k_p: float, sample_period: floa
         else:
             hi = mid
     return lo
+
+
+def lowest_stable_ratio(law: str, k_d: float, k_p: float, sample_period: float,
+                        critical: float | None = None) -> float:
+    """Smallest stable M̄/M of ``law`` on a pure inertia (the lower edge of the window whose
+    upper edge is :func:`~tdc_control.stability.critical_inertia_ratio`).
+
+    Logarithmic scan from 10⁻⁶·r_crit up, then bisection to a relative 1e-6; 0.0 when the
+    loop is stable down to the scan's start.
+    """
+    top = critical if critical is not None else critical_inertia_ratio(
+        law, k_d, k_p, sample_period)
+    grid = np.geomspace(1e-6 * top, 0.999 * top, 121)
+    stable = [_inertia_stable(law, float(r), k_d, k_p, sample_period) for r in grid]
+    if stable[0]:
+        return 0.0
+    if not any(stable):
+        return top
+    first = stable.index(True)
+    lo, hi = float(grid[first - 1]), float(grid[first])
+    while hi - lo > 1e-6 * hi:
+        mid = 0.5 * (lo + hi)
+        if _inertia_stable(law, mid, k_d, k_p, sample_period):
+            hi = mid
+        else:
+            lo = mid
+    return hi
 
 
 def _non_negative(name: str, value: Any) -> float:

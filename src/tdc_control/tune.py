@@ -44,15 +44,9 @@ from scipy.stats import qmc
 
 from tdc_control.laws.gains import ipid_gains_from_tdcim
 from tdc_control.params import joint_array, positive_float, positive_int
-from tdc_control.stability import (
-    INERTIA_LAWS,
-    critical_inertia_ratio,
-    inertia_closed_loop_poles,
-)
+from tdc_control.stability import INERTIA_LAWS, critical_inertia_ratio, lowest_stable_ratio
 
 Array = np.ndarray
-# A pole counts as stable inside |z| < 1 − this (as tdc_control.stability does).
-STABILITY_TOLERANCE = 1e-9
 MassMatrixFn = Callable[[Array], Array]
 
 
@@ -84,38 +78,6 @@ def mass_matrices(mass_matrix: MassMatrixFn, samples: Array) -> Array:
             raise ValueError(f'mass matrix at θ = {theta.tolist()!r} is not symmetric '
                              'positive definite')
     return matrices
-
-
-def _stable(law: str, ratio: float, k_d: float, k_p: float, period: float) -> bool:
-    poles = inertia_closed_loop_poles(law, ratio, 1.0, k_d, k_p, period)
-    return bool(np.max(np.abs(poles)) < 1.0 - STABILITY_TOLERANCE)
-
-
-def lowest_stable_ratio(law: str, k_d: float, k_p: float, sample_period: float,
-                        critical: float | None = None) -> float:
-    """Smallest stable M̄/M of ``law`` on a pure inertia (the lower edge of the window whose
-    upper edge is :func:`~tdc_control.stability.critical_inertia_ratio`).
-
-    Logarithmic scan from 10⁻⁶·r_crit up, then bisection to a relative 1e-6; 0.0 when the
-    loop is stable down to the scan's start.
-    """
-    top = critical if critical is not None else critical_inertia_ratio(
-        law, k_d, k_p, sample_period)
-    grid = np.geomspace(1e-6 * top, 0.999 * top, 121)
-    stable = [_stable(law, float(r), k_d, k_p, sample_period) for r in grid]
-    if stable[0]:
-        return 0.0
-    if not any(stable):
-        return top
-    first = stable.index(True)
-    lo, hi = float(grid[first - 1]), float(grid[first])
-    while hi - lo > 1e-6 * hi:
-        mid = 0.5 * (lo + hi)
-        if _stable(law, mid, k_d, k_p, sample_period):
-            hi = mid
-        else:
-            lo = mid
-    return hi
 
 
 def modal_ratio_range(matrices: Array, scale: Array) -> tuple[float, float]:

@@ -44,6 +44,10 @@ class PlayOptions:
     clock_hz: float = 0.0
     start_paused: bool = False
     delay_s: float = 0.0
+    # Start only when every topic's publisher has matched this many subscriptions (a
+    # volatile subscriber misses what is published before the match); 0: do not wait.
+    wait_for_subscribers: int = 0
+    wait_timeout_s: float = 30.0
 
     def __post_init__(self) -> None:
         if not self.rate > 0.0:
@@ -54,11 +58,18 @@ class PlayOptions:
             raise ValueError(f'--clock: {self.clock_hz!r} must be >= 0 (Hz)')
         if self.delay_s < 0.0:
             raise ValueError(f'--delay: {self.delay_s!r} must be >= 0')
+        if self.wait_for_subscribers < 0:
+            raise ValueError(f'--wait-for-subscribers: {self.wait_for_subscribers!r} must be '
+                             '>= 0')
+
+
+ACK_TIMEOUT_S = 5.0
 
 
 def play(directory: str, options: PlayOptions, announce: Any = print) -> int:
     """Publish the bag; returns the number of messages published. Ends on SIGINT/SIGTERM."""
     import rclpy
+    from rclpy.duration import Duration
     from rclpy.signals import SignalHandlerOptions
 
     reader = BagReader(directory)
@@ -100,6 +111,9 @@ def play(directory: str, options: PlayOptions, announce: Any = print) -> int:
         clock_period = 1.0 / options.clock_hz if options.clock_hz else 0.0
         if options.delay_s:
             _sleep_until(time.monotonic() + options.delay_s, state)
+        if options.wait_for_subscribers:
+            _wait_for_subscribers(publishers, options.wait_for_subscribers,
+                                  options.wait_timeout_s, state)
         if announce is not None:
             announce(f'playing {directory}: {len(selected)} topics at rate {rate:g}'
                      + (' (paused: send SIGUSR1 to start)' if state['paused'] else ''))
@@ -123,6 +137,10 @@ def play(directory: str, options: PlayOptions, announce: Any = print) -> int:
                     break
             if not options.loop:
                 break
+        # A reliable subscriber must get the last messages too: destroying the writer
+        # right after the last publish can drop what is still unacknowledged.
+        for publisher in publishers.values():
+            publisher.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S))
     finally:
         if node is not None:
             node.destroy_node()
@@ -130,6 +148,19 @@ def play(directory: str, options: PlayOptions, announce: Any = print) -> int:
         for sig, handler in previous.items():
             signal.signal(sig, handler)
     return published
+
+
+def _wait_for_subscribers(publishers: dict[str, Any], count: int, timeout_s: float,
+                          state: dict[str, bool]) -> None:
+    deadline = time.monotonic() + timeout_s
+    while not state['stop']:
+        missing = [t for t, p in publishers.items() if p.get_subscription_count() < count]
+        if not missing:
+            return
+        if time.monotonic() > deadline:
+            raise ValueError(f'--wait-for-subscribers: {", ".join(missing)} did not match '
+                             f'{count} subscription(s) within {timeout_s:g} s')
+        time.sleep(0.01)
 
 
 class _Clock:

@@ -110,7 +110,12 @@ class Recorder:
                 self.stats[name].publishers = max(self.stats[name].publishers,
                                                   self.node.count_publishers(name))
                 continue
-            if not self.selection.selects(name) or len(types) != 1:
+            if not self.selection.selects(name):
+                continue
+            if len(types) != 1:
+                self.node.get_logger().warning(
+                    f'not recording {name} yet: published with {len(types)} types '
+                    f'({", ".join(types)})', throttle_duration_sec=5.0)
                 continue
             publishers = self.node.get_publishers_info_by_topic(name)
             if not publishers:

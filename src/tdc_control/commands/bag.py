@@ -47,6 +47,9 @@ def register(subparsers: Any) -> None:
                       help='wait for SIGUSR1 before playing (SIGUSR1 toggles pause)')
     play.add_argument('-d', '--delay', type=float, default=0.0, metavar='S',
                       help='wait S seconds after creating the publishers (discovery)')
+    play.add_argument('--wait-for-subscribers', type=int, default=0, metavar='N',
+                      help='start only when every topic has N matched subscriptions (a '
+                      'volatile subscriber misses what is sent before the match; max 30 s)')
     play.set_defaults(func=run_play)
 
     info = sub.add_parser('info', help='print what a bag holds (as ros2 bag info)')
@@ -86,7 +89,8 @@ def run_record(args: argparse.Namespace) -> int:
 def run_play(args: argparse.Namespace) -> int:
     from tdc_control.bag.player import PlayOptions, parse_remaps, play
     options = PlayOptions(args.rate, args.loop, args.start_offset, args.topics,
-                          parse_remaps(args.remap), args.clock, args.start_paused, args.delay)
+                          parse_remaps(args.remap), args.clock, args.start_paused, args.delay,
+                          args.wait_for_subscribers)
     count = play(args.bag, options, announce=lambda text: print(text, flush=True))
     print(f'published {count} messages', flush=True)
     return 0
