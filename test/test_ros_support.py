@@ -136,7 +136,7 @@ class Client:
             own = sum(1 for sub in [*self.node.subscriptions,
                                     *(i.subscription for i in self._inputs)]
                       if sub.topic_name == publisher.topic_name)
-            self.spin_until(lambda: publisher.get_subscription_count() > own, 10.0)
+            self.spin_until(lambda: publisher.get_subscription_count() > own, 30.0)
             self.publishers[key] = publisher
         return self.publishers[key]
 
