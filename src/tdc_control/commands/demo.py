@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import fcntl
+import itertools
 import math
 import os
 import shutil
@@ -74,12 +75,18 @@ def param_text(value: Any) -> str:
     return str(value)
 
 
+_CLAIMS = itertools.count()
+
+
 @contextmanager
 def private_domain(env: Mapping[str, str] | None = None) -> Iterator[dict[str, str]]:
     """An environment on a ROS_DOMAIN_ID of its own (kept if already set), localhost only.
 
     Claims the id with an exclusive lock file, the same scheme as the test suite's, so
-    parallel demos and tests never cross-talk.
+    parallel demos and tests never cross-talk. Successive claims in one process move on to
+    the next id: a domain just released may still hold the endpoints of processes killed
+    with SIGKILL (until their discovery lease runs out), which a new run would count as its
+    subscribers.
     """
     environment = dict(os.environ if env is None else env)
     environment.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
@@ -88,7 +95,7 @@ def private_domain(env: Mapping[str, str] | None = None) -> Iterator[dict[str, s
         yield environment
         return
     LOCK_DIR.mkdir(parents=True, exist_ok=True)
-    start = os.getpid() % 100
+    start = (os.getpid() + next(_CLAIMS) * 37) % 100
     for offset in range(100):
         domain = 1 + (start + offset) % 100
         handle = open(LOCK_DIR / f'{domain}.lock', 'w')
