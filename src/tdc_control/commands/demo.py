@@ -348,8 +348,8 @@ def register(subparsers: Any) -> None:
                         'filtered_tdc configs, else config/arm_1dof.yaml)')
     parser.add_argument('--duration', type=float, default=10.0, metavar='S',
                         help='simulated time in seconds (default 10)')
-    parser.add_argument('--plot', default='tdc_demo.png', metavar='FILE.png',
-                        help='where to write the plot (default tdc_demo.png)')
+    parser.add_argument('--plot', default='out/tdc_demo.png', metavar='FILE.png',
+                        help='where to write the plot (default out/tdc_demo.png)')
     parser.add_argument('--logs', default=None, metavar='DIR',
                         help='keep the node logs in DIR')
     parser.add_argument('--bag', default=None, metavar='DIR',
@@ -392,6 +392,7 @@ def run(args: argparse.Namespace) -> int:
         print(f'  {label:<20} {left:>24} {right:>24}')
     print(f'  max |Δτ| live − in-process: {delta:.3g}')
     print(f'bag written to {bag}/ (tdc bag info {bag})')
+    Path(args.plot).parent.mkdir(parents=True, exist_ok=True)
     plot_from_bag(bag, offline, args.plot)
     print(f'plot (from the bag) written to {args.plot}')
     return 0
