@@ -15,7 +15,6 @@ from __future__ import annotations
 import argparse
 import math
 import sys
-import time
 from collections.abc import Callable
 from pathlib import Path
 
@@ -24,20 +23,14 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / 'src'))
 
+from timing import best_of  # noqa: E402
+
 from tdc_control.laws import LAWS  # noqa: E402
 from tdc_control.params import load_params_file  # noqa: E402
 from tdc_control.sim import simulate  # noqa: E402
 
 L = 0.001
 
-
-def best_of(fn: Callable[[], None], repeats: int) -> float:
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
-    return min(times)
 
 
 def naive_numpy_tdcim(n: int) -> Callable[[list[float], list[float]], list[float]]:

@@ -16,8 +16,6 @@ from __future__ import annotations
 import argparse
 import math
 import sys
-import time
-from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -26,6 +24,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / 'src'))
 
 import mujoco  # noqa: E402
+from timing import best_of  # noqa: E402
 
 from tdc_control.laws import build_law  # noqa: E402
 from tdc_control.params import load_params_file  # noqa: E402
@@ -34,14 +33,6 @@ from tdc_plant_sim.mujoco_plant import MujocoPlant  # noqa: E402
 
 L = 0.001
 
-
-def best_of(fn: Callable[[], None], repeats: int) -> float:
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
-    return min(times)
 
 
 def plant_rate(config: str, periods: int, repeats: int) -> float:
