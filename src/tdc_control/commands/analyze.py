@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from tdc_control.commands.common import load_configs, print_json
+from tdc_control.commands.common import add_config_arguments, load_configs, print_json
 from tdc_control.laws import LAWS, build_law
 from tdc_control.laws.filtered_tdc import FilteredTdc
 from tdc_control.laws.gains import TdcGains, tdcim_gains_from_ipid
@@ -46,12 +46,7 @@ def register(subparsers: Any) -> None:
     parser = subparsers.add_parser(
         'analyze', help='discrete stability of a configured loop: margins, critical b̂ or '
         'M̄/M, closed-loop poles, sweeps, Nyquist plot')
-    parser.add_argument('--controller', required=True, metavar='CONFIG',
-                        help='controller params file (e.g. config/filtered_tdc.yaml)')
-    parser.add_argument('--plant', required=True, metavar='CONFIG',
-                        help='plant params file (e.g. config/azimuth_stage.yaml)')
-    parser.add_argument('--set', action='append', default=[], metavar='NAME=VALUE',
-                        dest='overrides', help='override a parameter of either file')
+    add_config_arguments(parser, 'config/filtered_tdc.yaml', 'config/azimuth_stage.yaml')
     parser.add_argument('--law', choices=ANALYZED_LAWS,
                         help="analyse this law instead of the controller config's `law`")
     parser.add_argument('--inertia', type=float, metavar='M',

@@ -47,6 +47,21 @@ def load_configs(controller_path: str, plant_path: str,
     return controller, plant
 
 
+def add_config_arguments(parser: Any, controller_example: str | None,
+                         plant_example: str) -> None:
+    """``--controller`` (unless ``controller_example`` is None), ``--plant`` and ``--set``:
+    the params files and overrides every offline command takes, read by :func:`load_configs`.
+    """
+    if controller_example is not None:
+        parser.add_argument('--controller', required=True, metavar='CONFIG',
+                            help=f'controller params file (e.g. {controller_example})')
+    parser.add_argument('--plant', required=True, metavar='CONFIG',
+                        help=f'plant params file (e.g. {plant_example})')
+    parser.add_argument('--set', action='append', default=[], metavar='NAME=VALUE',
+                        dest='overrides', help='override a parameter of the params file(s) '
+                        '(YAML value), e.g. --set law=ipid --set k_d=[35.0]')
+
+
 def print_json(data: Any) -> None:
     """One JSON object on stdout (numpy values converted)."""
     def default(value: Any) -> Any:

@@ -5,7 +5,12 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from tdc_control.commands.common import format_joint_values, load_configs, print_json
+from tdc_control.commands.common import (
+    add_config_arguments,
+    format_joint_values,
+    load_configs,
+    print_json,
+)
 from tdc_control.sim import SimResult, simulate
 from tdc_control.step_metrics import step_metrics
 
@@ -14,13 +19,7 @@ def register(subparsers: Any) -> None:
     parser = subparsers.add_parser(
         'sim', help='run a law on a plant in-process (deterministic) and print the tracking '
         'summary')
-    parser.add_argument('--controller', required=True, metavar='CONFIG',
-                        help='controller params file (e.g. config/tdcim.yaml)')
-    parser.add_argument('--plant', required=True, metavar='CONFIG',
-                        help='plant params file (e.g. config/arm_1dof.yaml)')
-    parser.add_argument('--set', action='append', default=[], metavar='NAME=VALUE',
-                        dest='overrides', help='override a parameter of either file '
-                        '(YAML value), e.g. --set law=ipid --set k_d=[35.0]')
+    add_config_arguments(parser, 'config/tdcim.yaml', 'config/arm_1dof.yaml')
     parser.add_argument('--duration', type=float, default=10.0, metavar='S',
                         help='simulated time in seconds (default 10)')
     parser.add_argument('--json', action='store_true', help='print one JSON object')

@@ -8,7 +8,12 @@ from typing import Any
 
 import numpy as np
 
-from tdc_control.commands.common import PLANT_NODE, format_joint_values, print_json
+from tdc_control.commands.common import (
+    PLANT_NODE,
+    add_config_arguments,
+    format_joint_values,
+    print_json,
+)
 from tdc_control.commands.gains import _floats
 from tdc_control.params import dump_params_yaml, load_params_file, parse_override
 from tdc_control.stability import INERTIA_LAWS
@@ -49,10 +54,7 @@ def register(subparsers: Any) -> None:
     parser = subparsers.add_parser(
         'tune', help='choose M̄ per joint from the plant model: sample the configuration '
         "space, bound M̄ by the law's stability ratio, print a params YAML")
-    parser.add_argument('--plant', required=True, metavar='CONFIG',
-                        help='plant params file (e.g. config/arm6.yaml)')
-    parser.add_argument('--set', action='append', default=[], metavar='NAME=VALUE',
-                        dest='overrides', help='override a plant parameter (YAML value)')
+    add_config_arguments(parser, None, 'config/arm6.yaml')
     parser.add_argument('--workspace', type=int, default=256, metavar='SAMPLES',
                         help='configurations sampled (Halton) over the joint ranges (the '
                         "model's, or ±π) (default 256)")
