@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from tdc_control.reference import Reference
+from tdc_control.reference import Reference, tick_time_s
 
 
 def test_eq33_values_in_radians():
@@ -50,3 +50,18 @@ def test_invalid_reference_parameters():
         Reference('ramp', 1)
     with pytest.raises(ValueError, match='reference.frequency: -1.0 must be >= 0'):
         Reference('sine', 1, frequency=-1.0)
+
+
+@pytest.mark.parametrize('period', [1e-3, 5e-4, 2e-3, 1.0 / 3.0e3])
+def test_tick_time_is_k_times_l_on_the_grid_and_one_tick_equals_the_array_path(period):
+    period_ns = int(round(period * 1e9))
+    ticks = np.arange(0, 200_000, 997, dtype=np.int64)
+    on_grid = ticks * period_ns
+    off_grid = on_grid + 12_345                     # a stamp between two ticks
+    deltas = np.concatenate([on_grid, off_grid])
+    many = tick_time_s(deltas, period)
+    one = np.array([tick_time_s(int(d), period) for d in deltas])
+    assert np.array_equal(one, many)                # bit for bit, both branches
+    assert np.array_equal(many[:ticks.size], ticks * period)   # k·L as the in-process loop
+    assert np.array_equal(many[ticks.size:], off_grid * 1e-9)
+    assert isinstance(tick_time_s(np.int64(period_ns), period), float)

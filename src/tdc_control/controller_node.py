@@ -42,7 +42,6 @@ import math
 import sys
 import threading
 import time
-from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -61,17 +60,21 @@ from trajectory_msgs.msg import JointTrajectory
 from tdc_control import state_layout
 from tdc_control.laws import Law, build_law, law_specs
 from tdc_control.params import Params, ParamSpec, check_choice, finite_float, positive_float
+from tdc_control.realtime import (
+    REALTIME_SPECS,
+    CpuLatencyRequest,
+    LatencyHistogram,
+    RunningMoments,
+    set_cpu_affinity,
+)
 from tdc_control.reference import REFERENCE_SPECS, Reference, ReferenceSample, tick_time_s
 from tdc_control.reference_stream import Knot, ReferenceStream, TrajectorySampler, make_knot
 from tdc_control.ros_params import (
-    CPU_AFFINITY_SPEC,
-    THREAD_PRIORITY_SPEC,
     DedicatedSubscription,
     check_types,
     declare_specs,
     parameters_to_dict,
     run_node,
-    set_cpu_affinity,
 )
 
 NODE_NAME = 'tdc_controller'
@@ -106,8 +109,7 @@ NODE_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec('use_measured_effort', True, 'bool',
               'Use joint_states.effort (when present and finite) as the applied τ(k−1) of '
               "the time-delay estimate; otherwise the law's own clamped output."),
-    THREAD_PRIORITY_SPEC,
-    CPU_AFFINITY_SPEC,
+    *REALTIME_SPECS,
 )
 
 
@@ -184,8 +186,10 @@ class Stats:
         self.rejected: dict[str, int] = {}
         self.faults: dict[str, int] = {}
         self.reference: dict[str, int] = {}
-        self.compute_s: deque[float] = deque(maxlen=5000)
-        self.period_s: deque[float] = deque(maxlen=5000)
+        # timing of the ticks since the last report: O(1) per tick, nothing to copy and
+        # sort under the lock when /diagnostics is built
+        self.compute = LatencyHistogram()
+        self.periods = RunningMoments()
         self.last_wall: float | None = None
         self.run = RunStats()
 
@@ -285,6 +289,8 @@ class ControllerNode(Node):
                             reliability=ReliabilityPolicy.RELIABLE)
         command_msg = JointState if self.command_type == 'joint_state' else Float64MultiArray
         self._command_pub = self.create_publisher(command_msg, 'effort_commands', reliable)
+        self._command_msg = (JointState(name=list(self.joints)) if command_msg is JointState
+                             else Float64MultiArray())
         self._state_pub = self.create_publisher(Float64MultiArray, '~/controller_state', stream)
         self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', reliable)
         # One lock for the state the input thread and the executor's callbacks share.
@@ -299,6 +305,7 @@ class ControllerNode(Node):
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.create_timer(1.0, self._publish_diagnostics)
         set_cpu_affinity(params['cpu_affinity'], self.get_logger())   # every thread exists now
+        self._cpu_latency = CpuLatencyRequest(params['cpu_dma_latency'], self.get_logger())
         self.get_logger().info(
             f'law {self.law.name} on {", ".join(self.joints)}, L = '
             f'{self.law.sample_period * 1e3:g} ms, reference {self.config.mode}, commands '
@@ -426,8 +433,9 @@ class ControllerNode(Node):
 
     # ------------------------------------------------------------------ one tick
     def close(self) -> None:
-        """Stop the input thread (before destroy_node)."""
+        """Stop the input thread, withdraw the CPU latency request (before destroy_node)."""
         self._input.close()
+        self._cpu_latency.close()
 
     def _on_joint_states(self, msg: JointState) -> None:
         with self._lock:
@@ -437,7 +445,7 @@ class ControllerNode(Node):
         started = time.perf_counter()
         stats = self.stats
         if stats.last_wall is not None:
-            stats.period_s.append(started - stats.last_wall)
+            stats.periods.add(started - stats.last_wall)
         stats.last_wall = started
         stamp_ns = stamp_to_ns(msg.header.stamp)
         if stamp_ns == self._last_ns and self._last_command is not None:
@@ -535,7 +543,7 @@ class ControllerNode(Node):
             stats.saturated += 1
         error = reference.position - sample.position
         stats.run.add(error, effort)
-        stats.compute_s.append(time.perf_counter() - started)
+        stats.compute.add(time.perf_counter() - started)
 
     def _period_ns(self) -> int:
         return int(round(self.law.sample_period * 1e9))
@@ -570,13 +578,15 @@ class ControllerNode(Node):
         return found
 
     def _publish(self, sample: Sample, effort: np.ndarray) -> None:
-        values = effort.tolist()
+        # One command message, refilled each tick (building a JointState costs more than
+        # publishing it); it is also what a repeated state is answered with.
+        command = self._command_msg
         if self.command_type == 'joint_state':
-            command = JointState(name=list(self.joints), effort=values)
+            command.effort = effort.tolist()
             command.header.stamp.sec, command.header.stamp.nanosec = divmod(
                 sample.stamp_ns, 1_000_000_000)
         else:
-            command = Float64MultiArray(data=values)
+            command.data = effort.tolist()
         self._command_pub.publish(command)
         self._last_command = command
         self._last_ns = sample.stamp_ns
@@ -630,37 +640,34 @@ class ControllerNode(Node):
         for prefix, table in (('rejected.', stats.rejected), ('fault.', stats.faults),
                               ('reference.', stats.reference)):
             values.update({prefix + key: str(count) for key, count in sorted(table.items())})
-        if len(stats.period_s) > 1:
-            periods = np.asarray(stats.period_s)
-            values['tick_rate_hz'] = f'{1.0 / max(periods.mean(), 1e-12):.6g}'
-            values['period_jitter_ms'] = f'{periods.std() * 1e3:.4g}'
-        if stats.compute_s:
-            p50, p99 = np.percentile(np.asarray(stats.compute_s), [50, 99]) * 1e6
-            values['compute_p50_us'] = f'{p50:.4g}'
-            values['compute_p99_us'] = f'{p99:.4g}'
+        if stats.periods.count > 1:
+            values['tick_rate_hz'] = f'{1.0 / max(stats.periods.mean, 1e-12):.6g}'
+            values['period_jitter_ms'] = f'{stats.periods.std * 1e3:.4g}'
+        values.update(stats.compute.summary_us('compute'))
         if self._fault_reason:
             values['last_fault'] = self._fault_reason
         return values
 
     def _publish_diagnostics(self) -> None:
+        """Read the state under the lock (and start a new timing window); build and publish
+        the message outside it, so the report holds the tick path for microseconds only."""
         with self._lock:
-            self._publish_diagnostics_locked()
-
-    def _publish_diagnostics_locked(self) -> None:
-        values = self.diagnostics_values()
-        if self.state == 'fault' or self._fault_latched:
-            level, message = DiagnosticStatus.ERROR, f'fault: {self._fault_reason}'
-        elif self.state == 'waiting':
-            level, message = DiagnosticStatus.WARN, 'waiting for joint_states'
-        else:
-            level, message = DiagnosticStatus.OK, 'running'
-        warned = (sum(self.stats.rejected.values()), self.stats.reference.get('stale', 0))
-        if level == DiagnosticStatus.OK and warned != self._warned_at:
-            level = DiagnosticStatus.WARN
-            message = ('samples rejected' if warned[0] != self._warned_at[0]
-                       else 'reference stale')
-        self._warned_at = warned
-        self._fault_latched = self.state == 'fault'
+            values = self.diagnostics_values()
+            self.stats.compute.reset()
+            self.stats.periods.reset()
+            if self.state == 'fault' or self._fault_latched:
+                level, message = DiagnosticStatus.ERROR, f'fault: {self._fault_reason}'
+            elif self.state == 'waiting':
+                level, message = DiagnosticStatus.WARN, 'waiting for joint_states'
+            else:
+                level, message = DiagnosticStatus.OK, 'running'
+            warned = (sum(self.stats.rejected.values()), self.stats.reference.get('stale', 0))
+            if level == DiagnosticStatus.OK and warned != self._warned_at:
+                level = DiagnosticStatus.WARN
+                message = ('samples rejected' if warned[0] != self._warned_at[0]
+                           else 'reference stale')
+            self._warned_at = warned
+            self._fault_latched = self.state == 'fault'
         status = DiagnosticStatus(level=level, name=f'{self.get_name()}: control loop',
                                   message=message, hardware_id=self.get_name(),
                                   values=[KeyValue(key=k, value=v) for k, v in values.items()])

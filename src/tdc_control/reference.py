@@ -49,11 +49,14 @@ def tick_time_s(delta_ns: int | Any, sample_period: float) -> Any:
     Δns·1e-9. Works on an int or an integer numpy array.
     """
     period_ns = int(round(sample_period * 1e9))
+    if isinstance(delta_ns, (int, np.integer)):
+        # One tick (the nodes' per-tick path): Python integers, no numpy dispatch. The
+        # same IEEE products as the array branch: int → double is exact below 2**53.
+        ticks, rest = divmod(int(delta_ns), period_ns)
+        return ticks * sample_period if rest == 0 else int(delta_ns) * 1e-9
     ticks, rest = np.divmod(delta_ns, period_ns)
     on_grid = ticks * sample_period
     off_grid = np.asarray(delta_ns) * 1e-9
-    if np.ndim(delta_ns) == 0:
-        return float(on_grid) if rest == 0 else float(off_grid)
     return np.where(rest == 0, on_grid, off_grid)
 
 

@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import gc
 import math
-import os
 import sys
 import threading
 import time
@@ -34,6 +33,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from tdc_control.params import Params, ParamSpec
+from tdc_control.realtime import set_thread_priority
 
 _TYPES: dict[str, Parameter.Type] = {
     'bool': Parameter.Type.BOOL,
@@ -194,41 +194,6 @@ def run_node(factory: Callable[[], Node], name: str, args: Sequence[str] | None 
         node.destroy_node()
         rclpy.try_shutdown()
     return 0
-
-
-THREAD_PRIORITY_SPEC = ParamSpec(
-    'thread_priority', 0, 'integer',
-    'SCHED_FIFO priority (1–99) of the per-tick threads, as ros2_control gives its update '
-    'loop; 0: the normal scheduler. Needs CAP_SYS_NICE (or root); without it a warning.',
-    min_value=0, max_value=99, read_only=True)
-
-
-def set_thread_priority(priority: int, logger: Any) -> None:
-    """Give the calling thread SCHED_FIFO ``priority`` (0: leave it alone)."""
-    if priority <= 0:
-        return
-    try:
-        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
-    except (OSError, AttributeError) as exc:
-        logger.warning(f'thread_priority: {priority} not applied ({exc}); normal scheduling')
-
-
-CPU_AFFINITY_SPEC = ParamSpec(
-    'cpu_affinity', [], 'integer_array',
-    "CPU cores this node runs on (all its threads, DDS ones included), as ros2_control's "
-    'cpu_affinity; empty: any core. Keeps a real-time loop off the cores of its peers.',
-    read_only=True)
-
-
-def set_cpu_affinity(cpus: Sequence[int], logger: Any) -> None:
-    """Pin every thread of this process to ``cpus`` (empty: leave them alone)."""
-    if not cpus:
-        return
-    try:
-        for task in os.listdir('/proc/self/task'):
-            os.sched_setaffinity(int(task), set(cpus))
-    except (OSError, ValueError) as exc:
-        logger.warning(f'cpu_affinity: {list(cpus)} not applied ({exc})')
 
 
 class DedicatedSubscription:

@@ -18,7 +18,8 @@ joint_state or float64_multi_array, as the controller sends them).
   from the moment it arrives (zero-order hold, piecewise within the period); the effort
   reported is the period's mean. A brake holds the arm until the first command arrives.
   With no command for ``command_timeout`` the plant applies zero effort and says so (a
-  drive's watchdog).
+  drive's watchdog). The plant times itself: how late each tick woke, and how long each
+  state took to be answered (p50/p99/max in µs, in ``/diagnostics`` and the final log line).
 
 Both stop after ``duration`` seconds of simulated time (0: run forever). Payload parameters
 (``Plant.RUNTIME_PARAMS``: ``added_mass``, ``mass``, …) change at run time through the
@@ -48,16 +49,19 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from tdc_control.params import ParamSpec, check_choice, positive_float
+from tdc_control.realtime import (
+    REALTIME_SPECS,
+    CpuLatencyRequest,
+    LatencyHistogram,
+    set_cpu_affinity,
+    set_thread_priority,
+)
 from tdc_control.ros_params import (
-    CPU_AFFINITY_SPEC,
-    THREAD_PRIORITY_SPEC,
     DedicatedSubscription,
     check_types,
     declare_specs,
     parameters_to_dict,
     run_node,
-    set_cpu_affinity,
-    set_thread_priority,
 )
 from tdc_plant_sim import build_plant, plant_specs
 from tdc_plant_sim.registry import MODEL_SPEC
@@ -93,8 +97,7 @@ NODE_SPECS: tuple[ParamSpec, ...] = (
               min_value=0),
     ParamSpec('publish_clock', True, 'bool', 'Publish /clock with the simulation time.',
               read_only=True),
-    THREAD_PRIORITY_SPEC,
-    CPU_AFFINITY_SPEC,
+    *REALTIME_SPECS,
 )
 
 
@@ -138,6 +141,11 @@ class PlantNode(Node):
         self._backoff = 0.0
         self._last_command_wall: float | None = None
         self._segments: list[tuple[float, np.ndarray]] = []
+        # realtime timing, for /diagnostics and the final log line: how late each tick woke
+        # against its wall-clock deadline, and how long each state took to be answered
+        self._tick_late = LatencyHistogram()
+        self._answer = LatencyHistogram()
+        self._sent_wall: dict[int, float] = {}
         self._period_start = time.perf_counter()
         self._index = {name: i for i, name in enumerate(self.joints)}
 
@@ -171,6 +179,7 @@ class PlantNode(Node):
                                                   name='realtime clock', daemon=True)
             self._clock_thread.start()
         set_cpu_affinity(self.params['cpu_affinity'], self.get_logger())
+        self._cpu_latency = CpuLatencyRequest(self.params['cpu_dma_latency'], self.get_logger())
         self.get_logger().info(
             f'model {model} ({", ".join(self.joints)}), {self.mode}, L = '
             f'{self.period * 1e3:g} ms, duration {duration:g} s')
@@ -241,11 +250,13 @@ class PlantNode(Node):
         return effort
 
     def close(self) -> None:
-        """Stop the input and clock threads (before destroy_node)."""
+        """Stop the input and clock threads, withdraw the CPU latency request (before
+        destroy_node)."""
         self._stopping = True
         self._input.close()
         if self._clock_thread is not None:
             self._clock_thread.join(2.0)
+        self._cpu_latency.close()
 
     def _on_command(self, msg: Any) -> None:
         with self._lock:
@@ -257,9 +268,13 @@ class PlantNode(Node):
             return
         now = time.perf_counter()
         if self.mode == 'realtime':
-            if not self.braked and self.command_type == 'joint_state' and (
-                    self._stamp_ns(msg) == self._state_ns()):
-                self.answered_in_time += 1
+            if not self.braked and self.command_type == 'joint_state':
+                stamp_ns = self._stamp_ns(msg)
+                if stamp_ns == self._state_ns():
+                    self.answered_in_time += 1
+                sent = self._sent_wall.get(stamp_ns)
+                if sent is not None:
+                    self._answer.add(now - sent)
             if self.braked:
                 self.braked = False
                 self._period_start = now
@@ -339,7 +354,9 @@ class PlantNode(Node):
             delay = deadline - time.perf_counter()
             if delay > 0.0:
                 time.sleep(delay)
+                self._tick_late.add(time.perf_counter() - deadline)
             else:
+                self._tick_late.add(-delay)
                 deadline = time.perf_counter()
             with self._lock:
                 if self.finished is not None and self.finished.done():
@@ -394,6 +411,10 @@ class PlantNode(Node):
         if self._clock_pub is not None and not resend:
             self._clock_pub.publish(Clock(clock=msg.header.stamp))
         self._sent_at = time.perf_counter()
+        if self.mode == 'realtime':
+            # the last few states: an answer to one of them is timed against its send
+            self._sent_wall[self._state_ns()] = self._sent_at
+            self._sent_wall.pop(self._state_ns() - 8 * self.period_ns, None)
         if resend:
             self._backoff = min(MAX_BACKOFF_S, 2.0 * self._backoff)
         else:
@@ -409,10 +430,15 @@ class PlantNode(Node):
             f'done: {self.step_index} periods ({self.sim_time:.6g} s), answered '
             f'{self.answered_in_time}/{self.states_sent} ({100.0 * fraction:.2f} %), '
             f'republished {self.republished}, final position '
-            f'{[float(v) for v in measurement.position]!r}')
+            f'{[float(v) for v in measurement.position]!r}'
+            + ''.join(f', {k} {v}' for k, v in self.timing_values().items()))
         self._publish_diagnostics()
         if self.finished is not None and not self.finished.done():
             self.finished.set_result(True)
+
+    def timing_values(self) -> dict[str, str]:
+        """realtime: p50/p99/max (µs) of tick lateness and state-to-answer round trip."""
+        return {**self._tick_late.summary_us('tick_late'), **self._answer.summary_us('answer')}
 
     def diagnostics_values(self) -> dict[str, str]:
         values = {'model': self.plant.model, 'mode': self.mode, 'sim_time': f'{self.sim_time:.9g}',
@@ -424,23 +450,23 @@ class PlantNode(Node):
                   'rejected_commands': str(sum(self.rejected.values())),
                   'applied_effort': ', '.join(f'{v:.6g}' for v in self.reported_effort)}
         values.update({f'rejected.{k}': str(v) for k, v in sorted(self.rejected.items())})
+        values.update(self.timing_values())
         return values
 
     def _publish_diagnostics(self) -> None:
+        """Read the state under the lock; build and publish the message outside it, so the
+        1 Hz report holds the real-time tick and the command input for microseconds only."""
         with self._lock:
-            self._publish_diagnostics_locked()
-
-    def _publish_diagnostics_locked(self) -> None:
-        if self.watchdog_active:
-            level, message = DiagnosticStatus.ERROR, 'command timeout: zero effort'
-        elif self.rejected:
-            level, message = DiagnosticStatus.WARN, 'commands rejected'
-        else:
-            level, message = DiagnosticStatus.OK, 'braked' if self.braked else 'running'
+            if self.watchdog_active:
+                level, message = DiagnosticStatus.ERROR, 'command timeout: zero effort'
+            elif self.rejected:
+                level, message = DiagnosticStatus.WARN, 'commands rejected'
+            else:
+                level, message = DiagnosticStatus.OK, 'braked' if self.braked else 'running'
+            values = self.diagnostics_values()
         status = DiagnosticStatus(level=level, name=f'{self.get_name()}: plant',
                                   message=message, hardware_id=self.plant.model,
-                                  values=[KeyValue(key=k, value=v)
-                                          for k, v in self.diagnostics_values().items()])
+                                  values=[KeyValue(key=k, value=v) for k, v in values.items()])
         array = DiagnosticArray(status=[status])
         array.header.stamp = self.get_clock().now().to_msg()
         self._diag_pub.publish(array)
