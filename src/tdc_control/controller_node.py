@@ -288,7 +288,10 @@ class ControllerNode(Node):
         stream = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                             reliability=ReliabilityPolicy.RELIABLE)
         command_msg = JointState if self.command_type == 'joint_state' else Float64MultiArray
-        self._command_pub = self.create_publisher(command_msg, 'effort_commands', reliable)
+        # A deep history on the 1 kHz publishers: a reliable reader that stalls (a bag
+        # recorder on a busy host) is re-sent what it missed instead of losing it once ten
+        # newer samples have replaced it. The loop's own readers are best effort: unaffected.
+        self._command_pub = self.create_publisher(command_msg, 'effort_commands', stream)
         self._command_msg = (JointState(name=list(self.joints)) if command_msg is JointState
                              else Float64MultiArray())
         self._state_pub = self.create_publisher(Float64MultiArray, '~/controller_state', stream)

@@ -40,6 +40,7 @@ from typing import Any
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import SetParametersResult
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -70,6 +71,7 @@ NODE_NAME = 'tdc_plant_sim'
 MODES = ('lockstep', 'realtime')
 COMMAND_TYPES = ('joint_state', 'float64_multi_array')
 MAX_BACKOFF_S = 1.0
+ACK_TIMEOUT_S = 1.0
 
 NODE_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec('sample_period', 0.001, 'double',
@@ -156,8 +158,13 @@ class PlantNode(Node):
                                  reliability=ReliabilityPolicy.BEST_EFFORT)
         # joint_states reliable like joint_state_broadcaster (matches both kinds of
         # subscriber); commands taken best effort, which matches both kinds of publisher.
-        self._state_pub = self.create_publisher(JointState, 'joint_states', reliable)
-        self._clock_pub = (self.create_publisher(Clock, '/clock', reliable)
+        # A deep history on the per-period publishers: a reliable reader that stalls (a bag
+        # recorder on a busy host) is re-sent what it missed instead of losing it once ten
+        # newer samples have replaced it; KEEP_LAST never blocks the loop.
+        stream = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                            reliability=ReliabilityPolicy.RELIABLE)
+        self._state_pub = self.create_publisher(JointState, 'joint_states', stream)
+        self._clock_pub = (self.create_publisher(Clock, '/clock', stream)
                            if self.params['publish_clock'] else None)
         self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', reliable)
         command_msg = JointState if self.command_type == 'joint_state' else Float64MultiArray
@@ -257,6 +264,12 @@ class PlantNode(Node):
         if self._clock_thread is not None:
             self._clock_thread.join(2.0)
         self._cpu_latency.close()
+        if self.context.ok():
+            # A reliable reader (a bag recorder) must get the last states and whatever it
+            # is still missing: destroying the writer now would drop the unacknowledged.
+            for publisher in (self._state_pub, self._clock_pub):
+                if publisher is not None:
+                    publisher.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S))
 
     def _on_command(self, msg: Any) -> None:
         with self._lock:
