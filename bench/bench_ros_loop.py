@@ -72,6 +72,15 @@ def echo_main(priority: int = 0, cpus: list[int] | None = None,
         rclpy.try_shutdown()
 
 
+def interrupt(process: subprocess.Popen[bytes]) -> None:
+    """SIGINT (the nodes' clean shutdown), SIGKILL if it is not gone within 10 s."""
+    process.send_signal(2)
+    try:
+        process.wait(10.0)
+    except subprocess.TimeoutExpired:
+        process.kill()
+
+
 def round_trips(env: dict[str, str], command: list[str], samples: int, log: Path
                 ) -> np.ndarray:
     """Start ``command``; send ``samples`` joint_states one at a time, time each answer."""
@@ -123,11 +132,7 @@ def round_trips(env: dict[str, str], command: list[str], samples: int, log: Path
                 latencies.append(answers[-1][1] - sent)
             time.sleep(0.0002)
     finally:
-        process.send_signal(2)
-        try:
-            process.wait(10.0)
-        except subprocess.TimeoutExpired:
-            process.kill()
+        interrupt(process)
         inbox.close()
         node.destroy_node()
         context.try_shutdown()
@@ -149,11 +154,7 @@ def lockstep_rate(env: dict[str, str], seconds: float, logs: Path,
                                              **plant_settings}),
             env=env, capture_output=True, text=True, timeout=120)
     finally:
-        controller.send_signal(2)
-        try:
-            controller.wait(10.0)
-        except subprocess.TimeoutExpired:
-            controller.kill()
+        interrupt(controller)
     text = plant.stdout + plant.stderr
     stamps = dict(re.findall(r'\[(\d+\.\d+)\] \[tdc_plant_sim\]: (lockstep: starting|done)',
                              text)[i][::-1] for i in range(2))
@@ -213,11 +214,7 @@ def realtime_round(env: dict[str, str], responder: list[str], seconds: float, lo
             env=env, capture_output=True, text=True, timeout=120)
     finally:
         stolen = steal_ticks() - stolen
-        process.send_signal(2)
-        try:
-            process.wait(10.0)
-        except subprocess.TimeoutExpired:
-            process.kill()
+        interrupt(process)
     text = plant.stdout + plant.stderr
     done = re.search(r'answered (\d+)/(\d+)', text)
     if done is None:
