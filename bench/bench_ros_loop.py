@@ -232,15 +232,14 @@ def realtime_table(env: dict[str, str], rounds: int, seconds: float, logs: Path)
     from tdc_control.commands.demo import executable, ros_args
     echo = [sys.executable, str(Path(__file__).resolve()), '--echo', '--priority',
             str(RESPONDER_PRIORITY), '--cpus', ','.join(map(str, RESPONDER_CPUS))]
-    controller = [executable('tdc_controller'), '--ros-args', '--params-file',
-                  str(CONFIG / 'tdcim.yaml')]
-    ctl = {'m_bar': [0.3], **CONTROLLER_RT}
+    def controller(settings: dict[str, object]) -> list[str]:
+        return [executable('tdc_controller')] + ros_args(
+            [CONFIG / 'tdcim.yaml'], {'m_bar': [0.3], **CONTROLLER_RT, **settings})
     rows = {
         'echo': (echo, PLANT_RT),
-        'tdc_controller': (controller + ros_args([], ctl)[1:], PLANT_RT),
+        'tdc_controller': (controller({}), PLANT_RT),
         'echo, no idle': (echo + ['--cpu-dma-latency', '0'], {**PLANT_RT, **NO_IDLE}),
-        'tdc_controller, no idle': (controller + ros_args([], {**ctl, **NO_IDLE})[1:],
-                                    {**PLANT_RT, **NO_IDLE}),
+        'tdc_controller, no idle': (controller(NO_IDLE), {**PLANT_RT, **NO_IDLE}),
     }
     print(f'real time 1 kHz, {seconds:g} s per round, {rounds} rounds alternating '
           '(answered before the next state; target 99 %)')

@@ -62,10 +62,9 @@ from tdc_control.laws import Law, build_law, law_specs
 from tdc_control.params import Params, ParamSpec, check_choice, finite_float, positive_float
 from tdc_control.realtime import (
     REALTIME_SPECS,
-    CpuLatencyRequest,
     LatencyHistogram,
     RunningMoments,
-    set_cpu_affinity,
+    apply_process_settings,
 )
 from tdc_control.reference import REFERENCE_SPECS, Reference, ReferenceSample, tick_time_s
 from tdc_control.reference_stream import Knot, ReferenceStream, TrajectorySampler, make_knot
@@ -307,8 +306,8 @@ class ControllerNode(Node):
                                  reliable)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.create_timer(1.0, self._publish_diagnostics)
-        set_cpu_affinity(params['cpu_affinity'], self.get_logger())   # every thread exists now
-        self._cpu_latency = CpuLatencyRequest(params['cpu_dma_latency'], self.get_logger())
+        # every thread exists now
+        self._cpu_latency = apply_process_settings(params, self.get_logger())
         self.get_logger().info(
             f'law {self.law.name} on {", ".join(self.joints)}, L = '
             f'{self.law.sample_period * 1e3:g} ms, reference {self.config.mode}, commands '

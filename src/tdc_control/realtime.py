@@ -76,6 +76,14 @@ def set_cpu_affinity(cpus: Sequence[int], logger: Any) -> None:
         logger.warning(f'cpu_affinity: {list(cpus)} not applied ({exc})')
 
 
+def apply_process_settings(params: Any, logger: Any) -> CpuLatencyRequest:
+    """The process-wide settings of a node, once all its threads exist: pin them to
+    ``cpu_affinity`` and hold the ``cpu_dma_latency`` request, returned for ``close()``.
+    (``thread_priority`` is per thread: each per-tick thread sets its own.)"""
+    set_cpu_affinity(params['cpu_affinity'], logger)
+    return CpuLatencyRequest(params['cpu_dma_latency'], logger)
+
+
 class CpuLatencyRequest:
     """A PM QoS CPU latency request: in force while this object's file is open.
 

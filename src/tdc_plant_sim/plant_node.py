@@ -52,9 +52,8 @@ from std_msgs.msg import Float64MultiArray
 from tdc_control.params import ParamSpec, check_choice, positive_float
 from tdc_control.realtime import (
     REALTIME_SPECS,
-    CpuLatencyRequest,
     LatencyHistogram,
-    set_cpu_affinity,
+    apply_process_settings,
     set_thread_priority,
 )
 from tdc_control.ros_params import (
@@ -185,8 +184,7 @@ class PlantNode(Node):
             self._clock_thread = threading.Thread(target=self._realtime_loop,
                                                   name='realtime clock', daemon=True)
             self._clock_thread.start()
-        set_cpu_affinity(self.params['cpu_affinity'], self.get_logger())
-        self._cpu_latency = CpuLatencyRequest(self.params['cpu_dma_latency'], self.get_logger())
+        self._cpu_latency = apply_process_settings(self.params, self.get_logger())
         self.get_logger().info(
             f'model {model} ({", ".join(self.joints)}), {self.mode}, L = '
             f'{self.period * 1e3:g} ms, duration {duration:g} s')
