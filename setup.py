@@ -16,10 +16,12 @@ setup(
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/config', glob('config/*.yaml')),
         ('share/' + package_name + '/config/models', glob('config/models/*')),
+        ('share/' + package_name + '/rosdep', glob('rosdep/*.yaml')),
     ],
     install_requires=['setuptools', 'numpy', 'scipy', 'control', 'pyyaml', 'matplotlib',
                       'mcap', 'zstandard', 'rosbags'],
-    extras_require={'mujoco': ['mujoco']},
+    # 'test': what colcon test looks for to run the package's tests with pytest
+    extras_require={'mujoco': ['mujoco'], 'test': ['pytest']},
     zip_safe=True,
     maintainer='tdc_control maintainers',
     maintainer_email='tdc_control@example.com',

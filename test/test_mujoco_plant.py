@@ -33,10 +33,14 @@ URDF = """<robot name="pend"><link name="base"/>
 
 
 def test_relative_model_path_resolves_against_the_package_config_dir(config_dir) -> None:
-    assert package_config_dir() == config_dir
+    # the source tree's config/, or the install share's copy of it (colcon test runs the
+    # installed package)
+    found = package_config_dir()
+    model = Path('models') / 'arm_2link.xml'
+    assert (found / model).read_bytes() == (config_dir / model).read_bytes()
     plant = build_plant(TWIN)
     assert isinstance(plant, MujocoPlant)
-    assert plant.model_path == config_dir / 'models' / 'arm_2link.xml'
+    assert plant.model_path == found / model
     assert plant.joint_names == ('joint1', 'joint2')          # all hinges, model order
 
 

@@ -1,0 +1,43 @@
+# rosdep keys that ros/rosdistro does not define (checked 2026-12-15, see upstream_keys.yaml).
+# Register once per machine, then `rosdep update`:
+#   echo "yaml file://$PWD/rosdep/tdc_control.yaml" \
+#     | sudo tee /etc/ros/rosdep/sources.list.d/50-tdc_control.list
+# The pip package names are the ones requirements.txt pins for the pip path.
+python3-control-pip:
+  debian:
+    pip:
+      packages: [control]
+  fedora:
+    pip:
+      packages: [control]
+  ubuntu:
+    pip:
+      packages: [control]
+python3-mcap-pip:
+  debian:
+    pip:
+      packages: [mcap]
+  fedora:
+    pip:
+      packages: [mcap]
+  ubuntu:
+    pip:
+      packages: [mcap]
+python3-mcap-ros2-support-pip:
+  debian:
+    pip:
+      packages: [mcap-ros2-support]
+  fedora:
+    pip:
+      packages: [mcap-ros2-support]
+  ubuntu:
+    pip:
+      packages: [mcap-ros2-support]
+# Debian (bookworm) and Ubuntu (noble) package the zstd bindings; elsewhere pip.
+python3-zstandard:
+  debian: [python3-zstandard]
+  fedora: [python3-zstandard]
+  ubuntu: [python3-zstandard]
+  osx:
+    pip:
+      packages: [zstandard]
