@@ -76,8 +76,17 @@ def test_unknown_joints_name_the_file_and_the_joints(config_dir, capsys) -> None
 def test_bad_payload_body_and_period(tmp_path: Path) -> None:
     with pytest.raises(ValueError, match="payload_body.*'tool'"):
         build_plant({**TWIN, 'mujoco.payload_body': 'tool'})
+    # A period the model's 0.5 ms timestep does not divide: the nearest finer one that does
+    # (this used to be refused), said in the plant's notes; an explicit count wins.
+    plant = build_plant({**TWIN, 'sample_period': 0.0012})
+    assert isinstance(plant, MujocoPlant) and plant.substeps(0.0012) == 3
+    assert any('timestep: 0.4 ms = L/3' in line for line in plant.notes), plant.notes
+    plant = build_plant({**TWIN, 'sample_period': 0.001, 'mujoco.substeps': 5})
+    assert isinstance(plant, MujocoPlant) and plant.substeps(0.001) == 5
     with pytest.raises(ValueError, match='sample_period.*timesteps'):
-        build_plant({**TWIN, 'sample_period': 0.0012})
+        plant.substeps(0.00101)
+    with pytest.raises(ValueError, match='mujoco.substeps'):
+        build_plant({**TWIN, 'sample_period': 0.001, 'mujoco.substeps': -1})
     plant = build_plant({**TWIN, 'mujoco.payload_body': ''})
     for mass in (1.0, -1.0):
         with pytest.raises(ValueError, match='payload_body'):
@@ -100,7 +109,8 @@ def test_twin_matches_the_closed_form_with_payload_changes() -> None:
 
 
 def test_held_at_rest_and_substeps_are_mujoco_timesteps(config_dir) -> None:
-    params = load_params_file(config_dir / 'arm6.yaml')
+    # through the model's motors (mujoco.actuators: motor), compared with raw MuJoCo ctrl
+    params = {**load_params_file(config_dir / 'arm6.yaml'), 'mujoco.actuators': 'motor'}
     plant = build_plant(params)
     assert isinstance(plant, MujocoPlant)
     q = np.array([0.3, 0.5, -0.4, 0.2, 0.7, -0.1])

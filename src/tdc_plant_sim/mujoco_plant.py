@@ -5,17 +5,18 @@ resolved against the package's ``config/`` directory (the source tree's ``config
 checkout or editable install, else ``share/tdc_control/config``), so params files can say
 ``mujoco.model: models/arm6.xml`` wherever they are run from.
 
-- Joints are matched by name (``joints``; empty: every hinge and slide joint of the model, in
-  model order). Joints the model does not have are a ValueError naming the file and the
-  joints.
-- Effort goes to the joint's motor actuator (ctrl = τ / gear, so the joint sees τ) if the
-  model has one, else to ``qfrc_applied``. The measured effort is what MuJoCo applied to the
-  joint (``qfrc_actuator + qfrc_applied``), so an actuator's ``forcerange`` acts as a drive
-  limit and shows in the measurement.
+How a manufacturer's model is loaded (meshes and ``package://``, which joints are controlled,
+what happens to the model's actuators, the time step) is :mod:`tdc_plant_sim.mujoco_model`;
+each choice is a line of :attr:`MujocoPlant.notes` (the plant node and ``tdc sim`` print
+them).
+
+- Joints are matched by name (``joints``); joints the model does not have are a ValueError
+  naming the file and the joints.
+- Effort goes in as joint torque (``qfrc_applied``, clamped to the drive's range), or with
+  ``mujoco.actuators: motor`` to the joint's motor actuator (ctrl = τ / gear). The measured
+  effort is what MuJoCo applied to the joint (``qfrc_actuator + qfrc_applied``).
 - Friction is the model's: ``frictionloss`` (Coulomb, a constraint in MuJoCo's solver) and
   ``damping`` (viscous); ``armature`` adds the reflected rotor inertia to M(θ).
-- MuJoCo's ``timestep`` sub-steps the control period, which must be a whole number of
-  timesteps.
 - The payload is a body's mass (``mujoco.payload_body``, ``mujoco.payload_mass``); it can
   change at run time; the body's inertia scales with it (same radius of gyration; a body
   of zero mass in the model stays a point mass).
@@ -29,28 +30,25 @@ from __future__ import annotations
 import math
 import sys
 from collections.abc import Mapping
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from tdc_control.params import ParamSpec, finite_float
+from tdc_control.params import ParamSpec, check_choice, finite_float
+from tdc_plant_sim.mujoco_model import (
+    ACTUATOR_MODES,
+    MESH_MODES,
+    PERIOD_TOLERANCE,
+    LoadOptions,
+    import_mujoco,
+    load_model,
+    parse_package_paths,
+)
 from tdc_plant_sim.plant import Array, Measurement, Plant, joint_names_from
 
 PACKAGE = 'tdc_control'
-# How close (relative) the control period must be to a whole number of MuJoCo timesteps.
-_PERIOD_TOLERANCE = 1e-9
-
-
-def import_mujoco() -> Any:
-    """The ``mujoco`` module, or a ValueError saying how to get it (an optional dependency)."""
-    try:
-        import mujoco
-    except ImportError:
-        raise ValueError('model: mujoco needs the mujoco package (pip install mujoco, or the '
-                         'tdc_control[mujoco] extra); the other models work without it'
-                         ) from None
-    return mujoco
 
 
 def package_config_dir() -> Path:
@@ -73,18 +71,6 @@ def resolve_model_path(value: Any) -> Path:
     return path if path.is_absolute() else package_config_dir() / path
 
 
-def load_model(path: Path) -> Any:
-    """Load an MJCF/URDF file; a file that does not load is a ValueError naming it."""
-    mujoco = import_mujoco()
-    if not path.is_file():
-        raise ValueError(f'mujoco.model: {str(path)!r}: no such file')
-    try:
-        return mujoco.MjModel.from_xml_path(str(path))
-    except Exception as exc:             # mujoco raises ValueError with its parser message
-        message = str(exc).strip().replace('\n', ' ')
-        raise ValueError(f'mujoco.model: {str(path)!r} does not load: {message}') from None
-
-
 class MujocoPlant(Plant):
     """A MuJoCo model stepped at MuJoCo's timestep inside each control period."""
 
@@ -95,7 +81,27 @@ class MujocoPlant(Plant):
                   'package config/ directory (e.g. models/arm6.xml).', read_only=True),
         ParamSpec('joints', [], 'string_array',
                   "Controlled joints by name, in the controller's order; empty: every hinge "
-                  'and slide joint of the model.', read_only=True),
+                  'and slide joint not tied by an equality (mimic) nor excluded.',
+                  read_only=True),
+        ParamSpec('mujoco.exclude_joints', [], 'string_array',
+                  'With joints empty: joint name patterns (fnmatch) left to the model, e.g. '
+                  'finger_*.', read_only=True),
+        ParamSpec('mujoco.actuators', 'torque', 'string',
+                  "The model's actuators on controlled joints: torque (disable them; effort "
+                  'as joint torque within their force range), motor (drive through motor '
+                  'actuators; refuse servos) or error (refuse any).', read_only=True,
+                  choices=ACTUATOR_MODES),
+        ParamSpec('mujoco.substeps', 0, 'integer',
+                  "MuJoCo steps per control period; 0: the model's timestep if it divides "
+                  'sample_period, else the nearest finer one that does.', min_value=0,
+                  read_only=True),
+        ParamSpec('mujoco.meshes', 'all', 'string',
+                  'all (a missing mesh is an error), collision_only (drop visual meshes) or '
+                  'skip (dynamics only, from each body\'s <inertial>).', read_only=True,
+                  choices=MESH_MODES),
+        ParamSpec('mujoco.package_paths', [], 'string_array',
+                  'NAME=DIR entries for package://NAME/ (before the ament index and '
+                  'ROS_PACKAGE_PATH).', read_only=True),
         ParamSpec('mujoco.payload_body', '', 'string',
                   'Body whose mass is the payload (empty: none).', read_only=True),
         ParamSpec('mujoco.payload_mass', -1.0, 'double',
@@ -108,18 +114,28 @@ class MujocoPlant(Plant):
 
     def __init__(self, model_path: Path, joint_names: tuple[str, ...] = (),
                  payload_body: str = '', payload_mass: float | None = None,
-                 initial_position: Any = None) -> None:
+                 initial_position: Any = None, options: LoadOptions | None = None) -> None:
         mujoco = import_mujoco()
         self._mj = mujoco
         self.model_path = Path(model_path)
-        self._model = load_model(self.model_path)
-        m = self._model
-        self.joint_names = self._match_joints(joint_names)
+        options = options or LoadOptions()
+        if joint_names:
+            options = replace(options, joints=tuple(joint_names))
+        loaded = load_model(self.model_path, options)
+        self.notes: tuple[str, ...] = tuple(loaded.notes)
+        self._model = m = loaded.model
+        self.joint_names = loaded.joint_names
         ids = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name) for name in self.joint_names]
         self._qpos = np.array([m.jnt_qposadr[j] for j in ids])
         self._dofs = np.array([m.jnt_dofadr[j] for j in ids])
         self._joint_ids = np.array(ids)
-        self._setup_actuators()
+        self._by_motor = np.flatnonzero(loaded.motor_actuator >= 0)
+        self._by_force = np.flatnonzero(loaded.motor_actuator < 0)
+        self._motor_ids = loaded.motor_actuator[self._by_motor]
+        self._motor_scale = loaded.motor_scale[self._by_motor]
+        self._torque_lower = loaded.effort_lower[self._by_force]
+        self._torque_upper = loaded.effort_upper[self._by_force]
+        self._limit_lower, self._limit_upper = loaded.effort_lower, loaded.effort_upper
         self._payload_body = self._body_id(payload_body) if payload_body else -1
         self._payload_mass0 = 0.0
         self._payload_inertia0 = np.zeros(3)
@@ -139,25 +155,6 @@ class MujocoPlant(Plant):
     def _describe(self) -> str:
         return f'mujoco.model {str(self.model_path)!r}'
 
-    def _model_joints(self) -> list[str]:
-        mj, m = self._mj, self._model
-        one_dof = (int(mj.mjtJoint.mjJNT_HINGE), int(mj.mjtJoint.mjJNT_SLIDE))
-        return [mj.mj_id2name(m, mj.mjtObj.mjOBJ_JOINT, j) for j in range(m.njnt)
-                if int(m.jnt_type[j]) in one_dof]
-
-    def _match_joints(self, names: tuple[str, ...]) -> tuple[str, ...]:
-        available = self._model_joints()
-        if not names:
-            if not available:
-                raise ValueError(f'{self._describe()}: the model has no hinge or slide joints')
-            return tuple(available)
-        missing = [n for n in names if n not in available]
-        if missing:
-            raise ValueError(f'joints: {self._describe()} has no hinge/slide joint named '
-                             f'{", ".join(map(repr, missing))} (the model has '
-                             f'{", ".join(map(repr, available)) or "none"})')
-        return tuple(names)
-
     def _body_id(self, name: str) -> int:
         mj, m = self._mj, self._model
         body = mj.mj_name2id(m, mj.mjtObj.mjOBJ_BODY, name)
@@ -167,30 +164,6 @@ class MujocoPlant(Plant):
                              f'{name!r} (bodies: {", ".join(map(repr, bodies))})')
         return body
 
-    def _setup_actuators(self) -> None:
-        """Per joint: the motor actuator that drives it (index, 1/gain) or −1 (qfrc_applied)."""
-        mj, m = self._mj, self._model
-        actuator = np.full(self.n_joints, -1)
-        scale = np.ones(self.n_joints)
-        for a in range(m.nu):
-            motor = (int(m.actuator_trntype[a]) == int(mj.mjtTrn.mjTRN_JOINT)
-                     and int(m.actuator_dyntype[a]) == int(mj.mjtDyn.mjDYN_NONE)
-                     and int(m.actuator_gaintype[a]) == int(mj.mjtGain.mjGAIN_FIXED)
-                     and int(m.actuator_biastype[a]) == int(mj.mjtBias.mjBIAS_NONE))
-            if not motor:
-                continue
-            matches = np.flatnonzero(self._joint_ids == m.actuator_trnid[a, 0])
-            if matches.size:
-                gain = float(m.actuator_gear[a, 0] * m.actuator_gainprm[a, 0])
-                if gain != 0.0:
-                    actuator[matches[0]] = a
-                    scale[matches[0]] = 1.0 / gain
-        self._actuator = actuator
-        self._by_motor = np.flatnonzero(actuator >= 0)
-        self._by_force = np.flatnonzero(actuator < 0)
-        self._motor_ids = actuator[self._by_motor]
-        self._motor_scale = scale[self._by_motor]
-
     @classmethod
     def from_params(cls, params: Mapping[str, Any]) -> MujocoPlant:
         path = resolve_model_path(params.get('mujoco.model', ''))
@@ -199,11 +172,24 @@ class MujocoPlant(Plant):
         if not isinstance(body, str):
             raise ValueError(f'mujoco.payload_body: {body!r} must be a body name')
         mass = finite_float('mujoco.payload_mass', params.get('mujoco.payload_mass', -1.0))
-        plant = cls(path, joints, body, None if mass < 0 else mass,
-                    params.get('initial_position'))
-        if params.get('sample_period') is not None:
-            plant.substeps(finite_float('sample_period', params['sample_period']))
-        return plant
+        period = params.get('sample_period')
+        substeps = params.get('mujoco.substeps', 0)
+        if isinstance(substeps, bool) or not isinstance(substeps, int):
+            raise ValueError(f'mujoco.substeps: {substeps!r} must be an integer >= 0')
+        exclude = params.get('mujoco.exclude_joints', []) or []
+        if isinstance(exclude, str) or not all(isinstance(p, str) for p in exclude):
+            raise ValueError(f'mujoco.exclude_joints: {exclude!r} must be a list of patterns')
+        options = LoadOptions(
+            exclude_joints=tuple(exclude),
+            actuators=check_choice('mujoco.actuators', params.get('mujoco.actuators', 'torque'),
+                                   ACTUATOR_MODES),
+            meshes=check_choice('mujoco.meshes', params.get('mujoco.meshes', 'all'),
+                                MESH_MODES),
+            package_paths=parse_package_paths(params.get('mujoco.package_paths', []) or []),
+            sample_period=None if period is None else finite_float('sample_period', period),
+            substeps=substeps)
+        return cls(path, joints, body, None if mass < 0 else mass,
+                   params.get('initial_position'), options)
 
     # ------------------------------------------------------------------ run-time params
     def _set_payload_mass(self, mass: float) -> None:
@@ -253,7 +239,16 @@ class MujocoPlant(Plant):
     def _apply(self, effort: Array) -> None:
         d = self._data
         d.ctrl[self._motor_ids] = effort[self._by_motor] * self._motor_scale
-        d.qfrc_applied[self._dofs[self._by_force]] = effort[self._by_force]
+        # a drive delivers its range at most (the model's force ranges, torque mode)
+        d.qfrc_applied[self._dofs[self._by_force]] = np.minimum(
+            np.maximum(effort[self._by_force], self._torque_lower), self._torque_upper)
+
+    @property
+    def effort_limit(self) -> Array:
+        """|τ| the drives deliver per joint (N·m or N) from the model's actuator force
+        ranges and the joints' actuatorfrcrange; inf where the model gives none. The
+        default ``effort_limit`` of a controller run on this plant (``tdc sim``)."""
+        return np.minimum(-self._limit_lower, self._limit_upper)
 
     def reset(self, position: Any) -> None:
         self._at_rest(self._data, position)
@@ -287,7 +282,7 @@ class MujocoPlant(Plant):
         """MuJoCo timesteps in one control period of ``duration`` seconds."""
         timestep = float(self._model.opt.timestep)
         n = int(round(duration / timestep))
-        if n < 1 or abs(n * timestep - duration) > _PERIOD_TOLERANCE * duration:
+        if n < 1 or abs(n * timestep - duration) > PERIOD_TOLERANCE * duration:
             raise ValueError(f'sample_period: {duration!r} s is not a whole number of '
                              f'MuJoCo timesteps ({timestep!r} s in {self._describe()})')
         return n
