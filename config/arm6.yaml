@@ -9,4 +9,4 @@
     sample_period: 0.001              # L (s): a whole number of MuJoCo timesteps
     mujoco.payload_body: payload      # the tool/payload body at the flange
     mujoco.payload_mass: 1.0          # kg (changeable at run time, e.g. 5.0)
-    initial_position: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]   # rad; tdc sim starts at θ_d(0)
+    initial_position: [0.0, 0.2, 0.3, 0.0, -0.8, 0.0]   # rad: θ_d(0) of tdcim_arm6.yaml

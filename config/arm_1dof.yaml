@@ -14,4 +14,4 @@
     coulomb_friction: 5.0      # F_c (N·m)
     static_friction: -1.0      # F_s (N·m); negative: equal to F_c
     substeps: 100              # integrator sub-steps per control period
-    initial_position: 0.0      # θ(0) (rad); tdc sim starts at θ_d(0) instead
+    initial_position: 0.0      # θ(0) (rad) = θ_d(0) of eq. (33); tdc sim starts here too

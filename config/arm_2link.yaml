@@ -15,4 +15,4 @@
     coulomb_friction: [1.0, 0.5]      # F_c per joint (N·m)
     static_friction: [-1.0, -1.0]     # F_s per joint (N·m); negative: equal to F_c
     substeps: 10                      # integrator sub-steps per control period
-    initial_position: [0.0, 0.0]      # rad; tdc sim starts at θ_d(0)
+    initial_position: [0.3, 0.4]      # rad: θ_d(0) of tdcim_arm_2link.yaml

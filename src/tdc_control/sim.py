@@ -1,23 +1,37 @@
 """The in-process closed loop: law + plant + reference at period L, deterministic.
 
-A run starts as paper 000's does: the plant at rest at θ(0) = θ_d(0), held by the effort
-that holds it there (for the arm m·g·l·cos θ(0)), and the law reset from that state. At each
-tick k (t = k·L) the sensors are read, the law computes τ(k) from θ_d(k) and θ(k) (and the
-effort the plant reports it applied over the last period), and the plant is stepped one
-period under τ(k) held constant (zero-order hold).
+:func:`simulate` (``tdc sim``) runs what the live nodes run: the plant at rest at its own
+``initial_position``, held by the effort that holds it there (for the arm m·g·l·cos θ(0)),
+the law reset from the first measurement (position and the effort reported), the reference
+from its own start θ_d(0) — so a plant started away from θ_d(0) shows the same start
+transient as the live loop. :func:`run_closed_loop` called directly starts as paper 000
+does, at θ(0) = θ_d(0) (``start='reference'``). At each tick k (t = k·L) the sensors are
+read, the law computes τ(k) from θ_d(k) and θ(k) (and the effort the plant reports it
+applied over the last period), and the plant is stepped one period under τ(k) held constant
+(zero-order hold).
+
+Events (``tdc sim --event T:NAME=VALUE``) change a run-time parameter at the first tick k
+with k·L ≥ T, at the point where the live nodes apply a ``ros2 param set`` that arrived
+before that tick: a controller parameter (a gain, ``law``, the reference) before the law's
+step at k — the new law continuing from the old one's history, as ``tdc_controller`` does —
+and a plant parameter (``Plant.RUNTIME_PARAMS``: a payload, an added mass) before the
+plant's step from k to k+1, as ``tdc_plant_sim`` does (it logs ``applied at t = k·L``).
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+import copy
+import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
-from tdc_control.laws import Law, build_law
-from tdc_control.params import positive_float
-from tdc_control.reference import Reference
+from tdc_control.laws import Law, build_law, law_specs
+from tdc_control.params import ConfigError, parse_override, positive_float
+from tdc_control.reference import REFERENCE_SPECS, Reference
+from tdc_control.run_metrics import DEFAULT_CUTOFF_HZ, DEFAULT_SETTLE_S, RunMetrics, run_metrics
 from tdc_plant_sim import build_plant
 from tdc_plant_sim.plant import Plant
 
@@ -57,6 +71,15 @@ class SimResult:
         """True when the run was stopped early because the loop blew up."""
         return bool(self.meta.get('diverged', False))
 
+    def metrics(self, settle_s: float = DEFAULT_SETTLE_S,
+                cutoff_hz: float = DEFAULT_CUTOFF_HZ) -> RunMetrics:
+        """Saturation, high-frequency effort, chatter and maxima per joint
+        (:mod:`tdc_control.run_metrics`); saturated ticks are those whose command the law
+        clamped."""
+        return run_metrics(self.time_s, self.error, self.effort, self.joint_names,
+                           self.meta.get('effort_limit'),
+                           self.effort != self.effort_unsaturated, settle_s, cutoff_hz)
+
     def summary(self) -> dict[str, Any]:
         """RMS and max |e| (rad) and max |τ| per joint, with the run's law, L and duration."""
         error = self.error
@@ -76,9 +99,82 @@ class SimResult:
 DIVERGENCE_BOUND_RAD = 1e6
 
 
+@dataclass(frozen=True)
+class Event:
+    """A run-time parameter change at simulated time ``time_s`` (s): ``tdc sim --event``."""
+
+    time_s: float
+    name: str
+    value: Any
+
+    @classmethod
+    def parse(cls, text: str) -> Event:
+        """``T:NAME=VALUE`` (T in s, VALUE as YAML, e.g. ``1.5:payload=3.0``)."""
+        when, sep, change = text.partition(':')
+        try:
+            time_s = float(when) if sep else math.nan
+        except ValueError:
+            time_s = math.nan
+        if not math.isfinite(time_s) or time_s < 0:
+            raise ConfigError(f'--event {text!r}: expected T:NAME=VALUE with a time T >= 0 s, '
+                              'e.g. 1.5:payload=3.0')
+        name, value = parse_override(change)
+        return cls(time_s, name, value)
+
+
+CONTROLLER_RUNTIME = frozenset(s.name for s in law_specs() + REFERENCE_SPECS) - {'joints'}
+
+
+class EventSchedule:
+    """Events by tick, checked before the run (a bad value or name fails at once, naming the
+    event), split into controller and plant changes (module docstring)."""
+
+    def __init__(self, events: Sequence[Event], controller: Mapping[str, Any], plant: Plant,
+                 period: float, ticks: int) -> None:
+        self.controller = dict(controller)
+        self.plant: dict[int, dict[str, Any]] = {}
+        self.law: dict[int, dict[str, Any]] = {}
+        probe = dict(controller)
+        plant_probe = copy.deepcopy(plant) if events else plant
+        for event in sorted(events, key=lambda e: e.time_s):
+            k = math.ceil(event.time_s / period - 1e-9)
+            where = f'--event {event.time_s:g}:{event.name}'
+            if k >= ticks:
+                raise ValueError(f'{where}: at {event.time_s:g} s, after the run '
+                                 f'({ticks * period:g} s)')
+            try:
+                if event.name in plant.RUNTIME_PARAMS:
+                    plant_probe.set_runtime_params({event.name: event.value})
+                    self.plant.setdefault(k, {})[event.name] = event.value
+                elif event.name in CONTROLLER_RUNTIME:
+                    probe[event.name] = event.value
+                    build_law(probe, plant.n_joints)
+                    Reference.from_params(probe, plant.n_joints)
+                    self.law.setdefault(k, {})[event.name] = event.value
+                else:
+                    raise ValueError(
+                        f'not a controller parameter nor changeable at run time for model '
+                        f'{plant.model} (run-time: {", ".join(plant.RUNTIME_PARAMS)})')
+            except ValueError as exc:
+                raise ValueError(f'{where}: {exc}') from None
+
+    def change_controller(self, k: int, law: Law, n_joints: int) -> tuple[Law, Reference]:
+        """The law and reference after tick ``k``'s controller changes (bumpless)."""
+        self.controller.update(self.law[k])
+        new = build_law(self.controller, n_joints)
+        new.restore(law.history())
+        return new, Reference.from_params(self.controller, n_joints)
+
+
 def run_closed_loop(law: Law, plant: Plant, reference: Reference, duration_s: float,
-                    use_reference_derivatives: bool = True) -> SimResult:
+                    use_reference_derivatives: bool = True,
+                    start: Literal['reference', 'plant'] = 'reference',
+                    events: EventSchedule | None = None) -> SimResult:
     """Run ``law`` on ``plant`` tracking ``reference`` for ``duration_s`` seconds.
+
+    ``start``: ``reference`` resets the plant at rest at θ_d(0) (paper 000); ``plant`` starts
+    from the plant as it is (built at its ``initial_position``), the law reset from its
+    measurement, as the live nodes start. ``events``: run-time changes by tick.
 
     An unstable loop is stopped at the first tick whose position or effort is non-finite or
     beyond ``DIVERGENCE_BOUND_RAD``; the result then has ``diverged`` set and ends there.
@@ -102,8 +198,14 @@ def run_closed_loop(law: Law, plant: Plant, reference: Reference, duration_s: fl
     raw = np.empty((ticks, n))
     tde = np.empty((ticks, n))
 
-    plant.reset(ref_pos[0])
-    law.reset(plant.measure().position, plant.holding_effort(ref_pos[0]))
+    if start == 'plant':
+        first = plant.measure()
+        law.reset(first.position, first.effort.copy())
+    else:
+        plant.reset(ref_pos[0])
+        law.reset(plant.measure().position, plant.holding_effort(ref_pos[0]))
+    law_ticks = set(events.law) if events else set()
+    plant_ticks = set(events.plant) if events else set()
     step_law, step_plant, measure = law.step, plant.step, plant.measure
     diverged = False
     for k in range(ticks):
@@ -111,6 +213,13 @@ def run_closed_loop(law: Law, plant: Plant, reference: Reference, duration_s: fl
         if not np.all(np.abs(m.position) < DIVERGENCE_BOUND_RAD):
             diverged, ticks = True, k
             break
+        if k in law_ticks:
+            assert events is not None
+            law, reference = events.change_controller(k, law, n)
+            step_law = law.step
+            ref_pos[k:], new_vel, new_acc = reference.sample_many(times[k:])
+            if ref_vel is not None and ref_acc is not None:
+                ref_vel[k:], ref_acc[k:] = new_vel, new_acc
         tau = step_law(ref_pos[k], m.position,
                        None if ref_vel is None else ref_vel[k],
                        None if ref_acc is None else ref_acc[k], m.effort)
@@ -124,10 +233,14 @@ def run_closed_loop(law: Law, plant: Plant, reference: Reference, duration_s: fl
         if not np.all(np.isfinite(tau)):
             diverged, ticks = True, k + 1
             break
+        if k in plant_ticks:
+            assert events is not None
+            plant.set_runtime_params(events.plant[k])
         step_plant(tau, period)
     return SimResult(law.name, period, plant.joint_names, times[:ticks], ref_pos[:ticks],
                      position[:ticks], velocity[:ticks], effort[:ticks], raw[:ticks],
-                     tde[:ticks], applied[:ticks], {'diverged': diverged})
+                     tde[:ticks], applied[:ticks],
+                     {'diverged': diverged, 'effort_limit': law.effort_limit.tolist()})
 
 
 def check_joints(controller: Mapping[str, Any], plant: Plant) -> None:
@@ -138,9 +251,19 @@ def check_joints(controller: Mapping[str, Any], plant: Plant) -> None:
                          f'{list(plant.joint_names)!r}')
 
 
+def plant_effort_limit(controller: Mapping[str, Any], plant: Plant) -> dict[str, Any]:
+    """``controller`` with the plant's drive limits (a MuJoCo model's actuator force ranges)
+    as ``effort_limit`` when the controller config gives none."""
+    limit = getattr(plant, 'effort_limit', None)
+    if 'effort_limit' in controller or limit is None or not np.isfinite(limit).any():
+        return dict(controller)
+    return {**controller, 'effort_limit': [float(v) for v in limit]}
+
+
 def simulate(controller: Mapping[str, Any], plant_params: Mapping[str, Any],
-             duration_s: float) -> SimResult:
-    """Build law, plant and reference from flat params (the params files) and run them."""
+             duration_s: float, events: Sequence[Event] = ()) -> SimResult:
+    """Build law, plant and reference from flat params (the params files) and run them as
+    the live nodes do (module docstring), with ``events`` applied at their ticks."""
     plant = build_plant(plant_params)
     check_joints(controller, plant)
     period = controller.get('sample_period', 0.001)
@@ -148,6 +271,15 @@ def simulate(controller: Mapping[str, Any], plant_params: Mapping[str, Any],
     if plant_period is not None and float(plant_period) != float(period):
         raise ValueError(f'sample_period: controller {period!r} s, plant {plant_period!r} s; '
                          'they must agree')
+    controller = plant_effort_limit(controller, plant)
     law = build_law(controller, plant.n_joints)
     reference = Reference.from_params(controller, plant.n_joints)
-    return run_closed_loop(law, plant, reference, duration_s)
+    duration_s = positive_float('duration', duration_s)
+    ticks = int(round(duration_s / law.sample_period))
+    schedule = EventSchedule(events, controller, plant, law.sample_period, ticks)
+    result = run_closed_loop(law, plant, reference, duration_s, start='plant',
+                             events=schedule)
+    result.meta['events'] = [{'time_s': e.time_s, 'name': e.name, 'value': e.value}
+                             for e in events]
+    result.meta['plant_notes'] = list(getattr(plant, 'notes', ()))
+    return result

@@ -97,7 +97,7 @@ class MujocoPlant(Plant):
                   read_only=True),
         ParamSpec('mujoco.meshes', 'all', 'string',
                   'all (a missing mesh is an error), collision_only (drop visual meshes) or '
-                  'skip (dynamics only, from each body\'s <inertial>).', read_only=True,
+                  "skip (dynamics only, from each body's <inertial>).", read_only=True,
                   choices=MESH_MODES),
         ParamSpec('mujoco.package_paths', [], 'string_array',
                   'NAME=DIR entries for package://NAME/ (before the ament index and '

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from typing import Any
 
 from tdc_control.commands.common import (
@@ -11,7 +12,8 @@ from tdc_control.commands.common import (
     load_configs,
     print_json,
 )
-from tdc_control.sim import SimResult, simulate
+from tdc_control.run_metrics import DEFAULT_CUTOFF_HZ, DEFAULT_SETTLE_S, RunMetrics
+from tdc_control.sim import Event, SimResult, simulate
 from tdc_control.step_metrics import step_metrics
 
 
@@ -22,32 +24,70 @@ def register(subparsers: Any) -> None:
     add_config_arguments(parser, 'config/tdcim.yaml', 'config/arm_1dof.yaml')
     parser.add_argument('--duration', type=float, default=10.0, metavar='S',
                         help='simulated time in seconds (default 10)')
+    parser.add_argument('--event', action='append', default=[], metavar='T:NAME=VALUE',
+                        dest='events', help='change a run-time parameter at simulated time T '
+                        '(s), as ros2 param set does live: a plant payload (e.g. '
+                        '1.5:payload=3.0) or a controller gain (e.g. 2:k_d=[30.0]); repeatable')
+    add_metrics_arguments(parser)
     parser.add_argument('--json', action='store_true', help='print one JSON object')
     parser.add_argument('--output', metavar='DIR', help='also write the run as a bag '
                         '(the topics, types and stamps of a live lockstep run) to new DIR')
     parser.set_defaults(func=run)
 
 
-def summarise(result: SimResult) -> dict[str, Any]:
-    """The run's summary; for a step reference also overshoot (%), 2 % settling time (s) and
-    steady-state error (rad) per joint (:mod:`tdc_control.step_metrics`)."""
+def add_metrics_arguments(parser: Any) -> None:
+    """``--settle`` and ``--hf-cutoff``: the windows of :mod:`tdc_control.run_metrics`."""
+    parser.add_argument('--settle', type=float, default=DEFAULT_SETTLE_S, metavar='S',
+                        help='settling window (s) left out of the "after settle" maxima, the '
+                        f'saturation and chatter metrics (default {DEFAULT_SETTLE_S:g})')
+    parser.add_argument('--hf-cutoff', type=float, default=DEFAULT_CUTOFF_HZ, metavar='HZ',
+                        help='effort above this frequency is the high-frequency part of the '
+                        f'chatter metrics (default {DEFAULT_CUTOFF_HZ:g})')
+
+
+def print_metrics(metrics: RunMetrics) -> None:
+    """The metrics lines of a text summary: maxima after settling, then CHATTER/SATURATED
+    per joint in words (nothing when the run is clean)."""
+    print(f'  after {metrics.settle_s:g} s: max error [rad]: '
+          f'{format_joint_values(metrics.max_error_after_settle_rad)}; max |effort|: '
+          f'{format_joint_values(metrics.max_abs_effort_after_settle)}')
+    print(f'  {"saturated fraction":<25}: {format_joint_values(metrics.saturated_fraction)}')
+    print(f'  {f"effort RMS > {metrics.cutoff_hz:g} Hz":<25}: '
+          f'{format_joint_values(metrics.effort_hf_rms)}')
+    for line in metrics.warnings():
+        print(f'  {line}')
+
+
+def summarise(result: SimResult, settle_s: float = DEFAULT_SETTLE_S,
+              cutoff_hz: float = DEFAULT_CUTOFF_HZ) -> dict[str, Any]:
+    """The run's summary with :mod:`tdc_control.run_metrics` (key ``metrics``, and its
+    CHATTER/SATURATED lines under ``warnings``); for a step reference also overshoot (%),
+    2 % settling time (s) and steady-state error (rad) per joint
+    (:mod:`tdc_control.step_metrics`)."""
     summary = result.summary()
-    metrics = step_metrics(result.time_s, result.reference, result.position)
-    if metrics is not None:
-        summary['step_time_s'] = metrics.step_time_s
-        summary['overshoot_pct'] = metrics.overshoot_pct
-        summary['settling_time_s'] = metrics.settling_time_s
-        summary['steady_state_error_rad'] = metrics.steady_state_error_rad
+    metrics = result.metrics(settle_s, cutoff_hz)
+    summary['metrics'] = metrics.as_dict()
+    summary['warnings'] = metrics.warnings()
+    summary['events'] = result.meta.get('events', [])
+    step = step_metrics(result.time_s, result.reference, result.position)
+    if step is not None:
+        summary['step_time_s'] = step.step_time_s
+        summary['overshoot_pct'] = step.overshoot_pct
+        summary['settling_time_s'] = step.settling_time_s
+        summary['steady_state_error_rad'] = step.steady_state_error_rad
     return summary
 
 
 def run(args: argparse.Namespace) -> int:
     controller, plant = load_configs(args.controller, args.plant, args.overrides)
-    result = simulate(controller, plant, args.duration)
+    events = [Event.parse(text) for text in args.events]
+    result = simulate(controller, plant, args.duration, events)
+    for note in result.meta.get('plant_notes', []):
+        print(f'plant: {note}', file=sys.stderr)
     if args.output:
         from tdc_control.sim_bag import write_sim_bag
         write_sim_bag(result, args.output)
-    summary = summarise(result)
+    summary = summarise(result, args.settle, args.hf_cutoff)
     if args.json:
         print_json(summary)
         return 0
@@ -61,4 +101,7 @@ def run(args: argparse.Namespace) -> int:
               f'{format_joint_values(summary["overshoot_pct"])}; 2 % settling time [s]: '
               f'{format_joint_values(summary["settling_time_s"])}; steady-state error '
               f'[rad]: {format_joint_values(summary["steady_state_error_rad"])}')
+    for event in summary['events']:
+        print(f'  event at {event["time_s"]:g} s: {event["name"]} = {event["value"]!r}')
+    print_metrics(result.metrics(args.settle, args.hf_cutoff))
     return 0
