@@ -35,6 +35,8 @@ def probe_controller(m_bar: np.ndarray, offset: np.ndarray, n: int) -> dict:
 
 
 def late_error(controller: dict, plant: dict, duration: float = 2.0) -> float:
+    # tdc sim starts the plant at its initial_position: put it where the probe starts
+    plant = {**plant, 'initial_position': list(controller['reference.offset'])}
     result = simulate(controller, plant, duration)
     if result.diverged:
         return np.inf
@@ -129,7 +131,8 @@ def test_twenty_percent_above_the_bound_is_unstable(arm_2link, tmp_path,
                 '--set', 'viscous_friction=[0.0, 0.0]', '--set', 'coulomb_friction=[0.0, 0.0]',
                 '--set', f'm_bar={m_bar.tolist()}', '--set', 'reference.generator=sine',
                 '--set', 'reference.amplitude=[0.05]', '--set', 'reference.frequency=[0.5]',
-                '--set', f'reference.offset={list(worst)}', '--set', 'effort_limit=[1e6]']
+                '--set', f'reference.offset={list(worst)}', '--set', 'effort_limit=[1e6]',
+                '--set', f'initial_position={list(worst)}']
         assert cli.main(args) == 0
         return json.loads(capsys.readouterr().out)
 

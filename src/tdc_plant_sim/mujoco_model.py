@@ -197,8 +197,9 @@ class ModelLoader:
                              'package, or set mujoco.meshes: collision_only|skip to load '
                              'for dynamics only')
         count = len(list(spec.meshes))
-        self.notes.append(f'meshes ({mode}): {count} loaded'
-                          + ('' if mode == 'all' else ', visual-only mesh geoms dropped'))
+        if count or mode != 'all':
+            self.notes.append(f'meshes ({mode}): {count} loaded'
+                              + ('' if mode == 'all' else ', visual-only mesh geoms dropped'))
 
     def drop_geoms(self, spec: Any, geoms: list[Any]) -> list[Any]:
         """Delete ``geoms`` and the meshes no geom uses any more; with geoms gone, every body
@@ -239,7 +240,7 @@ class ModelLoader:
             reasons = {}
             for name in available:
                 if name in tied:
-                    reasons[name] = 'tied by an equality constraint (mimic)'
+                    reasons[name] = 'tied by a joint equality, e.g. a mimic'
                 elif any(fnmatch.fnmatchcase(name, p) for p in self.options.exclude_joints):
                     reasons[name] = 'mujoco.exclude_joints'
             chosen = tuple(n for n in available if n not in reasons)

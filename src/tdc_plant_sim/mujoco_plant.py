@@ -244,6 +244,16 @@ class MujocoPlant(Plant):
             np.maximum(effort[self._by_force], self._torque_lower), self._torque_upper)
 
     @property
+    def data(self) -> Any:
+        """The running ``MjData`` (to inspect, e.g. ``actuator_force``; not to step)."""
+        return self._data
+
+    @property
+    def mj_model(self) -> Any:
+        """The compiled ``MjModel`` as loaded (actuators disabled, timestep chosen)."""
+        return self._model
+
+    @property
     def effort_limit(self) -> Array:
         """|τ| the drives deliver per joint (N·m or N) from the model's actuator force
         ranges and the joints' actuatorfrcrange; inf where the model gives none. The
