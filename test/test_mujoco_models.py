@@ -135,7 +135,7 @@ def test_joint_selection_patterns_and_explicit_lists() -> None:
     plant = zoo(joints=['elbow', 'finger_left'])          # named: taken as given
     assert plant.joint_names == ('elbow', 'finger_left')
     assert 'joints left alone: shoulder (not in joints), finger_right' in '\n'.join(plant.notes)
-    with pytest.raises(ValueError, match=r"no joint to control.*mujoco.exclude_joints"):
+    with pytest.raises(ValueError, match=r'no joint to control.*mujoco.exclude_joints'):
         zoo(**{'mujoco.exclude_joints': ['*']})
 
 
@@ -190,7 +190,8 @@ def urdf(mesh: str, link2_inertial: bool = True) -> str:
   <origin xyz="0.3 0 0"/><axis xyz="0 1 0"/><limit lower="0" upper="0.04" effort="5" velocity="1"/>
 </joint>
 <joint name="finger_b_joint" type="prismatic"><parent link="link2"/><child link="finger_b"/>
-  <origin xyz="0.3 0 0"/><axis xyz="0 -1 0"/><limit lower="0" upper="0.04" effort="5" velocity="1"/>
+  <origin xyz="0.3 0 0"/><axis xyz="0 -1 0"/>
+  <limit lower="0" upper="0.04" effort="5" velocity="1"/>
   <mimic joint="finger_a_joint"/></joint>
 </robot>"""
 
