@@ -67,9 +67,9 @@ class RunMetrics:
     def as_dict(self) -> dict[str, Any]:
         return asdict(self)
 
-    def warnings(self) -> list[str]:
-        """One line per joint that chatters or saturates, in words."""
-        lines = []
+    def joint_warnings(self) -> dict[str, str]:
+        """Joint → CHATTER / SATURATED in words, for the joints where it happens."""
+        marks = {}
         for j, name in enumerate(self.joints):
             words = []
             if self.chatter[j]:
@@ -79,8 +79,12 @@ class RunMetrics:
             if math.isfinite(fraction) and fraction > SATURATED_REPORT_FRACTION:
                 words.append(f'SATURATED {100.0 * fraction:.0f} % of the time')
             if words:
-                lines.append(f'{name}: ' + ', '.join(words))
-        return lines
+                marks[name] = ', '.join(words)
+        return marks
+
+    def warnings(self) -> list[str]:
+        """One line per joint that chatters or saturates, in words."""
+        return [f'{name}: {words}' for name, words in self.joint_warnings().items()]
 
 
 def _rms(values: Array) -> Array:

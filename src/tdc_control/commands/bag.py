@@ -60,6 +60,9 @@ def register(subparsers: Any) -> None:
     recover.add_argument('bag', metavar='DIR')
     recover.set_defaults(func=run_recover)
 
+    from tdc_control.commands import bag_stats
+    bag_stats.register(sub)
+
 
 def run_record(args: argparse.Namespace) -> int:
     from tdc_control.bag.recorder import Selection, record

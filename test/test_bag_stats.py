@@ -1,0 +1,90 @@
+"""``tdc bag stats``: the run metrics of a bag equal those of the run it recorded; a bag with
+only joint_states and effort_commands gives the effort metrics too."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tdc_control import cli
+from tdc_control.bag.cdr import typestore
+from tdc_control.bag.metadata import default_qos
+from tdc_control.bag.writer import BagWriter
+from tdc_control.commands.bag_stats import bag_metrics
+from tdc_control.commands.common import load_configs
+from tdc_control.sim import SimResult, simulate
+from tdc_control.sim_bag import write_sim_bag
+
+CONFIG = Path(__file__).resolve().parents[1] / 'config'
+
+
+@pytest.fixture(scope='module')
+def chattering() -> SimResult:
+    c, p = load_configs(str(CONFIG / 'tdcim_arm_2link.yaml'), str(CONFIG / 'arm_2link.yaml'),
+                        ['m_bar=[0.15, 0.012]'])
+    return simulate(c, p, 1.5)
+
+
+def write_two_topics(result: SimResult, path: Path, resend_every: int = 0) -> None:
+    """A bag of ``/joint_states`` and ``/effort_commands`` only (as a plain recorder of a
+    ros2_control loop would have), each state optionally re-sent (a lockstep re-send)."""
+    store = typestore('sensor_msgs/msg/JointState')
+    types = store.types
+    time_t, header_t = types['builtin_interfaces/msg/Time'], types['std_msgs/msg/Header']
+    joint_t = types['sensor_msgs/msg/JointState']
+    names, empty = list(result.joint_names), np.zeros(0)
+    writer = BagWriter(path, 'none')
+    try:
+        for topic in ('/joint_states', '/effort_commands'):
+            writer.add_topic(topic, 'sensor_msgs/msg/JointState', [default_qos()])
+        for k in range(len(result.time_s)):
+            t_ns = k * 1_000_000
+            header = header_t(time_t(*divmod(t_ns, 1_000_000_000)), '')
+            assert result.applied_effort is not None
+            state = joint_t(header, names, result.position[k], empty, result.applied_effort[k])
+            copies = 2 if resend_every and k % resend_every == 0 else 1
+            for _ in range(copies):
+                writer.write('/joint_states',
+                             bytes(store.serialize_cdr(state, joint_t.__msgtype__)), t_ns)
+            command = joint_t(header, names, empty, empty, result.effort[k])
+            writer.write('/effort_commands',
+                         bytes(store.serialize_cdr(command, joint_t.__msgtype__)), t_ns)
+    finally:
+        writer.close()
+
+
+def test_bag_stats_equal_the_runs_metrics(chattering: SimResult, tmp_path: Path,
+                                          capsys) -> None:
+    bag = tmp_path / 'run'
+    write_sim_bag(chattering, bag)
+    recorded, direct = bag_metrics(str(bag)), chattering.metrics()
+    assert recorded == direct
+    assert recorded.chatter == [True, True] and recorded.saturated_fraction[0] > 0.2
+    assert cli.main(['bag', 'stats', str(bag), '--json', '--settle', '0.5']) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary['settle_s'] == 0.5 and summary['chatter'] == [True, True]
+    assert cli.main(['bag', 'stats', str(bag)]) == 0
+    text = capsys.readouterr().out
+    assert 'joint1: CHATTER at' in text and 'SATURATED' in text
+
+
+def test_a_bag_without_controller_state(chattering: SimResult, tmp_path: Path) -> None:
+    bag = tmp_path / 'plain'
+    write_two_topics(chattering, bag, resend_every=7)
+    direct = chattering.metrics()
+    plain = bag_metrics(str(bag))
+    assert plain.effort_hf_rms == direct.effort_hf_rms and plain.chatter == direct.chatter
+    assert plain.oscillation_hz == direct.oscillation_hz
+    assert all(math.isnan(v) for v in plain.max_error_rad)        # no reference recorded
+    assert all(math.isnan(v) for v in plain.saturated_fraction)   # no limit known ...
+    limited = bag_metrics(str(bag), effort_limit=[100.0, 50.0])   # ... unless given
+    assert limited.saturated_fraction == direct.saturated_fraction
+
+
+def test_bag_stats_errors_name_the_bag(tmp_path: Path, capsys) -> None:
+    assert cli.main(['bag', 'stats', str(tmp_path / 'nope')]) == 2
+    assert 'nope' in capsys.readouterr().err
