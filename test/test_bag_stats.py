@@ -88,3 +88,19 @@ def test_a_bag_without_controller_state(chattering: SimResult, tmp_path: Path) -
 def test_bag_stats_errors_name_the_bag(tmp_path: Path, capsys) -> None:
     assert cli.main(['bag', 'stats', str(tmp_path / 'nope')]) == 2
     assert 'nope' in capsys.readouterr().err
+
+
+def test_plot_and_rerun_mark_the_chattering_joints(chattering: SimResult, tmp_path: Path,
+                                                   capsys) -> None:
+    bag = tmp_path / 'run'
+    write_sim_bag(chattering, bag)
+    assert cli.main(['plot', str(bag), '-o', str(tmp_path / 'run.png')]) == 0
+    out = capsys.readouterr().out
+    assert f'{bag}: joint1: CHATTER at' in out and 'SATURATED' in out
+    assert (tmp_path / 'run.png').stat().st_size > 0
+    assert cli.main(['rerun', str(bag), '--params-file', str(CONFIG / 'tdcim_arm_2link.yaml'),
+                     '--set', 'm_bar=[0.15, 0.012]', '--json']) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary['max_abs_difference'] == [0.0, 0.0]
+    assert summary['metrics']['chatter'] == [True, True]
+    assert summary['warnings'][0].startswith('joint1: CHATTER at')

@@ -81,6 +81,16 @@ def bag_metrics(bag: str, settle_s: float = DEFAULT_SETTLE_S,
                        cutoff_hz)
 
 
+def bag_marks(bag: str) -> dict[str, str]:
+    """Joint → CHATTER/SATURATED words for ``tdc plot`` (empty for a bag without the
+    topics the metrics need)."""
+    from tdc_control.bag.metadata import BagError
+    try:
+        return bag_metrics(bag).joint_warnings()
+    except BagError:
+        return {}
+
+
 def run(args: argparse.Namespace) -> int:
     metrics = bag_metrics(args.bag, args.settle, args.hf_cutoff, args.effort_limit)
     if args.json:

@@ -8,7 +8,7 @@ ticks; a bag without it falls back to ``/joint_states`` (θ) and ``/effort_comma
 from __future__ import annotations
 
 import argparse
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -33,6 +33,7 @@ class Trace:
     reference: np.ndarray | None
     position: np.ndarray
     effort: np.ndarray
+    marks: dict[str, str] = field(default_factory=dict)   # joint → CHATTER/SATURATED words
 
 
 def load_trace(bag: str) -> Trace:
@@ -90,7 +91,8 @@ def plot(traces: list[Trace], output: str, degrees: bool = False) -> None:
                 middle.plot(trace.time_s, (trace.reference[:, j] - trace.position[:, j]) * scale,
                             lw=1.0, label=trace.label)
             bottom.plot(trace.time_s, trace.effort[:, j], lw=1.0, label=trace.label)
-        top.set_title(joint)
+        top.set_title('\n'.join([joint] + [f'{t.label}: {t.marks[joint]}' for t in traces
+                                            if joint in t.marks]), fontsize='small')
         top.set_ylabel(f'θ_d, θ [{unit}]')
         middle.set_ylabel(f'e = θ_d − θ [{unit}]')
         bottom.set_ylabel('τ [N·m]')
@@ -109,6 +111,11 @@ def run(args: argparse.Namespace) -> int:
     if suffix not in ('.png', '.pdf', '.svg'):
         raise ValueError(f'--output: {args.output!r} must end in .png, .pdf or .svg')
     traces = [load_trace(bag) for bag in args.bags]
+    from tdc_control.commands.bag_stats import bag_marks
+    for trace, bag in zip(traces, args.bags):
+        trace.marks = bag_marks(bag)
+        for joint, words in trace.marks.items():
+            print(f'{bag}: {joint}: {words}')
     plot(traces, args.output, args.degrees)
     print(f'wrote {args.output}')
     return 0

@@ -76,10 +76,14 @@ def rerun_bag(bag: str, params: dict[str, Any]) -> dict[str, Any]:
                     recorded[k] = by_stamp[int(stamp)]
     matched = ~np.isnan(recorded).any(axis=1)
     diff = np.abs(efforts - recorded)[matched]
+    from tdc_control.run_metrics import run_metrics
+    metrics = run_metrics(states.time_s, ref_pos - states.position, efforts, joints,
+                          law.effort_limit)
     return {
         'bag': bag, 'law': law.name, 'joints': list(joints), 'samples': int(len(efforts)),
         'matched': int(matched.sum()),
         'max_abs_difference': (diff.max(axis=0) if diff.size else np.full(n, np.nan)).tolist(),
+        'metrics': metrics.as_dict(), 'warnings': metrics.warnings(),
         'time_s': states.time_s, 'rerun_effort': efforts, 'recorded_effort': recorded,
     }
 
@@ -123,6 +127,8 @@ def run(args: argparse.Namespace) -> int:
     print(f'rerun of {args.bag} with law {summary["law"]}: {summary["samples"]} samples, '
           f'{summary["matched"]} matched to recorded effort_commands')
     print(f'  max |τ_rerun − τ_recorded|: {diffs}')
+    for line in summary['warnings']:           # the re-run's CHATTER / SATURATED joints
+        print(f'  {line}')
     if path is not None:
         print(f'  wrote {path}')
     return 0
