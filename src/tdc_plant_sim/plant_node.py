@@ -188,6 +188,8 @@ class PlantNode(Node):
         self.get_logger().info(
             f'model {model} ({", ".join(self.joints)}), {self.mode}, L = '
             f'{self.period * 1e3:g} ms, duration {duration:g} s')
+        for note in getattr(self.plant, 'notes', ()):     # how a model file was loaded
+            self.get_logger().info(f'model: {note}')
 
     # ------------------------------------------------------------------ parameters
     def _on_set_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
