@@ -120,6 +120,7 @@ def test_motor_mode_drives_through_motor_actuators(tmp_path: Path) -> None:
                          'joints': ['shoulder']})
     assert isinstance(plant, MujocoPlant)
     assert "'shoulder_motor' (motor on shoulder) carry the effort" in '\n'.join(plant.notes)
+    assert plant.effort_limit.tolist() == [50.0]          # gear · ctrlrange
     hold = plant.holding_effort([0.0])
     plant.step(hold + 10.0, 0.001)
     assert plant.data.ctrl[0] == pytest.approx((hold[0] + 10.0) / 50.0, rel=1e-12)

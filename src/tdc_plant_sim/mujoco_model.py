@@ -138,6 +138,20 @@ def resolve_asset(uri: str, model_dir: Path, package_paths: Mapping[str, str],
     return path if path.is_absolute() else model_dir / path
 
 
+def drive_range(model: Any, actuator: int, is_motor: bool) -> tuple[float, float]:
+    """The joint torque range (N·m or N) actuator ``actuator`` of ``model`` can deliver:
+    gear · forcerange, else for a motor gear · gain · ctrlrange; ±inf if unlimited."""
+    gear = float(model.actuator_gear[actuator, 0])
+    if model.actuator_forcelimited[actuator]:
+        lo, hi = np.sort(model.actuator_forcerange[actuator] * gear)
+    elif is_motor and model.actuator_ctrllimited[actuator]:
+        gain = gear * float(model.actuator_gainprm[actuator, 0])
+        lo, hi = np.sort(model.actuator_ctrlrange[actuator] * gain)
+    else:
+        return -math.inf, math.inf
+    return float(lo), float(hi)
+
+
 class ModelLoader:
     """One load of ``path`` with ``options`` (:func:`load_model` is the entry point)."""
 
@@ -264,8 +278,9 @@ class ModelLoader:
         if dyn == int(mj.mjtDyn.mjDYN_NONE) and gain == fixed and bias == no_bias:
             return 'motor', True
         if gain == fixed and bias == int(mj.mjtBias.mjBIAS_AFFINE):
-            kind = 'velocity servo' if model.actuator_biasprm[a, 1] != 0 and (
-                model.actuator_biasprm[a, 2] == 0) else 'position servo'
+            # bias = b1·q + b2·q̇: a position servo has b1 = −kp, a velocity servo b1 = 0
+            kind = 'velocity servo' if model.actuator_biasprm[a, 1] == 0 and (
+                model.actuator_biasprm[a, 2] != 0) else 'position servo'
             return kind, False
         return 'actuator (gain/bias/dynamics)', False
 
@@ -293,6 +308,9 @@ class ModelLoader:
             return ', '.join(f'{mj.mj_id2name(model, mj.mjtObj.mjOBJ_ACTUATOR, a) or f"#{a}"!r}'
                              f' ({kind} on {joints[i]})' for a, i, kind, _ in items)
 
+        for a, i, _, is_motor in on_joints:
+            lo, hi = drive_range(model, a, is_motor)
+            lower[i], upper[i] = max(lower[i], lo), min(upper[i], hi)
         mode = self.options.actuators
         if mode == 'error' and on_joints:
             raise ValueError(f'{self.where}: actuators on controlled joints: '
@@ -313,17 +331,6 @@ class ModelLoader:
                               + ' carry the effort (ctrl = τ/gear); other controlled joints '
                               'by joint torque')
             return motor, scale, lower, upper
-        for a, i, _, is_motor in on_joints:
-            # joint torque = gear · actuator force; a motor's force = gain · ctrl
-            gear = float(model.actuator_gear[a, 0])
-            ranges = []
-            if model.actuator_forcelimited[a]:
-                ranges.append(np.sort(model.actuator_forcerange[a] * gear))
-            elif is_motor and model.actuator_ctrllimited[a]:
-                gain = gear * float(model.actuator_gainprm[a, 0])
-                ranges.append(np.sort(model.actuator_ctrlrange[a] * gain))
-            for lo, hi in ranges:
-                lower[i], upper[i] = max(lower[i], lo), min(upper[i], hi)
         for item in sorted(on_joints, reverse=True):
             spec.delete(spec.actuators[item[0]])
         limits = ', '.join(f'{joints[i]} [{lower[i]:g}, {upper[i]:g}]' for i in range(n)
