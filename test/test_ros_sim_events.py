@@ -42,10 +42,13 @@ def assert_same_run(ticks: np.ndarray, position: np.ndarray, effort: np.ndarray,
 
 def run_lockstep(env: dict[str, str], tmp_path: Path, controller: str, plant: str,
                  plant_params: dict[str, Any], duration: float,
-                 change: dict[str, Any] | None = None, at_state: int = 0) -> tuple[Client, str]:
+                 change: dict[str, Any] | None = None, at_state: int = 0,
+                 gain: dict[str, Any] | None = None, gain_at_state: int = 0
+                 ) -> tuple[Client, str, str]:
     """Controller and lockstep plant as processes; ``change`` set on the plant through its
-    parameter service once ``at_state`` states have been seen. Returns the recording client
-    (closed) and the plant's log."""
+    parameter service once ``at_state`` states have been seen, ``gain`` on the controller
+    after ``gain_at_state``. Returns the recording client (closed) and the plant's and the
+    controller's logs."""
     procs = Processes(env, tmp_path)
     client = Client(env)
     plant_client = None
@@ -63,23 +66,27 @@ def run_lockstep(env: dict[str, str], tmp_path: Path, controller: str, plant: st
                 procs.log('plant'))
             results = plant_client.set_parameters(change)
             assert all(r.successful for r in results), [r.reason for r in results]
+        if gain is not None:
+            assert client.spin_until(lambda: len(client.states) >= gain_at_state, 60.0)
+            results = client.set_parameters(gain)
+            assert all(r.successful for r in results), [r.reason for r in results]
         assert client.spin_until(lambda: procs.procs['plant'].poll() is not None, 120.0), (
             procs.log('plant'))
         client.spin_until(lambda: len(client.states) >= ticks, 5.0)
-        log = procs.log('plant')
+        log, controller_log = procs.log('plant'), procs.log('controller')
     finally:
         if plant_client is not None:
             plant_client.close()
         client.close()
         procs.kill_all()
-    return client, log
+    return client, log, controller_log
 
 
 def test_tdc_sim_from_a_non_zero_initial_position_equals_the_live_loop(
         module_ros_env: dict[str, str], tmp_path: Path) -> None:
     start = [0.1, -0.2]                         # θ_d(0) of the config is [0.3, 0.4]
-    client, _ = run_lockstep(module_ros_env, tmp_path, 'tdcim_arm_2link.yaml',
-                             'arm_2link.yaml', {'initial_position': start}, 1.0)
+    client, _, _ = run_lockstep(module_ros_env, tmp_path, 'tdcim_arm_2link.yaml',
+                                'arm_2link.yaml', {'initial_position': start}, 1.0)
     c, p = load_configs(str(CONFIG / 'tdcim_arm_2link.yaml'), str(CONFIG / 'arm_2link.yaml'))
     offline = simulate(c, {**p, 'initial_position': start}, 1.0)
     assert offline.position[0].tolist() == start
@@ -87,21 +94,31 @@ def test_tdc_sim_from_a_non_zero_initial_position_equals_the_live_loop(
     assert_same_run(*live_states(client), offline)
 
 
-def test_an_event_in_tdc_sim_equals_ros2_param_set_on_the_live_plant(
+def test_events_in_tdc_sim_equal_ros2_param_set_on_the_live_nodes(
         module_ros_env: dict[str, str], tmp_path: Path) -> None:
+    """A payload set on the live plant and a gain set on the live controller: `tdc sim`
+    with the same events at the ticks the nodes logged gives the same run, bit for bit."""
     duration = 2.0
-    client, log = run_lockstep(module_ros_env, tmp_path, 'tdcim_arm_2link.yaml',
-                               'arm_2link.yaml', {}, duration, {'payload': 3.0}, 700)
+    client, log, controller_log = run_lockstep(
+        module_ros_env, tmp_path, 'tdcim_arm_2link.yaml', 'arm_2link.yaml', {}, duration,
+        {'payload': 3.0}, 600, {'k_d': [14.0, 12.0]}, 1200)
     applied = re.findall(r'run-time parameters applied at t = ([0-9.]+) s: payload = 3.0', log)
     assert len(applied) == 1, log
-    at = float(applied[0])
-    assert 0.7 <= at < duration
+    gained = re.findall(r'configuration applied at stamp ([0-9.]+) s: k_d', controller_log)
+    assert len(gained) == 1, controller_log
+    at, gain_at = float(applied[0]), float(gained[0])
+    assert 0.6 <= at < gain_at < duration
     c, p = load_configs(str(CONFIG / 'tdcim_arm_2link.yaml'), str(CONFIG / 'arm_2link.yaml'))
-    offline = simulate(c, p, duration, [Event(at, 'payload', 3.0)])
+    events = [Event(at, 'payload', 3.0), Event(gain_at, 'k_d', [14.0, 12.0])]
+    offline = simulate(c, p, duration, events)
     ticks, position, effort = live_states(client)
     assert_same_run(ticks, position, effort, offline)
-    # the change mattered: without it the run differs after that tick
-    plain = simulate(c, p, duration)
+    # each change mattered: without it the run differs after its tick
     k = int(round(at / 1e-3))
+    plain = simulate(c, p, duration)
     assert np.array_equal(plain.effort[:k + 1], offline.effort[:k + 1])
     assert np.abs(plain.effort[k + 2:] - offline.effort[k + 2:]).max() > 1.0
+    g = int(round(gain_at / 1e-3))
+    payload_only = simulate(c, p, duration, events[:1])
+    assert np.array_equal(payload_only.effort[:g], offline.effort[:g])
+    assert not np.array_equal(payload_only.effort[g:], offline.effort[g:])
