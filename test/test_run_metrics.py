@@ -159,6 +159,7 @@ def test_bad_events_are_refused_naming_the_event() -> None:
     cases = [('0.5:mass=3', r'--event 0\.5:mass.*run-time: payload'),
              ('0.5:payload=-1', r'--event 0\.5:payload.*payload'),
              ('0.5:k_d=[-5.0]', r'--event 0\.5:k_d.*k_d'),
+             ('0.5:sample_period=0.002', r'--event 0\.5:sample_period: not a controller'),
              ('5:payload=1', r'after the run')]
     for text, message in cases:
         with pytest.raises(ValueError, match=message):

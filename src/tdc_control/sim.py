@@ -122,12 +122,15 @@ class Event:
         return cls(time_s, name, value)
 
 
-CONTROLLER_RUNTIME = frozenset(s.name for s in law_specs() + REFERENCE_SPECS) - {'joints'}
+# Controller parameters an event may change (the run's period and joints are fixed).
+CONTROLLER_RUNTIME = frozenset(s.name for s in law_specs() + REFERENCE_SPECS) - {
+    'joints', 'sample_period'}
 
 
 class EventSchedule:
     """Events by tick, checked before the run (a bad value or name fails at once, naming the
-    event), split into controller and plant changes (module docstring)."""
+    event), split into controller and plant changes (module docstring). One run's: it keeps
+    the controller configuration as the events change it."""
 
     def __init__(self, events: Sequence[Event], controller: Mapping[str, Any], plant: Plant,
                  period: float, ticks: int) -> None:
