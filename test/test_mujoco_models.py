@@ -321,3 +321,26 @@ def test_collision_only_drops_visual_meshes_of_an_mjcf(tmp_path: Path) -> None:
     plant = zoo(**{'mujoco.model': str(path), 'mujoco.meshes': 'collision_only'})
     assert mesh_geoms(plant) == 1
     assert plant.joint_names == ('shoulder', 'elbow')
+
+
+def test_partial_periods_step_a_shorter_last_timestep() -> None:
+    """A realtime plant steps parts of a period (each command from its arrival): whole
+    timesteps, then one shorter step; the same as MuJoCo stepped so by hand."""
+    plant = zoo(**{'mujoco.substeps': 4})                      # 0.25 ms
+    model = plant.mj_model
+    hold = plant.holding_effort([0.2, -0.3])
+    plant.reset([0.2, -0.3])
+    data = mujoco.MjData(model)
+    data.qpos[:] = plant.data.qpos
+    mujoco.mj_forward(model, data)
+    effort = hold + [1.0, -0.5]
+    plant.step(effort, 0.0006)                                  # 2 × 0.25 ms + 0.1 ms
+    data.qfrc_applied[:2] = effort
+    mujoco.mj_step(model, data, nstep=2)
+    model.opt.timestep = 0.0006 - 2 * 0.00025
+    mujoco.mj_step(model, data)
+    model.opt.timestep = 0.00025
+    assert np.array_equal(plant.data.qpos, data.qpos)
+    assert plant.mj_model.opt.timestep == 0.00025              # restored
+    with pytest.raises(ValueError, match='timesteps'):
+        plant.substeps(0.0006)

@@ -36,7 +36,7 @@ from typing import Any
 
 import numpy as np
 
-from tdc_control.params import ParamSpec, check_choice, finite_float
+from tdc_control.params import ParamSpec, check_choice, finite_float, positive_float
 from tdc_plant_sim.mujoco_model import (
     ACTUATOR_MODES,
     MESH_MODES,
@@ -290,20 +290,42 @@ class MujocoPlant(Plant):
 
     def substeps(self, duration: float) -> int:
         """MuJoCo timesteps in one control period of ``duration`` seconds."""
-        timestep = float(self._model.opt.timestep)
-        n = int(round(duration / timestep))
-        if n < 1 or abs(n * timestep - duration) > PERIOD_TOLERANCE * duration:
+        n, rest = self._split(duration)
+        if n < 1 or rest:
             raise ValueError(f'sample_period: {duration!r} s is not a whole number of '
-                             f'MuJoCo timesteps ({timestep!r} s in {self._describe()})')
+                             f'MuJoCo timesteps ({self._model.opt.timestep!r} s in '
+                             f'{self._describe()})')
         return n
 
+    def _split(self, duration: float) -> tuple[int, float]:
+        """``duration`` as n whole timesteps and a rest (s; 0 when it is a whole number)."""
+        timestep = float(self._model.opt.timestep)
+        ratio = duration / timestep
+        n = round(ratio)
+        if n >= 1 and abs(n * timestep - duration) <= PERIOD_TOLERANCE * duration:
+            return n, 0.0
+        n = math.floor(ratio)
+        return n, duration - n * timestep
+
     def step(self, effort: Any, duration: float) -> None:
+        """One zero-order-hold interval: whole MuJoCo timesteps, and a last shorter one where
+        ``duration`` is not a whole number of them (a realtime plant's partial periods)."""
         tau = np.asarray(effort, dtype=float).reshape(-1)
         if tau.shape != (self.n_joints,) or not np.isfinite(tau).all():
             raise ValueError(f'effort: {effort!r} must be {self.n_joints} finite values')
+        duration = positive_float('duration', duration)
         self._apply(tau)
-        d = self._data
-        self._mj.mj_step(self._model, d, nstep=self.substeps(duration))
+        m, d = self._model, self._data
+        n, rest = self._split(duration)
+        if n:
+            self._mj.mj_step(m, d, nstep=n)
+        if rest > 0.0:
+            timestep = m.opt.timestep
+            m.opt.timestep = rest
+            try:
+                self._mj.mj_step(m, d)
+            finally:
+                m.opt.timestep = timestep
         self._effort = d.qfrc_actuator[self._dofs] + d.qfrc_applied[self._dofs]
 
     def measure(self) -> Measurement:
