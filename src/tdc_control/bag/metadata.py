@@ -1,6 +1,7 @@
-"""rosbag2 Jazzy ``metadata.yaml`` (format version 9): build, write atomically, read and check.
+"""rosbag2 ``metadata.yaml``: written in Jazzy's format (version 9), read in every format
+Jazzy reads (versions 1-9), build, write atomically, read and check.
 
-The layout (``rosbag2_storage/metadata_io.cpp``, version 9)::
+The layout written (``rosbag2_storage/metadata_io.cpp``, version 9)::
 
     rosbag2_bagfile_information:
       version: 9
@@ -27,6 +28,16 @@ The layout (``rosbag2_storage/metadata_io.cpp``, version 9)::
 
 Version 9 stores the QoS policies as strings (``keep_last``, ``reliable``, ...) and the list
 as YAML, where version 8 had integers inside a YAML string.
+
+Reading follows ``rosbag2_storage/yaml.hpp`` (Jazzy): the fields each version has —
+``compression_format``/``compression_mode`` from 3, ``offered_qos_profiles`` (a YAML string)
+from 4, ``files`` from 5, ``custom_data`` from 6, ``type_description_hash`` from 7,
+``ros_distro`` from 8, the QoS list as YAML (not a string) from 9 — and ``qos.cpp``: each
+profile's enums are integers or strings, whatever the version says (detected per profile, as
+rosbag2 does), and Foxy's three spellings of an infinite duration read as infinite. Before
+version 4, ``relative_file_paths`` are relative to the bag's parent directory. ``files`` may be
+absent (before 5) or empty (``ros2 bag reindex``): the per-file figures then come from the
+files themselves. Everything read is normalised to the version-9 form.
 """
 
 from __future__ import annotations
@@ -41,6 +52,8 @@ import yaml
 
 VERSION = 9
 STORAGE = 'mcap'
+STORAGES = ('mcap', 'sqlite3')
+COMPRESSION_MODES = ('', 'none', 'file', 'message')
 ROS_DISTRO = 'jazzy'
 METADATA_FILE = 'metadata.yaml'
 ROOT_KEY = 'rosbag2_bagfile_information'
@@ -50,7 +63,11 @@ QOS_KEYS = ('history', 'depth', 'reliability', 'durability', 'deadline', 'lifesp
 HISTORY = ('system_default', 'keep_last', 'keep_all', 'unknown')
 RELIABILITY = ('system_default', 'reliable', 'best_effort', 'unknown', 'best_available')
 DURABILITY = ('system_default', 'transient_local', 'volatile', 'unknown', 'best_available')
-LIVELINESS = ('system_default', 'automatic', 'manual_by_topic', 'unknown', 'best_available')
+LIVELINESS = ('system_default', 'automatic', 'manual_by_node', 'manual_by_topic', 'unknown',
+              'best_available')
+# Infinite durations as Foxy-era middlewares reported them (rosbag2_storage qos.cpp).
+FOXY_INFINITE = ((INFINITE_SEC, INFINITE_NSEC), (0x7FFFFFFF, 0xFFFFFFFF),
+                 (0x7FFFFFFF, 0x7FFFFFFF))
 
 
 class BagError(ValueError):
@@ -97,6 +114,16 @@ class BagMetadata:
     ros_distro: str = ROS_DISTRO
     custom_data: dict[str, str] = field(default_factory=dict)
     version: int = VERSION
+    storage_identifier: str = STORAGE
+    compression_format: str = ''
+    compression_mode: str = ''
+    # As metadata.yaml lists them (``ros2 bag info`` prints these); writing: the files' paths.
+    relative_file_paths: list[str] | None = None
+
+    @property
+    def paths(self) -> list[str]:
+        return list(self.relative_file_paths if self.relative_file_paths is not None
+                    else [f.path for f in self.files])
 
     @property
     def message_count(self) -> int:
@@ -106,8 +133,8 @@ class BagMetadata:
         """The mapping under ``rosbag2_bagfile_information`` (also the MCAP ``rosbag2``
         metadata record's ``serialized_metadata``)."""
         return {
-            'version': self.version,
-            'storage_identifier': STORAGE,
+            'version': VERSION,
+            'storage_identifier': self.storage_identifier,
             'duration': {'nanoseconds': self.duration_ns},
             'starting_time': {'nanoseconds_since_epoch': self.starting_time_ns},
             'message_count': self.message_count,
@@ -118,9 +145,9 @@ class BagMetadata:
                     'offered_qos_profiles': [dict(q) for q in t.offered_qos_profiles],
                     'type_description_hash': t.type_description_hash},
                  'message_count': t.message_count} for t in self.topics],
-            'compression_format': '',
-            'compression_mode': '',
-            'relative_file_paths': [f.path for f in self.files],
+            'compression_format': self.compression_format,
+            'compression_mode': self.compression_mode,
+            'relative_file_paths': self.paths,
             'files': [{'path': f.path,
                        'starting_time': {'nanoseconds_since_epoch': f.starting_time_ns},
                        'duration': {'nanoseconds': f.duration_ns},
@@ -181,77 +208,151 @@ def _nanoseconds(mapping: Any, key: str, inner: str, where: str) -> int:
     return int(value)
 
 
+def _policy(profile: Mapping[str, Any], key: str, choices: tuple[str, ...], where: str) -> str:
+    """A QoS enum as its version-9 string, from an integer (versions 4-8) or a string."""
+    value = _get(profile, key, (int, str), where)
+    if isinstance(value, bool):
+        raise BagError(f'{where}.{key}: {value!r} is not an integer or a string')
+    if isinstance(value, int):
+        if not 0 <= value < len(choices):
+            raise BagError(f'{where}.{key}: {value} is not one of 0..{len(choices) - 1} '
+                           f'({", ".join(choices)})')
+        return choices[value]
+    if value not in choices:
+        raise BagError(f'{where}.{key}: {value!r} is not one of {", ".join(choices)}')
+    return str(value)
+
+
+def _duration(profile: Mapping[str, Any], key: str, where: str) -> dict[str, int]:
+    duration = _get(profile, key, Mapping, where)
+    sec = _get(duration, 'sec', int, f'{where}.{key}')
+    nsec = _get(duration, 'nsec', int, f'{where}.{key}')
+    return infinite() if (sec, nsec) in FOXY_INFINITE else {'sec': int(sec), 'nsec': int(nsec)}
+
+
 def check_qos(profile: Any, where: str) -> dict[str, Any]:
-    """One version-9 QoS map, every field present with a valid value."""
+    """One QoS map (any version's form), every field present and valid, as a version-9 map."""
     if not isinstance(profile, Mapping):
         raise BagError(f'{where}: {profile!r} is not a QoS map')
-    for key, choices in (('history', HISTORY), ('reliability', RELIABILITY),
-                         ('durability', DURABILITY), ('liveliness', LIVELINESS)):
-        value = _get(profile, key, str, where)
-        if value not in choices:
-            raise BagError(f'{where}.{key}: {value!r} is not one of {", ".join(choices)}')
-    _get(profile, 'depth', int, where)
-    for key in ('deadline', 'lifespan', 'liveliness_lease_duration'):
-        duration = _get(profile, key, Mapping, where)
-        _get(duration, 'sec', int, f'{where}.{key}')
-        _get(duration, 'nsec', int, f'{where}.{key}')
-    _get(profile, 'avoid_ros_namespace_conventions', bool, where)
-    return {key: profile[key] for key in QOS_KEYS}
+    return {
+        'history': _policy(profile, 'history', HISTORY, where),
+        'depth': int(_get(profile, 'depth', int, where)),
+        'reliability': _policy(profile, 'reliability', RELIABILITY, where),
+        'durability': _policy(profile, 'durability', DURABILITY, where),
+        'deadline': _duration(profile, 'deadline', where),
+        'lifespan': _duration(profile, 'lifespan', where),
+        'liveliness': _policy(profile, 'liveliness', LIVELINESS, where),
+        'liveliness_lease_duration': _duration(profile, 'liveliness_lease_duration', where),
+        'avoid_ros_namespace_conventions': bool(
+            _get(profile, 'avoid_ros_namespace_conventions', bool, where)),
+    }
+
+
+def parse_qos_profiles(value: Any, where: str) -> list[dict[str, Any]]:
+    """``offered_qos_profiles`` as a list, a YAML string of a list (versions 4-8, MCAP channel
+    metadata, sqlite3 ``topics`` table) or empty, as version-9 maps."""
+    if isinstance(value, str):
+        if not value.strip():
+            return []
+        try:
+            value = yaml.safe_load(value)
+        except yaml.YAMLError:
+            raise BagError(f'{where}: the YAML string does not parse') from None
+        if value is None:
+            return []
+    if not isinstance(value, list):
+        raise BagError(f'{where}: {value!r} is not a list of QoS maps (or a YAML string of one)')
+    return [check_qos(q, f'{where}[{j}]') for j, q in enumerate(value)]
+
+
+def _topic(entry: Any, version: int, at: str) -> TopicInfo:
+    meta = _get(entry, 'topic_metadata', Mapping, at)
+    tat = f'{at}.topic_metadata'
+    profiles = (parse_qos_profiles(_get(meta, 'offered_qos_profiles', (str, list), tat),
+                                   f'{tat}.offered_qos_profiles') if version >= 4 else [])
+    type_hash = _get(meta, 'type_description_hash', str, tat) if version >= 7 else ''
+    return TopicInfo(_get(meta, 'name', str, tat), _get(meta, 'type', str, tat), profiles,
+                     type_hash, _get(entry, 'message_count', int, at),
+                     _get(meta, 'serialization_format', str, tat))
 
 
 def parse_metadata(data: Any, where: str) -> BagMetadata:
+    """The ``rosbag2_bagfile_information`` of any version 1-9, normalised (see the module)."""
     info = _get(data, ROOT_KEY, Mapping, where)
     where = f'{where}: {ROOT_KEY}'
     version = _get(info, 'version', int, where)
-    if version != VERSION:
-        raise BagError(f'{where}.version: {version}; this reader handles rosbag2 version '
-                       f'{VERSION} (Jazzy)')
+    if not 1 <= version <= VERSION:
+        raise BagError(f'{where}.version: {version}; rosbag2 Jazzy (and this reader) read '
+                       f'versions 1 to {VERSION}')
     storage = _get(info, 'storage_identifier', str, where)
-    if storage != STORAGE:
-        raise BagError(f'{where}.storage_identifier: {storage!r}; only {STORAGE!r} is read')
-    topics = []
-    for i, entry in enumerate(_get(info, 'topics_with_message_count', list, where)):
-        at = f'{where}.topics_with_message_count[{i}]'
-        meta = _get(entry, 'topic_metadata', Mapping, at)
-        tat = f'{at}.topic_metadata'
-        profiles = _get(meta, 'offered_qos_profiles', list, tat)
-        topics.append(TopicInfo(
-            _get(meta, 'name', str, tat), _get(meta, 'type', str, tat),
-            [check_qos(q, f'{tat}.offered_qos_profiles[{j}]') for j, q in enumerate(profiles)],
-            _get(meta, 'type_description_hash', str, tat),
-            _get(entry, 'message_count', int, at),
-            _get(meta, 'serialization_format', str, tat)))
+    if storage not in STORAGES:
+        raise BagError(f'{where}.storage_identifier: {storage!r} is not one of '
+                       f'{", ".join(STORAGES)}')
+    topics = [_topic(entry, version, f'{where}.topics_with_message_count[{i}]')
+              for i, entry in enumerate(_get(info, 'topics_with_message_count', list, where))]
     files = []
-    for i, entry in enumerate(_get(info, 'files', list, where)):
+    for i, entry in enumerate(_get(info, 'files', list, where) if version >= 5 and (
+            info.get('files') is not None) else []):
         at = f'{where}.files[{i}]'
         files.append(FileInfo(_get(entry, 'path', str, at),
                               _nanoseconds(entry, 'starting_time', 'nanoseconds_since_epoch', at),
                               _nanoseconds(entry, 'duration', 'nanoseconds', at),
                               _get(entry, 'message_count', int, at)))
     paths = _get(info, 'relative_file_paths', list, where)
-    if paths != [f.path for f in files]:
+    for i, path in enumerate(paths):
+        if not isinstance(path, str) or not path:
+            raise BagError(f'{where}.relative_file_paths[{i}]: {path!r} is not a file name')
+    if files and [f.path for f in files] != paths:
         raise BagError(f'{where}.relative_file_paths: {paths!r} disagrees with files '
                        f'{[f.path for f in files]!r}')
-    for key in ('compression_format', 'compression_mode'):
-        if _get(info, key, str, where):
-            raise BagError(f'{where}.{key}: {info[key]!r}; file/message compression is not '
-                           'supported (MCAP chunk compression is)')
-    custom = info.get('custom_data') or {}
+    compression_format = compression_mode = ''
+    if version >= 3:
+        compression_format = _get(info, 'compression_format', str, where)
+        compression_mode = _get(info, 'compression_mode', str, where)
+    if compression_mode.lower() not in COMPRESSION_MODES:
+        raise BagError(f'{where}.compression_mode: {compression_mode!r} is not one of '
+                       'FILE, MESSAGE, NONE or empty')
+    if compression_mode.lower() in ('file', 'message') and compression_format != 'zstd':
+        raise BagError(f'{where}.compression_format: {compression_format!r}; rosbag2 '
+                       'compresses with zstd only')
+    custom = (info.get('custom_data') or {}) if version >= 6 else {}
     if not isinstance(custom, Mapping):
         raise BagError(f'{where}.custom_data: {custom!r} is not a map')
+    distro = _get(info, 'ros_distro', str, where) if version >= 8 else ''
     metadata = BagMetadata(topics, files,
                            _nanoseconds(info, 'starting_time', 'nanoseconds_since_epoch', where),
                            _nanoseconds(info, 'duration', 'nanoseconds', where),
-                           _get(info, 'ros_distro', str, where),
-                           {str(k): str(v) for k, v in custom.items()}, version)
+                           distro, {str(k): str(v) for k, v in custom.items()}, version,
+                           storage, compression_format, compression_mode, list(paths))
     count = _get(info, 'message_count', int, where)
     if count != metadata.message_count:
         raise BagError(f'{where}.message_count: {count}, but the topics count '
                        f'{metadata.message_count}')
-    if sum(f.message_count for f in files) != count:
+    if files and sum(f.message_count for f in files) != count:
         raise BagError(f'{where}.files: message counts add up to '
                        f'{sum(f.message_count for f in files)}, message_count is {count}')
     return metadata
+
+
+def resolve_file(directory: Path, relative: str, version: int) -> Path:
+    """Where a ``relative_file_paths`` entry is: before version 4 relative to the bag's parent
+    (``bag/bag_0.db3``), since then to the bag directory (as rosbag2_cpp's reader resolves)."""
+    directory = Path(directory)
+    candidates = [directory / relative]
+    if version < 4:
+        candidates.insert(0, directory.parent / relative)
+    candidates.append(directory / Path(relative).name)
+    return next((c for c in candidates if c.is_file()), candidates[0])
+
+
+def load_metadata_text(text: str, where: str) -> BagMetadata:
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, 'problem_mark', None)
+        line = f' line {mark.line + 1}' if mark is not None else ''
+        raise BagError(f'{where}:{line} is not valid YAML') from None
+    return parse_metadata(data, where)
 
 
 def read_metadata(directory: Path) -> BagMetadata:
@@ -261,14 +362,8 @@ def read_metadata(directory: Path) -> BagMetadata:
         text = path.read_text('utf-8')
     except FileNotFoundError:
         raise BagError(f'{path}: no such file (not a rosbag2 bag directory; '
-                       f'`tdc bag recover {directory}` rebuilds it from the .mcap files)'
+                       f'`tdc bag recover {directory}` rebuilds it from the bag files)'
                        ) from None
     except (OSError, UnicodeDecodeError) as exc:
         raise BagError(f'{path}: cannot read ({exc})') from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, 'problem_mark', None)
-        line = f' line {mark.line + 1}' if mark is not None else ''
-        raise BagError(f'{path}:{line} is not valid YAML') from None
-    return parse_metadata(data, str(path))
+    return load_metadata_text(text, str(path))

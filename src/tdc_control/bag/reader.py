@@ -1,45 +1,36 @@
-"""Read a rosbag2 MCAP bag: ``metadata.yaml`` checked against the files, messages in order.
+"""Read a rosbag2 bag as Jazzy's rosbag2 does: a directory (``metadata.yaml`` of any version
+1-9, MCAP or sqlite3 files, split, compressed per file or per message) or a single ``.mcap`` /
+``.db3`` file; metadata checked against the files, messages in order.
 
-Every problem (no directory, no or malformed metadata.yaml, a missing, truncated or corrupt
-.mcap file, counts or topics disagreeing with metadata.yaml) is a :class:`BagError` whose one
-line names the file and what is wrong; nothing is ever written.
+Every problem (no bag, no or malformed metadata.yaml, a missing, truncated or corrupt file,
+counts or topics disagreeing with metadata.yaml) is a :class:`BagError` whose one line names
+the file and what is wrong; nothing is ever written.
 """
 
 from __future__ import annotations
 
-import struct
-import zlib
 from collections.abc import Iterable, Iterator
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from mcap.exceptions import McapError
-from mcap.reader import make_reader
+from tdc_control.bag.metadata import (
+    METADATA_FILE,
+    BagError,
+    BagMetadata,
+    FileInfo,
+    TopicInfo,
+    read_metadata,
+    resolve_file,
+)
+from tdc_control.bag.storage import (
+    DAMAGE,
+    BagMessage,
+    FileContents,
+    StorageFile,
+    open_file,
+)
 
-from tdc_control.bag.metadata import BagError, BagMetadata, TopicInfo, read_metadata
-
-# What the mcap library raises on damaged input besides its own McapError (zstandard's
-# ZstdError, when a chunk fails to decompress, is an Exception subclass caught via these).
-_ERRORS: list[type[BaseException]] = [
-    McapError, struct.error, ValueError, KeyError, EOFError, zlib.error, IndexError,
-    MemoryError, OSError, AssertionError, TypeError, UnicodeDecodeError]
-try:
-    import zstandard
-    _ERRORS.append(zstandard.ZstdError)
-except ImportError:  # pragma: no cover - zstandard comes with mcap's zstd support
-    pass
-DAMAGE = tuple(_ERRORS)
-
-
-@dataclass(frozen=True)
-class BagMessage:
-    topic: str
-    type: str
-    data: bytes
-    log_time_ns: int
-    publish_time_ns: int
-    sequence: int
+__all__ = ['DAMAGE', 'BagMessage', 'BagReader', 'check_directory', 'metadata_from_contents']
 
 
 def check_directory(directory: str | Path) -> Path:
@@ -48,61 +39,108 @@ def check_directory(directory: str | Path) -> Path:
         raise BagError(f'{path}: no such bag directory')
     if not path.is_dir():
         raise BagError(f'{path}: not a directory (a rosbag2 bag is a directory holding '
-                       'metadata.yaml and .mcap files)')
+                       'metadata.yaml and its files)')
     return path
 
 
-class BagReader:
-    """Open a bag directory; ``messages()`` yields :class:`BagMessage` in log-time order."""
+def metadata_from_contents(contents: list[FileContents]) -> BagMetadata:
+    """The metadata rosbag2 would have written for these files (topics in order of first
+    appearance; QoS, type hash as the first file declaring a topic holds them)."""
+    topics: dict[str, TopicInfo] = {}
+    files = []
+    for part in contents:
+        for name, topic in part.topics.items():
+            known = topics.get(name)
+            if known is None:
+                known = topics[name] = TopicInfo(name, topic.type, topic.offered_qos_profiles,
+                                                 topic.type_hash, 0,
+                                                 topic.serialization_format)
+            elif known.type != topic.type:
+                raise BagError(f'{part.path}: topic {name} has type {topic.type}, an earlier '
+                               f'file has {known.type}')
+            known.message_count += topic.count
+        start = part.start_ns if part.message_count else 0
+        files.append(FileInfo(part.path.name, start,
+                              max(0, part.end_ns - start) if part.message_count else 0,
+                              part.message_count))
+    counted = [f for f in files if f.message_count]
+    start = min((f.starting_time_ns for f in counted), default=0)
+    end = max((f.starting_time_ns + f.duration_ns for f in counted), default=start)
+    embedded = next((c.embedded for c in contents if c.embedded is not None), None)
+    storage = contents[0].storage if contents else 'mcap'
+    return BagMetadata(list(topics.values()), files, start, end - start,
+                       embedded.ros_distro if embedded is not None else '',
+                       dict(embedded.custom_data) if embedded is not None else {},
+                       embedded.version if embedded is not None else 9, storage)
 
-    def __init__(self, directory: str | Path) -> None:
-        self.directory = check_directory(directory)
-        self.metadata: BagMetadata = read_metadata(self.directory)
-        self.paths = [self.directory / f.path for f in self.metadata.files]
-        self.topics: dict[str, TopicInfo] = {t.name: t for t in self.metadata.topics}
+
+class BagReader:
+    """Open a bag (directory or single file); ``messages()`` yields :class:`BagMessage` in
+    log-time order, file by file."""
+
+    def __init__(self, path: str | Path) -> None:
+        path = Path(path)
+        if not path.exists():
+            raise BagError(f'{path}: no such bag directory or file')
+        if path.is_file():
+            if path.name == METADATA_FILE:
+                path = path.parent
+            else:
+                self._open_single(path)
+                return
+        self.directory = path
+        self.metadata: BagMetadata = read_metadata(path)
+        meta = self.metadata
+        self.paths = [resolve_file(path, p, meta.version) for p in meta.paths]
+        self.topics: dict[str, TopicInfo] = {t.name: t for t in meta.topics}
         totals: dict[str, int] = {}
-        for path, info in zip(self.paths, self.metadata.files):
-            for topic, count in self._check_file(path, info.message_count).items():
-                totals[topic] = totals.get(topic, 0) + count
-        for info_topic in self.metadata.topics:
+        contents = []
+        for i, file_path in enumerate(self.paths):
+            expected = meta.files[i].message_count if meta.files else None
+            part = self._check_file(file_path, expected)
+            contents.append(part)
+            for topic in part.topics.values():
+                totals[topic.name] = totals.get(topic.name, 0) + topic.count
+        for info_topic in meta.topics:
             if totals.get(info_topic.name, 0) != info_topic.message_count:
                 raise BagError(f'{self.directory}: topic {info_topic.name} has '
-                               f'{totals.get(info_topic.name, 0)} messages in the .mcap files, '
+                               f'{totals.get(info_topic.name, 0)} messages in the bag files, '
                                f'metadata.yaml says {info_topic.message_count}')
+        if not meta.files:      # versions < 5, or `ros2 bag reindex`'s `files: []`
+            meta.files = metadata_from_contents(contents).files
 
-    def _check_file(self, path: Path, expected: int) -> dict[str, int]:
-        """The file's summary against metadata.yaml; its per-topic message counts."""
-        if not path.is_file():
-            raise BagError(f'{path}: listed in metadata.yaml but missing')
-        try:
-            with open(path, 'rb') as stream:
-                summary = make_reader(stream).get_summary()
-        except DAMAGE as exc:
-            raise BagError(f'{path}: truncated or corrupt MCAP file ({type(exc).__name__}: '
-                           f'{exc}); `tdc bag recover {self.directory}` salvages it') from None
-        if summary is None or summary.statistics is None:
-            raise BagError(f'{path}: MCAP file has no summary (unfinished recording?); '
-                           f'`tdc bag recover {self.directory}` salvages it')
-        counts: dict[str, int] = {}
-        for channel_id, count in summary.statistics.channel_message_counts.items():
-            channel = summary.channels.get(channel_id)
-            if channel is None:
-                raise BagError(f'{path}: statistics name channel {channel_id}, which the file '
-                               'does not declare')
-            type_name = summary.schemas[channel.schema_id].name if channel.schema_id else ''
-            topic = self.topics.get(channel.topic)
+    def _open_single(self, path: Path) -> None:
+        self.directory = path.parent
+        self.paths = [path]
+        with open_file(path) as storage:
+            contents = storage.contents()
+        self.metadata = metadata_from_contents([contents])
+        self.metadata.relative_file_paths = [path.name]
+        self.topics = {t.name: t for t in self.metadata.topics}
+
+    def open_file(self, path: Path) -> StorageFile:
+        return open_file(path, self.metadata.storage_identifier, self.metadata.compression_mode)
+
+    def _check_file(self, path: Path, expected: int | None) -> FileContents:
+        """The file's contents against metadata.yaml."""
+        with self.open_file(path) as storage:
+            contents = storage.contents()
+        if contents.storage != self.metadata.storage_identifier:
+            raise BagError(f'{path}: is a {contents.storage} file, metadata.yaml says storage '
+                           f'{self.metadata.storage_identifier}')
+        for name, found in contents.topics.items():
+            topic = self.topics.get(name)
             if topic is None:
-                raise BagError(f'{path}: holds topic {channel.topic} which metadata.yaml does '
-                               'not list')
-            if topic.type != type_name:
-                raise BagError(f'{path}: topic {channel.topic} has type {type_name}, '
-                               f'metadata.yaml says {topic.type}')
-            counts[channel.topic] = counts.get(channel.topic, 0) + count
-        total = sum(counts.values())
-        if total != expected or total != summary.statistics.message_count:
-            raise BagError(f'{path}: holds {summary.statistics.message_count} messages, '
-                           f'metadata.yaml says {expected}')
-        return counts
+                if not found.count:
+                    continue
+                raise BagError(f'{path}: holds topic {name} which metadata.yaml does not list')
+            if topic.type != found.type:
+                raise BagError(f'{path}: topic {name} has type {found.type}, metadata.yaml '
+                               f'says {topic.type}')
+        if expected is not None and contents.message_count != expected:
+            raise BagError(f'{path}: holds {contents.message_count} messages, metadata.yaml '
+                           f'says {expected}')
+        return contents
 
     def messages(self, topics: Iterable[str] | None = None) -> Iterator[BagMessage]:
         """Every message (of ``topics``, if given) in log-time order, file by file."""
@@ -113,28 +151,24 @@ class BagReader:
     def file_messages(self, path: Path, topics: list[str] | None = None
                       ) -> Iterator[BagMessage]:
         """The messages of one of the bag's files in log-time order (CRCs checked)."""
-        try:
-            with open(path, 'rb') as stream:
-                reader = make_reader(stream, validate_crcs=True)
-                for schema, channel, message in reader.iter_messages(
-                        topics=topics, log_time_order=True):
-                    yield BagMessage(channel.topic, schema.name if schema else '',
-                                     message.data, message.log_time, message.publish_time,
-                                     message.sequence)
-        except DAMAGE as exc:
-            raise BagError(f'{path}: corrupt MCAP data ({type(exc).__name__}: {exc})'
-                           ) from None
+        with self.open_file(path) as storage:
+            yield from storage.messages(topics)
 
     def verify(self) -> dict[str, int]:
         """Read every message (CRCs checked); the counts must be metadata.yaml's."""
         counts = {name: 0 for name in self.topics}
         for message in self.messages():
-            counts[message.topic] += 1
+            if message.topic in counts:
+                counts[message.topic] += 1
         for name, topic in self.topics.items():
             if counts[name] != topic.message_count:
                 raise BagError(f'{self.directory}: topic {name}: read {counts[name]} '
                                f'messages, metadata.yaml says {topic.message_count}')
         return counts
+
+    @property
+    def size_bytes(self) -> int:
+        return sum(p.stat().st_size for p in self.paths if p.is_file())
 
     def deserialise(self, message: BagMessage) -> Any:
         """The message as an rclpy message object (rclpy's own deserialiser)."""
