@@ -82,12 +82,42 @@ def test_plot_overlays_bags(sim_bags: dict[str, Path], tmp_path: Path) -> None:
 
 
 def test_info_prints_what_ros2_bag_info_prints(sim_bags: dict[str, Path]) -> None:
-    text = tdc('bag', 'info', str(sim_bags['ipid'])).stdout
-    assert 'Storage id:         mcap' in text
-    assert 'Messages:           12003' in text
-    assert ('Topic: /joint_states | Type: sensor_msgs/msg/JointState | Count: 3000 | '
-            'Serialization Format: cdr') in text
-    assert 'Duration:           2.999000000s' in text
+    """Line for line rosbag2_py's format_bag_metadata.cpp (Jazzy) + print_output, local time
+    (TZ=UTC here), then our extras after an empty line."""
+    import os
+    bag = sim_bags['ipid']
+    size = (bag / 'ipid_0.mcap').stat().st_size
+    result = subprocess.run([TDC, 'bag', 'info', str(bag)], capture_output=True, text=True,
+                            timeout=120, env={**os.environ, 'TZ': 'UTC'})
+    assert result.returncode == 0, result.stderr
+    indent = ' ' * 19
+    expected = [
+        '',
+        'Files:             ipid_0.mcap',
+        f'Bag size:          {size / 1024:.1f} KiB',
+        'Storage id:        mcap',
+        'ROS Distro:        jazzy',
+        'Duration:          2.999000000s',
+        'Start:             Jan  1 1970 00:00:00.000000000 (0.000000000)',
+        'End:               Jan  1 1970 00:00:02.999000000 (2.999000000)',
+        'Messages:          12003',
+        'Topic information: Topic: /clock | Type: rosgraph_msgs/msg/Clock | Count: 3000 | '
+        'Serialization Format: cdr',
+        f'{indent}Topic: /diagnostics | Type: diagnostic_msgs/msg/DiagnosticArray | Count: 3 | '
+        'Serialization Format: cdr',
+        f'{indent}Topic: /effort_commands | Type: sensor_msgs/msg/JointState | Count: 3000 | '
+        'Serialization Format: cdr',
+        f'{indent}Topic: /joint_states | Type: sensor_msgs/msg/JointState | Count: 3000 | '
+        'Serialization Format: cdr',
+        f'{indent}Topic: /tdc_controller/controller_state | Type: std_msgs/msg/Float64MultiArray'
+        ' | Count: 3000 | Serialization Format: cdr',
+        'Service:           0',
+        'Service information: ',
+        '',
+    ]
+    lines = result.stdout.split('\n')
+    assert lines[:len(expected)] == expected
+    assert lines[len(expected)] == 'Bag version:       9'
 
 
 def _damaged(src: Path, dst: Path, kind: str) -> Path:

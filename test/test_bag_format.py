@@ -232,16 +232,19 @@ def test_recover_after_a_kill_keeps_everything_flushed(tmp_path: Path) -> None:
         handle.write(b'\x06' + b'\xff' * 40)      # a torn record after the last flush
     with pytest.raises(BagError):
         BagReader(killed)
+    torn = (killed / 'killed_0.mcap').read_bytes()
     metadata, notes = recover(killed)
     assert metadata.message_count == 2000
-    assert (killed / 'killed_0.mcap.damaged').exists()
+    assert (killed / 'killed_0.mcap.orig').read_bytes() == torn     # the original, unchanged
     reader = BagReader(killed)
     assert [m.data for m in reader.messages()] == [_joint_state(k) for k in range(2000)]
     assert reader.topics['/joint_states'].offered_qos_profiles == [default_qos()]
     assert check_third_party_readers(killed) == {'/joint_states': 2000}
-    # A complete bag is left alone.
-    _, notes = recover(killed)
-    assert 'nothing to recover' in notes[0]
+    # A complete bag is refused and left alone.
+    before = {p.name: p.read_bytes() for p in killed.iterdir()}
+    with pytest.raises(BagError, match='nothing to recover'):
+        recover(killed)
+    assert {p.name: p.read_bytes() for p in killed.iterdir()} == before
 
 
 def test_topic_selection() -> None:

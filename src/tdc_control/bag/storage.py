@@ -151,7 +151,7 @@ class StorageFile:
         try:
             return bytes(zstandard.ZstdDecompressor().decompressobj().decompress(data))
         except zstandard.ZstdError as exc:
-            raise BagError(f'{self.path}: a message is not zstd-compressed as the bag\'s '
+            raise BagError(f"{self.path}: a message is not zstd-compressed as the bag's "
                            f'compression_mode message says ({exc})') from None
 
     # ------------------------------------------------------------------ contents
