@@ -9,13 +9,18 @@ middleware stamps, ``publish_time`` the publisher's source time.
 Loss check: DDS numbers each publisher's samples (``publication_sequence_number``); while a
 topic has one publisher, a gap in its numbers is a lost message. The counts are reported on
 close (``lost`` per topic; None where more than one publisher made the numbers ambiguous).
+
+Names: as rosbag2's recorder does, each topic named on the command line is resolved by the
+recorder node (``rcl_node_resolve_name``): a relative name gets the node's namespace
+(``--ros-args -r __ns:=/robot``), ``~`` the node's name (``tdc_bag_recorder``), then the
+remapping rules (``--ros-args -r joint_states:=/arm/joint_states``) apply.
 """
 
 from __future__ import annotations
 
 import re
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -77,6 +82,17 @@ class Selection:
         if not (self.topics or self.all or self.regex):
             raise ValueError('topics: name topics to record, or give --all or --regex')
 
+    def resolve(self, resolver: Callable[[str], str]) -> None:
+        """Expand and remap the named topics (``resolver``: the node's resolve_topic_name)."""
+        resolved = []
+        for name in self.topics:
+            try:
+                resolved.append(resolver(name))
+            except Exception as exc:   # rclpy raises its RCLError types on invalid names
+                raise ValueError(f'topics: {name!r} is not a valid topic name '
+                                 f'({type(exc).__name__}: {exc})') from None
+        self.topics = resolved
+
     def selects(self, topic: str) -> bool:
         if self._exclude is not None and self._exclude.fullmatch(topic):
             return False
@@ -96,6 +112,7 @@ class Recorder:
         self._subscriptions: dict[str, Any] = {}
         self._takers: list[tuple[Any, type, Any]] = []
         self._announce = announce
+        selection.resolve(node.resolve_topic_name)
         self._poll_timer = node.create_timer(poll_s, self.discover)
         self._flush_timer = node.create_timer(min(0.2, writer.flush_interval_s), self._flush)
         self.discover()
@@ -176,8 +193,10 @@ class Recorder:
 
 def record(output: str, selection: Selection, compression: str = 'zstd', max_size: int = 0,
            max_duration_s: float = 0.0, flush_interval_s: float = 1.0,
-           announce: Any = print, stop: Any = None) -> tuple[Any, dict[str, dict[str, Any]]]:
+           announce: Any = print, stop: Any = None, ros_args: Sequence[str] = ()
+           ) -> tuple[Any, dict[str, dict[str, Any]]]:
     """Record until SIGINT/SIGTERM (or ``stop()`` returns True); finish the bag cleanly.
+    ``ros_args``: what follows ``--ros-args`` (namespace, remapping rules).
 
     Returns (metadata, per-topic report).
     """
@@ -194,7 +213,8 @@ def record(output: str, selection: Selection, compression: str = 'zstd', max_siz
         stopping['now'] = True
 
     previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
-    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    rclpy.init(args=['tdc_bag_recorder', '--ros-args', *ros_args] if ros_args else None,
+               signal_handler_options=SignalHandlerOptions.NO)
     node = None
     try:
         node = rclpy.create_node('tdc_bag_recorder', start_parameter_services=False,

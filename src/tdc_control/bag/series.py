@@ -1,14 +1,17 @@
-"""Time series out of a bag (numpy arrays), for ``tdc plot`` and ``tdc rerun``.
+"""Time series out of a bag (numpy arrays), for ``tdc plot``, ``tdc rerun`` and ``tdc bag stats``.
 
-Topics and types are the live run's (and ``tdc sim --output``'s): ``/joint_states`` and
+The live run's (and ``tdc sim --output``'s) topics are ``/joint_states`` and
 ``/effort_commands`` (sensor_msgs/JointState), ``/tdc_controller/controller_state``
-(std_msgs/Float64MultiArray, :mod:`tdc_control.state_layout`).
+(std_msgs/Float64MultiArray, :mod:`tdc_control.state_layout`). Other people's bags name them
+otherwise: :func:`select_loop_topics` takes the names given (``--joint-states``,
+``--commands``) or picks each by type when exactly one topic fits.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -20,6 +23,74 @@ from tdc_control.state_layout import unpack
 JOINT_STATES = '/joint_states'
 EFFORT_COMMANDS = '/effort_commands'
 CONTROLLER_STATE = '/tdc_controller/controller_state'
+JOINT_STATE_TYPE = 'sensor_msgs/msg/JointState'
+ARRAY_TYPE = 'std_msgs/msg/Float64MultiArray'
+# A command topic carries JointState (efforts by name) or Float64MultiArray (ros2_control's
+# JointGroupEffortController: one effort per joint, in the controller's joint order).
+COMMAND_TYPES = (JOINT_STATE_TYPE, ARRAY_TYPE)
+
+
+@dataclass(frozen=True)
+class LoopTopics:
+    """The control loop's topics in a bag: measured joint states and (if any) commands."""
+
+    joint_states: str
+    commands: str | None
+    commands_type: str | None
+
+
+def _looks_like_commands(name: str) -> bool:
+    return 'command' in name.lower()
+
+
+def _listing(reader: BagReader, names: Sequence[str]) -> str:
+    return ', '.join(f'{n} ({reader.topics[n].type})' for n in names) or 'none'
+
+
+def select_loop_topics(bag: BagReader | str | Path, joint_states: str | None = None,
+                       commands: str | None = None) -> LoopTopics:
+    """The joint-state and command topics of ``bag``: the ones named, else by type.
+
+    Joint states: the one sensor_msgs/msg/JointState topic whose name does not say
+    "command". Commands: the one JointState or Float64MultiArray topic whose name says
+    "command" (None when there is none). Several candidates, or a named topic that is missing
+    or of another type, are a BagError that lists the candidates.
+    """
+    reader = bag if isinstance(bag, BagReader) else BagReader(bag)
+    where = reader.directory if len(reader.paths) != 1 else reader.paths[0]
+    topics = reader.topics
+    if joint_states is not None:
+        if topics.get(joint_states) is None or topics[joint_states].type != JOINT_STATE_TYPE:
+            states = [n for n, t in topics.items() if t.type == JOINT_STATE_TYPE]
+            found = (f'is a {topics[joint_states].type}' if joint_states in topics
+                     else 'is not in the bag')
+            raise BagError(f'{where}: --joint-states {joint_states} {found}; '
+                           f'{JOINT_STATE_TYPE} topics: {_listing(reader, states)}')
+        chosen = joint_states
+    else:
+        states = [n for n, t in topics.items()
+                  if t.type == JOINT_STATE_TYPE and not _looks_like_commands(n)]
+        if len(states) != 1:
+            raise BagError(f'{where}: {"no" if not states else "more than one"} '
+                           f'{JOINT_STATE_TYPE} topic to take as the joint states '
+                           f'(candidates: {_listing(reader, states)}; all topics: '
+                           f'{_listing(reader, list(topics))}); name it with --joint-states')
+        chosen = states[0]
+    if commands is not None:
+        if topics.get(commands) is None or topics[commands].type not in COMMAND_TYPES:
+            found = (f'is a {topics[commands].type}' if commands in topics
+                     else 'is not in the bag')
+            options = [n for n, t in topics.items() if t.type in COMMAND_TYPES and n != chosen]
+            raise BagError(f'{where}: --commands {commands} {found}; expected one of '
+                           f'{", ".join(COMMAND_TYPES)}: {_listing(reader, options)}')
+        return LoopTopics(chosen, commands, topics[commands].type)
+    options = [n for n, t in topics.items()
+               if t.type in COMMAND_TYPES and n != chosen and _looks_like_commands(n)]
+    if len(options) > 1:
+        raise BagError(f'{where}: more than one command topic (candidates: '
+                       f'{_listing(reader, options)}); name it with --commands')
+    return LoopTopics(chosen, options[0] if options else None,
+                      topics[options[0]].type if options else None)
 
 
 @dataclass
@@ -33,6 +104,7 @@ class JointSeries:
     position: np.ndarray | None
     velocity: np.ndarray | None
     effort: np.ndarray | None
+    log_time_ns: np.ndarray | None = None
 
     @property
     def time_s(self) -> np.ndarray:
@@ -51,6 +123,7 @@ def joint_series(reader: BagReader, topic: str, joints: Sequence[str] | None = N
     message's); with ``unique_stamps`` a repeated stamp (a lockstep re-send) keeps the first."""
     _require(reader, topic)
     stamps: list[int] = []
+    log_times: list[int] = []
     rows: dict[str, list[np.ndarray]] = {'position': [], 'velocity': [], 'effort': []}
     present = {name: True for name in rows}
     order: list[int] | None = None
@@ -71,6 +144,7 @@ def joint_series(reader: BagReader, topic: str, joints: Sequence[str] | None = N
                 raise BagError(f'{reader.directory}: {topic} at stamp {stamp * 1e-9:.9f} s '
                                f'names {list(msg.name)}, not {list(names)}') from None
         stamps.append(stamp)
+        log_times.append(message.log_time_ns)
         for field in rows:
             values = np.asarray(getattr(msg, field), dtype=float)
             if values.size == len(msg.name) and present[field]:
@@ -81,7 +155,36 @@ def joint_series(reader: BagReader, topic: str, joints: Sequence[str] | None = N
         raise BagError(f'{reader.directory}: topic {topic} has no messages')
     arrays = {f: np.vstack(rows[f]) if present[f] and rows[f] else None for f in rows}
     return JointSeries(topic, names, np.asarray(stamps, dtype=np.int64), arrays['position'],
-                       arrays['velocity'], arrays['effort'])
+                       arrays['velocity'], arrays['effort'], np.asarray(log_times, np.int64))
+
+
+def command_series(reader: BagReader, topics: LoopTopics, states: JointSeries
+                   ) -> tuple[np.ndarray, np.ndarray] | None:
+    """(stamp_ns, effort (commands, joints)) of the command topic, in the order sent, or
+    None without one. A JointState command carries its state's stamp; a Float64MultiArray
+    one (no header) is matched to the last joint state received before it."""
+    if topics.commands is None:
+        return None
+    if topics.commands_type == JOINT_STATE_TYPE:
+        commands = joint_series(reader, topics.commands, states.joints, unique_stamps=False)
+        if commands.effort is None:
+            raise BagError(f'{reader.directory}: {topics.commands} carries no efforts')
+        return commands.stamp_ns, commands.effort
+    assert states.log_time_ns is not None
+    stamps, efforts = [], []
+    n = len(states.joints)
+    for message in reader.messages([topics.commands]):
+        values = np.asarray(deserialize(message.data, message.type).data, dtype=float)
+        if values.size != n:
+            raise BagError(f'{reader.directory}: {topics.commands} holds {values.size} '
+                           f'efforts, {states.topic} names {n} joints')
+        k = int(np.searchsorted(states.log_time_ns, message.log_time_ns, 'right')) - 1
+        if k >= 0:
+            stamps.append(int(states.stamp_ns[k]))
+            efforts.append(values)
+    if not efforts:
+        return None
+    return np.asarray(stamps, dtype=np.int64), np.vstack(efforts)
 
 
 def controller_state_series(reader: BagReader, topic: str = CONTROLLER_STATE

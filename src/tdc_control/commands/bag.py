@@ -16,7 +16,9 @@ def register(subparsers: Any) -> None:
                          'Ctrl-C or SIGTERM: the bag is finished cleanly)')
     rec.add_argument('-o', '--output', required=True, metavar='DIR',
                      help='bag directory to create (must not exist or be empty)')
-    rec.add_argument('topics', nargs='*', metavar='TOPIC', help='topics to record')
+    rec.add_argument('topics', nargs='*', metavar='TOPIC',
+                     help='topics to record (relative names are expanded and remapped as '
+                     'rosbag2 does: node namespace, ~, remapping rules)')
     rec.add_argument('-a', '--all', action='store_true', help='record every topic')
     rec.add_argument('-e', '--regex', metavar='R', help='also record topics matching R')
     rec.add_argument('-x', '--exclude', metavar='R', help='skip topics matching R')
@@ -29,10 +31,13 @@ def register(subparsers: Any) -> None:
     rec.add_argument('--flush-interval', type=float, default=1.0, metavar='S',
                      help='write and fsync buffered data every S seconds (default 1); '
                      'a crash loses at most that much')
+    rec.add_argument('--ros-args', nargs=argparse.REMAINDER, default=[], dest='ros_args',
+                     metavar='ARG', help='ROS arguments of the recorder node, e.g. '
+                     '-r __ns:=/robot -r joint_states:=/arm/joint_states (must come last)')
     rec.set_defaults(func=run_record)
 
     play = sub.add_parser('play', help='publish a bag with its recorded timing')
-    play.add_argument('bag', metavar='DIR')
+    play.add_argument('bag', metavar='BAG', help='bag directory or a single .mcap/.db3 file')
     play.add_argument('-r', '--rate', type=float, default=1.0, help='speed factor (default 1)')
     play.add_argument('-l', '--loop', action='store_true', help='repeat until stopped')
     play.add_argument('--start-offset', type=float, default=0.0, metavar='S',
@@ -53,10 +58,11 @@ def register(subparsers: Any) -> None:
     play.set_defaults(func=run_play)
 
     info = sub.add_parser('info', help='print what a bag holds (as ros2 bag info)')
-    info.add_argument('bag', metavar='DIR')
+    info.add_argument('bag', metavar='BAG', help='bag directory or a single .mcap/.db3 file')
     info.set_defaults(func=run_info)
 
-    recover = sub.add_parser('recover', help='salvage a bag whose recording was killed')
+    recover = sub.add_parser('recover', help='salvage a damaged bag (killed recording, lost '
+                             'metadata.yaml, corrupt chunks); originals are kept as *.orig')
     recover.add_argument('bag', metavar='DIR')
     recover.set_defaults(func=run_recover)
 
@@ -71,7 +77,8 @@ def run_record(args: argparse.Namespace) -> int:
         print(text, flush=True)
 
     metadata, report = record(args.output, selection, args.compression, args.max_size,
-                              args.max_duration, args.flush_interval, announce=announce)
+                              args.max_duration, args.flush_interval, announce=announce,
+                              ros_args=args.ros_args)
     lost_any = False
     for topic, entry in report.items():
         lost = entry['lost']

@@ -70,7 +70,18 @@ def print_json(data: Any) -> None:
         if isinstance(value, np.generic):
             return value.item()
         raise TypeError(f'not JSON serialisable: {type(value).__name__}')
-    print(json.dumps(data, default=default, allow_nan=True))
+    def finite(value: Any) -> Any:
+        # JSON has no NaN or infinity: a value that is not a number is null.
+        if isinstance(value, float | np.floating) and not np.isfinite(value):
+            return None
+        if isinstance(value, np.ndarray):
+            return finite(value.tolist())
+        if isinstance(value, dict):
+            return {k: finite(v) for k, v in value.items()}
+        if isinstance(value, list | tuple):
+            return [finite(v) for v in value]
+        return value
+    print(json.dumps(finite(data), default=default, allow_nan=False))
 
 
 def format_joint_values(values: Iterable[float], fmt: str = '{:.6g}') -> str:

@@ -2,7 +2,9 @@
 joint from bags, overlaid (paper 000's Fig. 7 from a TDCIM and an iPID bag).
 
 Each bag's ``/tdc_controller/controller_state`` gives θ_d, θ, e and τ on the controller's own
-ticks; a bag without it falls back to ``/joint_states`` (θ) and ``/effort_commands`` (τ).
+ticks; a bag without it (or with ``--joint-states``/``--commands`` given) falls back to the
+joint states (θ) and the commands (τ; else the efforts the joint states report), picked by
+type when not named (:func:`~tdc_control.bag.series.select_loop_topics`).
 """
 
 from __future__ import annotations
@@ -22,7 +24,18 @@ def register(subparsers: Any) -> None:
     parser.add_argument('-o', '--output', required=True, metavar='FILE.png',
                         help='image to write (png, pdf or svg by extension)')
     parser.add_argument('--degrees', action='store_true', help='angles in degrees')
+    add_topic_arguments(parser)
     parser.set_defaults(func=run)
+
+
+def add_topic_arguments(parser: Any) -> None:
+    """``--joint-states`` and ``--commands`` (shared by the commands that read a loop's bag)."""
+    parser.add_argument('--joint-states', metavar='TOPIC', default=None,
+                        help='sensor_msgs/msg/JointState topic of the measured states '
+                        '(default: the one JointState topic not named like commands)')
+    parser.add_argument('--commands', metavar='TOPIC', default=None,
+                        help='command topic, JointState or std_msgs/msg/Float64MultiArray '
+                        '(default: the one such topic named like commands, if any)')
 
 
 @dataclass
@@ -35,30 +48,38 @@ class Trace:
     effort: np.ndarray
 
 
-def load_trace(bag: str) -> Trace:
+def load_trace(bag: str, joint_states: str | None = None, commands: str | None = None
+               ) -> Trace:
+    from tdc_control.bag.metadata import BagError
     from tdc_control.bag.reader import BagReader
     from tdc_control.bag.series import (
         CONTROLLER_STATE,
-        EFFORT_COMMANDS,
-        JOINT_STATES,
+        command_series,
         controller_state_series,
         joint_series,
+        select_loop_topics,
     )
     reader = BagReader(bag)
     label = Path(bag).resolve().name
-    if CONTROLLER_STATE in reader.topics and reader.topics[CONTROLLER_STATE].message_count:
+    state = reader.topics.get(CONTROLLER_STATE)
+    if state is not None and state.message_count and joint_states is None and commands is None:
         joints, fields = controller_state_series(reader)
         stamp = fields['stamp'][:, 0]
         return Trace(label, joints, stamp - stamp[0], fields['reference'], fields['position'],
                      fields['effort'])
-    states = joint_series(reader, JOINT_STATES)
-    commands = joint_series(reader, EFFORT_COMMANDS, states.joints)
-    if states.position is None or commands.effort is None:
-        raise ValueError(f'{bag}: neither {CONTROLLER_STATE} nor positions in {JOINT_STATES} '
-                         f'and efforts in {EFFORT_COMMANDS}')
+    topics = select_loop_topics(reader, joint_states, commands)
+    states = joint_series(reader, topics.joint_states)
+    if states.position is None:
+        raise BagError(f'{bag}: {topics.joint_states} carries no positions')
+    sent = command_series(reader, topics, states)
+    if sent is None:
+        if states.effort is None:
+            raise BagError(f'{bag}: no command topic and {topics.joint_states} reports no '
+                           'efforts; name the commands with --commands')
+        return Trace(label, states.joints, states.time_s, None, states.position, states.effort)
     effort = np.full_like(states.position, np.nan)
     index = {int(s): k for k, s in enumerate(states.stamp_ns)}
-    for s, e in zip(commands.stamp_ns, commands.effort):
+    for s, e in zip(*sent):
         if int(s) in index:
             effort[index[int(s)]] = e
     return Trace(label, states.joints, states.time_s, None, states.position, effort)
@@ -108,7 +129,7 @@ def run(args: argparse.Namespace) -> int:
     suffix = Path(args.output).suffix.lower()
     if suffix not in ('.png', '.pdf', '.svg'):
         raise ValueError(f'--output: {args.output!r} must end in .png, .pdf or .svg')
-    traces = [load_trace(bag) for bag in args.bags]
+    traces = [load_trace(bag, args.joint_states, args.commands) for bag in args.bags]
     plot(traces, args.output, args.degrees)
     print(f'wrote {args.output}')
     return 0

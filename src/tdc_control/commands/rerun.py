@@ -1,11 +1,14 @@
 """``tdc rerun BAG --params-file CONFIG [-o DIR]``: what a law would have commanded on a recording.
 
-The recorded ``/joint_states`` (θ, stamps and the applied effort) are fed, in order, through
+The recorded joint states (θ, stamps and the applied effort; ``/joint_states`` or the topic
+``--joint-states`` names or the one JointState topic, see
+:func:`~tdc_control.bag.series.select_loop_topics`) are fed, in order, through
 the law CONFIG builds, exactly as the controller node feeds them: the law is reset from the
 first sample (θ, applied effort), the reference generator runs on stamp − first stamp, and
 every step gets the recorded applied effort τ(k−1). The efforts it computes are set beside the
-recorded ``/effort_commands`` (matched by stamp); with the recording's own config a lockstep
-bag is reproduced to round-off.
+recorded commands (matched by stamp; ``--commands``); with the recording's own config a
+lockstep bag is reproduced to round-off. Where nothing matched, the difference is null in
+``--json`` (never NaN: the output is valid JSON).
 """
 
 from __future__ import annotations
@@ -18,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from tdc_control.commands.common import CONTROLLER_NODE, print_json
+from tdc_control.commands.plot import add_topic_arguments
 from tdc_control.params import load_params_file, parse_override
 
 
@@ -33,21 +37,25 @@ def register(subparsers: Any) -> None:
     parser.add_argument('-o', '--output', metavar='DIR',
                         help='write DIR/rerun.csv: time, recorded and re-run effort per joint')
     parser.add_argument('--json', action='store_true', help='print one JSON object')
+    add_topic_arguments(parser)
     parser.set_defaults(func=run)
 
 
-def rerun_bag(bag: str, params: dict[str, Any]) -> dict[str, Any]:
-    """Re-run the law of ``params`` on ``bag``; arrays and the max difference per joint."""
+def rerun_bag(bag: str, params: dict[str, Any], joint_states: str | None = None,
+              commands: str | None = None) -> dict[str, Any]:
+    """Re-run the law of ``params`` on ``bag``; arrays and the max difference per joint
+    (None for a joint without a single recorded command matched)."""
     from tdc_control.bag.metadata import BagError
     from tdc_control.bag.reader import BagReader
-    from tdc_control.bag.series import EFFORT_COMMANDS, JOINT_STATES, joint_series
+    from tdc_control.bag.series import command_series, joint_series, select_loop_topics
     from tdc_control.laws import build_law
     from tdc_control.reference import Reference, tick_time_s
 
     reader = BagReader(bag)
-    states = joint_series(reader, JOINT_STATES, params.get('joints'))
+    topics = select_loop_topics(reader, joint_states, commands)
+    states = joint_series(reader, topics.joint_states, params.get('joints'))
     if states.position is None:
-        raise BagError(f'{bag}: {JOINT_STATES} carries no positions')
+        raise BagError(f'{bag}: {topics.joint_states} carries no positions')
     joints = states.joints
     n = len(joints)
     law = build_law(params, n)
@@ -66,20 +74,21 @@ def rerun_bag(bag: str, params: dict[str, Any]) -> dict[str, Any]:
                               None if ref_acc is None else ref_acc[k],
                               None if applied is None else applied[k])
     recorded = np.full_like(efforts, np.nan)
-    if EFFORT_COMMANDS in reader.topics:
-        commands = joint_series(reader, EFFORT_COMMANDS, joints, unique_stamps=False)
-        if commands.effort is not None:
-            # The last command sent for a stamp is the one that was applied.
-            by_stamp = {int(s): e for s, e in zip(commands.stamp_ns, commands.effort)}
-            for k, stamp in enumerate(states.stamp_ns):
-                if int(stamp) in by_stamp:
-                    recorded[k] = by_stamp[int(stamp)]
+    sent = command_series(reader, topics, states)
+    if sent is not None:
+        # The last command sent for a stamp is the one that was applied.
+        by_stamp = {int(s): e for s, e in zip(*sent)}
+        for k, stamp in enumerate(states.stamp_ns):
+            if int(stamp) in by_stamp:
+                recorded[k] = by_stamp[int(stamp)]
     matched = ~np.isnan(recorded).any(axis=1)
     diff = np.abs(efforts - recorded)[matched]
     return {
         'bag': bag, 'law': law.name, 'joints': list(joints), 'samples': int(len(efforts)),
+        'joint_states_topic': topics.joint_states, 'commands_topic': topics.commands,
         'matched': int(matched.sum()),
-        'max_abs_difference': (diff.max(axis=0) if diff.size else np.full(n, np.nan)).tolist(),
+        'max_abs_difference': ([float(d) for d in diff.max(axis=0)] if diff.size
+                               else [None] * n),
         'time_s': states.time_s, 'rerun_effort': efforts, 'recorded_effort': recorded,
     }
 
@@ -110,7 +119,7 @@ def run(args: argparse.Namespace) -> int:
     for text in args.overrides:
         name, value = parse_override(text)
         params[name] = value
-    result = rerun_bag(args.bag, params)
+    result = rerun_bag(args.bag, params, args.joint_states, args.commands)
     path = _write_csv(args.output, result) if args.output else None
     summary = {k: v for k, v in result.items() if not isinstance(v, np.ndarray)}
     if path is not None:
@@ -118,10 +127,11 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print_json(summary)
         return 0
-    diffs = ', '.join(f'{j}: {d:.3g}' for j, d in zip(summary['joints'],
-                                                     summary['max_abs_difference']))
-    print(f'rerun of {args.bag} with law {summary["law"]}: {summary["samples"]} samples, '
-          f'{summary["matched"]} matched to recorded effort_commands')
+    diffs = ', '.join(f'{j}: {"n/a" if d is None else format(d, ".3g")}'
+                      for j, d in zip(summary['joints'], summary['max_abs_difference']))
+    print(f'rerun of {args.bag} with law {summary["law"]}: {summary["samples"]} samples of '
+          f'{summary["joint_states_topic"]}, {summary["matched"]} matched to recorded '
+          f'{summary["commands_topic"] or "commands (none in the bag)"}')
     print(f'  max |τ_rerun − τ_recorded|: {diffs}')
     if path is not None:
         print(f'  wrote {path}')
