@@ -73,8 +73,9 @@ def offer_from_recorded(offers: list[dict[str, Any]]) -> QoSProfile:
     q = offers[0]
 
     def policy(kind: Any, name: str) -> Any:
-        value = kind[name.upper()]
-        # "unknown" cannot be requested; the system default is the closest offer.
+        # "unknown" cannot be requested, and rclpy has no "manual_by_node" (deprecated, read
+        # from old bags): the system default is the closest offer.
+        value = kind.__members__.get(name.upper(), kind.SYSTEM_DEFAULT)
         return kind.SYSTEM_DEFAULT if value.name == 'UNKNOWN' else value
 
     return QoSProfile(
