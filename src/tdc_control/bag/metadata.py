@@ -34,7 +34,8 @@ Reading follows ``rosbag2_storage/yaml.hpp`` (Jazzy): the fields each version ha
 from 4, ``files`` from 5, ``custom_data`` from 6, ``type_description_hash`` from 7,
 ``ros_distro`` from 8, the QoS list as YAML (not a string) from 9 — and ``qos.cpp``: each
 profile's enums are integers or strings, whatever the version says (detected per profile, as
-rosbag2 does), and Foxy's three spellings of an infinite duration read as infinite. Before
+rosbag2 does); durations are kept as stored (Foxy's three spellings of an infinite duration
+are made infinite where they are used, for playback: ``qos.py``). Before
 version 4, ``relative_file_paths`` are relative to the bag's parent directory. ``files`` may be
 absent (before 5) or empty (``ros2 bag reindex``): the per-file figures then come from the
 files themselves. Everything read is normalised to the version-9 form.
@@ -227,7 +228,7 @@ def _duration(profile: Mapping[str, Any], key: str, where: str) -> dict[str, int
     duration = _get(profile, key, Mapping, where)
     sec = _get(duration, 'sec', int, f'{where}.{key}')
     nsec = _get(duration, 'nsec', int, f'{where}.{key}')
-    return infinite() if (sec, nsec) in FOXY_INFINITE else {'sec': int(sec), 'nsec': int(nsec)}
+    return {'sec': int(sec), 'nsec': int(nsec)}
 
 
 def check_qos(profile: Any, where: str) -> dict[str, Any]:

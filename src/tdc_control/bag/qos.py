@@ -23,6 +23,8 @@ from rclpy.qos import (
     ReliabilityPolicy,
 )
 
+from tdc_control.bag.metadata import FOXY_INFINITE
+
 DEPTH = 1000
 _COMPAT_KEYS = ('reliability', 'durability', 'deadline', 'liveliness',
                 'liveliness_lease_duration')
@@ -34,6 +36,10 @@ def _duration(value: Duration) -> dict[str, int]:
 
 
 def _from_duration(value: Any) -> Duration:
+    # Foxy-era middlewares wrote "infinite" in three ways; rosbag2 (qos.cpp) reads them all as
+    # RMW_DURATION_INFINITE, else the publisher is refused an invalid QoS.
+    if (int(value['sec']), int(value['nsec'])) in FOXY_INFINITE:
+        return Duration(nanoseconds=2**63 - 1)
     return Duration(nanoseconds=min(int(value['sec']) * 1_000_000_000 + int(value['nsec']),
                                     2**63 - 1))
 
