@@ -244,20 +244,28 @@ def _range_text(lost: list[tuple[int, int]]) -> str:
 def recover(path: str | Path) -> tuple[BagMetadata, list[str]]:
     """Rebuild the bag ``path``; returns its new metadata and one note per file."""
     directory = check_directory(path)
+    found = sorted((p for p in directory.iterdir() if _is_bag_file(p)), key=_index)
     try:
         intact = BagReader(directory)
         intact.verify()
     except BagError:
         pass
     else:
+        unlisted = [p.name for p in found if p.resolve() not in {q.resolve()
+                                                                   for q in intact.paths}]
+        if unlisted:       # e.g. killed after a split: metadata.yaml of the first file(s)
+            return _recover(directory, found)
         meta = intact.metadata
         raise BagError(f'{directory}: the bag is intact (rosbag2 metadata version '
                        f'{meta.version}, storage {meta.storage_identifier}, '
                        f'{meta.message_count} messages); nothing to recover')
+    return _recover(directory, found)
+
+
+def _recover(directory: Path, found: list[Path]) -> tuple[BagMetadata, list[str]]:
     previous = _previous_metadata(directory)
     listed = ([directory / Path(p).name for p in previous.paths] if previous is not None
               else [])
-    found = sorted((p for p in directory.iterdir() if _is_bag_file(p)), key=_index)
     paths = [p for p in listed if p.is_file()] + [p for p in found if p not in listed]
     if not paths:
         raise BagError(f'{directory}: no .mcap or .db3 files to recover')
