@@ -27,6 +27,7 @@ JointGroupEffortController takes them) and ``/clock``. What differs is how it is
 from __future__ import annotations
 
 import sqlite3
+from collections import defaultdict
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -294,3 +295,18 @@ def build(name: str, root: Path, sim_bag: Path) -> tuple[Path, list[Msg]]:
     builder, arrays = FORMATS[name]
     msgs = loop_messages(sim_bag, arrays)
     return builder(root, msgs), msgs
+
+
+def by_topic(messages: list[Msg]) -> dict[str, list[bytes]]:
+    out: dict[str, list[bytes]] = defaultdict(list)
+    for m in messages:
+        out[m.topic].append(m.data)
+    return dict(out)
+
+
+def read_bag(bag: Path) -> dict[str, list[bytes]]:
+    """Every message's bytes per topic, as our reader reads them."""
+    out: dict[str, list[bytes]] = defaultdict(list)
+    for m in BagReader(bag).messages():
+        out[m.topic].append(m.data)
+    return dict(out)

@@ -15,7 +15,16 @@ from pathlib import Path
 
 import pytest
 import yaml
-from bag_formats import FORMATS, STATES, Msg, build, loop_messages, metadata, write_mcap
+from bag_formats import (
+    FORMATS,
+    STATES,
+    Msg,
+    by_topic,
+    loop_messages,
+    metadata,
+    read_bag,
+    write_mcap,
+)
 from test_bag_support import TDC, file_state
 
 from tdc_control.bag import BagReader
@@ -25,24 +34,9 @@ from tdc_control.bag.series import select_loop_topics
 from tdc_control.cli import main
 
 REPO = Path(__file__).resolve().parents[1]
-CONFIG = REPO / 'config' / 'tdcim.yaml'
+CONFIG = REPO / 'config' / 'tdcim.yaml'      # the sim bag's (bag_formats.sim_bag)
+pytest_plugins = ['bag_format_fixtures']       # fixtures sim_bag, formats
 DIRECTORIES = [name for name in FORMATS if not name.startswith('single')]
-
-
-@pytest.fixture(scope='module')
-def sim_bag(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    bag = tmp_path_factory.mktemp('sim') / 'tdcim'
-    subprocess.run([TDC, 'sim', '--controller', str(CONFIG), '--plant',
-                    str(REPO / 'config' / 'arm_1dof.yaml'), '--duration', '1', '--output',
-                    str(bag)], check=True, capture_output=True, timeout=120)
-    return bag
-
-
-@pytest.fixture(scope='module')
-def formats(sim_bag: Path, tmp_path_factory: pytest.TempPathFactory
-            ) -> dict[str, tuple[Path, list[Msg]]]:
-    root = tmp_path_factory.mktemp('formats')
-    return {name: build(name, root, sim_bag) for name in FORMATS}
 
 
 def _copy(formats: dict[str, tuple[Path, list[Msg]]], name: str, tmp_path: Path) -> Path:
@@ -50,20 +44,6 @@ def _copy(formats: dict[str, tuple[Path, list[Msg]]], name: str, tmp_path: Path)
     target = tmp_path / source.name
     (shutil.copytree if source.is_dir() else shutil.copy)(source, target)
     return target
-
-
-def _by_topic(messages: list[Msg]) -> dict[str, list[bytes]]:
-    out: dict[str, list[bytes]] = defaultdict(list)
-    for m in messages:
-        out[m.topic].append(m.data)
-    return dict(out)
-
-
-def _read(bag: Path) -> dict[str, list[bytes]]:
-    out: dict[str, list[bytes]] = defaultdict(list)
-    for m in BagReader(bag).messages():
-        out[m.topic].append(m.data)
-    return dict(out)
 
 
 def _rosbags(bag: Path) -> dict[str, list[bytes]]:
@@ -86,10 +66,10 @@ def _hashes(directory: Path) -> set[str]:
 def test_every_format_reads_completely(formats: dict[str, tuple[Path, list[Msg]]],
                                        name: str) -> None:
     bag, messages = formats[name]
-    expected = _by_topic(messages)
+    expected = by_topic(messages)
     reader = BagReader(bag)
     assert reader.verify() == {t: len(d) for t, d in expected.items()}
-    assert _read(bag) == expected
+    assert read_bag(bag) == expected
     if bag.is_dir():                  # the test bag itself is valid to rosbags too
         assert _rosbags(bag) == expected
     version = int(name[1]) if name.startswith('v') else 9
@@ -216,8 +196,8 @@ def test_recover_without_metadata_from_every_version(
     assert all('intact' in note for note in notes), notes
     for relative, content in before.items():             # no original byte touched
         assert file_state(bag)[relative] == content
-    expected = _by_topic(formats[name][1])
-    assert _read(bag) == expected and _rosbags(bag) == expected
+    expected = by_topic(formats[name][1])
+    assert read_bag(bag) == expected and _rosbags(bag) == expected
     written = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
     assert written['version'] == 9 and metadata_.message_count == sum(map(len,
                                                                           expected.values()))
@@ -244,8 +224,8 @@ def test_recover_one_truncated_file_of_three(formats: dict[str, tuple[Path, list
     salvaged = [m.data for m in BagReader(bag).file_messages(middle)]
     assert 0 < len(salvaged) < len(original) and salvaged == original[:len(salvaged)]
     assert any('damaged' in n and 'lost bytes' in n for n in notes), notes
-    assert _read(bag) == _rosbags(bag)
-    assert BagReader(bag).verify() == {t: len(v) for t, v in _read(bag).items()}
+    assert read_bag(bag) == _rosbags(bag)
+    assert BagReader(bag).verify() == {t: len(v) for t, v in read_bag(bag).items()}
 
 
 def _many_chunks(tmp_path: Path, messages: list[Msg]) -> Path:
@@ -278,7 +258,7 @@ def test_recover_keeps_the_chunks_after_a_corrupt_one(
     hashes = _hashes(bag)
     _, notes = recover(bag)
     assert _hashes(bag) >= hashes
-    recovered = _read(bag)
+    recovered = read_bag(bag)
     assert sum(map(len, recovered.values())) == len(messages) - in_bad
     last = [m.data for m in messages if m.topic == STATES][-1]
     assert recovered[STATES][-1] == last                  # the chunks after it are all there
@@ -310,8 +290,8 @@ def test_recover_a_killed_recording_with_and_without_metadata(
         hashes = _hashes(bag)
         _, notes = recover(bag)
         assert _hashes(bag) >= hashes
-        recovered = _read(bag)
-        expected = _by_topic(first)
+        recovered = read_bag(bag)
+        expected = by_topic(first)
         got_first = {t: v[:len(expected[t])] for t, v in recovered.items()}
         assert got_first == expected                         # the finished file: all of it
         assert len(second) * 0.5 < sum(map(len, recovered.values())) - len(first) < len(second)
