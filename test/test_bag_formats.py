@@ -369,3 +369,65 @@ def test_recover_on_a_real_full_filesystem(formats: dict[str, tuple[Path, list[M
 
 def test_loop_messages_are_the_sim_bags(sim_bag: Path) -> None:
     assert len(loop_messages(sim_bag)) == 3 * 1000
+
+
+def test_info_lists_service_events_as_rosbag2_does() -> None:
+    """format_bag_metadata.cpp: service-event topics under Service information (indent 21),
+    not in Topic information nor in Messages; sizes as format_file_size."""
+    import os
+    import time as time_module
+
+    from tdc_control.bag.info import ros2_bag_info_text, size_text
+    from tdc_control.bag.metadata import BagMetadata, FileInfo, TopicInfo
+    topics = [TopicInfo('/b', 'std_msgs/msg/String', [], '', 2),
+              TopicInfo('/a', 'std_msgs/msg/String', [], '', 1),
+              TopicInfo('/add/_service_event', 'example_interfaces/srv/AddTwoInts_Event', [],
+                        '', 4),
+              TopicInfo('/sub/_service_event', 'example_interfaces/srv/Trigger_Event', [], '',
+                        6)]
+    meta = BagMetadata(topics, [FileInfo('x_0.mcap', 1_700_000_000_123_456_789, 5, 13)],
+                       1_700_000_000_123_456_789, 1_500_000_001, '', storage_identifier='mcap')
+    saved = os.environ.get('TZ')
+    os.environ['TZ'] = 'UTC'
+    time_module.tzset()
+    try:
+        text = ros2_bag_info_text(meta, 1536)
+    finally:
+        if saved is None:
+            os.environ.pop('TZ')
+        else:
+            os.environ['TZ'] = saved
+        time_module.tzset()
+    assert text.split('\n') == [
+        '',
+        'Files:             x_0.mcap',
+        'Bag size:          1.5 KiB',
+        'Storage id:        mcap',
+        'ROS Distro:        unknown',
+        'Duration:          1.500000001s',
+        'Start:             Nov 14 2023 22:13:20.123456789 (1700000000.123456789)',
+        'End:               Nov 14 2023 22:13:21.623456790 (1700000001.623456790)',
+        'Messages:          3',
+        'Topic information: Topic: /a | Type: std_msgs/msg/String | Count: 1 | '
+        'Serialization Format: cdr',
+        '                   Topic: /b | Type: std_msgs/msg/String | Count: 2 | '
+        'Serialization Format: cdr',
+        'Service:           2',
+        'Service information: Service: /add | Type: example_interfaces/srv/AddTwoInts | '
+        'Event Count: 4 | Serialization Format: cdr',
+        '                     Service: /sub | Type: example_interfaces/srv/Trigger | '
+        'Event Count: 6 | Serialization Format: cdr',
+        '', '']
+    assert [size_text(n) for n in (0, 1023, 1024, 5 * 1024**3, 3 * 1024**5)] == [
+        '0 B', '1023 B', '1.0 KiB', '5.0 GiB', '3072.0 TiB']
+
+
+def test_json_output_has_no_nan(capsys: pytest.CaptureFixture[str]) -> None:
+    """Every command's --json goes through print_json: not-a-number values are null."""
+    import numpy as np
+
+    from tdc_control.commands.common import print_json
+    print_json({'a': float('nan'), 'b': np.array([1.0, np.inf]), 'c': [np.float64(-np.inf)],
+                'd': {'e': np.nan}, 'f': 2})
+    assert json.loads(capsys.readouterr().out, parse_constant=_no_constant) == {
+        'a': None, 'b': [1.0, None], 'c': [None], 'd': {'e': None}, 'f': 2}

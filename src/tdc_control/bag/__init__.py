@@ -1,8 +1,10 @@
-"""rosbag2-compatible (Jazzy, MCAP storage) bags without rosbag2: write, read, record, play.
+"""rosbag2-compatible bags without rosbag2: write (Jazzy: MCAP, metadata v9), read (every bag
+Jazzy reads: metadata v1-9, MCAP and sqlite3, split, compressed), record, play, recover.
 
-``schema`` (definitions, type hashes) · ``metadata`` (metadata.yaml v9) · ``writer`` ·
-``reader`` · ``recorder`` · ``player`` · ``recover`` · ``info``. Only ``recorder`` and
-``player`` (and ``qos``) need rclpy.
+``schema`` (definitions, type hashes) · ``metadata`` (metadata.yaml) · ``storage`` (one MCAP
+or sqlite3 file) · ``writer`` · ``reader`` · ``recorder`` · ``player`` · ``recover`` · ``info``
+· ``series`` (numpy series, topic selection). Only ``recorder`` and ``player`` (and ``qos``)
+need rclpy.
 """
 
 from tdc_control.bag.metadata import BagError, BagMetadata, TopicInfo
