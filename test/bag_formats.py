@@ -17,6 +17,7 @@ JointGroupEffortController takes them) and ``/clock``. What differs is how it is
                        Float64MultiArray commands
 ``v9_mcap``            Jazzy: version 9, QoS as a list of maps with string enums
 ``v9_reindexed``       ``ros2 bag reindex`` (Jazzy): ``files: []``
+``v5_db3_file_zstd``   Humble, compression mode FILE on sqlite3: ``NAME_0.db3.zstd``
 ``v9_file_zstd``       compression mode FILE: ``NAME_0.mcap.zstd``
 ``v9_message_zstd``    compression mode MESSAGE: every message's bytes one zstd frame
 ``single_mcap``        a single ``.mcap`` file (no metadata.yaml), Humble-style channels
@@ -259,6 +260,18 @@ def v9_file_zstd(root: Path, msgs: list[Msg]) -> Path:
     return bag
 
 
+def v5_db3_file_zstd(root: Path, msgs: list[Msg]) -> Path:
+    bag = _directory(root, 'v5_db3_file_zstd')
+    plain = bag / 'v5_db3_file_zstd_0.db3'
+    write_db3(plain, msgs, humble=True)
+    packed = plain.with_name(plain.name + '.zstd')
+    packed.write_bytes(zstandard.ZstdCompressor().compress(plain.read_bytes()))
+    plain.unlink()
+    (bag / 'metadata.yaml').write_text(metadata(5, 'sqlite3', [(packed.name, msgs)], msgs,
+                                                compression=('zstd', 'FILE')))
+    return bag
+
+
 def v9_message_zstd(root: Path, msgs: list[Msg]) -> Path:
     bag = _directory(root, 'v9_message_zstd')
     write_mcap(bag / 'v9_message_zstd_0.mcap', msgs, QOS_V9, compress_messages=True)
@@ -285,7 +298,8 @@ FORMATS: dict[str, tuple[Callable[[Path, list[Msg]], Path], bool]] = {
     'v3_sqlite3': (v3_sqlite3, False), 'v4_sqlite3': (v4_sqlite3, False),
     'v5_sqlite3_split': (v5_sqlite3_split, False), 'v6_mcap': (v6_mcap, False),
     'v8_mcap_split': (v8_mcap_split, True), 'v9_mcap': (v9_mcap, False),
-    'v9_reindexed': (v9_reindexed, False), 'v9_file_zstd': (v9_file_zstd, False),
+    'v9_reindexed': (v9_reindexed, False), 'v5_db3_file_zstd': (v5_db3_file_zstd, False),
+    'v9_file_zstd': (v9_file_zstd, False),
     'v9_message_zstd': (v9_message_zstd, False), 'single_mcap': (single_mcap, False),
     'single_db3': (single_db3, True),
 }

@@ -85,7 +85,7 @@ def test_info_every_format(formats: dict[str, tuple[Path, list[Msg]]], name: str
     bag, messages = formats[name]
     assert main(['bag', 'info', str(bag)]) == 0
     lines = capsys.readouterr().out.split('\n')
-    storage = 'sqlite3' if 'sqlite3' in name or name.endswith('db3') else 'mcap'
+    storage = 'sqlite3' if 'sqlite3' in name or 'db3' in name else 'mcap'
     distro = {'v8': 'iron', 'v9': 'jazzy'}.get(name[:2], 'unknown')
     assert lines[0] == ''
     fields = {line[:19].strip(): line[19:] for line in lines if line[:1].strip()}
