@@ -277,11 +277,11 @@ def _recover(directory: Path, found: list[Path]) -> tuple[BagMetadata, list[str]
     staging = directory / STAGING
     if staging.exists() or staging.is_symlink():
         shutil.rmtree(staging) if staging.is_dir() else staging.unlink()
-    staging.mkdir()
     notes: list[str] = []
     replaced: list[Path] = []
     writing = staging
     try:
+        staging.mkdir()
         contents: list[FileContents] = []
         for file_path in paths:
             readable = _readable(file_path, storage, mode)
