@@ -23,6 +23,8 @@ from rclpy.qos import (
     ReliabilityPolicy,
 )
 
+from tdc_control.bag.metadata import FOXY_INFINITE
+
 DEPTH = 1000
 _COMPAT_KEYS = ('reliability', 'durability', 'deadline', 'liveliness',
                 'liveliness_lease_duration')
@@ -34,6 +36,10 @@ def _duration(value: Duration) -> dict[str, int]:
 
 
 def _from_duration(value: Any) -> Duration:
+    # Foxy-era middlewares wrote "infinite" in three ways; rosbag2 (qos.cpp) reads them all as
+    # RMW_DURATION_INFINITE, else the publisher is refused an invalid QoS.
+    if (int(value['sec']), int(value['nsec'])) in FOXY_INFINITE:
+        return Duration(nanoseconds=2**63 - 1)
     return Duration(nanoseconds=min(int(value['sec']) * 1_000_000_000 + int(value['nsec']),
                                     2**63 - 1))
 
@@ -73,8 +79,9 @@ def offer_from_recorded(offers: list[dict[str, Any]]) -> QoSProfile:
     q = offers[0]
 
     def policy(kind: Any, name: str) -> Any:
-        value = kind[name.upper()]
-        # "unknown" cannot be requested; the system default is the closest offer.
+        # "unknown" cannot be requested, and rclpy has no "manual_by_node" (deprecated, read
+        # from old bags): the system default is the closest offer.
+        value = kind.__members__.get(name.upper(), kind.SYSTEM_DEFAULT)
         return kind.SYSTEM_DEFAULT if value.name == 'UNKNOWN' else value
 
     return QoSProfile(

@@ -1,10 +1,12 @@
 """``tdc bag stats BAG``: the run metrics of a recorded run (:mod:`tdc_control.run_metrics`).
 
-From ``/joint_states`` (stamps, θ) and ``/effort_commands`` (τ, matched by stamp; the last
-command sent for a stamp is the one applied), any bag of a loop has what the effort metrics
-need. Where the bag also holds ``/tdc_controller/controller_state`` (a ``tdc demo`` or
-``tdc sim --output`` bag), the tracking error and the ticks the law clamped come from it;
-without it the error metrics are NaN and saturation needs ``--effort-limit``.
+From the joint states (stamps, θ) and the commands (τ, matched by stamp; the last command
+sent for a stamp is the one applied), any bag of a loop has what the effort metrics need. The
+topics are ``--joint-states`` / ``--commands``, else picked by type
+(:func:`tdc_control.bag.series.select_loop_topics`). Where the bag also holds
+``/tdc_controller/controller_state`` (a ``tdc demo`` or ``tdc sim --output`` bag), the
+tracking error and the ticks the law clamped come from it; without it the error metrics are
+NaN and saturation needs ``--effort-limit``.
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ from tdc_control.run_metrics import DEFAULT_CUTOFF_HZ, DEFAULT_SETTLE_S, RunMetr
 
 def register(subparsers: Any) -> None:
     """``stats`` under ``tdc bag``."""
+    from tdc_control.commands.plot import add_topic_arguments
     from tdc_control.commands.sim import add_metrics_arguments
     parser = subparsers.add_parser('stats', help='saturation, high-frequency effort, chatter '
                                    'and error/effort maxima per joint of a recorded run')
@@ -27,6 +30,7 @@ def register(subparsers: Any) -> None:
     parser.add_argument('--effort-limit', type=float, nargs='+', metavar='LIMIT',
                         help='|τ| limit per joint (one value: every joint), for saturation '
                         'when the bag has no controller_state')
+    add_topic_arguments(parser)
     add_metrics_arguments(parser)
     parser.add_argument('--json', action='store_true', help='print one JSON object')
     parser.set_defaults(func=run)
@@ -45,24 +49,26 @@ def by_stamp(stamps: np.ndarray, source_stamps: np.ndarray, values: np.ndarray) 
 
 
 def bag_metrics(bag: str, settle_s: float = DEFAULT_SETTLE_S,
-                cutoff_hz: float = DEFAULT_CUTOFF_HZ, effort_limit: Any = None) -> RunMetrics:
+                cutoff_hz: float = DEFAULT_CUTOFF_HZ, effort_limit: Any = None,
+                joint_states: str | None = None, commands: str | None = None) -> RunMetrics:
     """The metrics of the run recorded in ``bag`` (module docstring)."""
     from tdc_control.bag.metadata import BagError
     from tdc_control.bag.reader import BagReader
     from tdc_control.bag.series import (
         CONTROLLER_STATE,
-        EFFORT_COMMANDS,
-        JOINT_STATES,
+        command_series,
         controller_state_series,
         joint_series,
+        select_loop_topics,
     )
     reader = BagReader(bag)
-    states = joint_series(reader, JOINT_STATES)
-    commands = joint_series(reader, EFFORT_COMMANDS, states.joints, unique_stamps=False)
-    if states.position is None or commands.effort is None:
-        raise BagError(f'{bag}: no positions in {JOINT_STATES} or no efforts in '
-                       f'{EFFORT_COMMANDS}')
-    effort = by_stamp(states.stamp_ns, commands.stamp_ns, commands.effort)
+    topics = select_loop_topics(reader, joint_states, commands)
+    states = joint_series(reader, topics.joint_states)
+    sent = command_series(reader, topics, states) if states.position is not None else None
+    if sent is None:
+        raise BagError(f'{bag}: no positions in {topics.joint_states} or no command topic '
+                       f'(--commands)')
+    effort = by_stamp(states.stamp_ns, *sent)
     error = np.full_like(effort, np.nan)
     saturated = None
     if CONTROLLER_STATE in reader.topics and reader.topics[CONTROLLER_STATE].message_count:
@@ -74,25 +80,28 @@ def bag_metrics(bag: str, settle_s: float = DEFAULT_SETTLE_S,
             saturated = by_stamp(states.stamp_ns, stamps, clamped) == 1.0
     answered = ~np.isnan(effort).any(axis=1)
     if not answered.any():
-        raise BagError(f'{bag}: no {EFFORT_COMMANDS} message answers a {JOINT_STATES} stamp')
+        raise BagError(f'{bag}: no {topics.commands} message answers a {topics.joint_states} '
+                       'stamp')
     return run_metrics(states.time_s[answered], error[answered], effort[answered],
                        states.joints, effort_limit,
                        None if saturated is None else saturated[answered], settle_s,
                        cutoff_hz)
 
 
-def bag_marks(bag: str) -> dict[str, str]:
+def bag_marks(bag: str, joint_states: str | None = None, commands: str | None = None
+              ) -> dict[str, str]:
     """Joint → CHATTER/SATURATED words for ``tdc plot`` (empty for a bag without the
     topics the metrics need)."""
     from tdc_control.bag.metadata import BagError
     try:
-        return bag_metrics(bag).joint_warnings()
+        return bag_metrics(bag, joint_states=joint_states, commands=commands).joint_warnings()
     except BagError:
         return {}
 
 
 def run(args: argparse.Namespace) -> int:
-    metrics = bag_metrics(args.bag, args.settle, args.hf_cutoff, args.effort_limit)
+    metrics = bag_metrics(args.bag, args.settle, args.hf_cutoff, args.effort_limit,
+                          args.joint_states, args.commands)
     if args.json:
         print_json({'bag': args.bag, **metrics.as_dict(), 'warnings': metrics.warnings()})
         return 0
