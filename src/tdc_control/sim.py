@@ -15,11 +15,12 @@ from typing import Any
 
 import numpy as np
 
+from tdc_control.latency import DelayLine, LatencyModel
 from tdc_control.laws import Law, build_law
 from tdc_control.params import positive_float
 from tdc_control.reference import Reference
 from tdc_plant_sim import build_plant
-from tdc_plant_sim.plant import Plant
+from tdc_plant_sim.plant import Measurement, Plant
 
 Array = np.ndarray
 
@@ -77,8 +78,13 @@ DIVERGENCE_BOUND_RAD = 1e6
 
 
 def run_closed_loop(law: Law, plant: Plant, reference: Reference, duration_s: float,
-                    use_reference_derivatives: bool = True) -> SimResult:
+                    use_reference_derivatives: bool = True, latency: LatencyModel | None = None,
+                    use_measured_effort: bool = True) -> SimResult:
     """Run ``law`` on ``plant`` tracking ``reference`` for ``duration_s`` seconds.
+
+    ``latency``: each command reaches the plant that long after its sample and the plant
+    reports the period's mean applied effort (:class:`tdc_control.latency.DelayLine`).
+    ``use_measured_effort`` false: the law takes its own previous output as τ(k−1).
 
     An unstable loop is stopped at the first tick whose position or effort is non-finite or
     beyond ``DIVERGENCE_BOUND_RAD``; the result then has ``diverged`` set and ends there.
@@ -105,15 +111,20 @@ def run_closed_loop(law: Law, plant: Plant, reference: Reference, duration_s: fl
     plant.reset(ref_pos[0])
     law.reset(plant.measure().position, plant.holding_effort(ref_pos[0]))
     step_law, step_plant, measure = law.step, plant.step, plant.measure
+    delay = None if latency is None else DelayLine(latency, period, plant)
+    reported: Array | None = None
     diverged = False
     for k in range(ticks):
         m = measure()
+        if reported is not None:
+            m = Measurement(m.position, m.velocity, reported)
         if not np.all(np.abs(m.position) < DIVERGENCE_BOUND_RAD):
             diverged, ticks = True, k
             break
         tau = step_law(ref_pos[k], m.position,
                        None if ref_vel is None else ref_vel[k],
-                       None if ref_acc is None else ref_acc[k], m.effort)
+                       None if ref_acc is None else ref_acc[k],
+                       m.effort if use_measured_effort else None)
         position[k] = m.position
         applied[k] = m.effort
         if m.velocity is not None:
@@ -124,7 +135,10 @@ def run_closed_loop(law: Law, plant: Plant, reference: Reference, duration_s: fl
         if not np.all(np.isfinite(tau)):
             diverged, ticks = True, k + 1
             break
-        step_plant(tau, period)
+        if delay is None:
+            step_plant(tau, period)
+        else:
+            reported = delay.step(tau)
     return SimResult(law.name, period, plant.joint_names, times[:ticks], ref_pos[:ticks],
                      position[:ticks], velocity[:ticks], effort[:ticks], raw[:ticks],
                      tde[:ticks], applied[:ticks], {'diverged': diverged})
@@ -139,7 +153,7 @@ def check_joints(controller: Mapping[str, Any], plant: Plant) -> None:
 
 
 def simulate(controller: Mapping[str, Any], plant_params: Mapping[str, Any],
-             duration_s: float) -> SimResult:
+             duration_s: float, latency: LatencyModel | None = None) -> SimResult:
     """Build law, plant and reference from flat params (the params files) and run them."""
     plant = build_plant(plant_params)
     check_joints(controller, plant)
@@ -150,4 +164,6 @@ def simulate(controller: Mapping[str, Any], plant_params: Mapping[str, Any],
                          'they must agree')
     law = build_law(controller, plant.n_joints)
     reference = Reference.from_params(controller, plant.n_joints)
-    return run_closed_loop(law, plant, reference, duration_s)
+    return run_closed_loop(law, plant, reference, duration_s, latency=latency,
+                           use_measured_effort=bool(controller.get('use_measured_effort',
+                                                                   True)))
