@@ -169,7 +169,8 @@ def test_critical_ratios_at_the_section_4_gains() -> None:
     tdcim = critical_inertia_ratio('tdcim', 20.0, 100.0, L)
     assert tdc == pytest.approx(1.9603, abs=1e-4)
     assert tdcim == pytest.approx(0.62529, abs=1e-5)
-    assert critical_inertia_ratio('ipid', 20.0, 100.0, L) == tdcim
+    # iPID's polynomial is TDCIM's to round-off, so brentq finds the same edge to ~1e-15.
+    assert critical_inertia_ratio('ipid', 20.0, 100.0, L) == pytest.approx(tdcim, rel=1e-12)
     for law, crit in (('tdc', tdc), ('tdcim', tdcim)):
         inside = inertia_closed_loop_poles(law, crit * 0.999, 1.0, 20.0, 100.0, L)
         outside = inertia_closed_loop_poles(law, crit * 1.001, 1.0, 20.0, 100.0, L)

@@ -59,53 +59,15 @@ from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
-from scipy.optimize import brentq
 
 from tdc_control.laws import FilteredTdc, IPid, Law, Tdc, Tdcim
 from tdc_control.params import positive_float
+from tdc_control.stability import STABILITY_TOLERANCE, stable_intervals
 
 Array = np.ndarray
 
-# A closed loop counts as stable when ρ(F) < 1 − STABILITY_TOLERANCE.
-STABILITY_TOLERANCE = 1e-9
 _D = np.array([1.0, -1.0])          # D = 1 − q
 _ONE = np.array([1.0])
-
-
-# ------------------------------------------------------------------ edges, once
-def stable_intervals(radius: Callable[[float], float], grid: Sequence[float] | Array,
-                     threshold: float = 1.0 - STABILITY_TOLERANCE,
-                     xtol_relative: float = 1e-10) -> list[tuple[float, float]]:
-    """The intervals of ``grid``'s range where ``radius(x) < threshold``, edges by brentq.
-
-    ``radius`` is evaluated on the (increasing) grid; between neighbours that disagree the
-    edge is the root of radius − threshold (``scipy.optimize.brentq``, relative tolerance
-    ``xtol_relative``). An interval that reaches an end of the grid is open there: its edge
-    is reported as 0.0 (lower end) or ``inf`` (upper end).
-    """
-    points = [float(x) for x in grid]
-    values = [radius(x) - threshold for x in points]
-
-    def edge(i: int) -> float:
-        a, b = points[i], points[i + 1]
-        fa, fb = values[i], values[i + 1]
-        if not (math.isfinite(fa) and math.isfinite(fb)):
-            return a if fa < 0 else b
-        return float(brentq(lambda x: radius(x) - threshold, a, b,
-                            xtol=xtol_relative * abs(b) + 1e-300, rtol=4 * np.finfo(float).eps))
-
-    intervals: list[tuple[float, float]] = []
-    start: float | None = 0.0 if values[0] < 0 else None
-    for i in range(len(points) - 1):
-        now, nxt = values[i] < 0, values[i + 1] < 0
-        if now and not nxt:
-            intervals.append((start if start is not None else points[i], edge(i)))
-            start = None
-        elif nxt and not now:
-            start = edge(i)
-    if start is not None:
-        intervals.append((start, math.inf))
-    return intervals
 
 
 def interval_containing(intervals: Sequence[tuple[float, float]], x: float

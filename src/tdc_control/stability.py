@@ -37,12 +37,13 @@ from __future__ import annotations
 
 import functools
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from typing import Any
 
 import control
 import numpy as np
+from scipy.optimize import brentq
 
 from tdc_control.laws.filtered_tdc import FILTER_PLACEMENTS, filter_coefficients
 from tdc_control.params import check_choice, positive_float
@@ -53,6 +54,42 @@ INERTIA_LAWS = ('tdc', 'tdcim', 'ipid')
 # A closed loop counts as stable when every pole is inside the unit circle by this margin
 # (poles closer than this to |z| = 1 are marginal, e.g. r → 0).
 STABILITY_TOLERANCE = 1e-9
+
+
+# ------------------------------------------------------------------ stability edges, once
+def stable_intervals(radius: Callable[[float], float], grid: Sequence[float] | Array,
+                     threshold: float = 1.0 - STABILITY_TOLERANCE,
+                     xtol_relative: float = 1e-10) -> list[tuple[float, float]]:
+    """The intervals of ``grid``'s range where ``radius(x) < threshold`` (a spectral radius
+    below 1: stable), each edge the root of radius − threshold by ``scipy.optimize.brentq``
+    between the scan's neighbours that disagree (relative tolerance ``xtol_relative``).
+
+    ``grid`` is increasing. An interval that reaches an end of the grid is open there and
+    reported with 0.0 (lower end) or ``inf`` (upper end) as that edge.
+    """
+    points = [float(x) for x in grid]
+    values = [radius(x) - threshold for x in points]
+
+    def edge(i: int) -> float:
+        lo, hi = points[i], points[i + 1]
+        if not (math.isfinite(values[i]) and math.isfinite(values[i + 1])):
+            return lo if values[i] < 0 else hi
+        return float(brentq(lambda x: radius(x) - threshold, lo, hi,
+                            xtol=xtol_relative * abs(hi) + 1e-300,
+                            rtol=4.0 * np.finfo(float).eps))
+
+    intervals: list[tuple[float, float]] = []
+    start: float | None = 0.0 if values[0] < 0 else None
+    for i in range(len(points) - 1):
+        now, following = values[i] < 0, values[i + 1] < 0
+        if now and not following:
+            intervals.append((points[i] if start is None else start, edge(i)))
+            start = None
+        elif following and not now:
+            start = edge(i)
+    if start is not None:
+        intervals.append((start, math.inf))
+    return intervals
 
 
 # ------------------------------------------------------------------ polynomial helpers
@@ -153,9 +190,8 @@ def inertia_closed_loop_poles(law: str, m_bar: float, inertia: float, k_d: float
     return np.roots(np.trim_zeros(poly, 'f'))
 
 
-def _inertia_stable(law: str, ratio: float, k_d: float, k_p: float, period: float) -> bool:
-    poly = inertia_characteristic_polynomial(law, ratio, k_d, k_p, period)
-    return _spectral_radius(poly) < 1.0 - STABILITY_TOLERANCE
+def _inertia_radius(law: str, ratio: float, k_d: float, k_p: float, period: float) -> float:
+    return _spectral_radius(inertia_characteristic_polynomial(law, ratio, k_d, k_p, period))
 
 
 def critical_inertia_ratio(law: str, k_d: float, k_p: float, sample_period: float) -> float:
@@ -164,30 +200,16 @@ def critical_inertia_ratio(law: str, k_d: float, k_p: float, sample_period: floa
     The stable window is r_low < M̄/M < r_crit, r_low from :func:`lowest_stable_ratio`
     (TDCIM/iPID have a real lower edge, 0.041 at K_D = 20, K_P = 100, L = 1 ms; TDC's is
     far lower; as M̄/M → 0 the poles go to z = 1). Found by a logarithmic scan from 10⁻³
-    to 10⁴ and bisection of the first stable → unstable edge to a relative 1e-9. Returns
-    ``inf`` if the loop stays stable over the scan and 0.0 if it is never stable.
+    to 10⁴ and ``brentq`` on the first stable → unstable edge (:func:`stable_intervals`).
+    Returns ``inf`` if the loop stays stable over the scan and 0.0 if it is never stable.
     """
     law = check_choice('law', law, INERTIA_LAWS)
     period = positive_float('sample_period', sample_period)
     k_d = _non_negative('k_d', k_d)
     k_p = _non_negative('k_p', k_p)
-    grid = np.geomspace(1e-3, 1e4, 141)
-    stable = [_inertia_stable(law, float(r), k_d, k_p, period) for r in grid]
-    if not any(stable):
-        return 0.0
-    first = stable.index(True)
-    try:
-        edge = stable.index(False, first)
-    except ValueError:
-        return math.inf
-    lo, hi = float(grid[edge - 1]), float(grid[edge])
-    while hi - lo > 1e-9 * hi:
-        mid = 0.5 * (lo + hi)
-        if _inertia_stable(law, mid, k_d, k_p, period):
-            lo = mid
-        else:
-            hi = mid
-    return lo
+    intervals = stable_intervals(
+        lambda r: _inertia_radius(law, r, k_d, k_p, period), np.geomspace(1e-3, 1e4, 141))
+    return intervals[0][1] if intervals else 0.0
 
 
 def lowest_stable_ratio(law: str, k_d: float, k_p: float, sample_period: float,
@@ -195,26 +217,17 @@ def lowest_stable_ratio(law: str, k_d: float, k_p: float, sample_period: float,
     """Smallest stable M̄/M of ``law`` on a pure inertia (the lower edge of the window whose
     upper edge is :func:`~tdc_control.stability.critical_inertia_ratio`).
 
-    Logarithmic scan from 10⁻⁶·r_crit up, then bisection to a relative 1e-6; 0.0 when the
-    loop is stable down to the scan's start.
+    Logarithmic scan from 10⁻⁶·r_crit up, then ``brentq`` (:func:`stable_intervals`); 0.0
+    when the loop is stable down to the scan's start.
     """
     top = critical if critical is not None else critical_inertia_ratio(
         law, k_d, k_p, sample_period)
-    grid = np.geomspace(1e-6 * top, 0.999 * top, 121)
-    stable = [_inertia_stable(law, float(r), k_d, k_p, sample_period) for r in grid]
-    if stable[0]:
-        return 0.0
-    if not any(stable):
+    intervals = stable_intervals(
+        lambda r: _inertia_radius(law, r, k_d, k_p, sample_period),
+        np.geomspace(1e-6 * top, 0.999 * top, 121))
+    if not intervals:
         return top
-    first = stable.index(True)
-    lo, hi = float(grid[first - 1]), float(grid[first])
-    while hi - lo > 1e-6 * hi:
-        mid = 0.5 * (lo + hi)
-        if _inertia_stable(law, mid, k_d, k_p, sample_period):
-            hi = mid
-        else:
-            lo = mid
-    return hi
+    return intervals[0][0]
 
 
 def _non_negative(name: str, value: Any) -> float:
@@ -400,32 +413,21 @@ def critical_b_hat(loop: FilteredTdcLoop) -> float:
     G(z) is proportional to 1/b̂ (only the TDC bracket P holds b̂), so with G₁ the open loop
     at b̂ = 1 the closed-loop poles are the roots of den(G₁) + num(G₁)/b̂: one block-diagram
     build, then polynomial roots. Small b̂ means a large TDC gain b/b̂ and instability; the
-    loop is stable from the critical b̂ up. Scanned from 10⁻³·b to 10³·b and bisected to a
-    relative 1e-9. NaN if no scanned b̂ is stable (or the largest is not); 0.0 if the
-    smallest scanned one already is.
+    loop is stable from the critical b̂ up. Scanned from 10⁻³·b to 10³·b, edge by ``brentq``
+    (:func:`stable_intervals`). NaN if no scanned b̂ is stable (or the largest is not); 0.0
+    if the smallest scanned one already is.
     """
     g1 = filtered_tdc_open_loop(loop.with_(b_hat=1.0))
     num = np.asarray(g1.num[0][0], dtype=float)
     den = np.asarray(g1.den[0][0], dtype=float)
 
-    def stable(b_hat: float) -> bool:
-        return _spectral_radius(np.polyadd(den, num / b_hat)) < 1.0 - STABILITY_TOLERANCE
+    def radius(b_hat: float) -> float:
+        return _spectral_radius(np.polyadd(den, num / b_hat))
 
-    grid = loop.b * np.geomspace(1e-3, 1e3, 121)
-    flags = [stable(float(v)) for v in grid]
-    if not flags[-1]:
+    intervals = stable_intervals(radius, loop.b * np.geomspace(1e-3, 1e3, 121))
+    if not intervals or math.isfinite(intervals[-1][1]):
         return math.nan
-    last_unstable = max((i for i, s in enumerate(flags) if not s), default=-1)
-    if last_unstable < 0:
-        return 0.0
-    lo, hi = float(grid[last_unstable]), float(grid[last_unstable + 1])
-    while hi - lo > 1e-9 * hi:
-        mid = 0.5 * (lo + hi)
-        if stable(mid):
-            hi = mid
-        else:
-            lo = mid
-    return hi
+    return intervals[-1][0]
 
 
 def nyquist_points(open_loop: Any, points: int = 2000) -> Array:
