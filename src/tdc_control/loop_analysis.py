@@ -55,7 +55,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -456,6 +456,15 @@ class ClosedLoop:
         values = np.linalg.eigvals(self.matrix(m_bar))
         return complex(values[int(np.argmax(np.abs(values)))])
 
+    def dominant_mode(self, m_bar: Any = None) -> tuple[complex, Array]:
+        """The pole of largest modulus and how much each joint moves in its mode (|δθ_j|,
+        normalised to a largest of 1)."""
+        values, vectors = np.linalg.eig(self.matrix(m_bar))
+        k = int(np.argmax(np.abs(values)))
+        motion = np.abs(vectors[:self.plant.n_joints, k])
+        peak = float(motion.max())
+        return complex(values[k]), motion / peak if peak > 0 else motion
+
     def with_latency(self, latency: float) -> ClosedLoop:
         return ClosedLoop(self.plant, replace(self.spec, latency=latency))
 
@@ -525,15 +534,17 @@ def _window(radius: Callable[[float], float], value: float, grid: Array) -> Wind
     return Window(value, *min(intervals, key=distance))
 
 
-def m_bar_window(loop: ClosedLoop, joint: int) -> Window:
-    """The M̄ window of ``joint`` with the other joints' M̄ held."""
-    base = loop.m_bar
+def m_bar_window(loop: ClosedLoop, joint: int, held: Any = None) -> Window:
+    """The M̄ window of ``joint`` with the other joints' M̄ held (at the law's M̄, or at
+    ``held``); ``value`` is the law's M̄ of the joint."""
+    base = loop.m_bar.copy() if held is None else np.asarray(held, dtype=float).copy()
 
     def radius(x: float) -> float:
         m = base.copy()
         m[joint] = x
         return loop.radius(m)
-    return _window(radius, float(base[joint]), _SCALE_GRID)
+    window = _window(radius, float(base[joint]), _SCALE_GRID)
+    return replace(window, value=float(loop.m_bar[joint]))
 
 
 def scale_window(loop: ClosedLoop, m_bar: Any = None) -> Window:
@@ -627,6 +638,9 @@ class PoseAnalysis:
     scale: Window
     critical_latency: float
     reasons: tuple[str, ...]
+    mode_frequency_hz: float = math.nan
+    mode_joints: Array = field(default_factory=lambda: np.zeros(0))
+    held: Array = field(default_factory=lambda: np.zeros(0))
 
     def unstable_edge(self) -> str | None:
         """When unstable: 'upper' or 'lower' (which edge M̄ is beyond), else None."""
@@ -651,9 +665,13 @@ class PoseAnalysis:
                             'side': w.side(), 'binding': w.binding(), 'why': reason})
         return {'pose': self.pose.tolist(), 'payload': self.payload,
                 'spectral_radius': self.spectral_radius, 'stable': self.stable,
+                'dominant_mode': {'frequency_hz': self.mode_frequency_hz,
+                                  'joint_motion': dict(zip(joint_names,
+                                                           self.mode_joints.tolist()))},
                 'unstable_edge': self.unstable_edge(),
                 'scale_window': [self.scale.lower, self.scale.upper],
-                'critical_latency_s': self.critical_latency, 'windows': windows}
+                'critical_latency_s': self.critical_latency,
+                'windows_others_held_at': self.held.tolist(), 'windows': windows}
 
 
 def analyze_pose(loop: ClosedLoop, pose: Array, payload: float | None,
@@ -664,7 +682,17 @@ def analyze_pose(loop: ClosedLoop, pose: Array, payload: float | None,
     if not details:
         return PoseAnalysis(np.asarray(pose), payload, radius, stable, (),
                             Window(1.0, None, None), math.nan, ())
-    windows = tuple(m_bar_window(loop, j) for j in range(loop.plant.n_joints))
+    scale = scale_window(loop)
+    held = loop.m_bar
+    if not stable and scale.exists:
+        # Unstable: the per-joint windows with the others at the middle of the scale window
+        # (a stable M̄ of the same shape), so each joint's edges still say where it must go.
+        c_mid = math.sqrt(scale.lower * scale.upper) if math.isfinite(  # type: ignore[operator]
+            scale.upper or math.inf) and (scale.lower or 0) > 0 else (
+            2.0 * (scale.lower or 0.5) if not math.isfinite(scale.upper or math.inf)
+            else 0.5 * (scale.upper or 1.0))
+        held = c_mid * loop.m_bar
+    windows = tuple(m_bar_window(loop, j, held) for j in range(loop.plant.n_joints))
     reasons = []
     for j, w in enumerate(windows):
         if not w.exists:
@@ -677,8 +705,12 @@ def analyze_pose(loop: ClosedLoop, pose: Array, payload: float | None,
         else:
             reasons.append(f'{edge} edge {value:.4g} binds: '
                            + edge_reason(loop, j, edge, value))
+    pole, motion = loop.dominant_mode()
+    frequency = abs(math.atan2(pole.imag, pole.real)) / (2.0 * math.pi
+                                                          * loop.spec.law.sample_period)
     return PoseAnalysis(np.asarray(pose), payload, radius, stable, windows,
-                        scale_window(loop), critical_latency(loop), tuple(reasons))
+                        scale, critical_latency(loop), tuple(reasons),
+                        frequency, motion, np.asarray(held, dtype=float))
 
 
 def loop_spec_from_params(law: Law, params: Mapping[str, Any], latency: float | None
@@ -688,3 +720,88 @@ def loop_spec_from_params(law: Law, params: Mapping[str, Any], latency: float | 
     if not isinstance(use, bool):
         raise ValueError(f'use_measured_effort: {use!r} must be true or false')
     return LoopSpec(law_model(law), 0.0 if latency is None else float(latency), use)
+
+
+# ------------------------------------------------------------------ a region and payloads
+def pose_loops(plant: Any, spec: LoopSpec, poses: Array, payloads: Sequence[float | None]
+               ) -> list[list[ClosedLoop]]:
+    """ClosedLoop per payload (rows) and pose (columns) of a built plant model."""
+    loops = []
+    for payload in payloads:
+        if payload is not None:
+            set_payload(plant, payload)
+        loops.append([ClosedLoop(linearise(plant, pose), spec) for pose in poses])
+    return loops
+
+
+@dataclass(frozen=True)
+class RegionAnalysis:
+    """The loop over poses × payloads: ρ everywhere, full figures at the nominal point (the
+    first pose and payload) and at the worst (largest ρ)."""
+
+    joint_names: tuple[str, ...]
+    spec: LoopSpec
+    poses: Array
+    payloads: tuple[float | None, ...]
+    radii: Array                       # (payloads, poses)
+    nominal: PoseAnalysis
+    worst: PoseAnalysis
+
+    @property
+    def stable(self) -> bool:
+        return bool(np.all(self.radii < 1.0 - STABILITY_TOLERANCE))
+
+    def summary(self) -> dict[str, Any]:
+        names = self.joint_names
+        out = self.nominal.summary(names)
+        out.update({'law': self.spec.law.law, 'joints': list(names),
+                    'sample_period': self.spec.law.sample_period,
+                    'latency_s': self.spec.latency,
+                    'use_measured_effort': self.spec.use_measured_effort,
+                    'm_bar_analysed': self.spec.law.m_bar.tolist()})
+        out['region'] = {'poses': int(len(self.poses)),
+                         'payloads': list(self.payloads),
+                         'stable_everywhere': self.stable,
+                         'max_spectral_radius': float(self.radii.max()),
+                         'spectral_radius': self.radii.tolist(),
+                         'worst': self.worst.summary(names)}
+        return out
+
+
+def analyze_region(plant: Any, spec: LoopSpec, poses: Array,
+                   payloads: Sequence[float | None]) -> RegionAnalysis:
+    """ρ over the region; windows, reasons and critical latency at the nominal and the worst
+    pose and payload."""
+    loops = pose_loops(plant, spec, poses, payloads)
+    radii = np.array([[loop.radius() for loop in row] for row in loops])
+    i, j = np.unravel_index(int(np.argmax(radii)), radii.shape)
+    nominal = analyze_pose(loops[0][0], poses[0], payloads[0])
+    worst = nominal if (i, j) == (0, 0) else analyze_pose(loops[i][j], poses[j], payloads[i])
+    return RegionAnalysis(tuple(plant.joint_names), spec, np.asarray(poses),
+                          tuple(payloads), radii, nominal, worst)
+
+
+def plot_region(result: RegionAnalysis, path: str) -> None:
+    """ρ(F) over the region's poses, one line per payload, the worst marked (PNG)."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(8.0, 4.0))
+    for payload, row in zip(result.payloads, result.radii):
+        label = 'payload as configured' if payload is None else f'payload {payload:g}'
+        ax.plot(np.arange(len(row)), row, '.-', label=label)
+    ax.axhline(1.0, color='r', linewidth=1.0)
+    i, j = np.unravel_index(int(np.argmax(result.radii)), result.radii.shape)
+    ax.plot([j], [result.radii[i, j]], 'rx', markersize=10, label='worst')
+    ax.set_xlabel('pose (sample index)')
+    ax.set_ylabel('spectral radius ρ(F)')
+    spec = result.spec
+    ax.set_title(f'{spec.law.law}, L = {spec.law.sample_period * 1e3:g} ms, latency '
+                 f'{spec.latency * 1e3:g} ms, '
+                 f'{"reported" if spec.use_measured_effort else "commanded"} effort')
+    ax.grid(True)
+    ax.legend(fontsize='small')
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

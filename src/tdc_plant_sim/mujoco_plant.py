@@ -275,6 +275,10 @@ class MujocoPlant(Plant):
         self._mj.mj_fullM(self._model, s, full)
         return full[np.ix_(self._dofs, self._dofs)]
 
+    def joint_damping(self) -> Array:
+        """Viscous damping per controlled joint (N·m·s/rad), the model's ``dof_damping``."""
+        return self._model.dof_damping[self._dofs].copy()
+
     def joint_limits(self) -> tuple[Array, Array]:
         """Joint ranges from the model (rad or m); unlimited joints: ±π."""
         m = self._model

@@ -5,9 +5,16 @@
   entry per value, ``--plot FILE.png`` the Nyquist curves with and without the filter.
   b̂ is in rad/(V·s²) like the configs; ``--deg`` reads and prints it in the paper's
   deg/(V·s²) (``--deg --sweep b_hat=300:1500:5``).
-- ``tdc``, ``tdcim``, ``ipid`` on a pure inertia M (paper 000): the closed-loop poles at the
-  configured M̄/M and the critical ratio M̄/M above which the loop is unstable. M comes from
-  the plant config (arm_1dof: m·l²) or ``--inertia``.
+- ``tdc``, ``tdcim``, ``ipid`` (and ``filtered_tdc``) on the configured plant, n joints
+  (:mod:`tdc_control.loop_analysis`): the linearised discrete closed loop at a frozen pose
+  with the full M(q), joint damping, gravity stiffness, the transport ``--latency`` (exact
+  fractional delay) and the effort the estimate uses (``--effort``, default the config's
+  ``use_measured_effort``): spectral radius, stable or not, per joint the M̄ window with the
+  others held (both edges, which binds and why), the scale window (all M̄ × c), the critical
+  latency; over ``--region`` and ``--payload`` the worst pose and payload with the same
+  figures, and ``--plot`` the spectral radius over the region.
+- ``--inertia M`` (or the 1-DOF arm): also the paper-000 pure-inertia loop of joint 0, the
+  critical ratio M̄/M and ``--sweep``.
 """
 
 from __future__ import annotations
@@ -19,10 +26,18 @@ from typing import Any
 import numpy as np
 
 from tdc_control.commands.common import add_config_arguments, load_configs, print_json
+from tdc_control.latency import check_latency
 from tdc_control.laws import LAWS, build_law
 from tdc_control.laws.filtered_tdc import FilteredTdc
 from tdc_control.laws.gains import TdcGains, tdcim_gains_from_ipid
+from tdc_control.loop_analysis import (
+    RegionAnalysis,
+    analyze_region,
+    loop_spec_from_params,
+    plot_region,
+)
 from tdc_control.params import Params, apply_defaults, check_choice, positive_float
+from tdc_control.region import parse_payload, region_poses
 from tdc_control.stability import (
     INERTIA_LAWS,
     FilteredTdcLoop,
@@ -58,7 +73,25 @@ def register(subparsers: Any) -> None:
     parser.add_argument('--deg', action='store_true',
                         help="b̂ and b in deg/(V·s²) (the paper's unit) for --sweep and output")
     parser.add_argument('--plot', metavar='FILE.png',
-                        help='Nyquist plot of G(z) with and without the filter (filtered_tdc)')
+                        help='filtered_tdc on the azimuth stage: Nyquist plot of G(z) with and '
+                        'without the filter; otherwise the spectral radius over the region')
+    parser.add_argument('--region', metavar='REGION',
+                        help='poses to analyse: POSE±RANGE (YAML lists, rad, e.g. '
+                        "'[0,0.5]±[0.3]'), 'reference' (the configured reference along "
+                        '--duration), or a bag directory (its joint_states); default: the '
+                        'reference at t = 0')
+    parser.add_argument('--samples', type=int, default=32,
+                        help='poses sampled from the region (default 32)')
+    parser.add_argument('--duration', type=float, default=10.0,
+                        help='seconds of the reference for --region reference (default 10)')
+    parser.add_argument('--payload', metavar='MIN:MAX',
+                        help="payload range (the plant's payload parameter, kg), 3 values")
+    parser.add_argument('--latency', type=float, default=0.0, metavar='S',
+                        help='transport latency state → command in seconds (default 0)')
+    parser.add_argument('--effort', choices=('reported', 'commanded'),
+                        help="τ(k−1) of the estimate: the plant's reported (period-mean) "
+                        'effort or the commanded one (default: use_measured_effort of the '
+                        'controller config, true)')
     parser.add_argument('--json', action='store_true', help='print one JSON object')
     parser.set_defaults(func=run)
 
@@ -266,16 +299,93 @@ def run(args: argparse.Namespace) -> int:
     check_choice('law', law_name, tuple(LAWS))
     if law_name not in ANALYZED_LAWS:
         raise ValueError(f'law: {law_name!r}: tdc analyze handles {", ".join(ANALYZED_LAWS)}')
-    if law_name == 'filtered_tdc':
+    if law_name == 'filtered_tdc' and plant.get('model') == 'azimuth_stage':
         summary = analyze_001(args, controller, plant)
-        printer = print_001
-    else:
-        if args.plot:
-            raise ValueError('--plot: the Nyquist plot is for filtered_tdc (paper 001)')
+        summary['loop'] = analyze_loop(args, law_name, controller, plant).summary()
+        printers = [print_001]
+    elif args.inertia is not None:
         summary = analyze_000(args, law_name, controller, plant)
-        printer = print_000
+        printers = [print_000]
+    else:
+        result = analyze_loop(args, law_name, controller, plant)
+        summary = result.summary()
+        printers = [print_loop]
+        if plant.get('model', 'arm_1dof') == 'arm_1dof' or args.sweep:
+            pure = analyze_000(args, law_name, controller, plant)
+            summary = {**pure, **summary}
+            printers.insert(0, print_000)
+        if args.plot:
+            plot_region(result, args.plot)
+            summary['plot'] = args.plot
     if args.json:
         print_json(summary)
     else:
-        printer(summary)
+        for printer in printers:
+            printer(summary)
     return 0
+
+
+# ------------------------------------------------------------------ n joints
+def analyze_loop(args: argparse.Namespace, law_name: str, controller: Params,
+                 plant_params: Params) -> RegionAnalysis:
+    """The linearised loop of the configured law over the region and payloads."""
+    plant = build_plant(plant_params)
+    params = {**controller, 'law': law_name}
+    law = build_law(params, plant.n_joints)
+    if args.effort is not None:
+        params['use_measured_effort'] = args.effort == 'reported'
+    spec = loop_spec_from_params(law, params, check_latency(args.latency))
+    poses, _ = region_poses(args.region, params, plant.joint_names, args.samples,
+                            positive_float('--duration', args.duration))
+    return analyze_region(plant, spec, poses, parse_payload(args.payload))
+
+
+def _window_text(window: dict[str, Any]) -> str:
+    lower, upper = window['lower'], window['upper']
+    if lower is None:
+        return 'no stable M̄ (others held)'
+    return f'{lower:.4g} < M̄ < {upper:.4g}'
+
+
+def print_pose(figures: dict[str, Any], indent: str = '  ') -> None:
+    edge = figures['unstable_edge']
+    state = 'stable' if figures['stable'] else (
+        f'UNSTABLE (M̄ beyond the {edge} edge)' if edge in ('upper', 'lower')
+        else 'UNSTABLE (no common scaling of M̄ is stable)')
+    print(f'{indent}pose {[round(v, 4) for v in figures["pose"]]}'
+          + ('' if figures['payload'] is None else f', payload {figures["payload"]:g}')
+          + f': spectral radius {figures["spectral_radius"]:.6f}, {state}')
+    mode = figures['dominant_mode']
+    moving = ', '.join(f'{name} {value:.2f}' for name, value in mode['joint_motion'].items()
+                       if value >= 0.1)
+    print(f'{indent}  slowest-decaying mode: {mode["frequency_hz"]:.4g} Hz, moves {moving}')
+    low, high = figures['scale_window']
+    if low is not None:
+        print(f'{indent}  all M̄ × c stable for {low:.4g} < c < {high:.4g}')
+    latency = figures['critical_latency_s']
+    print(f'{indent}  critical latency at these gains: '
+          + ('unstable without latency' if latency == 0 else f'{latency * 1e3:.4g} ms'
+             if math.isfinite(latency) else '> 20 periods'))
+    if not figures['stable'] and figures['windows']:
+        held = ', '.join(f'{v:.4g}' for v in figures['windows_others_held_at'])
+        print(f'{indent}  per-joint windows with the others held at M̄ = [{held}] (stable):')
+    for window in figures['windows']:
+        print(f'{indent}  {window["joint"]}: M̄ = {window["m_bar"]:.4g}, '
+              f'{_window_text(window)} ({window["side"]}); {window["why"]}')
+
+
+def print_loop(summary: dict[str, Any]) -> None:
+    effort = 'reported' if summary['use_measured_effort'] else 'commanded'
+    print(f'{summary["law"]}, {len(summary["joints"])} joints, L = '
+          f'{summary["sample_period"] * 1e3:g} ms, latency {summary["latency_s"] * 1e3:g} ms, '
+          f'τ(k−1) = the {effort} effort; linearised loop (full M(q), damping, gravity '
+          'stiffness):')
+    print_pose(summary)
+    region = summary['region']
+    if region['poses'] > 1 or len(region['payloads']) > 1:
+        where = 'stable everywhere' if region['stable_everywhere'] else 'UNSTABLE somewhere'
+        print(f'  region: {region["poses"]} poses × {len(region["payloads"])} payloads, '
+              f'max spectral radius {region["max_spectral_radius"]:.6f}, {where}; worst:')
+        print_pose(region['worst'], '    ')
+    if 'plot' in summary:
+        print(f'  spectral radius plot: {summary["plot"]}')
