@@ -141,13 +141,23 @@ def test_twenty_percent_above_the_bound_is_unstable(arm_2link, tmp_path,
     # Exponential growth: ×10 and more from 2 s to 4 s, far beyond the stable runs.
     short, long = (max(run['max_error_rad']) for run in above)
     assert long > 10 * short and long > 20 * max(at_bound['max_error_rad'])
-    assert max(above[1]['max_abs_effort']) > 50 * max(at_bound['max_abs_effort'])
+    # The coupled-loop tune's worst pose is the outstretched arm (θ = 0), which holds ~40 N·m
+    # of gravity even when stable, so the effort criterion is ×10 (it was ×50 at the old,
+    # pure-inertia worst pose).
+    assert max(above[1]['max_abs_effort']) > 10 * max(at_bound['max_abs_effort'])
 
 
 def test_tune_prints_a_loadable_params_yaml(tmp_path, capsys) -> None:
-    assert cli.main(['tune', '--plant', str(CONFIG / 'arm6.yaml'), '--workspace',
-                     '32', '--k-d', '[30,30,30,40,40,40]',
-                     '--k-p', '[225,225,225,400,400,400]']) == 0
+    # Over arm6's whole joint range no diagonal M̄ keeps the coupled loop stable with the
+    # default margin (the coupled-loop tune says so, exit 1, and names remedies with numbers);
+    # about the working pose of config/tdcim_arm6.yaml one does.
+    gains = ['--k-d', '[30,30,30,40,40,40]', '--k-p', '[225,225,225,400,400,400]']
+    assert cli.main(['tune', '--plant', str(CONFIG / 'arm6.yaml'), '--workspace', '32',
+                     *gains]) == 1
+    err = capsys.readouterr().err
+    assert 'NO diagonal M̄' in err and 'K_P × ' in err
+    assert cli.main(['tune', '--plant', str(CONFIG / 'arm6.yaml'), '--workspace', '8',
+                     '--region', '[0,0.2,0.3,0,-0.8,0]±[0.1]', *gains]) == 0
     out = capsys.readouterr().out
     assert '# min diag M(θ)' in out and '# coupling κ' in out
     path = tmp_path / 'out.yaml'

@@ -774,7 +774,7 @@ def analyze_region(plant: Any, spec: LoopSpec, poses: Array,
     pose and payload."""
     loops = pose_loops(plant, spec, poses, payloads)
     radii = np.array([[loop.radius() for loop in row] for row in loops])
-    i, j = np.unravel_index(int(np.argmax(radii)), radii.shape)
+    i, j = (int(v) for v in np.unravel_index(int(np.argmax(radii)), radii.shape))
     nominal = analyze_pose(loops[0][0], poses[0], payloads[0])
     worst = nominal if (i, j) == (0, 0) else analyze_pose(loops[i][j], poses[j], payloads[i])
     return RegionAnalysis(tuple(plant.joint_names), spec, np.asarray(poses),

@@ -40,34 +40,17 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from scipy.stats import qmc
 
 from tdc_control.laws.gains import ipid_gains_from_tdcim
-from tdc_control.params import joint_array, positive_float, positive_int
+from tdc_control.params import joint_array, positive_float
+from tdc_control.region import box_samples as workspace_samples
 from tdc_control.stability import INERTIA_LAWS, critical_inertia_ratio, lowest_stable_ratio
+
+__all__ = ['LoopTuneResult', 'TuneResult', 'coupling_factor', 'mass_matrices',
+           'modal_ratio_range', 'tune_loop', 'tune_m_bar', 'workspace_samples']
 
 Array = np.ndarray
 MassMatrixFn = Callable[[Array], Array]
-
-
-def workspace_samples(lower: Any, upper: Any, count: int) -> Array:
-    """``count`` configurations spread over the box [lower, upper] (rad), shape (count, n).
-
-    An unscrambled Halton sequence: the same samples every run. The first sample is the
-    box's lower corner; the centre of the box is added as the last one.
-    """
-    count = positive_int('workspace', count)
-    lo = np.asarray(lower, dtype=float).reshape(-1)
-    hi = np.asarray(upper, dtype=float).reshape(-1)
-    if lo.shape != hi.shape or not (np.isfinite(lo).all() and np.isfinite(hi).all()):
-        raise ValueError(f'joint ranges: lower {lo.tolist()!r}, upper {hi.tolist()!r} must be '
-                         'finite and one per joint')
-    if (hi < lo).any():
-        raise ValueError(f'joint ranges: lower {lo.tolist()!r} must be <= upper '
-                         f'{hi.tolist()!r}')
-    unit = qmc.Halton(d=lo.size, scramble=False).random(max(count - 1, 1))[:count - 1]
-    centre = np.full((1, lo.size), 0.5)
-    return lo + np.vstack([unit, centre]) * (hi - lo)
 
 
 def mass_matrices(mass_matrix: MassMatrixFn, samples: Array) -> Array:
@@ -197,3 +180,299 @@ def tune_m_bar(mass_matrix: MassMatrixFn, lower: Any, upper: Any, joint_names: t
                       lowest, diagonal.max(axis=0), points[diagonal.argmin(axis=0)],
                       effective, ratio, kappa, points[worst], bound, safety * bound, low,
                       lower_bound)
+
+
+# ====================================================================== the coupled loop
+# `tdc tune` proper: M̄ chosen on the linearised coupled loop (tdc_control.loop_analysis) over
+# a region of poses, a payload range and a transport latency, with a stated margin.
+
+
+@dataclass(frozen=True)
+class LoopTuneResult:
+    """A diagonal M̄ for the coupled loop over region × payloads × latency (or none).
+
+    ``margin`` g: every M̄ × c with 1/(1 + g) ≤ c ≤ 1 + g is stable on every sample (an
+    inertia model wrong by that factor either way, on all joints at once, still works).
+    ``scale_window`` (c_low, c_high) is the stable range of c over all samples; ``bound`` =
+    c_high·M̄ and ``lower_bound`` = c_low·M̄, reached at ``worst_configuration`` /
+    ``lower_configuration``. ``cost`` is the predicted tracking (worst over the samples of
+    :func:`tdc_control.loop_analysis.disturbance_cost`, rad²·s per (N·m)²).
+    """
+
+    law: str
+    sample_period: float
+    latency: float
+    use_measured_effort: bool
+    margin: float
+    joint_names: tuple[str, ...]
+    k_d: Array
+    k_p: Array
+    samples: Array
+    payloads: tuple[float | None, ...]
+    m_bar: Array | None
+    scale_window: tuple[float, float]
+    worst_configuration: Array
+    worst_payload: float | None
+    lower_configuration: Array
+    cost: float
+    diagonal_min: Array
+    diagonal_max: Array
+    coupling: float
+    remedies: tuple[str, ...] = ()
+
+    @property
+    def feasible(self) -> bool:
+        return self.m_bar is not None
+
+    @property
+    def bound(self) -> Array:
+        return self.scale_window[1] * self._m_bar_or_nan()
+
+    @property
+    def lower_bound(self) -> Array:
+        return self.scale_window[0] * self._m_bar_or_nan()
+
+    def _m_bar_or_nan(self) -> Array:
+        return self.m_bar if self.m_bar is not None else np.full(len(self.joint_names), np.nan)
+
+    def controller_params(self) -> dict[str, Any]:
+        """Flat controller params (for ``dump_params_yaml``): law, gains, iPID gains."""
+        if self.m_bar is None:
+            raise ValueError('tune: no stable diagonal M̄ was found (see the remedies)')
+        k, t_d, t_i = ipid_gains_from_tdcim(self.m_bar, self.k_d, self.k_p, self.sample_period)
+        return {'law': self.law, 'joints': list(self.joint_names),
+                'sample_period': self.sample_period, 'm_bar': self.m_bar,
+                'k_d': self.k_d, 'k_p': self.k_p, 'use_measured_effort':
+                self.use_measured_effort, 'ipid.k': k, 'ipid.t_d': t_d, 'ipid.t_i': t_i}
+
+    def summary(self) -> dict[str, Any]:
+        def listed(value: Array | None) -> Any:
+            return None if value is None else np.asarray(value).tolist()
+        return {'law': self.law, 'sample_period': self.sample_period,
+                'latency_s': self.latency, 'use_measured_effort': self.use_measured_effort,
+                'margin': self.margin, 'joints': list(self.joint_names),
+                'k_d': self.k_d.tolist(), 'k_p': self.k_p.tolist(),
+                'samples': int(len(self.samples)), 'payloads': list(self.payloads),
+                'feasible': self.feasible, 'm_bar': listed(self.m_bar),
+                'scale_window': list(self.scale_window),
+                'bound': listed(self.bound), 'lower_bound': listed(self.lower_bound),
+                'worst_configuration': self.worst_configuration.tolist(),
+                'worst_payload': self.worst_payload,
+                'lower_configuration': self.lower_configuration.tolist(),
+                'predicted_cost': self.cost,
+                'diagonal_min': self.diagonal_min.tolist(),
+                'diagonal_max': self.diagonal_max.tolist(), 'coupling': self.coupling,
+                'remedies': list(self.remedies)}
+
+
+class _Samples:
+    """The closed loops of every pose × payload for one law (gains, L, latency)."""
+
+    def __init__(self, loops: list[Any], poses: Array, payloads: list[float | None]) -> None:
+        self.loops = loops            # flat, payload-major
+        self.poses = poses
+        self.payloads = payloads
+
+    def where(self, index: int) -> tuple[Array, float | None]:
+        return self.poses[index % len(self.poses)], self.payloads[index // len(self.poses)]
+
+    def max_radius(self, m_bar: Array) -> tuple[float, int]:
+        radii = [loop.radius(m_bar) for loop in self.loops]
+        k = int(np.argmax(radii))
+        return float(radii[k]), k
+
+    def scale_window(self, m_bar: Array) -> tuple[float, float, int, int]:
+        """(c_low, c_high, sample of c_low, sample of c_high): the common stable c."""
+        from tdc_control.loop_analysis import STABILITY_TOLERANCE
+        from tdc_control.stability import stable_intervals
+        grid = np.geomspace(1e-3, 1e3, 31)
+        lows, highs = [], []
+        for loop in self.loops:
+            intervals = stable_intervals(lambda c: loop.radius(c * m_bar), grid,
+                                         1.0 - STABILITY_TOLERANCE, 1e-6)
+            inside = [iv for iv in intervals if iv[0] <= 1.0 <= iv[1]] or intervals
+            if not inside:
+                return math.nan, math.nan, 0, 0
+            # The interval holding c = 1, else the widest.
+            lo, hi = max(inside, key=lambda iv: math.log(min(iv[1], 1e300) / max(iv[0],
+                                                                                  1e-300)))
+            lows.append(lo)
+            highs.append(hi)
+        i_low, i_high = int(np.argmax(lows)), int(np.argmin(highs))
+        return lows[i_low], highs[i_high], i_low, i_high
+
+    def robust(self, m_bar: Array, margin: float) -> bool:
+        """Stable on every sample at M̄/(1 + g), M̄ and M̄·(1 + g)."""
+        from tdc_control.loop_analysis import STABILITY_TOLERANCE
+        for factor in (1.0 / (1.0 + margin), 1.0, 1.0 + margin):
+            if self.max_radius(factor * m_bar)[0] >= 1.0 - STABILITY_TOLERANCE:
+                return False
+        return True
+
+    def cost(self, m_bar: Array, subset: list[int]) -> float:
+        from tdc_control.loop_analysis import disturbance_cost
+        return max(disturbance_cost(self.loops[k], m_bar) for k in subset)
+
+
+def _loop_samples(plant: Any, law_params: dict[str, Any], poses: Array,
+                  payloads: list[float | None], latency: float,
+                  use_measured_effort: bool) -> _Samples:
+    from tdc_control.laws import build_law
+    from tdc_control.loop_analysis import LoopSpec, law_model, pose_loops
+    law = build_law(law_params, plant.n_joints)
+    spec = LoopSpec(law_model(law), latency, use_measured_effort)
+    rows = pose_loops(plant, spec, poses, payloads)
+    return _Samples([loop for row in rows for loop in row], poses, payloads)
+
+
+def _search(samples: _Samples, directions: list[Array], margin: float,
+            refine: bool) -> tuple[Array | None, float]:
+    """The robust M̄ with the lowest predicted cost along ``directions`` (then joint by
+    joint if ``refine``); (None, inf) if none is robust."""
+    best: Array | None = None
+    best_cost = math.inf
+    subset = [0]
+    for direction in directions:
+        low, high, _, i_high = samples.scale_window(direction)
+        if not (math.isfinite(low) and high > 0) or high / max(low, 1e-300) <= (1 + margin)**2:
+            continue
+        subset = sorted({0, i_high})
+        c_min = max(low, 1e-300) * (1 + margin) * 1.001
+        c_max = (high / (1 + margin) * 0.999) if math.isfinite(high) else c_min * 1e3
+        for c in np.geomspace(c_min, c_max, 7):
+            m_bar = c * direction
+            if not samples.robust(m_bar, margin):
+                continue
+            cost = samples.cost(m_bar, subset)
+            if cost < best_cost:
+                best, best_cost = m_bar, cost
+    if best is None or not refine:
+        return best, best_cost
+    for _ in range(2):
+        improved = False
+        for j in range(best.size):
+            for factor in (1.3, 0.77):
+                trial = best.copy()
+                trial[j] *= factor
+                if not samples.robust(trial, margin):
+                    continue
+                cost = samples.cost(trial, subset)
+                if cost < best_cost * (1 - 1e-6):
+                    best, best_cost, improved = trial, cost, True
+        if not improved:
+            break
+    return best, best_cost
+
+
+def tune_loop(plant: Any, law: str, k_d: Any, k_p: Any, sample_period: float, poses: Array,
+              payloads: list[float | None], latency: float = 0.0,
+              use_measured_effort: bool = True, margin: float = 0.3,
+              gains: bool = False, remedies: bool = True,
+              box: tuple[Array, Array] | None = None) -> LoopTuneResult:
+    """Choose a diagonal M̄ (and with ``gains`` a common bandwidth scaling of K_D, K_P) that
+    keeps the linearised coupled loop stable with ``margin`` on every pose × payload at the
+    latency, with the best predicted tracking among those (:class:`LoopTuneResult`).
+
+    Search: along three directions (min over the samples of M_jj, of the inertia with the
+    others free 1/(M⁻¹)_jj, and the mean M_jj), the common stable scale window is found and
+    seven M̄ inside it (shrunk by the margin) are ranked by the predicted cost; the best is
+    refined joint by joint (×1.3, ×0.77, kept while robust and better). When none is robust,
+    ``remedies`` says what would make one exist: K_P (with K_D at the same damping ratio), L,
+    the region (``box`` = centre, half-range) or the latency, each lowered until one is.
+    """
+    n = plant.n_joints
+    if law not in INERTIA_LAWS:
+        raise ValueError(f'law: {law!r} is not one of {", ".join(INERTIA_LAWS)} (the laws '
+                         'with an inertia estimate M̄)')
+    margin = float(margin)
+    if not math.isfinite(margin) or margin < 0:
+        raise ValueError(f'margin: {margin!r} must be >= 0')
+    period = positive_float('sample_period', sample_period)
+    gains_d = joint_array('k_d', k_d, n, positive=True)
+    gains_p = joint_array('k_p', k_p, n, positive=True)
+    from tdc_control.loop_analysis import mass_matrix_of, set_payload
+    matrices: list[Array] = []
+    for payload in payloads:
+        if payload is not None:
+            set_payload(plant, payload)
+        matrices.extend(mass_matrix_of(plant, q) for q in poses)
+    stack = np.array(matrices)
+    diagonal = np.einsum('kjj->kj', stack)
+    effective = np.array([1.0 / np.diag(np.linalg.inv(m)) for m in stack])
+    kappa, _ = coupling_factor(stack, effective.min(axis=0))
+    directions = [diagonal.min(axis=0), effective.min(axis=0), diagonal.mean(axis=0)]
+    analysed = 'tdcim' if law == 'ipid' else law      # iPID ≡ TDCIM by Table 1
+
+    def attempt(kd: Array, kp: Array, period_s: float, where: Array, delay: float,
+                refine: bool) -> tuple[_Samples, Array | None, float]:
+        params = {'law': analysed, 'sample_period': period_s, 'm_bar': np.ones(n),
+                  'k_d': kd, 'k_p': kp}
+        samples = _loop_samples(plant, params, where, payloads, delay, use_measured_effort)
+        m_bar, cost = _search(samples, directions, margin, refine)
+        return samples, m_bar, cost
+
+    candidates = [(gains_d, gains_p)]
+    if gains:
+        candidates = [(gains_d * f, gains_p * f * f) for f in (2.0, 1.41, 1.0, 0.71, 0.5,
+                                                              0.35, 0.25)]
+    best: tuple[Array, Array, _Samples, Array | None, float] | None = None
+    for kd, kp in candidates:
+        samples, m_bar, cost = attempt(kd, kp, period, poses, latency, True)
+        if best is None or (m_bar is not None and cost < best[4]):
+            best = (kd, kp, samples, m_bar, cost)
+    assert best is not None
+    kd, kp, samples, m_bar, cost = best
+    found: list[str] = []
+    if m_bar is None and remedies:
+        found = _remedies(attempt, kd, kp, period, poses, latency, box)
+    reference = m_bar if m_bar is not None else directions[1]
+    low, high, i_low, i_high = samples.scale_window(reference)
+    worst_pose, worst_payload = samples.where(i_high)
+    return LoopTuneResult(law, period, latency, use_measured_effort, margin, tuple(
+        plant.joint_names), kd, kp, poses, tuple(payloads), m_bar, (low, high), worst_pose,
+        worst_payload, samples.where(i_low)[0], cost, diagonal.min(axis=0),
+        diagonal.max(axis=0), float(kappa), tuple(found))
+
+
+def _remedies(attempt: Callable[..., tuple[Any, Array | None, float]], kd: Array, kp: Array,
+              period: float, poses: Array, latency: float,
+              box: tuple[Array, Array] | None) -> list[str]:
+    """What makes a robust diagonal M̄ exist, each change alone, with numbers."""
+    few = poses[np.unique(np.round(np.linspace(0, len(poses) - 1, min(len(poses), 12)))
+                          .astype(int))]
+    out: list[str] = []
+    for f in (0.5, 0.25, 0.1, 0.05, 0.02):
+        if attempt(kd * math.sqrt(f), kp * f, period, few, latency, False)[1] is not None:
+            out.append(f'K_P × {f:g} = {np.round(kp * f, 4).tolist()} (K_D × {math.sqrt(f):.3g}'
+                       f' = {np.round(kd * math.sqrt(f), 4).tolist()}, same damping ratio)')
+            break
+    else:
+        out.append('no K_P down to 0.02× the given one')
+    for f in (0.5, 0.25, 0.1):
+        if attempt(kd, kp, period * f, few, latency, False)[1] is not None:
+            out.append(f'L = {period * f:g} s (× {f:g})')
+            break
+    else:
+        out.append(f'no L down to {period * 0.1:g} s')
+    if box is not None:
+        centre, half = box
+        for f in (0.5, 0.25, 0.1, 0.0):
+            if f == 0.0:
+                shrunk = centre.reshape(1, -1)
+            else:
+                shrunk = workspace_samples(centre - f * half, centre + f * half, len(few))
+            if attempt(kd, kp, period, shrunk, latency, False)[1] is not None:
+                out.append(f'a region ± {np.round(f * half, 4).tolist()} rad about '
+                           f'{np.round(centre, 4).tolist()} (× {f:g})'
+                           if f > 0 else 'only the region centre')
+                break
+        else:
+            out.append('not even at the region centre')
+    if latency > 0:
+        for f in (0.5, 0.25, 0.0):
+            if attempt(kd, kp, period, few, latency * f, False)[1] is not None:
+                out.append(f'latency {latency * f * 1e3:g} ms (× {f:g})')
+                break
+        else:
+            out.append('not even without latency')
+    return out

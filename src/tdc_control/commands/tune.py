@@ -1,23 +1,32 @@
-"""``tdc tune``: choose M̄ per joint from a plant model and print a ready params YAML."""
+"""``tdc tune``: choose M̄ per joint on the coupled loop and print a ready params YAML.
+
+:func:`tdc_control.tune.tune_loop` on the linearised loop of :mod:`tdc_control.loop_analysis`
+(full M(q), damping, latency) over the region and payload range; :func:`tune_plant` keeps the
+older pure-inertia bound of :func:`tdc_control.tune.tune_m_bar` for scripts.
+"""
 
 from __future__ import annotations
 
 import argparse
+import sys
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
 from tdc_control.commands.common import (
+    CONTROLLER_NODE,
     PLANT_NODE,
     add_config_arguments,
     format_joint_values,
     print_json,
 )
 from tdc_control.commands.gains import _floats
-from tdc_control.params import dump_params_yaml, load_params_file, parse_override
+from tdc_control.latency import check_latency
+from tdc_control.params import dump_params_yaml, load_params_file, parse_override, positive_float
+from tdc_control.region import parse_box, parse_payload, region_poses
 from tdc_control.stability import INERTIA_LAWS
-from tdc_control.tune import TuneResult, tune_m_bar
+from tdc_control.tune import LoopTuneResult, TuneResult, tune_loop, tune_m_bar, workspace_samples
 from tdc_plant_sim import build_plant
 from tdc_plant_sim.arm_1dof import Arm1Dof
 from tdc_plant_sim.plant import Plant
@@ -52,55 +61,113 @@ def tune_plant(plant_params: dict[str, Any], law: str = 'tdcim', k_d: Any = 20.0
 
 def register(subparsers: Any) -> None:
     parser = subparsers.add_parser(
-        'tune', help='choose M̄ per joint from the plant model: sample the configuration '
-        "space, bound M̄ by the law's stability ratio, print a params YAML")
+        'tune', help='choose a diagonal M̄ that keeps the linearised coupled loop stable with a '
+        'margin over a region, a payload range and a latency; print a params YAML')
     add_config_arguments(parser, None, 'config/arm6.yaml')
-    parser.add_argument('--workspace', type=int, default=256, metavar='SAMPLES',
-                        help='configurations sampled (Halton) over the joint ranges (the '
-                        "model's, or ±π) (default 256)")
-    parser.add_argument('--law', default='tdcim', choices=INERTIA_LAWS,
-                        help='law whose stability bound applies (default tdcim)')
-    parser.add_argument('--k-d', type=_floats, default=[20.0], help='K_D per joint (1/s)')
-    parser.add_argument('--k-p', type=_floats, default=[100.0], help='K_P per joint (1/s²)')
+    parser.add_argument('--controller', metavar='CONFIG',
+                        help='controller params file: law, k_d, k_p, sample_period, '
+                        'use_measured_effort and the reference (for --region reference) as '
+                        'defaults')
+    parser.add_argument('--region', metavar='REGION',
+                        help="POSE±RANGE (YAML lists, rad), 'reference' or a bag directory "
+                        "(see tdc analyze); default: the model's joint ranges (±π where none)")
+    parser.add_argument('--workspace', '--samples', type=int, default=64, dest='samples',
+                        metavar='SAMPLES', help='poses sampled from the region (default 64)')
+    parser.add_argument('--duration', type=float, default=10.0,
+                        help='seconds of the reference for --region reference (default 10)')
+    parser.add_argument('--payload', metavar='MIN:MAX',
+                        help="payload range (the plant's payload parameter, kg), 3 values")
+    parser.add_argument('--latency', type=float, default=0.0, metavar='S',
+                        help='transport latency state → command (s, default 0)')
+    parser.add_argument('--effort', choices=('reported', 'commanded'),
+                        help="τ(k−1) of the estimate (default: the controller's "
+                        'use_measured_effort, else reported)')
+    parser.add_argument('--margin', type=float, default=0.3,
+                        help='stable for every M̄ × c, 1/(1+g) ≤ c ≤ 1+g, on every sample '
+                        '(default g = 0.3)')
+    parser.add_argument('--gains', action='store_true',
+                        help='also choose the bandwidth: K_D × f, K_P × f² for f from 2 to '
+                        '0.25, the best predicted tracking')
+    parser.add_argument('--law', choices=INERTIA_LAWS,
+                        help="law (default: the controller config's, else tdcim)")
+    parser.add_argument('--k-d', type=_floats, default=None, help='K_D per joint (1/s)')
+    parser.add_argument('--k-p', type=_floats, default=None, help='K_P per joint (1/s²)')
     parser.add_argument('--sample-period', type=float, default=None, metavar='L',
-                        help="L in seconds (default: the plant file's sample_period or "
+                        help="L in seconds (default: the controller's, the plant file's, or "
                         '0.001)')
-    parser.add_argument('--safety', type=float, default=0.5,
-                        help='M̄ = safety × the stability bound, in (0, 1] (default 0.5)')
     parser.add_argument('--json', action='store_true', help='print one JSON object')
     parser.set_defaults(func=run)
 
 
-def run(args: argparse.Namespace) -> int:
+def tune_command(args: argparse.Namespace) -> tuple[LoopTuneResult, dict[str, Any]]:
+    """Everything ``tdc tune`` decides, from its arguments (for tests and the CLI)."""
     plant_params = load_params_file(args.plant, PLANT_NODE)
+    controller: dict[str, Any] = (load_params_file(args.controller, CONTROLLER_NODE)
+                                  if args.controller else {})
     for text in args.overrides:
         name, value = parse_override(text)
-        plant_params[name] = value
-    result = tune_plant(plant_params, args.law, args.k_d, args.k_p, args.sample_period,
-                        args.workspace, args.safety)
+        (controller if name in controller and name not in plant_params
+         else plant_params)[name] = value
+    plant = build_plant(plant_params)
+    law = args.law or controller.get('law', 'tdcim')
+    k_d = args.k_d if args.k_d is not None else controller.get('k_d', [20.0])
+    k_p = args.k_p if args.k_p is not None else controller.get('k_p', [100.0])
+    period = args.sample_period or controller.get('sample_period') or plant_params.get(
+        'sample_period', 0.001)
+    use_measured = (args.effort == 'reported' if args.effort is not None
+                    else bool(controller.get('use_measured_effort', True)))
+    box = None
+    if args.region is None:
+        lower, upper = plant_inertia_model(plant)[1:]
+        poses = workspace_samples(lower, upper, args.samples)
+        box = (0.5 * (lower + upper), 0.5 * (upper - lower))
+        where = f"the model's joint ranges ({len(poses)} poses)"
+    else:
+        poses, where = region_poses(args.region, controller, plant.joint_names, args.samples,
+                                    positive_float('--duration', args.duration))
+        box = parse_box(args.region, plant.n_joints)
+    result = tune_loop(plant, law, k_d, k_p, float(period), poses, parse_payload(args.payload),
+                       check_latency(args.latency), use_measured, args.margin, args.gains,
+                       True, box)
+    return result, {'region': where}
+
+
+def run(args: argparse.Namespace) -> int:
+    result, info = tune_command(args)
     if args.json:
         summary = result.summary()
-        summary['params'] = result.controller_params()
+        summary.update(info)
+        if result.feasible:
+            summary['params'] = result.controller_params()
         print_json(summary)
-        return 0
-    print(f'# tdc tune: {args.plant}, {len(result.samples)} configurations, law '
-          f'{result.law}, L = {result.sample_period:g} s, safety {result.safety:g}')
+        return 0 if result.feasible else 1
+    effort = 'reported' if result.use_measured_effort else 'commanded'
+    payloads = ', '.join('as configured' if p is None else f'{p:g}' for p in result.payloads)
+    print(f'# tdc tune: {args.plant}, law {result.law}, L = {result.sample_period:g} s, '
+          f'latency {result.latency * 1e3:g} ms, τ(k−1) = {effort} effort')
+    print(f'# region               : {info["region"]}; payloads {payloads}')
     print(f'# joints               : {", ".join(result.joint_names)}')
+    print(f'# K_D, K_P             : {format_joint_values(result.k_d)}; '
+          f'{format_joint_values(result.k_p)}')
     print(f'# min diag M(θ) [kg·m²]: {format_joint_values(result.diagonal_min)}')
     print(f'# max diag M(θ) [kg·m²]: {format_joint_values(result.diagonal_max)}')
-    print(f'# min 1/(M⁻¹)_jj        : {format_joint_values(result.effective_min)}'
-          '   (each joint with the others free)')
-    print(f'# critical M̄/M          : {format_joint_values(result.critical_ratio)}')
-    print(f'# coupling κ           : {result.coupling:.6g} at θ = '
-          f'[{format_joint_values(result.coupling_configuration)}]')
-    print(f'# bound r·min E_j / κ  : {format_joint_values(result.bound)}')
-    print(f'# M̄ = safety × bound   : {format_joint_values(result.m_bar)}')
-    print(f'# lower edge M̄/M        : {format_joint_values(result.lowest_ratio)}')
-    print(f'# lower bound on M̄      : {format_joint_values(result.lower_bound)}')
+    print(f'# coupling κ           : {result.coupling:.6g}')
     if not result.feasible:
-        print('# WARNING: M̄ is below the lower bound: on a pure inertia the slowest mode is '
-              'unstable somewhere in the workspace (friction and damping may still hold it); '
-              'lower K_D, raise --safety, or use --law tdc (a far wider window)')
+        print(f'# NO diagonal M̄ keeps the linearised loop stable with margin {result.margin:g} '
+              'on every pose and payload. Each of these alone would make one exist:',
+              file=sys.stderr)
+        for remedy in result.remedies:
+            print(f'#   - {remedy}', file=sys.stderr)
+        return 1
+    low, high = result.scale_window
+    print(f'# stable for M̄ × c     : {low:.4g} < c < {high:.4g} on every sample (margin '
+          f'{result.margin:g} asked: {1 / (1 + result.margin):.3g} … {1 + result.margin:.3g})')
+    print(f'# upper bound (c_high) : {format_joint_values(result.bound)} at θ = '
+          f'[{format_joint_values(result.worst_configuration)}]')
+    print(f'# lower bound (c_low)  : {format_joint_values(result.lower_bound)} at θ = '
+          f'[{format_joint_values(result.lower_configuration)}]')
+    print(f'# predicted tracking   : {result.cost:.4g} rad²·s per (N·m)² after a unit step '
+          'torque disturbance (worst sample)')
     print('# iPID gains by Table 1: K = M̄·K_D/L², T_D = 1/K_D, T_I = K_D/K_P')
     print(dump_params_yaml(result.controller_params()), end='')
     return 0
