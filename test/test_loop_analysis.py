@@ -401,3 +401,17 @@ def test_models_are_strongly_coupled_at_their_aligned_pose(cases) -> None:
         d = np.sqrt(np.diag(mass))
         normalised = mass / np.outer(d, d)
         assert np.abs(normalised - np.eye(len(d))).max() > 0.5, model
+
+
+def test_tdc_sim_latency_option_is_seeded(capsys) -> None:
+    base = ['sim', '--controller', str(CONFIG / 'tdcim.yaml'), '--plant',
+            str(CONFIG / 'arm_1dof.yaml'), '--duration', '1', '--json']
+    runs = []
+    for extra in ([], ['--latency', 'normal:0.0003:0.0001'],
+                  ['--latency', 'normal:0.0003:0.0001'],
+                  ['--latency', 'normal:0.0003:0.0001', '--latency-seed', '9']):
+        assert cli.main(base + extra) == 0
+        runs.append(json.loads(capsys.readouterr().out)['rms_error_rad'][0])
+    assert runs[1] == runs[2] and runs[1] != runs[3] and runs[0] != runs[1]
+    assert cli.main(base + ['--latency', 'gamma:1:2']) == 2
+    assert 'latency' in capsys.readouterr().err

@@ -154,3 +154,18 @@ def check_latency(value: Any) -> float:
     if latency < 0 or not math.isfinite(latency):
         raise ValueError(f'latency: {value!r} must be >= 0 (s)')
     return latency
+
+
+def add_latency_arguments(parser: Any) -> None:
+    """``--latency SPEC`` and ``--latency-seed N`` (``tdc sim``)."""
+    parser.add_argument('--latency', metavar='SPEC',
+                        help='transport latency of each command: seconds (e.g. 0.0003), '
+                        'uniform:LOW:HIGH or normal:MEAN:STD; the plant then reports the '
+                        "period's mean applied effort, as the real-time plant node does")
+    parser.add_argument('--latency-seed', type=int, default=0, metavar='N',
+                        help='seed of the latency distribution (default 0)')
+
+
+def latency_from_arguments(args: Any) -> LatencyModel | None:
+    text = getattr(args, 'latency', None)
+    return None if text is None else LatencyModel.parse(text, args.latency_seed)

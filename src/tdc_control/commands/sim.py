@@ -11,6 +11,7 @@ from tdc_control.commands.common import (
     load_configs,
     print_json,
 )
+from tdc_control.latency import add_latency_arguments, latency_from_arguments
 from tdc_control.sim import SimResult, simulate
 from tdc_control.step_metrics import step_metrics
 
@@ -25,6 +26,7 @@ def register(subparsers: Any) -> None:
     parser.add_argument('--json', action='store_true', help='print one JSON object')
     parser.add_argument('--output', metavar='DIR', help='also write the run as a bag '
                         '(the topics, types and stamps of a live lockstep run) to new DIR')
+    add_latency_arguments(parser)
     parser.set_defaults(func=run)
 
 
@@ -43,7 +45,7 @@ def summarise(result: SimResult) -> dict[str, Any]:
 
 def run(args: argparse.Namespace) -> int:
     controller, plant = load_configs(args.controller, args.plant, args.overrides)
-    result = simulate(controller, plant, args.duration)
+    result = simulate(controller, plant, args.duration, latency_from_arguments(args))
     if args.output:
         from tdc_control.sim_bag import write_sim_bag
         write_sim_bag(result, args.output)
