@@ -415,3 +415,15 @@ def test_tdc_sim_latency_option_is_seeded(capsys) -> None:
     assert runs[1] == runs[2] and runs[1] != runs[3] and runs[0] != runs[1]
     assert cli.main(base + ['--latency', 'gamma:1:2']) == 2
     assert 'latency' in capsys.readouterr().err
+
+
+def test_region_from_a_bag_and_from_the_reference(capsys) -> None:
+    """--region from the joint_states of a recorded bag (bags/tdcim: the 1-DOF arm live) and
+    from the configured reference: the poses are the run's (within the eq. 33 amplitude)."""
+    base = ['--controller', str(CONFIG / 'tdcim.yaml'), '--plant', str(CONFIG / 'arm_1dof.yaml')]
+    for region in (str(CONFIG.parent / 'bags' / 'tdcim'), 'reference'):
+        out = run_analyze([*base, '--region', region, '--samples', '6'], capsys)
+        assert out['region']['poses'] == 6
+        worst = out['region']['worst']['pose'][0]
+        assert abs(worst) <= 0.1746 + 1e-3
+        assert out['region']['stable_everywhere'] is True
