@@ -427,3 +427,29 @@ def test_region_from_a_bag_and_from_the_reference(capsys) -> None:
         worst = out['region']['worst']['pose'][0]
         assert abs(worst) <= 0.1746 + 1e-3
         assert out['region']['stable_everywhere'] is True
+
+
+def test_latency_from_a_bags_round_trips() -> None:
+    """bag:DIR resamples the state → command round trips the bag recorded (seeded)."""
+    model = LatencyModel.parse(f'bag:{CONFIG.parent / "bags" / "tdcim"}', seed=1)
+    trips = np.array(model.samples_s)
+    assert trips.size > 1000 and (trips >= 0).all()
+    assert 0.0 < model.low_s < 0.005            # the median: well under 5 ms
+    draws = [model.generator()() for _ in range(50)]
+    assert set(draws) <= set(model.samples_s)
+    with pytest.raises(ValueError, match='bag'):
+        LatencyModel.parse(f'bag:{CONFIG}')
+
+
+def test_tune_with_gains_predicts_no_worse_tracking() -> None:
+    """--gains: the bandwidth is chosen too; its predicted cost is at most the given gains'."""
+    plant = build_plant({**load_params_file(CONFIG / 'arm_2link.yaml')})
+    from tdc_control.region import box_samples
+    poses = box_samples([0.0, 0.2], [0.6, 0.8], 6)
+    fixed = tune_loop(plant, 'tdcim', [10.0], [25.0], PERIOD, poses, [None], remedies=False)
+    chosen = tune_loop(plant, 'tdcim', [10.0], [25.0], PERIOD, poses, [None], gains=True,
+                       remedies=False)
+    assert fixed.feasible and chosen.feasible
+    assert chosen.cost <= fixed.cost
+    low, high = chosen.scale_window
+    assert low * (1 + chosen.margin) <= 1.0 + 1e-9 and high >= (1 + chosen.margin) - 1e-9

@@ -7,8 +7,10 @@ its arrival, piecewise within the period, and reports the period's mean applied 
 an offline run with a latency shows what the live loop will do; :mod:`tdc_control.
 loop_analysis` models the same thing exactly.
 
-The latency is a constant, or drawn per command from ``uniform:LOW:HIGH`` or
-``normal:MEAN:STD`` (clipped at 0) with a seeded generator: the same seed, the same run.
+The latency is a constant, or drawn per command from ``uniform:LOW:HIGH``,
+``normal:MEAN:STD`` (clipped at 0) or ``bag:DIR`` (the state → command round trips a bag
+recorded, :func:`bag_round_trips`, resampled) with a seeded generator: the same seed, the
+same run.
 A command that arrives after a newer one has taken effect is dropped (it is stale).
 Segment boundaries are rounded to the plant's integration quantum when it has one (MuJoCo
 steps whole timesteps).
@@ -25,7 +27,7 @@ import numpy as np
 from tdc_control.params import check_choice, finite_float
 
 Array = np.ndarray
-DISTRIBUTIONS = ('constant', 'uniform', 'normal')
+DISTRIBUTIONS = ('constant', 'uniform', 'normal', 'bag')
 
 
 @dataclass(frozen=True)
@@ -38,6 +40,8 @@ class LatencyModel:
     low_s: float = 0.0
     high_s: float = 0.0
     seed: int = 0
+    samples_s: tuple[float, ...] = ()
+    source: str = ''
 
     def __post_init__(self) -> None:
         check_choice('latency distribution', self.distribution, DISTRIBUTIONS)
@@ -49,6 +53,11 @@ class LatencyModel:
     @classmethod
     def parse(cls, text: str, seed: int = 0) -> LatencyModel:
         """``S`` (seconds), ``uniform:LOW:HIGH`` or ``normal:MEAN:STD``."""
+        if str(text).startswith('bag:'):
+            directory = str(text)[4:]
+            trips = bag_round_trips(directory)
+            return cls('bag', float(np.median(trips)), float(trips.max()), seed,
+                       tuple(float(v) for v in trips), directory)
         parts = str(text).split(':')
         try:
             if len(parts) == 1:
@@ -58,17 +67,21 @@ class LatencyModel:
         except ValueError:
             pass
         raise ValueError(f'latency: {text!r}: expected seconds (e.g. 0.0003), '
-                         'uniform:LOW:HIGH or normal:MEAN:STD')
+                         'uniform:LOW:HIGH, normal:MEAN:STD or bag:DIR')
 
     @property
     def mean_s(self) -> float:
         if self.distribution == 'uniform':
             return 0.5 * (self.low_s + self.high_s)
+        if self.distribution == 'bag':
+            return float(np.mean(self.samples_s))
         return self.low_s
 
     def describe(self) -> str:
         if self.distribution == 'constant':
             return f'{self.low_s:g}'
+        if self.distribution == 'bag':
+            return f'bag:{self.source}'
         return f'{self.distribution}:{self.low_s:g}:{self.high_s:g}'
 
     def generator(self) -> Any:
@@ -77,6 +90,9 @@ class LatencyModel:
             value = self.low_s
             return lambda: value
         rng = np.random.default_rng(self.seed)
+        if self.distribution == 'bag':
+            trips = np.asarray(self.samples_s, dtype=float)
+            return lambda: float(trips[rng.integers(trips.size)])
         if self.distribution == 'uniform':
             return lambda: float(rng.uniform(self.low_s, self.high_s))
         return lambda: max(0.0, float(rng.normal(self.low_s, self.high_s)))
@@ -169,3 +185,28 @@ def add_latency_arguments(parser: Any) -> None:
 def latency_from_arguments(args: Any) -> LatencyModel | None:
     text = getattr(args, 'latency', None)
     return None if text is None else LatencyModel.parse(text, args.latency_seed)
+
+
+def bag_round_trips(directory: str) -> Array:
+    """State → command round trips (s) of a recorded live run: for each ``/effort_commands``
+    message, its log time minus that of the ``/joint_states`` message with the same header
+    stamp (the controller stamps a command with the state it answers). Both log times are
+    the recorder's receipt, so its own delivery delay cancels to first order."""
+    from tdc_control.bag.cdr import deserialize
+    from tdc_control.bag.reader import BagReader
+    reader = BagReader(directory)
+    states: dict[int, int] = {}
+    trips: list[float] = []
+    for message in reader.messages(['/joint_states', '/effort_commands']):
+        header = deserialize(message.data, message.type).header
+        stamp = int(header.stamp.sec) * 1_000_000_000 + int(header.stamp.nanosec)
+        if message.topic == '/joint_states':
+            states.setdefault(stamp, message.log_time_ns)
+        elif stamp in states:
+            trips.append((message.log_time_ns - states.pop(stamp)) * 1e-9)
+    values = np.asarray([t for t in trips if t >= 0], dtype=float)
+    if not values.size:
+        raise ValueError(f'latency: bag:{directory}: no /effort_commands answering a '
+                         '/joint_states stamp (needs both topics, commands stamped with the '
+                         'state they answer)')
+    return values
