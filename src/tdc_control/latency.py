@@ -165,7 +165,11 @@ class DelayLine:
 
 
 def check_latency(value: Any) -> float:
-    """A constant latency (s) for the analysis: finite and >= 0."""
+    """A constant latency (s) for the analysis from seconds or a SPEC: the mean of
+    ``uniform``/``normal``, the median round trip of ``bag:DIR``; finite and >= 0."""
+    if isinstance(value, str) and not value.replace('.', '', 1).replace('e-', '', 1).isdigit():
+        model = LatencyModel.parse(value)
+        return model.low_s if model.distribution == 'bag' else model.mean_s
     latency = finite_float('latency', value)
     if latency < 0 or not math.isfinite(latency):
         raise ValueError(f'latency: {value!r} must be >= 0 (s)')

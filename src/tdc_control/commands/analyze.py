@@ -86,8 +86,10 @@ def register(subparsers: Any) -> None:
                         help='seconds of the reference for --region reference (default 10)')
     parser.add_argument('--payload', metavar='MIN:MAX',
                         help="payload range (the plant's payload parameter, kg), 3 values")
-    parser.add_argument('--latency', type=float, default=0.0, metavar='S',
-                        help='transport latency state → command in seconds (default 0)')
+    parser.add_argument('--latency', default='0', metavar='SPEC',
+                        help='transport latency state → command: seconds (default 0), or '
+                        'uniform:LOW:HIGH / normal:MEAN:STD (their mean), bag:DIR (the median '
+                        'round trip the bag recorded)')
     parser.add_argument('--effort', choices=('reported', 'commanded'),
                         help="τ(k−1) of the estimate: the plant's reported (period-mean) "
                         'effort or the commanded one (default: use_measured_effort of the '
