@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -369,7 +370,9 @@ def test_tuned_m_bar_is_clean_over_region_and_payload(cases, model: str, region:
                                                       payload: tuple[float, float]) -> None:
     """`tune_loop` over pose ± 0.3 rad, the payload range and 0.2 ms latency; poses and
     payloads sampled (not the tune's own) run clean with it, with latency, and track at
-    least as well as a hand-picked M̄ (a quarter of diag M at the centre, the usual rule)."""
+    least as well as a hand-picked M̄ (a quarter of diag M at the centre, the usual rule).
+    On pitch4 no M̄ exists at K_D = 20, K_P = 100: the tune says so, and its K_P remedy
+    (K_D at the same damping ratio) is what the rest of the test then uses."""
     case = cases[model]
     plant = build_plant(case.plant)
     centre = np.array(region)
@@ -378,7 +381,18 @@ def test_tuned_m_bar_is_clean_over_region_and_payload(cases, model: str, region:
     poses = box_samples(centre - half, centre + half, 10)
     payloads = [payload[0], payload[1]]
     result = tune_loop(plant, 'tdcim', case.k_d, case.k_p, PERIOD, poses, payloads,
-                       latency=0.0002, margin=0.2, remedies=False)
+                       latency=0.0002, margin=0.2, remedies=model == 'pitch4',
+                       box=(centre, half))
+    if model == 'pitch4':
+        assert not result.feasible
+        import re
+        match = re.search(r'K_P × ([0-9.]+) =', ' '.join(result.remedies))
+        assert match, result.remedies
+        factor = float(match.group(1))
+        case = replace(case, k_d=list(np.asarray(case.k_d) * math.sqrt(factor)),
+                       k_p=list(np.asarray(case.k_p) * factor))
+        result = tune_loop(plant, 'tdcim', case.k_d, case.k_p, PERIOD, poses, payloads,
+                           latency=0.0002, margin=0.2, remedies=False)
     assert result.feasible, result.summary()
     tuned = result.m_bar
     rng = np.random.default_rng(7)
