@@ -1,13 +1,13 @@
 # TDCIM (paper 000, eq. 13) on the 6-DOF arm of config/arm6.yaml: six joints, 18 gains
 # (M̄, K_D, K_P per joint). K_D, K_P: critically damped error dynamics, ω_n = 15 rad/s on the
-# arm joints and 20 rad/s on the wrist. M̄ from `tdc tune --plant config/arm6.yaml
-# --k-d [30,30,30,40,40,40] --k-p [225,225,225,400,400,400]` (safety 0.5, 256 samples),
-# rounded down: the stability bound over the workspace, joint coupling included, halved.
-# tdc tune also warns that this M̄ is below its lower bound: on a *pure inertia* TDCIM is
-# unstable for too small M̄/M as well (below 0.062 at K_D = 30), and arm6's inertia spreads
-# wider (shoulder M₁₁ from 0.35 to 3.5 kg·m²) than TDCIM's stable window. The arm's joint
-# damping and friction carry the slow modes: test_arm6 checks tracking over
-# sampled configurations with the 5 kg payload. (`--law tdc` has a ~250× window.)
+# arm joints and 20 rad/s on the wrist. M̄ from the older pure-inertia bound of `tdc tune`
+# (safety 0.5 over the whole joint range), rounded down. The coupled-loop analysis
+# (`tdc analyze --controller config/tdcim_arm6.yaml --plant config/arm6.yaml`) puts it just
+# below TDCIM's lower edge at the offset pose (spectral radius 1.001; all M̄ × 1.08 … 2.9 is
+# stable there): in `tdc sim` the model's 0.5 ms semi-implicit step and its Coulomb
+# friction carry that mode (with RK4 at 0.1 ms and no friction it grows); test_arm6 checks
+# tracking over sampled configurations with the 5 kg payload. Over the whole joint range no
+# diagonal M̄ is robust at these gains; `tdc tune` says what would make one exist.
 # Each joint tracks its own eq. (33) shape (amplitude, frequency) about an offset posture.
 /**:
   ros__parameters:

@@ -674,6 +674,14 @@ class PoseAnalysis:
                 'windows_others_held_at': self.held.tolist(), 'windows': windows}
 
 
+def _middle(window: Window) -> float:
+    """A value well inside a window: the geometric mean of finite positive edges."""
+    lower, upper = window.lower or 0.0, window.upper if window.upper is not None else math.inf
+    if lower > 0 and math.isfinite(upper):
+        return math.sqrt(lower * upper)
+    return 2.0 * lower if lower > 0 else 0.5 * upper
+
+
 def analyze_pose(loop: ClosedLoop, pose: Array, payload: float | None,
                  details: bool = True) -> PoseAnalysis:
     """ρ(F), stability, per-joint windows with reasons, the scale window, critical latency."""
@@ -687,11 +695,7 @@ def analyze_pose(loop: ClosedLoop, pose: Array, payload: float | None,
     if not stable and scale.exists:
         # Unstable: the per-joint windows with the others at the middle of the scale window
         # (a stable M̄ of the same shape), so each joint's edges still say where it must go.
-        c_mid = math.sqrt(scale.lower * scale.upper) if math.isfinite(  # type: ignore[operator]
-            scale.upper or math.inf) and (scale.lower or 0) > 0 else (
-            2.0 * (scale.lower or 0.5) if not math.isfinite(scale.upper or math.inf)
-            else 0.5 * (scale.upper or 1.0))
-        held = c_mid * loop.m_bar
+        held = _middle(scale) * loop.m_bar
     windows = tuple(m_bar_window(loop, j, held) for j in range(loop.plant.n_joints))
     reasons = []
     for j, w in enumerate(windows):

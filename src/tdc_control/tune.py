@@ -1,4 +1,14 @@
-"""Choosing M̄ from a model: sample the configuration space, bound M̄ by the law's stability.
+"""Choosing M̄ from a model.
+
+:func:`tune_loop` (``tdc tune``) works on the linearised coupled loop of
+:mod:`tdc_control.loop_analysis`: full M(q), joint damping, gravity stiffness, the transport
+latency and the effort the estimate uses, over a region of poses and a payload range. It
+returns a diagonal M̄ that is stable on every sample for every common scaling of M̄ within
+the margin, with the best predicted disturbance tracking, or says that none exists and what
+would make one exist (:class:`LoopTuneResult`).
+
+:func:`tune_m_bar` below is the older bound on a pure inertia (no damping, no latency),
+kept for scripts: sample the configuration space, bound M̄ by the law's stability ratio.
 
 Paper 000's TDC family estimates the inertia by a constant diagonal M̄ (000-eq. 2); on a pure
 inertia M the discrete loop is stable only for M̄/M below the critical ratio r_crit of the
@@ -41,10 +51,25 @@ from typing import Any
 
 import numpy as np
 
+from tdc_control.laws import build_law
 from tdc_control.laws.gains import ipid_gains_from_tdcim
+from tdc_control.loop_analysis import (
+    LoopSpec,
+    disturbance_cost,
+    law_model,
+    mass_matrix_of,
+    pose_loops,
+    set_payload,
+)
 from tdc_control.params import joint_array, positive_float
 from tdc_control.region import box_samples as workspace_samples
-from tdc_control.stability import INERTIA_LAWS, critical_inertia_ratio, lowest_stable_ratio
+from tdc_control.stability import (
+    INERTIA_LAWS,
+    STABILITY_TOLERANCE,
+    critical_inertia_ratio,
+    lowest_stable_ratio,
+    stable_intervals,
+)
 
 __all__ = ['LoopTuneResult', 'TuneResult', 'coupling_factor', 'mass_matrices',
            'modal_ratio_range', 'tune_loop', 'tune_m_bar', 'workspace_samples']
@@ -283,8 +308,6 @@ class _Samples:
 
     def scale_window(self, m_bar: Array) -> tuple[float, float, int, int]:
         """(c_low, c_high, sample of c_low, sample of c_high): the common stable c."""
-        from tdc_control.loop_analysis import STABILITY_TOLERANCE
-        from tdc_control.stability import stable_intervals
         grid = np.geomspace(1e-3, 1e3, 31)
         lows, highs = [], []
         for loop in self.loops:
@@ -303,22 +326,18 @@ class _Samples:
 
     def robust(self, m_bar: Array, margin: float) -> bool:
         """Stable on every sample at M̄/(1 + g), M̄ and M̄·(1 + g)."""
-        from tdc_control.loop_analysis import STABILITY_TOLERANCE
         for factor in (1.0 / (1.0 + margin), 1.0, 1.0 + margin):
             if self.max_radius(factor * m_bar)[0] >= 1.0 - STABILITY_TOLERANCE:
                 return False
         return True
 
     def cost(self, m_bar: Array, subset: list[int]) -> float:
-        from tdc_control.loop_analysis import disturbance_cost
         return max(disturbance_cost(self.loops[k], m_bar) for k in subset)
 
 
 def _loop_samples(plant: Any, law_params: dict[str, Any], poses: Array,
                   payloads: list[float | None], latency: float,
                   use_measured_effort: bool) -> _Samples:
-    from tdc_control.laws import build_law
-    from tdc_control.loop_analysis import LoopSpec, law_model, pose_loops
     law = build_law(law_params, plant.n_joints)
     spec = LoopSpec(law_model(law), latency, use_measured_effort)
     rows = pose_loops(plant, spec, poses, payloads)
@@ -390,7 +409,6 @@ def tune_loop(plant: Any, law: str, k_d: Any, k_p: Any, sample_period: float, po
     period = positive_float('sample_period', sample_period)
     gains_d = joint_array('k_d', k_d, n, positive=True)
     gains_p = joint_array('k_p', k_p, n, positive=True)
-    from tdc_control.loop_analysis import mass_matrix_of, set_payload
     matrices: list[Array] = []
     for payload in payloads:
         if payload is not None:
