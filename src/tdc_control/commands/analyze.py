@@ -360,7 +360,8 @@ def print_pose(figures: dict[str, Any], indent: str = '  ') -> None:
     mode = figures['dominant_mode']
     moving = ', '.join(f'{name} {value:.2f}' for name, value in mode['joint_motion'].items()
                        if value >= 0.1)
-    print(f'{indent}  slowest-decaying mode: {mode["frequency_hz"]:.4g} Hz, moves {moving}')
+    print(f'{indent}  dominant mode (largest |pole|): {mode["frequency_hz"]:.4g} Hz, '
+          f'moves {moving}')
     low, high = figures['scale_window']
     if low is not None:
         print(f'{indent}  all M̄ × c stable for {low:.4g} < c < {high:.4g}')
@@ -368,7 +369,8 @@ def print_pose(figures: dict[str, Any], indent: str = '  ') -> None:
     print(f'{indent}  critical latency at these gains: '
           + ('unstable without latency' if latency == 0 else f'{latency * 1e3:.4g} ms'
              if math.isfinite(latency) else '> 20 periods'))
-    if not figures['stable'] and figures['windows']:
+    analysed = [w['m_bar'] for w in figures['windows']]
+    if not figures['stable'] and figures['windows_others_held_at'] != analysed:
         held = ', '.join(f'{v:.4g}' for v in figures['windows_others_held_at'])
         print(f'{indent}  per-joint windows with the others held at M̄ = [{held}] (stable):')
     for window in figures['windows']:
@@ -378,7 +380,8 @@ def print_pose(figures: dict[str, Any], indent: str = '  ') -> None:
 
 def print_loop(summary: dict[str, Any]) -> None:
     effort = 'reported' if summary['use_measured_effort'] else 'commanded'
-    print(f'{summary["law"]}, {len(summary["joints"])} joints, L = '
+    joints = len(summary['joints'])
+    print(f'{summary["law"]}, {joints} joint{"s" if joints > 1 else ""}, L = '
           f'{summary["sample_period"] * 1e3:g} ms, latency {summary["latency_s"] * 1e3:g} ms, '
           f'τ(k−1) = the {effort} effort; linearised loop (full M(q), damping, gravity '
           'stiffness):')
