@@ -323,7 +323,9 @@ def cases(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Case]:
 @pytest.mark.parametrize('law,edge', [('tdcim', 'upper'), ('tdcim', 'lower'), ('tdc', 'upper')])
 @pytest.mark.parametrize('latency', [0.0, 0.0003])
 def test_predicted_edges_hold_in_the_nonlinear_simulation(cases, model: str, law: str,
-                                                          edge: str, latency: float) -> None:
+                                                          edge: str, latency: float,
+                                                          tmp_path, monkeypatch) -> None:
+    monkeypatch.chdir(tmp_path)              # MuJoCo logs a diverging run to MUJOCO_LOG.TXT
     case = cases[model]
     plant = build_plant(case.plant)
     linear = linearise(plant, case.pose)
