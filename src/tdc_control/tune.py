@@ -397,7 +397,8 @@ def tune_loop(plant: Any, law: str, k_d: Any, k_p: Any, sample_period: float, po
     seven M̄ inside it (shrunk by the margin) are ranked by the predicted cost; the best is
     refined joint by joint (×1.3, ×0.77, kept while robust and better). When none is robust,
     ``remedies`` says what would make one exist: K_P (with K_D at the same damping ratio), L,
-    the region (``box`` = centre, half-range) or the latency, each lowered until one is.
+    the region (``box`` = centre, half-range; else the poses drawn towards their mean) or
+    the latency, each lowered until one is.
     """
     n = plant.n_joints
     if law not in INERTIA_LAWS:
@@ -472,20 +473,24 @@ def _remedies(attempt: Callable[..., tuple[Any, Array | None, float]], kd: Array
             break
     else:
         out.append(f'no L down to {period * 0.1:g} s')
-    if box is not None:
-        centre, half = box
-        for f in (0.5, 0.25, 0.1, 0.0):
-            if f == 0.0:
-                shrunk = centre.reshape(1, -1)
-            else:
-                shrunk = workspace_samples(centre - f * half, centre + f * half, len(few))
-            if attempt(kd, kp, period, shrunk, latency, False)[1] is not None:
-                out.append(f'a region ± {np.round(f * half, 4).tolist()} rad about '
-                           f'{np.round(centre, 4).tolist()} (× {f:g})'
-                           if f > 0 else 'only the region centre')
-                break
+    # A smaller region: the box shrunk about its centre, or (a reference's or a bag's poses)
+    # the poses drawn towards their mean.
+    centre = box[0] if box is not None else few.mean(axis=0)
+    half = box[1] if box is not None else 0.5 * (few.max(axis=0) - few.min(axis=0))
+    for f in (0.5, 0.25, 0.1, 0.0):
+        if f == 0.0:
+            shrunk = centre.reshape(1, -1)
+        elif box is not None:
+            shrunk = workspace_samples(centre - f * half, centre + f * half, len(few))
         else:
-            out.append('not even at the region centre')
+            shrunk = centre + f * (few - centre)
+        if attempt(kd, kp, period, shrunk, latency, False)[1] is not None:
+            out.append(f'a region ± {np.round(f * half, 4).tolist()} rad about '
+                       f'{np.round(centre, 4).tolist()} (× {f:g})'
+                       if f > 0 else f'only the region centre {np.round(centre, 4).tolist()}')
+            break
+    else:
+        out.append('not even at the region centre')
     if latency > 0:
         for f in (0.5, 0.25, 0.0):
             if attempt(kd, kp, period, few, latency * f, False)[1] is not None:
