@@ -28,12 +28,13 @@ from typing import Any, Literal
 
 import numpy as np
 
+from tdc_control.latency import DelayLine, LatencyModel
 from tdc_control.laws import Law, build_law, law_specs
 from tdc_control.params import ConfigError, parse_override, positive_float
 from tdc_control.reference import REFERENCE_SPECS, Reference
 from tdc_control.run_metrics import DEFAULT_CUTOFF_HZ, DEFAULT_SETTLE_S, RunMetrics, run_metrics
 from tdc_plant_sim import build_plant
-from tdc_plant_sim.plant import Plant
+from tdc_plant_sim.plant import Measurement, Plant
 
 Array = np.ndarray
 
@@ -172,12 +173,16 @@ class EventSchedule:
 def run_closed_loop(law: Law, plant: Plant, reference: Reference, duration_s: float,
                     use_reference_derivatives: bool = True,
                     start: Literal['reference', 'plant'] = 'reference',
-                    events: EventSchedule | None = None) -> SimResult:
+                    events: EventSchedule | None = None, latency: LatencyModel | None = None,
+                    use_measured_effort: bool = True) -> SimResult:
     """Run ``law`` on ``plant`` tracking ``reference`` for ``duration_s`` seconds.
 
     ``start``: ``reference`` resets the plant at rest at θ_d(0) (paper 000); ``plant`` starts
     from the plant as it is (built at its ``initial_position``), the law reset from its
     measurement, as the live nodes start. ``events``: run-time changes by tick.
+    ``latency``: each command reaches the plant that long after its sample and the plant
+    reports the period's mean applied effort (:class:`tdc_control.latency.DelayLine`).
+    ``use_measured_effort`` false: the law takes its own previous output as τ(k−1).
 
     An unstable loop is stopped at the first tick whose position or effort is non-finite or
     beyond ``DIVERGENCE_BOUND_RAD``; the result then has ``diverged`` set and ends there.
@@ -210,9 +215,13 @@ def run_closed_loop(law: Law, plant: Plant, reference: Reference, duration_s: fl
     law_ticks = set(events.law) if events else set()
     plant_ticks = set(events.plant) if events else set()
     step_law, step_plant, measure = law.step, plant.step, plant.measure
+    delay = None if latency is None else DelayLine(latency, period, plant)
+    reported: Array | None = None
     diverged = False
     for k in range(ticks):
         m = measure()
+        if reported is not None:
+            m = Measurement(m.position, m.velocity, reported)
         if not np.all(np.abs(m.position) < DIVERGENCE_BOUND_RAD):
             diverged, ticks = True, k
             break
@@ -225,7 +234,8 @@ def run_closed_loop(law: Law, plant: Plant, reference: Reference, duration_s: fl
                 ref_vel[k:], ref_acc[k:] = new_vel, new_acc
         tau = step_law(ref_pos[k], m.position,
                        None if ref_vel is None else ref_vel[k],
-                       None if ref_acc is None else ref_acc[k], m.effort)
+                       None if ref_acc is None else ref_acc[k],
+                       m.effort if use_measured_effort else None)
         position[k] = m.position
         applied[k] = m.effort
         if m.velocity is not None:
@@ -239,7 +249,10 @@ def run_closed_loop(law: Law, plant: Plant, reference: Reference, duration_s: fl
         if k in plant_ticks:
             assert events is not None
             plant.set_runtime_params(events.plant[k])
-        step_plant(tau, period)
+        if delay is None:
+            step_plant(tau, period)
+        else:
+            reported = delay.step(tau)
     return SimResult(law.name, period, plant.joint_names, times[:ticks], ref_pos[:ticks],
                      position[:ticks], velocity[:ticks], effort[:ticks], raw[:ticks],
                      tde[:ticks], applied[:ticks],
@@ -264,9 +277,11 @@ def plant_effort_limit(controller: Mapping[str, Any], plant: Plant) -> dict[str,
 
 
 def simulate(controller: Mapping[str, Any], plant_params: Mapping[str, Any],
-             duration_s: float, events: Sequence[Event] = ()) -> SimResult:
+             duration_s: float, events: Sequence[Event] = (),
+             latency: LatencyModel | None = None) -> SimResult:
     """Build law, plant and reference from flat params (the params files) and run them as
-    the live nodes do (module docstring), with ``events`` applied at their ticks."""
+    the live nodes do (module docstring), with ``events`` applied at their ticks and
+    ``latency`` between each sample and its command's application."""
     plant = build_plant(plant_params)
     check_joints(controller, plant)
     period = controller.get('sample_period', 0.001)
@@ -281,7 +296,9 @@ def simulate(controller: Mapping[str, Any], plant_params: Mapping[str, Any],
     ticks = int(round(duration_s / law.sample_period))
     schedule = EventSchedule(events, controller, plant, law.sample_period, ticks)
     result = run_closed_loop(law, plant, reference, duration_s, start='plant',
-                             events=schedule)
+                             events=schedule, latency=latency,
+                             use_measured_effort=bool(controller.get('use_measured_effort',
+                                                                     True)))
     result.meta['events'] = [{'time_s': e.time_s, 'name': e.name, 'value': e.value}
                              for e in events]
     result.meta['plant_notes'] = list(getattr(plant, 'notes', ()))

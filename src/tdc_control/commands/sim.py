@@ -12,6 +12,7 @@ from tdc_control.commands.common import (
     load_configs,
     print_json,
 )
+from tdc_control.latency import add_latency_arguments, latency_from_arguments
 from tdc_control.run_metrics import DEFAULT_CUTOFF_HZ, DEFAULT_SETTLE_S, RunMetrics
 from tdc_control.sim import Event, SimResult, simulate
 from tdc_control.step_metrics import step_metrics
@@ -32,6 +33,7 @@ def register(subparsers: Any) -> None:
     parser.add_argument('--json', action='store_true', help='print one JSON object')
     parser.add_argument('--output', metavar='DIR', help='also write the run as a bag '
                         '(the topics, types and stamps of a live lockstep run) to new DIR')
+    add_latency_arguments(parser)
     parser.set_defaults(func=run)
 
 
@@ -81,7 +83,7 @@ def summarise(result: SimResult, settle_s: float = DEFAULT_SETTLE_S,
 def run(args: argparse.Namespace) -> int:
     controller, plant = load_configs(args.controller, args.plant, args.overrides)
     events = [Event.parse(text) for text in args.events]
-    result = simulate(controller, plant, args.duration, events)
+    result = simulate(controller, plant, args.duration, events, latency_from_arguments(args))
     for note in result.meta.get('plant_notes', []):
         print(f'plant: {note}', file=sys.stderr)
     if args.output:
