@@ -329,10 +329,11 @@ def _make_layout(data: bytes, parsed: _Parsed, wanted: tuple[Array | None, ...],
 
 
 def _all_finite(values: Array) -> bool:
-    """No NaN or ±inf among ``values``: a finite sum proves it (one reduction); a sum that
-    overflowed is not proof of the contrary, so only then every value is checked."""
-    with np.errstate(over='ignore', invalid='ignore'):
-        return math.isfinite(np.add.reduce(values)) or bool(np.isfinite(values).all())
+    """No NaN or ±inf among ``values``: a finite sum proves it (in Python floats: no numpy
+    error-state machinery on the hot path); a sum that overflowed is not proof of the
+    contrary, so only then is every value checked."""
+    floats = values.tolist()
+    return math.isfinite(sum(floats)) or all(map(math.isfinite, floats))
 
 
 def _gather(data: bytes, layout: _Layout) -> Array:
