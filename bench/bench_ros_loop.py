@@ -1,15 +1,23 @@
 """Bench of the live loop over DDS (separate processes, private ROS_DOMAIN_ID).
 
-1. Round trip joint_states → effort_commands through ``tdc_controller`` against a bare
-   rclpy echo node (a plain executor-spun node that answers each JointState with one),
-   measured in the same run by the same probe: median and p99, and their ratio
-   (target: median ≤ 1.2× the echo's).
-2. Lockstep periods per second of ``tdc_plant_sim`` + ``tdc_controller`` (target ≥ 2000),
+1. Round trip joint_states → effort_commands, 1 and 6 joints, through three responders
+   running side by side (each in a namespace of its own) and probed in alternating blocks by
+   one probe: a **raw-CDR wait-set echo** (the floor of Python over DDS: a one-entity wait set
+   on its main thread that takes each state as serialized bytes and republishes the same
+   bytes as the command), an **executor-spun echo** (``rclpy.spin``, a callback that builds a
+   JointState: what an ordinary rclpy node costs) and ``tdc_controller``. The probe itself
+   publishes ready CDR bytes (``tdc_control.raw_cdr``) and waits for each answer on a
+   one-entity wait set in its own main thread (no helper thread, no polling), so it adds the
+   same small cost to every row. Medians and p99s, and the controller's ratios to the floor
+   (targets, issue 12: median ≤ 1.15×, p99 ≤ 1.3×).
+2. Lockstep periods per second of ``tdc_plant_sim`` + ``tdc_controller`` (target ≥ 2500),
    from the plant's own log of its first and last period: with the defaults, without
    /clock, with ``cpu_dma_latency`` 0 (no CPU idle states; see ``tdc_control.realtime``)
-   and with that plus SCHED_FIFO and a core each, in alternating rounds.
+   and with that plus SCHED_FIFO and a core each, in alternating rounds; beside them the
+   bound 1/(2·one-way hop) = 1/(raw echo RTT), measured in each round: a lockstep period is
+   one state out and one command back, so no responder can run faster than that.
 3. Real time at 1 kHz: ``tdc_plant_sim`` in ``realtime`` mode answered by ``tdc_controller``
-   and, in alternating rounds of the same run, by the bare echo (same SCHED_FIFO priority
+   and, in alternating rounds of the same run, by the raw echo (same SCHED_FIFO priority
    and core), each also with ``cpu_dma_latency`` 0 on both sides; each round
    ``--realtime-seconds`` long: the fraction of states answered before the next one (the
    issue's target: 99 %) and the plant's timing percentiles. The echo is what Python + DDS
@@ -17,57 +25,113 @@
    costs; the CPU time the hypervisor stole during each round (``steal`` of /proc/stat)
    tells a busy host from a quiet one.
 
-Usage: ``.venv/bin/python bench/bench_ros_loop.py [--samples 2000] [--lockstep-rounds 3]
-[--lockstep-seconds 3] [--realtime-rounds 3] [--realtime-seconds 5]
+Usage: ``.venv/bin/python bench/bench_ros_loop.py [--samples 2000] [--blocks 10]
+[--lockstep-rounds 3] [--lockstep-seconds 3] [--realtime-rounds 3] [--realtime-seconds 5]
 [--only round_trip|lockstep|realtime]``
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import os
 import re
+import struct
 import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
 CONFIG = REPO / 'config'
+# QoS as the nodes use them: the state stream reliable and deep, the responder's input best
+# effort, depth 1 (the controller's), its command stream reliable and deep.
+STREAM_DEPTH = 1000
+WARMUP = 200
+STAMP = struct.Struct('<iI')
 
 
-def echo_main(priority: int = 0, cpus: list[int] | None = None,
-              cpu_dma_latency: int = -1) -> None:
-    """The baseline: the smallest rclpy node that answers joint_states with a command
-    (its effort: the applied effort it was sent, i.e. hold), optionally SCHED_FIFO
-    ``priority`` on ``cpus`` and a CPU latency request, like the nodes' ``thread_priority``
-    / ``cpu_affinity`` / ``cpu_dma_latency``."""
+def _qos() -> tuple[Any, Any]:
+    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+    sensor = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                        reliability=ReliabilityPolicy.BEST_EFFORT)
+    stream = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=STREAM_DEPTH,
+                        reliability=ReliabilityPolicy.RELIABLE)
+    return sensor, stream
+
+
+def responder_settings(priority: int, cpus: list[int], cpu_dma_latency: int,
+                       logger: object) -> object:
+    """SCHED_FIFO ``priority`` on ``cpus`` and a CPU latency request, like the nodes'
+    ``thread_priority`` / ``cpu_affinity`` / ``cpu_dma_latency``; returns the request."""
+    from tdc_control.realtime import CpuLatencyRequest, set_cpu_affinity, set_thread_priority
+    set_thread_priority(priority, logger)
+    set_cpu_affinity(cpus, logger)
+    return CpuLatencyRequest(cpu_dma_latency, logger)
+
+
+def executor_echo_main(priority: int = 0, cpus: list[int] | None = None,
+                       cpu_dma_latency: int = -1) -> None:
+    """An ordinary rclpy node: ``rclpy.spin``, a callback that answers each JointState with
+    one (its effort: the applied effort it was sent, i.e. hold)."""
     import rclpy
     from rclpy.executors import ExternalShutdownException
-    from rclpy.qos import QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import JointState
 
-    from tdc_control.realtime import CpuLatencyRequest, set_cpu_affinity, set_thread_priority
-
-    rclpy.init()
+    rclpy.init(args=sys.argv)
     node = rclpy.create_node('echo')
-    publisher = node.create_publisher(JointState, 'effort_commands', 10)
+    sensor, stream = _qos()
+    publisher = node.create_publisher(JointState, 'effort_commands', stream)
 
     def answer(msg: JointState) -> None:
         publisher.publish(JointState(header=msg.header, name=msg.name, effort=msg.effort))
-    node.create_subscription(JointState, 'joint_states', answer,
-                             QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
-    set_thread_priority(priority, node.get_logger())
-    set_cpu_affinity(cpus or [], node.get_logger())
-    latency = CpuLatencyRequest(cpu_dma_latency, node.get_logger())
+    node.create_subscription(JointState, 'joint_states', answer, sensor)
+    latency = responder_settings(priority, cpus or [], cpu_dma_latency, node.get_logger())
     try:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        latency.close()
+        latency.close()  # type: ignore[attr-defined]
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+def raw_echo_main(priority: int = 0, cpus: list[int] | None = None,
+                  cpu_dma_latency: int = -1) -> None:
+    """The floor: a one-entity wait set on the main thread; each state taken as CDR bytes
+    and the same bytes published as the command (a JointState with name and effort, the
+    applied effort: hold). No executor, no message objects, no parameter services."""
+    import rclpy
+    from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+    from sensor_msgs.msg import JointState
+
+    rclpy.init(args=sys.argv)
+    node = rclpy.create_node('echo_raw', start_parameter_services=False, enable_rosout=False)
+    sensor, stream = _qos()
+    publisher = node.create_publisher(JointState, 'effort_commands', stream)
+    subscription = node.create_subscription(JointState, 'joint_states', lambda _: None,
+                                            sensor, raw=True)
+    latency = responder_settings(priority, cpus or [], cpu_dma_latency, node.get_logger())
+    context, handle = node.context, subscription.handle
+    wait_set = _rclpy.WaitSet(1, 0, 0, 0, 0, 0, context.handle)
+    publish = publisher.publish
+    try:
+        while context.ok():
+            wait_set.clear_entities()
+            wait_set.add_subscription(handle)
+            wait_set.wait(100_000_000)
+            while (taken := handle.take_message(JointState, True)) is not None:
+                publish(taken[0])
+    except (KeyboardInterrupt, Exception):  # noqa: BLE001 - shutdown interrupts the wait
+        pass
+    finally:
+        latency.close()  # type: ignore[attr-defined]
         node.destroy_node()
         rclpy.try_shutdown()
 
@@ -81,62 +145,136 @@ def interrupt(process: subprocess.Popen[bytes]) -> None:
         process.kill()
 
 
-def round_trips(env: dict[str, str], command: list[str], samples: int, log: Path
-                ) -> np.ndarray:
-    """Start ``command``; send ``samples`` joint_states one at a time, time each answer."""
-    import rclpy
-    from rclpy.context import Context
-    from rclpy.qos import QoSProfile, ReliabilityPolicy
-    from sensor_msgs.msg import JointState
+def echo_command(kind: str, *extra: str) -> list[str]:
+    return [sys.executable, str(Path(__file__).resolve()), '--echo', kind, *extra]
 
-    sys.path.insert(0, str(REPO / 'src'))
-    from tdc_control.ros_params import DedicatedSubscription
 
-    context = Context()
-    rclpy.init(context=context, domain_id=int(env['ROS_DOMAIN_ID']))
-    node = rclpy.create_node('bench_probe', context=context)
-    answers: list[tuple[int, float]] = []
-
-    def on_command(msg: JointState) -> None:
-        answers.append((msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec,
-                        time.perf_counter()))
-    qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
-    inbox = DedicatedSubscription(node, JointState, 'effort_commands', on_command, qos)
-    publisher = node.create_publisher(JointState, 'joint_states', qos)
-    with open(log, 'wb') as out:
-        process = subprocess.Popen(command, env=env, stdout=out, stderr=subprocess.STDOUT)
-    latencies = []
+@contextlib.contextmanager
+def started(commands: dict[str, list[str]], env: dict[str, str], logs: Path
+            ) -> Iterator[None]:
+    """Start every command (each ``--ros-args`` remapped into namespace ``/<name>``)."""
+    processes = []
     try:
-        deadline = time.monotonic() + 30.0
-        while publisher.get_subscription_count() == 0 or inbox.subscription.get_publisher_count(
-                ) == 0:
-            if time.monotonic() > deadline:
-                raise RuntimeError(f'{command[0]} did not come up: {log.read_text()}')
-            time.sleep(0.01)
-        msg = JointState(name=['joint1'], position=[0.0], velocity=[0.0], effort=[9.80665])
-        for i in range(samples + 200):                 # the first 200: warm-up, discarded
-            stamp = 10**9 + i * 10**6
-            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp, 10**9)
-            seen = len(answers)
-            sent = time.perf_counter()
-            publisher.publish(msg)
-            limit = sent + 1.0
-            while time.perf_counter() < limit:
-                if len(answers) > seen and answers[-1][0] == stamp:
-                    break
-                time.sleep(0)
-            else:
-                time.sleep(0.05)                       # lost: the next sample, later
-                continue
-            if i >= 200:
-                latencies.append(answers[-1][1] - sent)
-            time.sleep(0.0002)
+        for name, command in commands.items():
+            namespace = ['-r', f'__ns:=/{name}']
+            args = command + (namespace if '--ros-args' in command else ['--ros-args',
+                                                                          *namespace])
+            with open(logs / f'{name}.log', 'wb') as out:
+                processes.append(subprocess.Popen(args, env=env, stdout=out,
+                                                  stderr=subprocess.STDOUT))
+        yield
     finally:
-        interrupt(process)
-        inbox.close()
-        node.destroy_node()
-        context.try_shutdown()
-    return np.array(latencies)
+        for process in processes:
+            interrupt(process)
+
+
+class Probe:
+    """The client: publishes joint_states as ready CDR bytes to ``/<name>/joint_states`` and
+    waits for the answer with the same stamp on ``/<name>/effort_commands`` on a one-entity
+    wait set, in the calling (main) thread."""
+
+    def __init__(self, env: dict[str, str], names: list[str], joints: list[str]) -> None:
+        import rclpy
+        from rclpy.context import Context
+        from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+        from sensor_msgs.msg import JointState
+
+        from tdc_control.raw_cdr import JointStateEncoder
+
+        self._rclpy, self._type = _rclpy, JointState
+        self.context = Context()
+        rclpy.init(context=self.context, domain_id=int(env['ROS_DOMAIN_ID']))
+        self.node = rclpy.create_node('bench_probe', context=self.context,
+                                      start_parameter_services=False, enable_rosout=False)
+        sensor, stream = _qos()
+        self.publishers = {name: self.node.create_publisher(
+            JointState, f'/{name}/joint_states', stream) for name in names}
+        self.subscriptions = {name: self.node.create_subscription(
+            JointState, f'/{name}/effort_commands', lambda _: None, sensor, raw=True)
+            for name in names}
+        self.wait_set = _rclpy.WaitSet(1, 0, 0, 0, 0, 0, self.context.handle)
+        self.encoder = JointStateEncoder(joints)
+        self.n = len(joints)
+        self.stamps = dict.fromkeys(names, 10**9)
+        self.lost = dict.fromkeys(names, 0)
+
+    def wait_matched(self, timeout_s: float = 60.0) -> None:
+        deadline = time.monotonic() + timeout_s
+        for name, publisher in self.publishers.items():
+            while publisher.get_subscription_count() == 0 or self.subscriptions[
+                    name].get_publisher_count() == 0:
+                if time.monotonic() > deadline:
+                    raise RuntimeError(f'{name} did not come up')
+                time.sleep(0.01)
+
+    def round_trips(self, name: str, samples: int) -> list[float]:
+        """``samples`` states one at a time; each answer's latency (s)."""
+        publish = self.publishers[name].publish
+        handle = self.subscriptions[name].handle
+        wait_set, take, encode = self.wait_set, handle.take_message, self.encoder.encode
+        position, velocity = np.zeros(self.n), np.zeros(self.n)
+        effort = np.full(self.n, 9.80665)
+        latencies = []
+        for _ in range(samples):
+            stamp = self.stamps[name] = self.stamps[name] + 10**6
+            expected = divmod(stamp, 10**9)
+            data = encode(stamp, position, velocity, effort)
+            sent = time.perf_counter()
+            publish(data)
+            answered = None
+            while answered is None and time.perf_counter() - sent < 0.5:
+                wait_set.clear_entities()
+                wait_set.add_subscription(handle)
+                wait_set.wait(500_000_000)
+                while (taken := take(self._type, True)) is not None:
+                    if STAMP.unpack_from(taken[0], 4) == expected:
+                        answered = time.perf_counter()
+            if answered is None:
+                self.lost[name] += 1
+                continue
+            latencies.append(answered - sent)
+            time.sleep(0.0002)
+        return latencies
+
+    def close(self) -> None:
+        self.node.destroy_node()
+        self.context.try_shutdown()
+
+
+def round_trip_table(env: dict[str, str], samples: int, blocks: int, logs: Path) -> None:
+    from tdc_control.commands.demo import executable, ros_args
+    print(f'round trip joint_states → effort_commands: {samples} samples per responder in '
+          f'{blocks} alternating blocks, one outstanding, after {WARMUP} warm-up samples')
+    for n_joints, config in ((1, 'tdcim.yaml'), (6, 'tdcim_arm6.yaml')):
+        joints = [f'joint{i + 1}' for i in range(n_joints)]
+        responders = {
+            'raw_echo': echo_command('raw'),
+            'executor_echo': echo_command('executor'),
+            'tdc_controller': [executable('tdc_controller')] + ros_args(
+                [CONFIG / config], {'state_timeout': 3600.0, 'max_stamp_gap': 0.0}),
+        }
+        with started(responders, env, logs):
+            probe = Probe(env, list(responders), joints)
+            try:
+                probe.wait_matched()
+                for name in responders:
+                    probe.round_trips(name, WARMUP)
+                    probe.lost[name] = 0
+                results: dict[str, list[float]] = {name: [] for name in responders}
+                per_block = max(samples // blocks, 1)
+                for _ in range(blocks):
+                    for name in responders:
+                        results[name] += probe.round_trips(name, per_block)
+            finally:
+                probe.close()
+        print(f'  {n_joints} joint{"s" if n_joints > 1 else ""}:')
+        print(f'    {"responder":<18}{"answered":>10}{"lost":>6}{"median [µs]":>13}'
+              f'{"p99 [µs]":>10}{"median/raw":>12}{"p99/raw":>9}')
+        floor50, floor99 = np.percentile(results['raw_echo'], [50, 99])
+        for name, values in results.items():
+            p50, p99 = np.percentile(values, [50, 99])
+            print(f'    {name:<18}{len(values):>10}{probe.lost[name]:>6}{p50 * 1e6:>13.0f}'
+                  f'{p99 * 1e6:>10.0f}{p50 / floor50:>11.2f}×{p99 / floor99:>8.2f}×')
 
 
 def lockstep_rate(env: dict[str, str], seconds: float, logs: Path,
@@ -179,15 +317,28 @@ LOCKSTEP_SETTINGS: tuple[tuple[str, dict[str, object], dict[str, object]], ...] 
 
 
 def lockstep_table(env: dict[str, str], rounds: int, seconds: float, logs: Path) -> None:
+    """The lockstep rows in alternating rounds, each round with the bound 1/(raw echo RTT)
+    measured by a raw echo that runs (idle but for the probe) beside them."""
     print(f'lockstep (tdc_plant_sim + tdc_controller, {seconds:g} s simulated), {rounds} '
-          'rounds alternating: periods/s (target ≥ 2000)')
+          'rounds alternating: periods/s (target ≥ 2500)')
     rates: dict[str, list[float]] = {name: [] for name, _, _ in LOCKSTEP_SETTINGS}
-    for _ in range(rounds):
-        for name, plant, controller in LOCKSTEP_SETTINGS:
-            rates[name].append(lockstep_rate(env, seconds, logs, plant, controller))
+    bounds: list[float] = []
+    with started({'bound_echo': echo_command('raw')}, env, logs):
+        probe = Probe(env, ['bound_echo'], ['joint1'])
+        try:
+            probe.wait_matched()
+            probe.round_trips('bound_echo', WARMUP)
+            for _ in range(rounds):
+                for name, plant, controller in LOCKSTEP_SETTINGS:
+                    rates[name].append(lockstep_rate(env, seconds, logs, plant, controller))
+                bounds.append(1.0 / float(np.median(probe.round_trips('bound_echo', 500))))
+        finally:
+            probe.close()
     for name, values in rates.items():
         print(f'  {name:<22} median {np.median(values):>6.0f}   rounds '
               + ' '.join(f'{v:.0f}' for v in values))
+    print(f'  {"bound 1/(2·one-way hop)":<22} median {np.median(bounds):>6.0f}   rounds '
+          + ' '.join(f'{v:.0f}' for v in bounds) + '   (1 / raw-echo RTT median, same run)')
 
 
 def steal_ticks() -> int:
@@ -230,15 +381,16 @@ def realtime_table(env: dict[str, str], rounds: int, seconds: float, logs: Path)
     """Rows: each responder with SCHED_FIFO and a core each (as test_ros_realtime), and
     with ``cpu_dma_latency`` 0 on top, alternating within every round."""
     from tdc_control.commands.demo import executable, ros_args
-    echo = [sys.executable, str(Path(__file__).resolve()), '--echo', '--priority',
-            str(RESPONDER_PRIORITY), '--cpus', ','.join(map(str, RESPONDER_CPUS))]
+    echo = echo_command('raw', '--priority', str(RESPONDER_PRIORITY), '--cpus',
+                        ','.join(map(str, RESPONDER_CPUS)))
+
     def controller(settings: dict[str, object]) -> list[str]:
         return [executable('tdc_controller')] + ros_args(
             [CONFIG / 'tdcim.yaml'], {'m_bar': [0.3], **CONTROLLER_RT, **settings})
     rows = {
-        'echo': (echo, PLANT_RT),
+        'raw echo': (echo, PLANT_RT),
         'tdc_controller': (controller({}), PLANT_RT),
-        'echo, no idle': (echo + ['--cpu-dma-latency', '0'], {**PLANT_RT, **NO_IDLE}),
+        'raw echo, no idle': (echo + ['--cpu-dma-latency', '0'], {**PLANT_RT, **NO_IDLE}),
         'tdc_controller, no idle': (controller(NO_IDLE), {**PLANT_RT, **NO_IDLE}),
     }
     print(f'real time 1 kHz, {seconds:g} s per round, {rounds} rounds alternating '
@@ -260,32 +412,24 @@ def realtime_table(env: dict[str, str], rounds: int, seconds: float, logs: Path)
               f'best {100 * max(fractions):.2f} %')
 
 
-def print_round_trips(echo: np.ndarray, ctl: np.ndarray, samples: int) -> None:
-    print(f'round trip joint_states → effort_commands ({samples} samples each, '
-          'one outstanding)')
-    print(f'  {"":<18}{"answered":>10}{"median [µs]":>14}{"p99 [µs]":>12}')
-    for name, values in (('bare rclpy echo', echo), ('tdc_controller', ctl)):
-        p50, p99 = np.percentile(values, [50, 99]) * 1e6
-        print(f'  {name:<18}{len(values):>10}{p50:>14.0f}{p99:>12.0f}')
-    ratio50 = np.median(ctl) / np.median(echo)
-    ratio99 = np.percentile(ctl, 99) / np.percentile(echo, 99)
-    print(f'  ratio controller/echo: median {ratio50:.2f}× (target ≤ 1.2×), p99 {ratio99:.2f}×')
-
-
 def main() -> int:
     sys.path.insert(0, str(REPO / 'src'))
     if '--echo' in sys.argv:
         arguments = argparse.ArgumentParser()
-        arguments.add_argument('--echo', action='store_true')
+        arguments.add_argument('--echo', choices=('raw', 'executor'), required=True)
         arguments.add_argument('--priority', type=int, default=0)
         arguments.add_argument('--cpus', default='')
         arguments.add_argument('--cpu-dma-latency', type=int, default=-1)
-        options = arguments.parse_args()
-        echo_main(options.priority, [int(c) for c in options.cpus.split(',') if c],
-                  options.cpu_dma_latency)
+        options, _ = arguments.parse_known_args()     # the rest: --ros-args for rclpy
+        run = raw_echo_main if options.echo == 'raw' else executor_echo_main
+        run(options.priority, [int(c) for c in options.cpus.split(',') if c],
+            options.cpu_dma_latency)
         return 0
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
-    parser.add_argument('--samples', type=int, default=2000)
+    parser.add_argument('--samples', type=int, default=2000,
+                        help='round trips per responder and joint count')
+    parser.add_argument('--blocks', type=int, default=10,
+                        help='alternating blocks the samples are split into')
     parser.add_argument('--lockstep-seconds', type=float, default=3.0)
     parser.add_argument('--lockstep-rounds', type=int, default=3)
     parser.add_argument('--realtime-rounds', type=int, default=3)
@@ -293,20 +437,14 @@ def main() -> int:
     parser.add_argument('--only', choices=('round_trip', 'lockstep', 'realtime'),
                         help='run one part only')
     args = parser.parse_args()
-    sys.path.insert(0, str(REPO / 'src'))
-    from tdc_control.commands.demo import executable, private_domain, ros_args
+    from tdc_control.commands.demo import private_domain
 
-    base = {k: v for k, v in __import__('os').environ.items() if k != 'ROS_DOMAIN_ID'}
+    base = {k: v for k, v in os.environ.items() if k != 'ROS_DOMAIN_ID'}
     parts = [args.only] if args.only else ['round_trip', 'lockstep', 'realtime']
     with private_domain(base) as env, tempfile.TemporaryDirectory() as tmp:
         logs = Path(tmp)
         if 'round_trip' in parts:
-            controller_cmd = [executable('tdc_controller')] + ros_args(
-                [CONFIG / 'tdcim.yaml'], {'state_timeout': 3600.0, 'max_stamp_gap': 0.0})
-            echo_cmd = [sys.executable, str(Path(__file__).resolve()), '--echo']
-            echo = round_trips(env, echo_cmd, args.samples, logs / 'echo.log')
-            ctl = round_trips(env, controller_cmd, args.samples, logs / 'controller.log')
-            print_round_trips(echo, ctl, args.samples)
+            round_trip_table(env, args.samples, args.blocks, logs)
         if 'lockstep' in parts:
             lockstep_table(env, args.lockstep_rounds, args.lockstep_seconds, logs)
         if 'realtime' in parts:
