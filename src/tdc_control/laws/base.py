@@ -10,21 +10,35 @@ clamped output is used.
 Switching laws or gains at run time keeps the loop bumpless: ``history()`` exports the
 common state (last two positions and references, the last applied effort, the accumulated
 Σe* that TDCIM and iPID share) and ``restore()`` starts another law from it.
+
+Speed without a second copy of any equation: each law writes its sample update once, as a
+*kernel* — a function of per-joint values that is pure arithmetic, so it runs on floats (one
+joint) and on numpy arrays (all joints) alike, with the same operations in the same order and
+therefore the same bits. Up to ``SCALAR_MAX_JOINTS`` joints the kernel is mapped over the
+joints on Python floats (numpy's per-call overhead, about a microsecond per operation on tiny
+arrays, would be most of the step); above it, it is called once on arrays. The per-joint state
+is stored in the representation of the path (lists of floats, or arrays) and reads as arrays
+everywhere else (:class:`JointVector`).
 """
 
 from __future__ import annotations
 
 import abc
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from typing import Any, ClassVar
+from typing import Any, ClassVar, overload
 
 import numpy as np
 
 from tdc_control.params import ParamSpec, joint_array, positive_float
 
 Array = np.ndarray
+# A per-joint vector on the hot path: a list (or tuple) of floats, or an array.
+Values = Any
+
+# Up to this many joints the kernels run on Python floats (measured: bench/bench_laws.py).
+SCALAR_MAX_JOINTS = 8
 
 COMMON_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec('sample_period', 0.001, 'double',
@@ -68,11 +82,76 @@ class LawInternals:
     effort: Array
 
 
+@dataclass(slots=True)
+class LastSample:
+    """What the last sample computed, in the hot path's representation (see
+    :class:`Values`); read through :attr:`Law.internals` and the properties."""
+
+    reference: Values
+    position: Values
+    position_prev: Values
+    time_delay_estimate: Values
+    effort_unsaturated: Values
+    effort: Values
+
+
+class JointVector:
+    """A per-joint state vector of a law: an array to whoever reads or sets it (reset,
+    history, restore), stored as the hot path works on it (``<name>_v``: a list of floats on
+    the scalar path, an array otherwise)."""
+
+    def __set_name__(self, owner: type, name: str) -> None:
+        self.slot = name + '_v'
+
+    @overload
+    def __get__(self, law: None, owner: type) -> JointVector: ...
+    @overload
+    def __get__(self, law: Law, owner: type) -> Array: ...
+
+    def __get__(self, law: Law | None, owner: type) -> JointVector | Array:
+        if law is None:
+            return self
+        return np.array(getattr(law, self.slot), dtype=float)
+
+    def __set__(self, law: Law, value: Any) -> None:
+        array = np.array(value, dtype=float)
+        setattr(law, self.slot, array.tolist() if law._scalar else array)
+
+
+def error_star(theta_d: Values, theta: Values, theta_prev: Values) -> Values:
+    """e*(k) = θ_d(k) − θ*(k), θ*(k) = 2θ(k) − θ(k−1): 000-eqs. (26) and (28)."""
+    return theta_d - 2.0 * theta + theta_prev
+
+
+def acceleration_prev(theta: Values, theta1: Values, theta2: Values, inv_l2: Values) -> Values:
+    """θ̈(k−1) = (θ(k) − 2θ(k−1) + θ(k−2)) / L², the central difference of 000-eq. (14)."""
+    return (theta - 2.0 * theta1 + theta2) * inv_l2
+
+
+def velocity(theta: Values, theta1: Values, inv_l: Values) -> Values:
+    """θ̇(k) = (θ(k) − θ(k−1)) / L, the backward difference of 000-eq. (15)."""
+    return (theta - theta1) * inv_l
+
+
 class Law(abc.ABC):
     """Base class of the discrete laws; see the module docstring for the contract."""
 
     name: ClassVar[str]
     SPECS: ClassVar[tuple[ParamSpec, ...]]
+
+    _theta1 = JointVector()
+    _theta2 = JointVector()
+    _ref1 = JointVector()
+    _ref2 = JointVector()
+    _effort_prev = JointVector()
+    _error_star_sum = JointVector()
+    # their storage, as the hot path reads and writes it
+    _theta1_v: Values
+    _theta2_v: Values
+    _ref1_v: Values
+    _ref2_v: Values
+    _effort_prev_v: Values
+    _error_star_sum_v: Values
 
     def __init__(self, n_joints: int, sample_period: float,
                  effort_limit: Any = float('inf')) -> None:
@@ -84,6 +163,8 @@ class Law(abc.ABC):
                                         positive=True, allow_inf=True)
         self._limited = bool(np.isfinite(self.effort_limit).any())
         self._nan = np.full(n_joints, np.nan)
+        self._scalar = n_joints <= SCALAR_MAX_JOINTS
+        self._kernel_constants: tuple[Values, ...] | None = None
         self.reset(np.zeros(n_joints), np.zeros(n_joints))
 
     # ----------------------------------------------------------------- construction
@@ -114,8 +195,9 @@ class Law(abc.ABC):
         self._effort_prev = self._vector('effort', effort).copy()
         self._error_star_sum = np.zeros(self.n_joints)
         self._reset_law_state(None)
-        self._tde = self._nan
-        self._last = (ref, theta, theta_prev, self._nan, self._effort_prev, self._effort_prev)
+        effort = self._effort_prev_v
+        self._last = LastSample(self._ref1_v, self._theta1_v, self._theta2_v,
+                                self._joint(self._nan), effort, effort)
 
     def history(self) -> LawHistory:
         """Export the state a successor needs (see :class:`LawHistory`)."""
@@ -149,65 +231,93 @@ class Law(abc.ABC):
         clamped output of the previous sample is used. ``velocity_ref`` and
         ``acceleration_ref`` (θ̇_d, θ̈_d) are used by laws that take them.
         """
-        theta_d = self._as_vector('reference', reference)
-        theta = self._as_vector('position', position)
-        effort_prev = self._effort_prev
-        if applied_effort is not None:
-            self._effort_prev = self._as_vector('applied_effort', applied_effort)
-        raw = self._compute(theta_d, theta, velocity_ref, acceleration_ref)
+        theta_d = self._input('reference', reference)
+        theta = self._input('position', position)
+        effort_prev = (self._effort_prev_v if applied_effort is None
+                       else self._input('applied_effort', applied_effort))
+        constants = self._kernel_constants or self._prepare()
+        raw, tde, law_state = self._equation(theta_d, theta, effort_prev, velocity_ref,
+                                             acceleration_ref, constants)
         # Any NaN or ±inf among the inputs propagates into τ, so one check of the output
-        # covers them all (the inputs are searched only when it fails).
-        if not math.isfinite(np.add.reduce(raw)):
-            self._effort_prev = effort_prev
+        # covers them all (the inputs are searched only when it fails). Nothing is
+        # committed before it: a rejected sample leaves the law as it was.
+        if not math.isfinite(sum(raw) if self._scalar else np.add.reduce(raw)):
             self._reject_non_finite(raw, reference=reference, position=position,
                                     velocity_ref=velocity_ref,
                                     acceleration_ref=acceleration_ref,
                                     applied_effort=applied_effort)
-        if self._limited:
-            effort = np.minimum(np.maximum(raw, -self.effort_limit), self.effort_limit)
-        else:
+        if not self._limited:
             effort = raw
-        self._after_step(theta_d, theta, raw, effort)
-        self._last = (theta_d, theta, self._theta1, self._tde, raw, effort)
-        self._ref2 = self._ref1
-        self._ref1 = theta_d
-        self._theta2 = self._theta1
-        self._theta1 = theta
-        self._effort_prev = effort
-        return effort
+        elif self._scalar:
+            # Within the smallest limit no joint saturates: two comparisons, no clamping.
+            if self._floor_min <= min(raw) and max(raw) <= self._limit_min:
+                effort = raw
+            else:
+                effort = tuple(map(min, map(max, raw, self._floor_v), self._limit_v))
+        else:
+            effort = np.minimum(np.maximum(raw, -self.effort_limit), self.effort_limit)
+        self._commit(law_state, effort_prev)
+        last = self._last
+        last.reference, last.position, last.position_prev = theta_d, theta, self._theta1_v
+        last.time_delay_estimate, last.effort_unsaturated, last.effort = tde, raw, effort
+        self._ref2_v = self._ref1_v
+        self._ref1_v = theta_d
+        self._theta2_v = self._theta1_v
+        self._theta1_v = theta
+        self._effort_prev_v = effort
+        return np.array(effort) if self._scalar else effort
+
+    def _run(self, kernel: Callable[..., tuple[Values, ...]], *values: Values
+             ) -> tuple[Values, ...]:
+        """``kernel`` over the joints: mapped on floats (scalar path) or once on arrays;
+        one tuple (or array) per output of the kernel."""
+        if self._scalar:
+            return tuple(zip(*map(kernel, *values)))
+        return kernel(*values)
+
+    def _prepare(self) -> tuple[Values, ...]:
+        """The kernel's constant per-joint arguments in the path's representation (built at
+        the first step: the laws set their constants after the base constructor)."""
+        self._floor_v = self._joint(-self.effort_limit)
+        self._limit_v = self._joint(self.effort_limit)
+        self._limit_min = float(np.min(self.effort_limit))
+        self._floor_min = -self._limit_min
+        self._nan_v = self._joint(np.nan)          # Ĥ of the laws that have none
+        self._kernel_constants = tuple(self._joint(c) for c in self._constants())
+        return self._kernel_constants
+
+    def _joint(self, value: Any) -> Values:
+        """A per-joint constant (array, or a number broadcast) in the path's representation."""
+        array = np.broadcast_to(np.asarray(value, dtype=float), (self.n_joints,))
+        return array.tolist() if self._scalar else np.array(array)
+
+    def _optional(self, name: str, value: Any) -> Values:
+        """An optional per-joint input (θ̇_d, θ̈_d): None per joint when not given."""
+        if value is not None:
+            return self._input(name, value)
+        return [None] * self.n_joints if self._scalar else None
 
     @abc.abstractmethod
-    def _compute(self, theta_d: Array, theta: Array, velocity_ref: Any,
-                 acceleration_ref: Any) -> Array:
-        """Return the unsaturated τ(k); history attributes still hold k−1 and k−2.
+    def _constants(self) -> tuple[Any, ...]:
+        """The constant arguments the law's kernel takes after the state (per joint)."""
 
-        Sets ``self._tde`` to the time-delay estimate Ĥ(k) (NaN where the law has none).
-        Law state is committed in :meth:`_after_step`, not here: a sample rejected for a
-        non-finite value must leave the law as it was.
-        """
+    @abc.abstractmethod
+    def _equation(self, theta_d: Values, theta: Values, effort_prev: Values,
+                  velocity_ref: Any, acceleration_ref: Any, constants: tuple[Values, ...]
+                  ) -> tuple[Values, Values, Any]:
+        """(τ(k) unsaturated, Ĥ(k), law state to commit) by the law's kernel (:meth:`_run`);
+        the state attributes still hold k−1 and k−2. Ĥ is NaN where the law has none."""
 
-    def _after_step(self, theta_d: Array, theta: Array, raw: Array, effort: Array) -> None:
-        """Commit law state after an accepted sample (saturation already applied)."""
+    def _commit(self, law_state: Any, effort_prev: Values) -> None:
+        """Commit law-specific state after an accepted sample (``effort_prev``: τ(k−1) as
+        used by the sample)."""
 
-    def _reject_non_finite(self, raw: Array, **inputs: Any) -> None:
+    def _reject_non_finite(self, raw: Values, **inputs: Any) -> None:
         for name, value in inputs.items():
             if value is not None and not np.all(np.isfinite(np.asarray(value, dtype=float))):
                 raise ValueError(f'{name}: {value!r} must be finite')
-        raise ValueError(f'effort: the law computed a non-finite τ {raw!r} from finite inputs '
-                         '(the loop has blown up)')
-
-    # ----------------------------------------------------------------- shared estimates
-    def _acceleration_prev(self, theta: Array) -> Array:
-        """θ̈(k−1) = (θ(k) − 2θ(k−1) + θ(k−2)) / L², the central difference of 000-eq. (14)."""
-        return (theta - 2.0 * self._theta1 + self._theta2) * self._inv_l2
-
-    def _velocity(self, theta: Array) -> Array:
-        """θ̇(k) = (θ(k) − θ(k−1)) / L, the backward difference of 000-eq. (15)."""
-        return (theta - self._theta1) * self._inv_l
-
-    def _error_star(self, theta_d: Array, theta: Array) -> Array:
-        """e*(k) = θ_d(k) − θ*(k), θ*(k) = 2θ(k) − θ(k−1): 000-eqs. (26) and (28)."""
-        return theta_d - 2.0 * theta + self._theta1
+        raise ValueError(f'effort: the law computed a non-finite τ {np.asarray(raw)!r} from '
+                         'finite inputs (the loop has blown up)')
 
     @property
     def _inv_l(self) -> float:
@@ -221,19 +331,32 @@ class Law(abc.ABC):
     @property
     def effort_unsaturated(self) -> Array:
         """τ(k) before saturation, of the last sample."""
-        return self._last[4]
+        return np.array(self._last.effort_unsaturated, dtype=float)
 
     @property
     def time_delay_estimate(self) -> Array:
         """Ĥ(k) = τ(k−1) − M̄·θ̈(k−1) of the last sample (NaN for laws without one)."""
-        return self._last[3]
+        return np.array(self._last.time_delay_estimate, dtype=float)
 
     @property
     def internals(self) -> LawInternals:
         """The last sample's reference, position, e, e*, Ĥ, unsaturated and applied effort."""
-        theta_d, theta, theta_prev, tde, raw, effort = self._last
-        error_star = theta_d - 2.0 * theta + theta_prev
-        return LawInternals(theta_d, theta, theta_d - theta, error_star, tde, raw, effort)
+        last = self._last
+        theta_d, theta, theta_prev, tde, raw, effort = (np.array(v, dtype=float) for v in (
+            last.reference, last.position, last.position_prev, last.time_delay_estimate,
+            last.effort_unsaturated, last.effort))
+        return LawInternals(theta_d, theta, theta_d - theta, error_star(theta_d, theta,
+                                                                        theta_prev),
+                            tde, raw, effort)
+
+    def _input(self, name: str, value: Any) -> Values:
+        """A per-joint input in the path's representation (a copy), or a ValueError."""
+        if self._scalar:
+            if (type(value) is np.ndarray and value.dtype == np.float64
+                    and value.shape == (self.n_joints,)):
+                return value.tolist()
+            return self._as_vector(name, value).tolist()
+        return self._as_vector(name, value)
 
     def _vector(self, name: str, value: Any) -> Array:
         """``value`` as a finite float array of length n, or a ValueError naming ``name``."""

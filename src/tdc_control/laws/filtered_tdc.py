@@ -14,7 +14,16 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from tdc_control.laws.base import COMMON_SPECS, Array, Law, LawHistory
+from tdc_control.laws.base import (
+    COMMON_SPECS,
+    Array,
+    JointVector,
+    Law,
+    LawHistory,
+    Values,
+    acceleration_prev,
+    velocity,
+)
 from tdc_control.params import ParamSpec, check_choice, joint_array
 
 FILTER_PLACEMENTS = ('tde_loop', 'command')
@@ -68,6 +77,38 @@ FILTERED_TDC_SPECS: tuple[ParamSpec, ...] = (
 )
 
 
+def state_feedback(theta: Values, theta_prev: Values, k_p: Values, k_d: Values,
+                   inv_l: Values) -> Values:
+    """u_s = −K_p·θ − K_d·(θ − θ_prev)/L, 001-eq. (11)."""
+    return -k_p * theta - k_d * (theta - theta_prev) * inv_l
+
+
+def filtered_tdc_effort(theta_d: Values, theta: Values, theta1: Values, theta2: Values,
+                        effort_prev: Values, effort_prev2: Values, k_p: Values, k_d: Values,
+                        inv_b: Values, w2: Values, two_zeta_w: Values, a_f0: Values,
+                        a_f1: Values, inv_l: Values, inv_l2: Values, in_loop: bool
+                        ) -> tuple[Values, Values]:
+    """001-eqs. (9)–(11) for one joint (floats) or all (arrays; ``in_loop`` the same for
+    every joint): (u(k), the estimate u_T(k−1) − θ̈̂(k−1)/b̂). See :class:`FilteredTdc`."""
+    u_s = state_feedback(theta, theta1, k_p, k_d, inv_l)
+    u_s_prev = state_feedback(theta1, theta2, k_p, k_d, inv_l)
+    if in_loop:
+        u_t_prev = effort_prev - u_s_prev
+    else:
+        v_prev = (effort_prev - a_f0 * effort_prev2) / a_f1
+        u_t_prev = v_prev - u_s_prev
+    acceleration = acceleration_prev(theta, theta1, theta2, inv_l2)
+    tde = u_t_prev - acceleration * inv_b
+    delta = inv_b * (-acceleration - w2 * theta
+                     - two_zeta_w * velocity(theta, theta1, inv_l) + w2 * theta_d)
+    if in_loop:
+        u_t_in = u_t_prev + delta                                       # eq. (9)
+        u_t = a_f0 * u_t_prev + a_f1 * u_t_in                           # eq. (10)
+        return u_t + u_s, tde                                           # eq. (11)
+    command = u_t_prev + delta + u_s                                    # eqs. (9), (11)
+    return a_f0 * effort_prev + a_f1 * command, tde                     # filter on command
+
+
 class FilteredTdc(Law):
     """Discrete TDC with state feedback, 001-eqs. (9)–(11) (hats as corrected in the README):
 
@@ -99,6 +140,8 @@ class FilteredTdc(Law):
 
     name = 'filtered_tdc'
     SPECS = COMMON_SPECS + FILTERED_TDC_SPECS
+    _effort_prev2 = JointVector()
+    _effort_prev2_v: Values
 
     def __init__(self, n_joints: int, sample_period: float, b_hat: Any = NOMINAL_B,
                  omega_r: Any = 20.0, zeta_r: Any = 1.0, omega_c: Any = 500.0,
@@ -131,29 +174,19 @@ class FilteredTdc(Law):
         return {'effort_prev2': self._effort_prev2.copy()}
 
     # ----------------------------------------------------------------- one sample
-    def _state_feedback(self, theta: Array, theta_prev: Array) -> Array:
-        """u_s = −K_p·θ − K_d·(θ − θ_prev)/L, 001-eq. (11)."""
-        return -self.k_p * theta - self.k_d * (theta - theta_prev) * self._inv_l
+    def _constants(self) -> tuple[Any, ...]:
+        return (self.k_p, self.k_d, self._inv_b, self._w2, self._2zw, self.a_f0, self.a_f1,
+                self._inv_l, self._inv_l2)
 
-    def _compute(self, theta_d: Array, theta: Array, velocity_ref: Any,
-                 acceleration_ref: Any) -> Array:
-        u_s = self._state_feedback(theta, self._theta1)
-        u_s_prev = self._state_feedback(self._theta1, self._theta2)
-        if self._in_loop:
-            u_t_prev = self._effort_prev - u_s_prev
-        else:
-            v_prev = (self._effort_prev - self.a_f0 * self._effort_prev2) / self.a_f1
-            u_t_prev = v_prev - u_s_prev
-        acceleration = self._acceleration_prev(theta)
-        self._tde = u_t_prev - acceleration * self._inv_b
-        delta = self._inv_b * (-acceleration - self._w2 * theta
-                               - self._2zw * self._velocity(theta) + self._w2 * theta_d)
-        if self._in_loop:
-            u_t_in = u_t_prev + delta                                   # eq. (9)
-            u_t = self.a_f0 * u_t_prev + self.a_f1 * u_t_in             # eq. (10)
-            return u_t + u_s                                            # eq. (11)
-        command = u_t_prev + delta + u_s                                # eqs. (9), (11)
-        return self.a_f0 * self._effort_prev + self.a_f1 * command      # filter on command
+    def _equation(self, theta_d: Values, theta: Values, effort_prev: Values,
+                  velocity_ref: Any, acceleration_ref: Any, constants: tuple[Values, ...]
+                  ) -> tuple[Values, Values, Any]:
+        # One placement for all joints: a branch in the kernel, per joint or once.
+        in_loop = [self._in_loop] * self.n_joints if self._scalar else self._in_loop
+        raw, tde = self._run(filtered_tdc_effort, theta_d, theta, self._theta1_v,
+                             self._theta2_v, effort_prev, self._effort_prev2_v, *constants,
+                             in_loop)
+        return raw, tde, None
 
-    def _after_step(self, theta_d: Array, theta: Array, raw: Array, effort: Array) -> None:
-        self._effort_prev2 = self._effort_prev
+    def _commit(self, law_state: Any, effort_prev: Values) -> None:
+        self._effort_prev2_v = effort_prev

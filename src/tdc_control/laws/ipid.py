@@ -6,7 +6,7 @@ from typing import Any
 
 import numpy as np
 
-from tdc_control.laws.base import COMMON_SPECS, Array, Law
+from tdc_control.laws.base import COMMON_SPECS, Law, Values, error_star
 from tdc_control.laws.gains import TDC_GAIN_SPECS, ipid_gains_from_tdcim
 from tdc_control.params import ParamSpec, joint_array
 
@@ -19,6 +19,18 @@ IPID_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec('ipid.t_i', [], 'double_array',
               'iPID integral time T_I (s); empty: K_D/K_P (Table 1).', min_value=0.0),
 )
+
+
+def ipid_effort(theta_d: Values, theta: Values, theta1: Values, theta2: Values, ref1: Values,
+                effort_prev: Values, error_star_sum_prev: Values, c_derivative: Values,
+                c_proportional: Values, c_integral: Values) -> tuple[Values, Values]:
+    """Eq. (32) incrementally, for one joint (floats) or all (arrays): (τ(k), Σ_{j≤k} e*(j))."""
+    e_star = error_star(theta_d, theta, theta1)                               # eq. (28)
+    e_star_prev = error_star(ref1, theta1, theta2)
+    error_star_sum = error_star_sum_prev + e_star
+    return effort_prev + (c_derivative * (e_star - e_star_prev)
+                          + c_proportional * e_star
+                          + c_integral * error_star_sum), error_star_sum      # eq. (32)
 
 
 class IPid(Law):
@@ -61,16 +73,16 @@ class IPid(Law):
         self._c_proportional = self.k * period
         self._c_integral = self.k * period * period / self.t_i
 
-    def _compute(self, theta_d: Array, theta: Array, velocity_ref: Any,
-                 acceleration_ref: Any) -> Array:
-        error_star = self._error_star(theta_d, theta)                             # eq. (28)
-        error_star_prev = self._ref1 - 2.0 * self._theta1 + self._theta2
-        error_star_sum = self._error_star_sum + error_star
-        self._error_star_sum_next = error_star_sum
-        self._tde = self._nan
-        return self._effort_prev + (self._c_derivative * (error_star - error_star_prev)
-                                    + self._c_proportional * error_star
-                                    + self._c_integral * error_star_sum)          # eq. (32)
+    def _constants(self) -> tuple[Any, ...]:
+        return self._c_derivative, self._c_proportional, self._c_integral
 
-    def _after_step(self, theta_d: Array, theta: Array, raw: Array, effort: Array) -> None:
-        self._error_star_sum = self._error_star_sum_next
+    def _equation(self, theta_d: Values, theta: Values, effort_prev: Values,
+                  velocity_ref: Any, acceleration_ref: Any, constants: tuple[Values, ...]
+                  ) -> tuple[Values, Values, Any]:
+        raw, error_star_sum = self._run(
+            ipid_effort, theta_d, theta, self._theta1_v, self._theta2_v, self._ref1_v,
+            effort_prev, self._error_star_sum_v, *constants)
+        return raw, self._nan_v, error_star_sum
+
+    def _commit(self, law_state: Any, effort_prev: Values) -> None:
+        self._error_star_sum_v = law_state

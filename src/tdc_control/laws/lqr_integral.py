@@ -28,7 +28,7 @@ from typing import Any
 import control
 import numpy as np
 
-from tdc_control.laws.base import COMMON_SPECS, Array, Law
+from tdc_control.laws.base import COMMON_SPECS, Array, Law, Values, velocity
 from tdc_control.laws.filtered_tdc import NOMINAL_B, NOMINAL_OMEGA_N, NOMINAL_ZETA_N
 from tdc_control.params import ParamSpec, joint_array
 
@@ -82,6 +82,14 @@ def lqr_gains(b: float, omega_n: float, zeta_n: float, q: Any, r: float) -> Arra
     return np.asarray(gain, dtype=float).reshape(3)
 
 
+def lqr_integral_effort(theta_d: Values, theta: Values, theta1: Values, theta2: Values,
+                        effort_prev: Values, k_i_l: Values, k_p: Values, k_d: Values,
+                        inv_l: Values) -> tuple[Values]:
+    """The incremental form of 001-eq. (6) (module docstring), one joint or all: (u(k),)."""
+    return (effort_prev - k_i_l * (theta - theta_d) - k_p * (theta - theta1)
+            - k_d * (velocity(theta, theta1, inv_l) - velocity(theta1, theta2, inv_l)),)
+
+
 class LqrIntegral(Law):
     """LQR with integral action, 001-eqs. (3)–(6); see the module docstring."""
 
@@ -112,13 +120,15 @@ class LqrIntegral(Law):
         self.k_i, self.k_p, self.k_d = gains[:, 0], gains[:, 1], gains[:, 2]
         super().__init__(n_joints, sample_period, effort_limit)
 
-    def _compute(self, theta_d: Array, theta: Array, velocity_ref: Any,
-                 acceleration_ref: Any) -> Array:
-        velocity = self._velocity(theta)
-        velocity_prev = (self._theta1 - self._theta2) * self._inv_l
-        self._tde = self._nan
-        return (self._effort_prev - self.k_i * self.sample_period * (theta - theta_d)
-                - self.k_p * (theta - self._theta1) - self.k_d * (velocity - velocity_prev))
+    def _constants(self) -> tuple[Any, ...]:
+        return self.k_i * self.sample_period, self.k_p, self.k_d, self._inv_l
+
+    def _equation(self, theta_d: Values, theta: Values, effort_prev: Values,
+                  velocity_ref: Any, acceleration_ref: Any, constants: tuple[Values, ...]
+                  ) -> tuple[Values, Values, Any]:
+        (raw,) = self._run(lqr_integral_effort, theta_d, theta, self._theta1_v,
+                           self._theta2_v, effort_prev, *constants)
+        return raw, self._nan_v, None
 
     @property
     def integrator(self) -> Array:

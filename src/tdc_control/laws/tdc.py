@@ -4,8 +4,27 @@ from __future__ import annotations
 
 from typing import Any
 
-from tdc_control.laws.base import COMMON_SPECS, Array, Law
+from tdc_control.laws.base import COMMON_SPECS, Law, Values
 from tdc_control.laws.gains import TDC_GAIN_SPECS, TdcGains
+
+
+def tdc_effort(theta_d: Values, theta: Values, theta1: Values, theta2: Values, ref1: Values,
+               ref2: Values, effort_prev: Values, velocity_ref: Values | None,
+               acceleration_ref: Values | None, m_bar: Values, k_d: Values, m_l2: Values,
+               m_kd_l: Values, m_kp: Values, inv_l: Values, inv_l2: Values
+               ) -> tuple[Values, Values]:
+    """Eq. (5) for one joint (floats) or all (arrays): (τ(k), Ĥ(k)). θ̇_d, θ̈_d by backward
+    differences of θ_d where not given (None)."""
+    if velocity_ref is None:
+        velocity_ref = (theta_d - ref1) * inv_l
+    if acceleration_ref is None:
+        acceleration_ref = (theta_d - 2.0 * ref1 + ref2) * inv_l2
+    # Ĥ(k) = τ(k−1) − M̄·θ̈(k−1), θ̈(k−1) by eq. (14)                           eq. (4)
+    tde = effort_prev - m_l2 * (theta - 2.0 * theta1 + theta2)
+    # M̄·K_D·ė(k) with θ̇(k) = (θ(k) − θ(k−1))/L, eq. (15)
+    m_error_rate = m_bar * k_d * velocity_ref - m_kd_l * (theta - theta1)
+    return (tde + m_bar * acceleration_ref + m_error_rate
+            + m_kp * (theta_d - theta)), tde                                  # eq. (5)
 
 
 class Tdc(Law):
@@ -27,21 +46,15 @@ class Tdc(Law):
         self.gains = TdcGains(n_joints, m_bar, k_d, k_p)
         super().__init__(n_joints, sample_period, effort_limit)
 
-    def _compute(self, theta_d: Array, theta: Array, velocity_ref: Any,
-                 acceleration_ref: Any) -> Array:
+    def _constants(self) -> tuple[Any, ...]:
         g = self.gains
-        if velocity_ref is None:
-            velocity_ref = (theta_d - self._ref1) * self._inv_l
-        else:
-            velocity_ref = self._vector('velocity_ref', velocity_ref)
-        if acceleration_ref is None:
-            acceleration_ref = (theta_d - 2.0 * self._ref1 + self._ref2) * self._inv_l2
-        else:
-            acceleration_ref = self._vector('acceleration_ref', acceleration_ref)
-        m_l2, m_kd_l, m_kp = g.scaled(self.sample_period)
-        # Ĥ(k) = τ(k−1) − M̄·θ̈(k−1), θ̈(k−1) by eq. (14)                         eq. (4)
-        self._tde = self._effort_prev - m_l2 * (theta - 2.0 * self._theta1 + self._theta2)
-        # M̄·K_D·ė(k) with θ̇(k) = (θ(k) − θ(k−1))/L, eq. (15)
-        m_error_rate = g.m_bar * g.k_d * velocity_ref - m_kd_l * (theta - self._theta1)
-        return (self._tde + g.m_bar * acceleration_ref + m_error_rate
-                + m_kp * (theta_d - theta))                                    # eq. (5)
+        return (g.m_bar, g.k_d, *g.scaled(self.sample_period), self._inv_l, self._inv_l2)
+
+    def _equation(self, theta_d: Values, theta: Values, effort_prev: Values,
+                  velocity_ref: Any, acceleration_ref: Any, constants: tuple[Values, ...]
+                  ) -> tuple[Values, Values, Any]:
+        raw, tde = self._run(
+            tdc_effort, theta_d, theta, self._theta1_v, self._theta2_v, self._ref1_v,
+            self._ref2_v, effort_prev, self._optional('velocity_ref', velocity_ref),
+            self._optional('acceleration_ref', acceleration_ref), *constants)
+        return raw, tde, None

@@ -4,8 +4,27 @@ from __future__ import annotations
 
 from typing import Any
 
-from tdc_control.laws.base import COMMON_SPECS, Array, Law, LawHistory
+from tdc_control.laws.base import COMMON_SPECS, JointVector, Law, LawHistory, Values
 from tdc_control.laws.gains import TDC_GAIN_SPECS, TdcGains
+
+
+def tdcim_effort(theta_d: Values, theta: Values, theta1: Values, theta2: Values,
+                 ref1: Values, effort_prev: Values, theta_delta_prev: Values, m_l2: Values,
+                 m_kd_l: Values, m_kp: Values) -> tuple[Values, Values, Values]:
+    """Eq. (13) for one joint (floats) or all (arrays): (τ(k), Ĥ(k), θ_δ(k)).
+
+    Each term carries its constant factor precomputed per joint (M̄/L², M̄·K_D/L, M̄·K_P).
+    """
+    error = theta_d - theta
+    theta_delta = theta_delta_prev + error                                      # eq. (17)
+    # M̄·θ̈_δ(k) = M̄·(θ_d(k) − θ_d(k−1) − θ(k) + θ(k−1))/L²                      eq. (18)
+    m_acc_delta = m_l2 * (error - ref1 + theta1)
+    # M̄·K_D·(θ̇_δ(k) − θ̇(k)) = M̄·K_D·((θ_d(k) − θ(k)) − (θ(k) − θ(k−1)))/L      eqs. (15, 18)
+    m_rate = m_kd_l * (error - theta + theta1)
+    # Ĥ(k) = τ(k−1) − M̄·θ̈(k−1), θ̈(k−1) = (θ(k) − 2θ(k−1) + θ(k−2))/L²            eqs. (4, 14)
+    tde = effort_prev - m_l2 * (theta - 2.0 * theta1 + theta2)
+    return (tde + m_acc_delta + m_rate + m_kp * (theta_delta - theta),        # eq. (13)
+            tde, theta_delta)
 
 
 class Tdcim(Law):
@@ -27,6 +46,8 @@ class Tdcim(Law):
 
     name = 'tdcim'
     SPECS = COMMON_SPECS + TDC_GAIN_SPECS
+    _theta_delta = JointVector()
+    _theta_delta_v: Values
 
     def __init__(self, n_joints: int, sample_period: float, m_bar: Any = 0.5,
                  k_d: Any = 20.0, k_p: Any = 100.0, effort_limit: Any = float('inf')) -> None:
@@ -37,25 +58,19 @@ class Tdcim(Law):
         # θ_δ(k−1) = θ(k−1) + Σ_{j≤k−1} e*(j): the IMC state in terms of the shared sum.
         self._theta_delta = self._theta1 + self._error_star_sum
 
-    def _compute(self, theta_d: Array, theta: Array, velocity_ref: Any,
-                 acceleration_ref: Any) -> Array:
-        # Each term carries its constant factor precomputed per joint (M̄/L², M̄·K_D/L, M̄·K_P):
-        # the same arithmetic with fewer array operations on the hot path.
-        m_l2, m_kd_l, m_kp = self.gains.scaled(self.sample_period)
-        theta1 = self._theta1
-        error = theta_d - theta
-        theta_delta = self._theta_delta + error                                   # eq. (17)
-        # M̄·θ̈_δ(k) = M̄·(θ_d(k) − θ_d(k−1) − θ(k) + θ(k−1))/L²                     eq. (18)
-        m_acc_delta = m_l2 * (error - self._ref1 + theta1)
-        # M̄·K_D·(θ̇_δ(k) − θ̇(k)) = M̄·K_D·((θ_d(k) − θ(k)) − (θ(k) − θ(k−1)))/L     eqs. (15, 18)
-        m_rate = m_kd_l * (error - theta + theta1)
-        # Ĥ(k) = τ(k−1) − M̄·θ̈(k−1), θ̈(k−1) = (θ(k) − 2θ(k−1) + θ(k−2))/L²           eqs. (4, 14)
-        self._tde = self._effort_prev - m_l2 * (theta - 2.0 * theta1 + self._theta2)
-        self._theta_delta_next = theta_delta
-        return self._tde + m_acc_delta + m_rate + m_kp * (theta_delta - theta)   # eq. (13)
+    def _constants(self) -> tuple[Any, ...]:
+        return self.gains.scaled(self.sample_period)
 
-    def _after_step(self, theta_d: Array, theta: Array, raw: Array, effort: Array) -> None:
-        self._theta_delta = self._theta_delta_next
+    def _equation(self, theta_d: Values, theta: Values, effort_prev: Values,
+                  velocity_ref: Any, acceleration_ref: Any, constants: tuple[Values, ...]
+                  ) -> tuple[Values, Values, Any]:
+        raw, tde, theta_delta = self._run(
+            tdcim_effort, theta_d, theta, self._theta1_v, self._theta2_v, self._ref1_v,
+            effort_prev, self._theta_delta_v, *constants)
+        return raw, tde, theta_delta
+
+    def _commit(self, law_state: Any, effort_prev: Values) -> None:
+        self._theta_delta_v = law_state
 
     def history(self) -> LawHistory:
         history = super().history()
