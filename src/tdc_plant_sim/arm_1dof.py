@@ -92,18 +92,26 @@ def arm_1dof_step(state: Arm1DofState, effort_nm: float, params: Arm1DofParams,
     theta = state.position_rad
     omega = state.velocity_rad_s
     cos = math.cos
-    for _ in range(params.substeps):
-        drive = effort_nm - mgl * cos(theta)
-        if omega == 0.0 and -static <= drive <= static:
-            continue                                  # stuck: static friction holds it
-        momentum = inertia * omega + h * drive
-        if momentum > coulomb_impulse:
-            omega = (momentum - coulomb_impulse) / damped_inertia
-        elif momentum < -coulomb_impulse:
-            omega = (momentum + coulomb_impulse) / damped_inertia
+    left = params.substeps
+    while left:
+        # At rest, static friction holds the arm while it can; held, nothing changes for the
+        # rest of the period (θ, θ̇ = 0 and τ stay), so the sub-steps left are skipped.
+        if omega == 0.0 and -static <= effort_nm - mgl * cos(theta) <= static:
+            break
+        # Moving (or breaking away): sub-steps until the period ends or the arm stops.
+        for left in range(left - 1, -1, -1):
+            momentum = inertia * omega + h * (effort_nm - mgl * cos(theta))
+            if momentum > coulomb_impulse:
+                omega = (momentum - coulomb_impulse) / damped_inertia
+            elif momentum < -coulomb_impulse:
+                omega = (momentum + coulomb_impulse) / damped_inertia
+            else:
+                omega = 0.0                           # stops inside this sub-step
+            theta += h * omega
+            if omega == 0.0:
+                break
         else:
-            omega = 0.0                               # stops inside this sub-step
-        theta += h * omega
+            break
     return Arm1DofState(theta, omega, effort_nm)
 
 
