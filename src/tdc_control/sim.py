@@ -9,6 +9,7 @@ period under τ(k) held constant (zero-order hold).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -108,7 +109,8 @@ def run_closed_loop(law: Law, plant: Plant, reference: Reference, duration_s: fl
     diverged = False
     for k in range(ticks):
         m = measure()
-        if not np.all(np.abs(m.position) < DIVERGENCE_BOUND_RAD):
+        # (In Python floats: numpy's reductions cost microseconds on a few joints.)
+        if not all(map(DIVERGENCE_BOUND_RAD.__gt__, map(abs, m.position.tolist()))):
             diverged, ticks = True, k
             break
         tau = step_law(ref_pos[k], m.position,
@@ -121,7 +123,7 @@ def run_closed_loop(law: Law, plant: Plant, reference: Reference, duration_s: fl
         effort[k] = tau
         raw[k] = law.effort_unsaturated
         tde[k] = law.time_delay_estimate
-        if not np.all(np.isfinite(tau)):
+        if not all(map(math.isfinite, tau.tolist())):
             diverged, ticks = True, k + 1
             break
         step_plant(tau, period)

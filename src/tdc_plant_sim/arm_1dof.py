@@ -187,12 +187,16 @@ class Arm1Dof(Plant):
         return np.array([self.params.gravity_torque_nm * math.cos(theta)])
 
     def step(self, effort: Any, duration: float) -> None:
-        value = float(np.asarray(effort, dtype=float).reshape(-1)[0])
+        try:
+            value = float(effort[0])            # the usual: an array (or list) of one
+        except (TypeError, IndexError, KeyError):
+            value = float(np.asarray(effort, dtype=float).reshape(-1)[0])
         if not math.isfinite(value):
             raise ValueError(f'effort: {value!r} must be finite')
         self.state = arm_1dof_step(self.state, value, self.params, duration)
 
     def measure(self) -> Measurement:
         s = self.state
-        return Measurement(np.array([s.position_rad]), np.array([s.velocity_rad_s]),
-                           np.array([s.effort_nm]))
+        # One array and three views of it: a third of the cost of three arrays.
+        values = np.array((s.position_rad, s.velocity_rad_s, s.effort_nm))
+        return Measurement(values[0:1], values[1:2], values[2:3])
