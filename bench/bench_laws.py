@@ -23,9 +23,9 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / 'src'))
 
-from timing import best_of  # noqa: E402
+from timing import best_of_each  # noqa: E402
 
-from tdc_control.laws import LAWS  # noqa: E402
+from tdc_control.laws import LAWS, Law  # noqa: E402
 from tdc_control.params import load_params_file  # noqa: E402
 from tdc_control.sim import simulate  # noqa: E402
 
@@ -78,40 +78,47 @@ def plain_python_tdcim(n: int) -> Callable[[list[float], list[float]], list[floa
 
 def step_benchmark(repeats: int, ticks: int) -> list[str]:
     rng = np.random.default_rng(0)
-    lines = [f'{"law / baseline":<28}' + ''.join(f'{f"n={n} [µs]":>14}' for n in (1, 6, 24))]
+    counts = (1, 6, 24)
+    lines = [f'{"law / baseline":<28}' + ''.join(f'{f"n={n} [µs]":>14}' for n in counts)]
     rows: dict[str, list[float]] = {}
-    for n in (1, 6, 24):
+    for n in counts:
         refs = rng.normal(0, 1e-3, (ticks, n))
         thetas = rng.normal(0, 1e-3, (ticks, n))
         ref_lists, theta_lists = refs.tolist(), thetas.tolist()
+        runs: dict[str, Callable[[], object]] = {}
         for name, cls in LAWS.items():
             law = cls.from_params({'sample_period': L}, n)
             law.reset(np.zeros(n), np.zeros(n))
             # Law inputs as the callers pass them: float arrays (one row per tick).
             rows_in = list(zip(refs, thetas))
 
-            def run_law(law=law, rows_in=rows_in) -> None:
+            def run_law(law: Law = law, rows_in: list[tuple[np.ndarray, np.ndarray]] = rows_in
+                        ) -> None:
                 step = law.step
                 for r, t in rows_in:
                     step(r, t)
-            rows.setdefault(name, []).append(best_of(run_law, repeats) / ticks * 1e6)
+            runs[name] = run_law
         for label, make in (('baseline: naive numpy eq13', naive_numpy_tdcim),
                             ('baseline: plain Python', plain_python_tdcim)):
             step = make(n)
             pairs = list(zip(ref_lists, theta_lists))
 
-            def run_base(step=step, pairs=pairs) -> None:
+            def run_base(step: Callable[[list[float], list[float]], list[float]] = step,
+                         pairs: list[tuple[list[float], list[float]]] = pairs) -> None:
                 for r, t in pairs:
                     step(r, t)
-            rows.setdefault(label, []).append(best_of(run_base, repeats) / ticks * 1e6)
+            runs[label] = run_base
+        # Alternating rounds: every law and baseline once per round, best of the rounds.
+        for label, seconds in zip(runs, best_of_each(list(runs.values()), repeats)):
+            rows.setdefault(label, []).append(seconds / ticks * 1e6)
     for label, values in rows.items():
         lines.append(f'{label:<28}' + ''.join(f'{v:>14.2f}' for v in values))
     tdcim, plain = rows['tdcim'], rows['baseline: plain Python']
     naive = rows['baseline: naive numpy eq13']
     lines.append('ratio tdcim / plain Python: ' + ', '.join(
-        f'n={n}: {a / b:.2f}×' for n, a, b in zip((1, 6, 24), tdcim, plain)))
+        f'n={n}: {a / b:.2f}×' for n, a, b in zip(counts, tdcim, plain)))
     lines.append('ratio tdcim / naive numpy:  ' + ', '.join(
-        f'n={n}: {a / b:.2f}×' for n, a, b in zip((1, 6, 24), tdcim, naive)))
+        f'n={n}: {a / b:.2f}×' for n, a, b in zip(counts, tdcim, naive)))
     return lines
 
 
@@ -157,8 +164,8 @@ def sim_benchmark(repeats: int, duration: float) -> list[str]:
     controller = load_params_file(ROOT / 'config/tdcim.yaml')
     controller['effort_limit'] = [float('inf')]
     plant = load_params_file(ROOT / 'config/arm_1dof.yaml')
-    ours = best_of(lambda: simulate(controller, plant, duration), repeats)
-    base = best_of(lambda: scalar_paper_run(duration), repeats)
+    ours, base = best_of_each([lambda: simulate(controller, plant, duration),
+                               lambda: scalar_paper_run(duration)], repeats)
     # The two must compute the same run: compare the max tracking error.
     ours_err = float(np.max(np.abs(simulate(controller, plant, duration).error)))
     base_err = scalar_paper_run(duration)
@@ -176,10 +183,10 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--quick', action='store_true', help='fewer repeats (CI smoke run)')
     args = parser.parse_args()
-    repeats = 2 if args.quick else 5
-    print('\n'.join(step_benchmark(repeats, 500 if args.quick else 3000)))
+    repeats = 3 if args.quick else 15
+    print('\n'.join(step_benchmark(repeats, 300 if args.quick else 1000)))
     print()
-    print('\n'.join(sim_benchmark(1 if args.quick else 3, 2.0 if args.quick else 10.0)))
+    print('\n'.join(sim_benchmark(1 if args.quick else 5, 2.0 if args.quick else 10.0)))
 
 
 if __name__ == '__main__':
