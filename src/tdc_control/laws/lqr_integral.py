@@ -25,7 +25,6 @@ from __future__ import annotations
 
 from typing import Any
 
-import control
 import numpy as np
 
 from tdc_control.laws.base import COMMON_SPECS, Array, Law, Values, velocity
@@ -66,6 +65,8 @@ def augmented_model(b: float, omega_n: float, zeta_n: float) -> tuple[Array, Arr
 def lqr_gains(b: float, omega_n: float, zeta_n: float, q: Any, r: float) -> Array:
     """K_opt = [K_I, K_p, K_d] of 001-eq. (6) from ``control.lqr``; ValueError if no
     stabilising solution exists (e.g. the integrator unweighted, q[0] = 0)."""
+    import control  # python-control (and scipy) cost a second to import: only when designing
+
     a, bb = augmented_model(b, omega_n, zeta_n)
     q_values = [float(v) for v in np.asarray(q, dtype=float).reshape(-1)]
     q_matrix = np.diag(q_values)
