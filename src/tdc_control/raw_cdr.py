@@ -48,6 +48,7 @@ import struct
 from collections import Counter
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -88,10 +89,10 @@ class JointStateFields:
         return self.sec * NS_PER_S + self.nanosec
 
 
-@dataclass(frozen=True, slots=True)
-class JointSample:
+class JointSample(NamedTuple):
     """One accepted joint_states message in the controller's joint order; ``velocity`` and
-    ``effort`` are None when the message carries none (empty arrays)."""
+    ``effort`` are None when the message carries none (empty arrays). (A named tuple: built
+    once per tick, it costs a third of a frozen dataclass.)"""
 
     stamp_ns: int
     position: Array
