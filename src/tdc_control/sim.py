@@ -222,7 +222,8 @@ def run_closed_loop(law: Law, plant: Plant, reference: Reference, duration_s: fl
         m = measure()
         if reported is not None:
             m = Measurement(m.position, m.velocity, reported)
-        if not np.all(np.abs(m.position) < DIVERGENCE_BOUND_RAD):
+        # (In Python floats: numpy's reductions cost microseconds on a few joints.)
+        if not all(map(DIVERGENCE_BOUND_RAD.__gt__, map(abs, m.position.tolist()))):
             diverged, ticks = True, k
             break
         if k in law_ticks:
@@ -243,7 +244,7 @@ def run_closed_loop(law: Law, plant: Plant, reference: Reference, duration_s: fl
         effort[k] = tau
         raw[k] = law.effort_unsaturated
         tde[k] = law.time_delay_estimate
-        if not np.all(np.isfinite(tau)):
+        if not all(map(math.isfinite, tau.tolist())):
             diverged, ticks = True, k + 1
             break
         if k in plant_ticks:

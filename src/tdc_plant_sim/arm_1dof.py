@@ -92,18 +92,26 @@ def arm_1dof_step(state: Arm1DofState, effort_nm: float, params: Arm1DofParams,
     theta = state.position_rad
     omega = state.velocity_rad_s
     cos = math.cos
-    for _ in range(params.substeps):
-        drive = effort_nm - mgl * cos(theta)
-        if omega == 0.0 and -static <= drive <= static:
-            continue                                  # stuck: static friction holds it
-        momentum = inertia * omega + h * drive
-        if momentum > coulomb_impulse:
-            omega = (momentum - coulomb_impulse) / damped_inertia
-        elif momentum < -coulomb_impulse:
-            omega = (momentum + coulomb_impulse) / damped_inertia
+    left = params.substeps
+    while left:
+        # At rest, static friction holds the arm while it can; held, nothing changes for the
+        # rest of the period (θ, θ̇ = 0 and τ stay), so the sub-steps left are skipped.
+        if omega == 0.0 and -static <= effort_nm - mgl * cos(theta) <= static:
+            break
+        # Moving (or breaking away): sub-steps until the period ends or the arm stops.
+        for left in range(left - 1, -1, -1):
+            momentum = inertia * omega + h * (effort_nm - mgl * cos(theta))
+            if momentum > coulomb_impulse:
+                omega = (momentum - coulomb_impulse) / damped_inertia
+            elif momentum < -coulomb_impulse:
+                omega = (momentum + coulomb_impulse) / damped_inertia
+            else:
+                omega = 0.0                           # stops inside this sub-step
+            theta += h * omega
+            if omega == 0.0:
+                break
         else:
-            omega = 0.0                               # stops inside this sub-step
-        theta += h * omega
+            break
     return Arm1DofState(theta, omega, effort_nm)
 
 
@@ -179,12 +187,16 @@ class Arm1Dof(Plant):
         return np.array([self.params.gravity_torque_nm * math.cos(theta)])
 
     def step(self, effort: Any, duration: float) -> None:
-        value = float(np.asarray(effort, dtype=float).reshape(-1)[0])
+        try:
+            value = float(effort[0])            # the usual: an array (or list) of one
+        except (TypeError, IndexError, KeyError):
+            value = float(np.asarray(effort, dtype=float).reshape(-1)[0])
         if not math.isfinite(value):
             raise ValueError(f'effort: {value!r} must be finite')
         self.state = arm_1dof_step(self.state, value, self.params, duration)
 
     def measure(self) -> Measurement:
         s = self.state
-        return Measurement(np.array([s.position_rad]), np.array([s.velocity_rad_s]),
-                           np.array([s.effort_nm]))
+        # One array and three views of it: a third of the cost of three arrays.
+        values = np.array((s.position_rad, s.velocity_rad_s, s.effort_nm))
+        return Measurement(values[0:1], values[1:2], values[2:3])
