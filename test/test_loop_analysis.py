@@ -446,15 +446,42 @@ def test_region_from_a_bag_and_from_the_reference(capsys) -> None:
 
 
 def test_latency_from_a_bags_round_trips() -> None:
-    """bag:DIR resamples the state → command round trips the bag recorded (seeded)."""
+    """bag:DIR resamples the latencies of a recorded run (seeded). The repository's bag is a
+    lockstep run: there each command takes effect at its sample in simulated time, so the
+    plant's reported efforts give a latency of 0 on (nearly) every tick."""
     model = LatencyModel.parse(f'bag:{CONFIG.parent / "bags" / "tdcim"}', seed=1)
     trips = np.array(model.samples_s)
     assert trips.size > 1000 and (trips >= 0).all()
-    assert 0.0 < model.low_s < 0.005            # the median: well under 5 ms
+    assert model.low_s == 0.0 and np.mean(trips == 0.0) > 0.9
     draws = [model.generator()() for _ in range(50)]
     assert set(draws) <= set(model.samples_s)
     with pytest.raises(ValueError, match='bag'):
         LatencyModel.parse(f'bag:{CONFIG}')
+
+
+def test_bag_latency_is_what_the_plant_applied(tmp_path) -> None:
+    """A run with a known latency per tick (uniform 0.1–0.9 ms), written as a bag whose
+    joint_states report the period's mean applied effort (as the real-time plant node's do)
+    and whose log times say nothing (all equal to the stamps): bag-sequence:DIR gives back
+    each tick's latency, and replaying it gives the same run."""
+    from tdc_control.commands.common import load_configs
+    from tdc_control.sim import simulate
+    from tdc_control.sim_bag import write_sim_bag
+    controller, plant = load_configs(str(CONFIG / 'tdcim.yaml'), str(CONFIG / 'arm_1dof.yaml'))
+    known = LatencyModel.parse('uniform:0.0001:0.0009', seed=4)
+    run = simulate(controller, plant, 1.0, latency=known)
+    write_sim_bag(run, tmp_path / 'bag')
+    draw = known.generator()
+    truth = np.array([draw() for _ in range(len(run.time_s))])
+    replayed = LatencyModel.parse(f'bag-sequence:{tmp_path / "bag"}')
+    recovered = np.array(replayed.samples_s)
+    changed = np.abs(np.diff(run.effort[:, 0])) > 1e-6       # ticks 1.. whose τ moved
+    ticks = np.flatnonzero(changed[:len(recovered) - 2]) + 1
+    assert ticks.size > 0.9 * len(run.time_s)
+    assert np.abs(recovered[ticks] - truth[ticks]).max() < 1e-9
+    assert abs(replayed.low_s - np.median(truth)) < 2e-5
+    again = simulate(controller, plant, 1.0, latency=replayed)
+    assert np.abs(again.position - run.position).max() < 1e-6
 
 
 def test_tune_with_gains_predicts_no_worse_tracking() -> None:

@@ -8,9 +8,10 @@ an offline run with a latency shows what the live loop will do; :mod:`tdc_contro
 loop_analysis` models the same thing exactly.
 
 The latency is a constant, or drawn per command from ``uniform:LOW:HIGH``,
-``normal:MEAN:STD`` (clipped at 0) or ``bag:DIR`` (the state → command round trips a bag
-recorded, :func:`bag_round_trips`, resampled) with a seeded generator: the same seed, the
-same run.
+``normal:MEAN:STD`` (clipped at 0) or ``bag:DIR`` (the sample → application latencies of a
+recorded live run, :func:`bag_delays`, resampled) with a seeded generator: the same seed, the
+same run; or ``bag-sequence:DIR``, those latencies tick by tick in their recorded order (a
+live loop's late commands come in bursts, which resampling breaks up).
 A command that arrives after a newer one has taken effect is dropped (it is stale).
 Segment boundaries are rounded to the plant's integration quantum when it has one (MuJoCo
 steps whole timesteps).
@@ -18,6 +19,7 @@ steps whole timesteps).
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -27,14 +29,22 @@ import numpy as np
 from tdc_control.params import check_choice, finite_float
 
 Array = np.ndarray
-DISTRIBUTIONS = ('constant', 'uniform', 'normal', 'bag')
+DISTRIBUTIONS = ('constant', 'uniform', 'normal', 'bag', 'bag_sequence')
+BAG_SPECS = {'bag:': 'bag', 'bag-sequence:': 'bag_sequence'}
+# bag-sequence: a tick whose command the bag does not hold never reached the plant; its delay
+# is made long enough that a newer command takes effect first (a stale one is dropped)
+NEVER_ARRIVED_S = 1.0
+# stamps below this (s) are a simulated time from 0, not a wall-clock time
+SIM_TIME_START_S = 1.0
 
 
 @dataclass(frozen=True)
 class LatencyModel:
     """State → command latency in seconds: ``constant`` (``low_s``), ``uniform`` on
-    [``low_s``, ``high_s``], or ``normal`` (mean ``low_s``, standard deviation ``high_s``),
-    seeded."""
+    [``low_s``, ``high_s``], ``normal`` (mean ``low_s``, standard deviation ``high_s``),
+    seeded; ``bag`` (``samples_s`` resampled, seeded) or ``bag_sequence`` (``samples_s`` tick
+    by tick, in the order the live run had them: its bursts of late commands kept; cycled
+    if the run is longer). For both ``low_s`` is the median, ``high_s`` the maximum."""
 
     distribution: str = 'constant'
     low_s: float = 0.0
@@ -52,12 +62,15 @@ class LatencyModel:
 
     @classmethod
     def parse(cls, text: str, seed: int = 0) -> LatencyModel:
-        """``S`` (seconds), ``uniform:LOW:HIGH`` or ``normal:MEAN:STD``."""
-        if str(text).startswith('bag:'):
-            directory = str(text)[4:]
-            trips = bag_round_trips(directory)
-            return cls('bag', float(np.median(trips)), float(trips.max()), seed,
-                       tuple(float(v) for v in trips), directory)
+        """``S`` (seconds), ``uniform:LOW:HIGH``, ``normal:MEAN:STD``, ``bag:DIR`` or
+        ``bag-sequence:DIR``."""
+        for prefix, distribution in BAG_SPECS.items():
+            if str(text).startswith(prefix):
+                directory = str(text)[len(prefix):]
+                trips = bag_round_trips(directory)
+                samples = trips if distribution == 'bag' else bag_delay_sequence(directory)
+                return cls(distribution, float(np.median(trips)), float(trips.max()), seed,
+                           tuple(float(v) for v in samples), directory)
         parts = str(text).split(':')
         try:
             if len(parts) == 1:
@@ -67,7 +80,7 @@ class LatencyModel:
         except ValueError:
             pass
         raise ValueError(f'latency: {text!r}: expected seconds (e.g. 0.0003), '
-                         'uniform:LOW:HIGH, normal:MEAN:STD or bag:DIR')
+                         'uniform:LOW:HIGH, normal:MEAN:STD, bag:DIR or bag-sequence:DIR')
 
     @property
     def mean_s(self) -> float:
@@ -75,13 +88,16 @@ class LatencyModel:
             return 0.5 * (self.low_s + self.high_s)
         if self.distribution == 'bag':
             return float(np.mean(self.samples_s))
+        if self.distribution == 'bag_sequence':
+            samples = np.asarray(self.samples_s)
+            return float(np.mean(samples[samples < NEVER_ARRIVED_S]))
         return self.low_s
 
     def describe(self) -> str:
         if self.distribution == 'constant':
             return f'{self.low_s:g}'
-        if self.distribution == 'bag':
-            return f'bag:{self.source}'
+        if self.distribution in BAG_SPECS.values():
+            return f'{self.distribution.replace("_", "-")}:{self.source}'
         return f'{self.distribution}:{self.low_s:g}:{self.high_s:g}'
 
     def generator(self) -> Any:
@@ -93,6 +109,9 @@ class LatencyModel:
         if self.distribution == 'bag':
             trips = np.asarray(self.samples_s, dtype=float)
             return lambda: float(trips[rng.integers(trips.size)])
+        if self.distribution == 'bag_sequence':
+            sequence = itertools.cycle(self.samples_s)
+            return lambda: next(sequence)
         if self.distribution == 'uniform':
             return lambda: float(rng.uniform(self.low_s, self.high_s))
         return lambda: max(0.0, float(rng.normal(self.low_s, self.high_s)))
@@ -169,7 +188,7 @@ def check_latency(value: Any) -> float:
     ``uniform``/``normal``, the median round trip of ``bag:DIR``; finite and >= 0."""
     if isinstance(value, str) and not value.replace('.', '', 1).replace('e-', '', 1).isdigit():
         model = LatencyModel.parse(value)
-        return model.low_s if model.distribution == 'bag' else model.mean_s
+        return model.low_s if model.distribution in BAG_SPECS.values() else model.mean_s
     latency = finite_float('latency', value)
     if latency < 0 or not math.isfinite(latency):
         raise ValueError(f'latency: {value!r} must be >= 0 (s)')
@@ -180,7 +199,9 @@ def add_latency_arguments(parser: Any) -> None:
     """``--latency SPEC`` and ``--latency-seed N`` (``tdc sim``)."""
     parser.add_argument('--latency', metavar='SPEC',
                         help='transport latency of each command: seconds (e.g. 0.0003), '
-                        'uniform:LOW:HIGH or normal:MEAN:STD; the plant then reports the '
+                        "uniform:LOW:HIGH, normal:MEAN:STD, bag:DIR (a recorded live run's "
+                        'latencies, resampled) or bag-sequence:DIR (the same, tick by tick in '
+                        'their recorded order); the plant then reports the '
                         "period's mean applied effort, as the real-time plant node does")
     parser.add_argument('--latency-seed', type=int, default=0, metavar='N',
                         help='seed of the latency distribution (default 0)')
@@ -192,25 +213,105 @@ def latency_from_arguments(args: Any) -> LatencyModel | None:
 
 
 def bag_round_trips(directory: str) -> Array:
-    """State → command round trips (s) of a recorded live run: for each ``/effort_commands``
-    message, its log time minus that of the ``/joint_states`` message with the same header
-    stamp (the controller stamps a command with the state it answers). Both log times are
-    the recorder's receipt, so its own delivery delay cancels to first order."""
+    """State → command latencies (s) of a recorded live run, one per command in stamp
+    order (:func:`bag_delays`)."""
+    return bag_delays(directory)[1]
+
+
+def bag_delay_sequence(directory: str) -> Array:
+    """The latencies (s) of :func:`bag_delays` per tick, tick 0 at stamp 0 when the stamps
+    are the plant's simulated time (``tdc_plant_sim``: the first recorded command may answer
+    tick 1; earlier ticks take its latency), else at the first command's stamp. A tick whose
+    command the bag does not hold gets ``NEVER_ARRIVED_S``."""
+    stamps, delays, period = bag_delays(directory)
+    first = stamps[0] if stamps[0] * 1e-9 > SIM_TIME_START_S else 0
+    ticks = np.rint((stamps - first) * 1e-9 / period).astype(int)
+    sequence = np.full(int(ticks[-1]) + 1, NEVER_ARRIVED_S)
+    sequence[:ticks[0]] = delays[0]
+    sequence[ticks] = delays
+    return sequence
+
+
+def bag_delays(directory: str) -> tuple[Array, Array, float]:
+    """State → command latencies (s) of a recorded live run, as the plant applied them:
+    (command stamps (ns), latencies (s), the period L (s)), in stamp order.
+
+    The delay that matters is from the sample (the plant's tick, sim time kL) to the moment
+    the plant applies the command τ(k) answering it. The real-time plant node reports the
+    period's mean applied effort in the next ``/joint_states``, ē(k+1) = (d/L)·τ(k−1) +
+    (1 − d/L)·τ(k) when τ(k) arrives d into the period, so d = L·(τ(k) − ē(k+1)) / (τ(k) −
+    τ(k−1)) exactly (float64 efforts; the joint whose command changed most). The recorder's
+    log times miss the part the plant spends between its tick and the publication of the
+    state (stepping the model, publishing) and see the rest through the recorder's own
+    wake-ups; measured at 1 kHz here they gave a median 0.19 ms where the plant applied
+    0.47 ms. So log times (``/effort_commands`` minus the ``/joint_states`` of the same
+    stamp) are used only for the ticks the efforts cannot resolve — a command that missed
+    its period (d ≥ L), or a period with several commands — shifted by the median
+    difference between the two on the resolved ticks. A bag whose efforts do not fit the
+    period mean (a drive's measured effort) gives the log-time round trips. A lockstep bag
+    gives 0: there the command takes effect at the sample in simulated time.
+    """
     from tdc_control.bag.cdr import deserialize
     from tdc_control.bag.reader import BagReader
     reader = BagReader(directory)
-    states: dict[int, int] = {}
-    trips: list[float] = []
+    states: dict[int, tuple[int, Array]] = {}
+    commands: dict[int, tuple[int, Array]] = {}
     for message in reader.messages(['/joint_states', '/effort_commands']):
-        header = deserialize(message.data, message.type).header
-        stamp = int(header.stamp.sec) * 1_000_000_000 + int(header.stamp.nanosec)
-        if message.topic == '/joint_states':
-            states.setdefault(stamp, message.log_time_ns)
-        elif stamp in states:
-            trips.append((message.log_time_ns - states.pop(stamp)) * 1e-9)
-    values = np.asarray([t for t in trips if t >= 0], dtype=float)
-    if not values.size:
+        msg = deserialize(message.data, message.type)
+        stamp = int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
+        table = states if message.topic == '/joint_states' else commands
+        table.setdefault(stamp, (message.log_time_ns, np.asarray(msg.effort, dtype=float)))
+    log_trips = {s: (commands[s][0] - states[s][0]) * 1e-9 for s in sorted(commands)
+                 if s in states and commands[s][0] >= states[s][0]}
+    if not log_trips:
         raise ValueError(f'latency: bag:{directory}: no /effort_commands answering a '
                          '/joint_states stamp (needs both topics, commands stamped with the '
                          'state they answer)')
-    return values
+    stamps = np.asarray(list(log_trips), dtype=np.int64)
+    applied = applied_delays(states, commands)
+    if applied is None:
+        period = float(np.median(np.diff(sorted(states)))) * 1e-9 if len(states) > 1 else 0.0
+        return stamps, np.asarray(list(log_trips.values()), dtype=float), period
+    resolved, period = applied
+    offsets = [resolved[s] - log_trips[s] for s in resolved if s in log_trips
+               and resolved[s] < period]
+    shift = float(np.median(offsets)) if offsets else 0.0
+    delays = []
+    for stamp, trip in log_trips.items():
+        delay = resolved.get(stamp)
+        if delay is None or delay >= period:
+            delay = max(trip + shift, period if delay is not None else 0.0)
+        delays.append(delay)
+    return stamps, np.asarray(delays, dtype=float), period
+
+
+def applied_delays(states: dict[int, tuple[int, Array]], commands: dict[int, tuple[int, Array]]
+                   ) -> tuple[dict[int, float], float] | None:
+    """Per command stamp, the delay (s) the plant's reported period-mean efforts resolve
+    (:func:`bag_round_trips`; a value L means "not within its period"), and L; None if
+    fewer than half the ticks fit the period-mean report."""
+    stamps = sorted(states)
+    if len(stamps) < 3:
+        return None
+    period = float(np.median(np.diff(stamps))) * 1e-9
+    tolerance = 1e-9 * period
+    resolved: dict[int, float] = {}
+    tried = 0
+    for before, stamp, after in zip(stamps, stamps[1:], stamps[2:]):
+        if stamp not in commands or before not in commands:
+            continue
+        new, old = commands[stamp][1], commands[before][1]
+        mean = states[after][1]
+        if new.shape != old.shape or mean.shape != new.shape or not new.size:
+            continue
+        change = new - old
+        j = int(np.argmax(np.abs(change)))
+        if abs(change[j]) <= 1e-9 * max(1.0, abs(new[j])):
+            continue                            # no change: the mean cannot tell when
+        tried += 1
+        delay = (after - stamp) * 1e-9 * (new[j] - mean[j]) / change[j]
+        if -tolerance <= delay <= period + tolerance:
+            resolved[stamp] = min(max(delay, 0.0), period)
+    if tried == 0 or len(resolved) < 0.5 * tried:
+        return None
+    return resolved, period

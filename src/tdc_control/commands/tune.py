@@ -79,8 +79,9 @@ def register(subparsers: Any) -> None:
                         help="payload range (the plant's payload parameter, kg), 3 values")
     parser.add_argument('--latency', default='0', metavar='SPEC',
                         help='transport latency state → command: seconds (default 0), or '
-                        'uniform:LOW:HIGH / normal:MEAN:STD (their mean), bag:DIR (the median '
-                        'round trip the bag recorded)')
+                        'uniform:LOW:HIGH / normal:MEAN:STD (their mean), bag:DIR or '
+                        'bag-sequence:DIR (the median sample → command latency the plant '
+                        'applied in the recorded run)')
     parser.add_argument('--effort', choices=('reported', 'commanded'),
                         help="τ(k−1) of the estimate (default: the controller's "
                         'use_measured_effort, else reported)')
