@@ -185,10 +185,18 @@ class DelayLine:
 
 def check_latency(value: Any) -> float:
     """A constant latency (s) for the analysis from seconds or a SPEC: the mean of
-    ``uniform``/``normal``, the median round trip of ``bag:DIR``; finite and >= 0."""
+    ``uniform``/``normal`` and of a bag's latencies; finite and >= 0.
+
+    The mean, not the median or a high percentile: the plant's input over a period is
+    affine in the arrival time d of its command ((d/L)·τ(k−1) + (1 − d/L)·τ(k), and so is the
+    reported period mean), so a loop with independent random latencies has, to first order,
+    the mean dynamics of the loop at the mean latency. Over seven live 1 kHz runs here the
+    mean put the M̄ that chattered beyond the critical latency and the ones that tracked as in
+    lockstep inside it (7 of 7); the median missed a run that chattered mildly, the p90
+    called runs unstable that tracked as in lockstep.
+    """
     if isinstance(value, str) and not value.replace('.', '', 1).replace('e-', '', 1).isdigit():
-        model = LatencyModel.parse(value)
-        return model.low_s if model.distribution in BAG_SPECS.values() else model.mean_s
+        return LatencyModel.parse(value).mean_s
     latency = finite_float('latency', value)
     if latency < 0 or not math.isfinite(latency):
         raise ValueError(f'latency: {value!r} must be >= 0 (s)')

@@ -1,0 +1,202 @@
+"""The live loop's latency, recorded and replayed (issue 11): real-time runs over DDS.
+
+tdc_plant_sim in ``mode: realtime`` at 1 kHz with tdc_controller (config/tdcim.yaml on
+config/arm_1dof.yaml, the real-time settings of test_ros_realtime), recorded by ``tdc bag
+record``, once at the paper's M̄ = 0.5 and once at M̄ = 0.3. Offline, ``simulate`` with
+``latency`` = ``bag-sequence:<bag>`` (the sample → application latency the plant applied,
+tick by tick, :func:`tdc_control.latency.bag_delays`) must give the live run's RMS error, and
+``tdc analyze --latency bag:<bag>`` (the mean of the same latencies) must predict which M̄
+chatters.
+
+Why the bag's latency comes from the plant's reported efforts and not from the recorder's log
+times: the plant samples at its tick, then steps its model and publishes (~0.15 ms here), and
+the recorder sees both topics through its own wake-ups. Measured here (M̄ = 0.3, 4 s): the
+log times gave a median 0.19 ms, the plant's own state → command timer 0.33 ms, the latency it
+applied from its tick 0.47 ms; a replay with the log times at M̄ = 0.5 ran like lockstep
+(0.27× the live RMS) where the live loop chattered.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import isolated_ros_env
+from test_bag_support import kill, start_recorder, stop, wait_recording
+from test_ros_support import CONFIG, Processes
+
+from tdc_control.bag.reader import BagReader
+from tdc_control.bag.series import controller_state_series
+from tdc_control.commands import analyze
+from tdc_control.commands.common import load_configs
+from tdc_control.latency import LatencyModel, bag_round_trips
+from tdc_control.sim import SimResult, simulate
+
+pytestmark = pytest.mark.ros
+
+DURATION_S = 4.0
+STATE_TOPIC = '/tdc_controller/controller_state'
+TOPICS = ('/joint_states', '/effort_commands', STATE_TOPIC, '/diagnostics')
+NO_IDLE = {'cpu_dma_latency': 0}
+PLANT = {'mode': 'realtime', 'command_timeout': 0.1, 'duration': DURATION_S,
+         'wait_for_subscribers': 2,                      # the controller and the recorder
+         'thread_priority': 50, 'cpu_affinity': [0], **NO_IDLE}
+CONTROLLER = {'thread_priority': 50, 'cpu_affinity': [1], **NO_IDLE}
+PAPER_M_BAR, SAFE_M_BAR = 0.5, 0.3
+RMS_TOLERANCE = 0.25
+# A loop that chatters: RMS error this many times the lockstep run's or more (measured live
+# at M̄ = 0.5: 3.8–6.5×; at 0.3: 1.00× in two runs, 1.52× in one on a loaded host)
+CHATTER_RMS_RATIO = 1.25
+
+
+@dataclass
+class LiveRun:
+    m_bar: float
+    bag: Path
+    plant_log: str
+    rms_rad: float
+    ticks: int
+
+
+def record_realtime_run(env: dict[str, str], directory: Path, m_bar: float) -> LiveRun:
+    directory.mkdir()
+    bag = directory / 'bag'
+    procs = Processes(env, directory)
+    recorder = start_recorder(env, bag, *TOPICS)
+    try:
+        procs.start('controller', 'tdc_controller', [CONFIG / 'tdcim.yaml'],
+                    {'m_bar': [m_bar], **CONTROLLER})
+        wait_recording(recorder, ['/effort_commands', STATE_TOPIC], 60.0)
+        procs.start('plant', 'tdc_plant_sim', [CONFIG / 'arm_1dof.yaml'], PLANT)
+        assert procs.wait('plant', 60.0 + DURATION_S) == 0, procs.log('plant')
+        time.sleep(0.5)                               # the recorder's last messages
+        stop(recorder)
+        assert recorder.returncode == 0
+    finally:
+        kill(recorder)
+        procs.kill_all()
+    _, fields = controller_state_series(BagReader(str(bag)))
+    error = fields['reference'][:, 0] - fields['position'][:, 0]
+    return LiveRun(m_bar, bag, procs.log('plant'), float(np.sqrt(np.mean(error**2))),
+                   len(error))
+
+
+@pytest.fixture(scope='module')
+def live_runs(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[float, LiveRun]]:
+    root = tmp_path_factory.mktemp('latency_replay')
+    with isolated_ros_env() as env:
+        yield {m: record_realtime_run(env, root / f'm_bar_{m}', m)
+               for m in (SAFE_M_BAR, PAPER_M_BAR)}
+
+
+def offline(m_bar: float, latency: LatencyModel | None) -> SimResult:
+    controller, plant = load_configs(str(CONFIG / 'tdcim.yaml'), str(CONFIG / 'arm_1dof.yaml'),
+                                     [f'm_bar=[{m_bar}]'])
+    return simulate(controller, plant, DURATION_S, latency=latency)
+
+
+def rms(result: SimResult) -> float:
+    return float(np.sqrt(np.mean(result.error**2)))
+
+
+def plant_timing_us(log: str) -> dict[str, float]:
+    return {k: float(v) for k, v in re.findall(r'(\w+_us) ([0-9.e+]+)', log)}
+
+
+def test_the_bags_latency_is_the_plants(live_runs: dict[float, LiveRun]) -> None:
+    """The latency taken from the bag includes the plant's own state → command time (its
+    timer runs from the state's publication to the command's arrival) plus what the plant
+    spends between its tick and that publication (less than a period)."""
+    run = live_runs[SAFE_M_BAR]
+    delays = bag_round_trips(str(run.bag))
+    timing = plant_timing_us(run.plant_log)
+    median_us = float(np.median(delays)) * 1e6
+    print(f'M̄ = {run.m_bar}: bag latency p10/p50/p90/p99 '
+          f'{"/".join(f"{v * 1e6:.0f}" for v in np.percentile(delays, [10, 50, 90, 99]))} µs; '
+          f"plant's state → command p50/p99 {timing['answer_p50_us']:.0f}/"
+          f"{timing['answer_p99_us']:.0f} µs")
+    assert delays.size >= 0.9 * run.ticks
+    assert timing['answer_p50_us'] - 1.0 <= median_us <= timing['answer_p50_us'] + 1000.0
+
+
+def test_replay_with_the_bags_latency_gives_the_live_rms(
+        live_runs: dict[float, LiveRun]) -> None:
+    """At M̄ = 0.3 the replay (``bag-sequence``) gives the live RMS within 25 % (measured:
+    1.00, 1.00, 0.80, 0.81× — the last two on a loaded host where the 0.3 run chattered
+    mildly too). Resampling the same latencies (``bag:``, printed) breaks up the bursts of
+    late commands and under-predicts a chattering run (0.27–0.75× live).
+
+    At the paper's M̄ = 0.5 (unstable at the live latency) the replay chatters as the live
+    loop does, but the size of a chattering run is not reproduced to 25 %: over four live
+    runs here the replay gave 0.58, 0.71, 0.75 and 0.83× the live RMS, and the live RMS
+    itself varied 1.7× from run to run (4.97–8.52e-4 rad). The latency sequence is
+    replayed, but not what else the host did to the run (the plant's late ticks, p99 ~0.2 ms,
+    max several ms; states the controller never answered), and a loop beyond its stability
+    edge amplifies every such difference. So for M̄ = 0.5 this test holds that the replay
+    predicts the chatter (RMS ≥ 1.25× lockstep, as the live run's) and prints the ratio.
+    """
+    lines = []
+    for m_bar, run in live_runs.items():
+        lockstep = rms(offline(m_bar, None))
+        replay = rms(offline(m_bar, LatencyModel.parse(f'bag-sequence:{run.bag}')))
+        resampled = rms(offline(m_bar, LatencyModel.parse(f'bag:{run.bag}', seed=1)))
+        lines.append(f'M̄ = {m_bar}: live RMS {run.rms_rad:.3g} rad ({run.rms_rad / lockstep:.2f}× '
+                     f'lockstep), replay {replay / run.rms_rad:.2f}× live, resampled '
+                     f'{resampled / run.rms_rad:.2f}× live')
+        print(lines[-1])
+        if m_bar == SAFE_M_BAR:
+            assert abs(replay / run.rms_rad - 1.0) <= RMS_TOLERANCE, lines
+        else:
+            assert run.rms_rad >= CHATTER_RMS_RATIO * lockstep, lines   # the live loop chatters
+            assert replay >= CHATTER_RMS_RATIO * lockstep, lines        # and so does the replay
+
+
+def run_analyze(argv: list[str], capsys: pytest.CaptureFixture[str]) -> dict:
+    parser = argparse.ArgumentParser()
+    analyze.register(parser.add_subparsers())
+    args = parser.parse_args(['analyze', *argv, '--json'])
+    assert args.func(args) == 0
+    return json.loads(capsys.readouterr().out)
+
+
+def test_analyze_at_the_live_latency_predicts_which_m_bar_chatters(
+        live_runs: dict[float, LiveRun], capsys: pytest.CaptureFixture[str]) -> None:
+    """``tdc analyze --latency bag:<run>``: the mean latency the plant applied in that run
+    (why the mean: :func:`tdc_control.latency.check_latency`), τ(k−1) the reported
+    period-mean effort (use_measured_effort true, as the real-time plant reports it).
+
+    At the latency of the M̄ = 0.3 run, M̄ = 0.5 must be unstable; and for each run the
+    verdict on its own M̄ must be what that run did: stable where it tracked as in lockstep,
+    unstable where it chattered. (On an unloaded enough host the M̄ = 0.3 run tracks, and this
+    is the paper's M̄ = 0.5 unstable, M̄ = 0.3 stable; a host that stalls the loop into a mean
+    latency beyond 0.3's critical one, ~0.65 ms, makes the 0.3 run chatter too, and then the
+    analysis must say so.)"""
+    def verdict(m_bar: float, run: LiveRun) -> dict:
+        out = run_analyze(['--controller', str(CONFIG / 'tdcim.yaml'), '--plant',
+                           str(CONFIG / 'arm_1dof.yaml'), '--latency', f'bag:{run.bag}',
+                           '--set', f'm_bar=[{m_bar}]'], capsys)
+        assert out['use_measured_effort'] is True
+        lines.append(f"M̄ = {m_bar} at the M̄ = {run.m_bar} run's mean latency "
+              f"{out['latency_s'] * 1e3:.3f} ms: spectral radius {out['spectral_radius']:.5f}"
+              f", critical latency {out['critical_latency_s'] * 1e3:.3f} ms, stable "
+              f"{out['stable']}")
+        return out
+    lines: list[str] = []
+    safe = live_runs[SAFE_M_BAR]
+    paper_there = verdict(PAPER_M_BAR, safe)
+    outcomes = []
+    for m_bar, run in live_runs.items():
+        tracked = run.rms_rad < CHATTER_RMS_RATIO * rms(offline(m_bar, None))
+        outcomes.append((m_bar, tracked, verdict(m_bar, run)['stable']))
+    with capsys.disabled():
+        print('\n' + '\n'.join(lines))
+    assert paper_there['stable'] is False, lines
+    for m_bar, tracked, stable in outcomes:
+        assert stable is tracked, (f'M̄ = {m_bar}: live run tracked {tracked}', lines)
