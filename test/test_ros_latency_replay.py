@@ -52,7 +52,7 @@ CONTROLLER = {'thread_priority': 50, 'cpu_affinity': [1], **NO_IDLE}
 PAPER_M_BAR, SAFE_M_BAR = 0.5, 0.3
 RMS_TOLERANCE = 0.25
 # A loop that chatters: RMS error this many times the lockstep run's or more (measured live
-# at M̄ = 0.5: 3.8–6.5×; at 0.3: 1.00× in two runs, 1.52× in one on a loaded host)
+# at M̄ = 0.5: 3.4–6.5×; at 0.3: 1.00× in two runs, 1.26–1.52× in three on a loaded host)
 CHATTER_RMS_RATIO = 1.25
 
 
@@ -129,14 +129,16 @@ def test_the_bags_latency_is_the_plants(live_runs: dict[float, LiveRun]) -> None
 def test_replay_with_the_bags_latency_gives_the_live_rms(
         live_runs: dict[float, LiveRun]) -> None:
     """At M̄ = 0.3 the replay (``bag-sequence``) gives the live RMS within 25 % (measured:
-    1.00, 1.00, 0.80, 0.81× — the last two on a loaded host where the 0.3 run chattered
-    mildly too). Resampling the same latencies (``bag:``, printed) breaks up the bursts of
-    late commands and under-predicts a chattering run (0.27–0.75× live).
+    1.00, 1.00, 0.80, 0.81, 0.80× — the last three on a loaded host where the 0.3 run
+    chattered mildly too, 1.26–1.52× lockstep). Resampling the same latencies (``bag:``,
+    printed) breaks up the bursts of late commands and under-predicts a chattering run
+    (0.27–0.79× live).
 
     At the paper's M̄ = 0.5 (unstable at the live latency) the replay chatters as the live
-    loop does, but the size of a chattering run is not reproduced to 25 %: over four live
-    runs here the replay gave 0.58, 0.71, 0.75 and 0.83× the live RMS, and the live RMS
-    itself varied 1.7× from run to run (4.97–8.52e-4 rad). The latency sequence is
+    loop does, but the size of a chattering run is not reproduced to 25 % every time: over
+    six live runs here the replay gave 0.58, 0.71, 0.75, 0.78, 0.83 and 1.01× the live RMS,
+    and the live RMS itself varied 1.9× from run to run (4.45–8.52e-4 rad, 3.4–6.5×
+    lockstep). The latency sequence is
     replayed, but not what else the host did to the run (the plant's late ticks, p99 ~0.2 ms,
     max several ms; states the controller never answered), and a loop beyond its stability
     edge amplifies every such difference. So for M̄ = 0.5 this test holds that the replay

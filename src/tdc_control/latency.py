@@ -248,7 +248,8 @@ def bag_delays(directory: str) -> tuple[Array, Array, float]:
     the plant applies the command τ(k) answering it. The real-time plant node reports the
     period's mean applied effort in the next ``/joint_states``, ē(k+1) = (d/L)·τ(k−1) +
     (1 − d/L)·τ(k) when τ(k) arrives d into the period, so d = L·(τ(k) − ē(k+1)) / (τ(k) −
-    τ(k−1)) exactly (float64 efforts; the joint whose command changed most). The recorder's
+    τ(k−1)) exactly (float64 efforts, commands and states in the same joint order; the joint
+    whose command changed most). The recorder's
     log times miss the part the plant spends between its tick and the publication of the
     state (stepping the model, publishing) and see the rest through the recorder's own
     wake-ups; measured at 1 kHz here they gave a median 0.19 ms where the plant applied
