@@ -42,6 +42,7 @@ from tdc_control.sim import SimResult, simulate
 pytestmark = pytest.mark.ros
 
 DURATION_S = 4.0
+PERIOD_S = 0.001
 STATE_TOPIC = '/tdc_controller/controller_state'
 TOPICS = ('/joint_states', '/effort_commands', STATE_TOPIC, '/diagnostics')
 NO_IDLE = {'cpu_dma_latency': 0}
@@ -52,7 +53,7 @@ CONTROLLER = {'thread_priority': 50, 'cpu_affinity': [1], **NO_IDLE}
 PAPER_M_BAR, SAFE_M_BAR = 0.5, 0.3
 RMS_TOLERANCE = 0.25
 # A loop that chatters: RMS error this many times the lockstep run's or more (measured live
-# at M̄ = 0.5: 3.4–6.5×; at 0.3: 1.00× in two runs, 1.26–1.52× in three on a loaded host)
+# at M̄ = 0.5: 2.7–6.5×; at 0.3: 1.00× in three runs, 1.26–1.52× in three on a loaded host)
 CHATTER_RMS_RATIO = 1.25
 
 
@@ -63,6 +64,16 @@ class LiveRun:
     plant_log: str
     rms_rad: float
     ticks: int
+    effort: np.ndarray
+
+    def chatter_hz(self) -> float:
+        """The effort's spectral peak above 5 Hz (the 0.2 s moving mean removed)."""
+        window = int(0.2 / PERIOD_S)
+        fast = self.effort - np.convolve(self.effort, np.ones(window) / window, 'same')
+        spectrum = np.abs(np.fft.rfft(fast * np.hanning(fast.size)))
+        frequency = np.fft.rfftfreq(fast.size, PERIOD_S)
+        above = frequency > 5.0
+        return float(frequency[above][np.argmax(spectrum[above])])
 
 
 def record_realtime_run(env: dict[str, str], directory: Path, m_bar: float) -> LiveRun:
@@ -85,7 +96,7 @@ def record_realtime_run(env: dict[str, str], directory: Path, m_bar: float) -> L
     _, fields = controller_state_series(BagReader(str(bag)))
     error = fields['reference'][:, 0] - fields['position'][:, 0]
     return LiveRun(m_bar, bag, procs.log('plant'), float(np.sqrt(np.mean(error**2))),
-                   len(error))
+                   len(error), fields['effort'][:, 0])
 
 
 @pytest.fixture(scope='module')
@@ -129,16 +140,16 @@ def test_the_bags_latency_is_the_plants(live_runs: dict[float, LiveRun]) -> None
 def test_replay_with_the_bags_latency_gives_the_live_rms(
         live_runs: dict[float, LiveRun]) -> None:
     """At M̄ = 0.3 the replay (``bag-sequence``) gives the live RMS within 25 % (measured:
-    1.00, 1.00, 0.80, 0.81, 0.80× — the last three on a loaded host where the 0.3 run
+    1.00, 1.00, 0.80, 0.81, 0.80, 1.00× — the 0.8s on a loaded host where the 0.3 run
     chattered mildly too, 1.26–1.52× lockstep). Resampling the same latencies (``bag:``,
     printed) breaks up the bursts of late commands and under-predicts a chattering run
     (0.27–0.79× live).
 
     At the paper's M̄ = 0.5 (unstable at the live latency) the replay chatters as the live
     loop does, but the size of a chattering run is not reproduced to 25 % every time: over
-    six live runs here the replay gave 0.58, 0.71, 0.75, 0.78, 0.83 and 1.01× the live RMS,
-    and the live RMS itself varied 1.9× from run to run (4.45–8.52e-4 rad, 3.4–6.5×
-    lockstep). The latency sequence is
+    seven live runs here the replay gave 0.58, 0.71, 0.75, 0.78, 0.80, 0.83 and 1.01× the
+    live RMS, and the live RMS itself varied 2.4× from run to run (3.51–8.52e-4 rad,
+    2.7–6.5× lockstep). The latency sequence is
     replayed, but not what else the host did to the run (the plant's late ticks, p99 ~0.2 ms,
     max several ms; states the controller never answered), and a loop beyond its stability
     edge amplifies every such difference. So for M̄ = 0.5 this test holds that the replay
@@ -179,7 +190,8 @@ def test_analyze_at_the_live_latency_predicts_which_m_bar_chatters(
     unstable where it chattered. (On an unloaded enough host the M̄ = 0.3 run tracks, and this
     is the paper's M̄ = 0.5 unstable, M̄ = 0.3 stable; a host that stalls the loop into a mean
     latency beyond 0.3's critical one, ~0.65 ms, makes the 0.3 run chatter too, and then the
-    analysis must say so.)"""
+    analysis must say so.) Where the M̄ = 0.5 run chatters, it does so at the frequency of
+    the analysis' dominant mode (measured 95–103 Hz live, 99–102 Hz predicted)."""
     def verdict(m_bar: float, run: LiveRun) -> dict:
         out = run_analyze(['--controller', str(CONFIG / 'tdcim.yaml'), '--plant',
                            str(CONFIG / 'arm_1dof.yaml'), '--latency', f'bag:{run.bag}',
@@ -196,9 +208,16 @@ def test_analyze_at_the_live_latency_predicts_which_m_bar_chatters(
     outcomes = []
     for m_bar, run in live_runs.items():
         tracked = run.rms_rad < CHATTER_RMS_RATIO * rms(offline(m_bar, None))
-        outcomes.append((m_bar, tracked, verdict(m_bar, run)['stable']))
+        out = verdict(m_bar, run)
+        outcomes.append((m_bar, tracked, out['stable']))
+        if m_bar == PAPER_M_BAR:
+            predicted_hz, live_hz = out['dominant_mode']['frequency_hz'], run.chatter_hz()
+            lines.append(f'M̄ = {m_bar}: live chatter {live_hz:.0f} Hz, predicted '
+                         f'{predicted_hz:.0f} Hz')
     with capsys.disabled():
         print('\n' + '\n'.join(lines))
     assert paper_there['stable'] is False, lines
     for m_bar, tracked, stable in outcomes:
         assert stable is tracked, (f'M̄ = {m_bar}: live run tracked {tracked}', lines)
+        if m_bar == PAPER_M_BAR and not tracked:
+            assert abs(live_hz / predicted_hz - 1.0) <= 0.15, lines

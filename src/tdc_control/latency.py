@@ -190,7 +190,7 @@ def check_latency(value: Any) -> float:
     The mean, not the median or a high percentile: the plant's input over a period is
     affine in the arrival time d of its command ((d/L)·τ(k−1) + (1 − d/L)·τ(k), and so is the
     reported period mean), so a loop with independent random latencies has, to first order,
-    the mean dynamics of the loop at the mean latency. Over eleven live 1 kHz runs here
+    the mean dynamics of the loop at the mean latency. Over thirteen live 1 kHz runs here
     (TDCIM, M̄ = 0.3 and 0.5, ``test/test_ros_latency_replay.py``) the mean put every run that
     chattered beyond its M̄'s critical latency and every one that tracked as in lockstep
     inside it; the median missed three M̄ = 0.3 runs that chattered mildly (1.26–1.52× the
