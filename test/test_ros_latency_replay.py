@@ -161,17 +161,18 @@ def test_replay_with_the_bags_latency_gives_the_live_rms(
     (measured at M̄ = 0.3: 1.00, 1.00, 1.00×).
 
     Beyond the edge it does not, every time. At the paper's M̄ = 0.5 (far beyond: radius
-    1.01–1.05) the replay chatters as the live loop does, but over seven live runs it gave
-    0.58, 0.71, 0.75, 0.78, 0.80, 0.83 and 1.01× the live RMS, while the live RMS itself
+    1.01–1.05) the replay chatters as the live loop does, but over eight live runs it gave
+    0.58, 0.71, 0.75, 0.76, 0.78, 0.80, 0.83 and 1.01× the live RMS, while the live RMS itself
     varied 2.4× from run to run (3.5–8.5e-4 rad, 2.7–6.5× lockstep); so this test holds
     that the replay chatters (RMS ≥ 1.25× lockstep) and prints the ratio. M̄ = 0.3 runs that
-    a loaded host pushed just past the edge (radius 1.001–1.007; live 1.26, 1.33, 1.52, 5.97
-    and 60× lockstep) replayed at 0.80, 0.80, 0.81, 0.18 and 0.03× live: the replay barely
-    chatters there (1.0–1.2× lockstep), and for those the test asserts nothing. What the replay does not carry is the
-    rest of what the host did to the run: states the controller skipped (its history is
-    re-initialised then; the offline law never skips), the plant's late ticks, and a loop
-    beyond its edge amplifies each of them. Resampling the latencies (``bag:``, printed)
-    breaks up the bursts of late commands and under-predicts more (0.17–0.79× live).
+    a loaded host pushed just past the edge (radius 1.001–1.007; live 1.26, 1.33, 1.52, 1.76,
+    5.97 and 60× lockstep) replayed at 0.80, 0.80, 0.81, 0.66, 0.18 and 0.03× live: the
+    replay barely chatters there (1.0–1.2× lockstep), and for those the test asserts
+    nothing. What the replay does not carry is the rest of what the host did to the run:
+    states the controller skipped (its history is re-initialised then; the offline law never
+    skips), the plant's late ticks, and a loop beyond its edge amplifies each of them.
+    Resampling the latencies (``bag:``, printed) breaks up the bursts of late commands and
+    under-predicts more (0.17–0.79× live).
     """
     lines = []
     checks = []
@@ -224,7 +225,7 @@ def test_analyze_at_the_live_latency_predicts_which_m_bar_chatters(
     latency beyond 0.3's critical one, ~0.65 ms, makes the 0.3 run chatter too, and then the
     analysis must say so. A run whose mean latency is within 5 % of its M̄'s critical latency
     is at the edge, where a first-order model cannot call it: measured there, 0.657 ms
-    tracked and 0.663 and 0.673 ms chattered mildly against 0.653 ms; it is printed, not
+    tracked and 0.663, 0.663 and 0.673 ms chattered mildly against 0.653 ms; it is printed, not
     asserted.) Where the M̄ = 0.5 run chatters, it does so at the frequency of
     the analysis' dominant mode (measured 95–103 Hz live, 99–102 Hz predicted)."""
     def verdict(m_bar: float, run: LiveRun) -> dict:
