@@ -28,7 +28,7 @@ setup(
     entry_points={
         'console_scripts': [
             'tdc = tdc_control.cli:main',
-            'tdc_controller = tdc_control.controller_node:main',
+            'tdc_controller = tdc_control.ros.controller_node:main',
             'tdc_plant_sim = tdc_plant_sim.plant_node:main',
         ],
     },

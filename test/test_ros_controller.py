@@ -161,29 +161,16 @@ def test_bad_sample_gives_no_command_and_is_counted(rig: tuple, kind: str) -> No
         assert all(math.isfinite(e) for e in command.effort)
 
 
-def test_stamp_gap_faults_and_resumes_without_a_spike(rig: tuple) -> None:
+def test_stamp_gap_is_reported_and_answered(rig: tuple) -> None:
+    """The mapping only (the supervisor's branches are tested in test_loop.py): a stamp gap
+    is counted in /diagnostics and the resumed samples are answered."""
     client, _ = rig
     base = fresh_base()
-    before = run(client, base, 40)
-    steps = np.abs(np.diff(before, axis=0)).max()
+    run(client, base, 5)
     faults = int(values(client.latest_diagnostic('tdc_controller')).get('fault.stamp_gap', 0))
-    # one second later (1000 ticks missing), the arm still tracking the reference
-    gap_base = base + 1040 * PERIOD_NS
-    reference = Reference('eq33', 2)
-    last = before[-1]
-    after = []
-    for k in range(5):
-        t = 1.04 + k * 1e-3
-        sample = reference.sample(t)
-        effort = tick(client, joint_state(JOINTS, sample.position, sample.velocity, last,
-                                          gap_base + k * PERIOD_NS))
-        assert effort is not None
-        after.append(effort)
-        last = effort
+    run(client, base + 1005 * PERIOD_NS, 3)             # one second later
     diag = wait_diag(client, lambda v, s: int(v.get('fault.stamp_gap', 0)) > faults)
     assert int(diag['fault.stamp_gap']) == faults + 1
-    jumps = np.abs(np.diff(np.vstack([before[-1:], after]), axis=0)).max()
-    assert jumps <= 3.0 * steps + 1e-9, (jumps, steps)
 
 
 def test_state_timeout_puts_the_controller_in_its_fault_state(rig: tuple) -> None:

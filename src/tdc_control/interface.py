@@ -1,0 +1,31 @@
+"""The package's ROS interface as names: nodes, topics, command types (no ROS import).
+
+Relative topic names resolve in the node's namespace (``joint_states``), ``~/`` ones in the
+node's own (``/tdc_controller/controller_state``); tools that read bags or subscribe from
+outside use the absolute forms (``*_TOPIC``) of a node in the root namespace.
+"""
+
+from __future__ import annotations
+
+CONTROLLER_NODE = 'tdc_controller'
+PLANT_NODE = 'tdc_plant_sim'
+
+# as the nodes create them
+JOINT_STATES = 'joint_states'
+EFFORT_COMMANDS = 'effort_commands'
+CONTROLLER_STATE = '~/controller_state'
+REFERENCE = '~/reference'
+JOINT_TRAJECTORY = '~/joint_trajectory'
+DIAGNOSTICS = '/diagnostics'
+CLOCK = '/clock'
+
+# as they appear in the graph and in bags
+JOINT_STATES_TOPIC = f'/{JOINT_STATES}'
+EFFORT_COMMANDS_TOPIC = f'/{EFFORT_COMMANDS}'
+CONTROLLER_STATE_TOPIC = f'/{CONTROLLER_NODE}/controller_state'
+
+# effort_commands message types: sensor_msgs/JointState (name + effort, stamped with the
+# state it answers) or std_msgs/Float64MultiArray (joints order, JointGroupEffortController)
+JOINT_STATE_COMMAND = 'joint_state'
+FLOAT64_MULTI_ARRAY_COMMAND = 'float64_multi_array'
+COMMAND_TYPES = (JOINT_STATE_COMMAND, FLOAT64_MULTI_ARRAY_COMMAND)

@@ -1,0 +1,629 @@
+"""The control loop of ``tdc_controller`` without ROS: one law, its supervisor, its reference.
+
+:class:`ControlLoop` is to :mod:`tdc_control.ros.controller_node` what control_toolbox's
+``Pid`` is to ``PidROS``: everything that decides what is commanded, testable in-process
+with a fake clock. The node only maps messages to :class:`Sample` and back.
+
+One :meth:`ControlLoop.tick` per joint_states sample:
+
+- a repeated stamp (a lockstep plant re-sending an unanswered state) is answered with the
+  same effort, without a second law step;
+- a rejected sample (:class:`Rejected`: non-finite, missing joint, …) gives no effort and is
+  counted by kind;
+- a pending configuration (:meth:`ControlLoop.propose`) is swapped in, the new law
+  continuing from the old law's ``history()`` (bumpless);
+- the :class:`Supervisor` classifies the stamp step (:class:`Transition`): the first sample
+  starts the law as the in-process loop does; a stamp earlier than the last (a simulator
+  restart) restarts it; a step above ``max_stamp_gap`` is a fault (counted) and the history
+  is re-initialised from the resumed sample; a shorter step above 1.5·L (skipped samples) also
+  re-initialises the history, counted but no fault; samples resuming after a
+  ``state_timeout`` fault without a stamp gap continue with the history as it is;
+- a non-finite effort from the law is a fault: no effort, the law restarted from the sample.
+
+No sample for ``state_timeout`` of wall time (:meth:`ControlLoop.check_timeout`, called by a
+watchdog) is the fault state. :meth:`ControlLoop.health` is what ``/diagnostics`` reports.
+"""
+
+from __future__ import annotations
+
+import enum
+import logging
+import math
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+
+from tdc_control.health import Health, Level
+from tdc_control.laws import Law, build_law, law_specs
+from tdc_control.params import Params, ParamSpec, check_choice, finite_float, positive_float
+from tdc_control.realtime import LatencyHistogram, RunningMoments
+from tdc_control.reference import REFERENCE_SPECS, Reference, ReferenceSample, tick_time_s
+from tdc_control.reference_stream import Knot, ReferenceStream, TrajectorySampler
+
+REFERENCE_MODES = ('generator', 'topic', 'trajectory')
+
+LOOP_SPECS: tuple[ParamSpec, ...] = (
+    ParamSpec('reference.mode', 'generator', 'string',
+              'Where θ_d comes from: generator (reference.generator at the tick time), topic '
+              '(~/reference JointState stream, interpolated at the tick stamp) or trajectory '
+              '(~/joint_trajectory, sampled like joint_trajectory_controller).',
+              choices=REFERENCE_MODES),
+    ParamSpec('reference.timeout', 0.5, 'double',
+              'topic mode: hold the last reference sample for at most this long (s); beyond '
+              'it the reference is stale (still held, reported).', min_value=1e-6),
+    ParamSpec('state_timeout', 0.5, 'double',
+              'No joint_states for this long (s, wall time): fault state, diagnostics ERROR.',
+              min_value=1e-3, max_value=3600.0),
+    ParamSpec('max_stamp_gap', -1.0, 'double',
+              'A stamp step above this (s) is a gap in the samples: fault, history '
+              're-initialised from the resumed sample. A shorter step above 1.5·sample_period '
+              '(a skipped sample) re-initialises the history too — the difference quotients '
+              'of the time-delay estimate assume steps of L — but is only counted. '
+              'Negative (default): 10·sample_period; 0 disables.'),
+    ParamSpec('use_measured_effort', True, 'bool',
+              'Use joint_states.effort (when present and finite) as the applied τ(k−1) of '
+              "the time-delay estimate; otherwise the law's own clamped output."),
+)
+
+# (now_ns, present reference) → the sampler of a received trajectory; ValueError if invalid
+TrajectoryBuilder = Callable[[int, ReferenceSample], TrajectorySampler]
+
+
+class LoopState(enum.Enum):
+    """waiting → running ⇄ fault (the ``state`` value of ``/diagnostics``)."""
+
+    WAITING = 'waiting'
+    RUNNING = 'running'
+    FAULT = 'fault'
+
+
+class Transition(enum.Enum):
+    """What a sample's stamp step means to the law's history (:meth:`Supervisor.classify`)."""
+
+    START = 'start'          # the first sample: the law starts from it
+    RESTART = 'restart'      # the stamp went back (simulator restart): as at start-up
+    GAP = 'gap'              # a step above max_stamp_gap: fault, history re-initialised
+    SKIP = 'skip'            # a few samples missed: history re-initialised, counted
+    RECOVER = 'recover'      # samples back after a state_timeout, no stamp gap: continue
+    CONTINUE = 'continue'    # the next sample
+
+
+class Outcome(enum.Enum):
+    """What :meth:`ControlLoop.tick` did with a sample."""
+
+    COMMAND = 'command'      # a new effort, from one law step
+    REPEAT = 'repeat'        # the same stamp again: the last effort, no law step
+    REJECTED = 'rejected'    # a bad sample: no effort
+    LAW_ERROR = 'law_error'  # the law refused the step: no effort
+    FAULT = 'fault'          # the law produced a non-finite effort: no effort
+
+
+@dataclass(frozen=True)
+class Sample:
+    """One accepted joint_states message, in the controller's ``joints`` order: position
+    (rad), velocity (rad/s) and the applied effort where the message has them."""
+
+    stamp_ns: int
+    position: np.ndarray
+    velocity: np.ndarray | None
+    effort: np.ndarray | None
+
+
+@dataclass(frozen=True)
+class Rejected:
+    """A joint_states message that gives no sample, and why (``missing_joint``,
+    ``duplicate_names``, ``length_mismatch``, ``non_finite``)."""
+
+    stamp_ns: int
+    reason: str
+
+
+@dataclass(frozen=True)
+class TickResult:
+    """The answer to one sample: the effort to command (None: command nothing)."""
+
+    effort: np.ndarray | None
+    outcome: Outcome
+    detail: str = ''
+
+
+class EventLog(Protocol):
+    """Where the loop says what happened: ``(logging level, text, throttle key)``. An event
+    with a key (its kind: ``'rejected'``, ``'fault'``, …) may be dropped when one of the same
+    kind was said within the last second (a 1 kHz loop must not log at 1 kHz); one without
+    is always said."""
+
+    def __call__(self, level: int, text: str, throttle_key: str | None) -> None: ...
+
+
+def _silent(level: int, text: str, throttle_key: str | None) -> None:
+    """The default :class:`EventLog`: say nothing."""
+
+
+@dataclass
+class Config:
+    """A checked configuration: the law object and reference generator built from it."""
+
+    params: Params
+    law: Law
+    generator: Reference
+    mode: str
+    reference_timeout: float
+    state_timeout: float
+    max_stamp_gap_ns: int
+    use_measured_effort: bool
+
+
+def loop_specs() -> tuple[ParamSpec, ...]:
+    """Every parameter a :class:`ControlLoop` reads: the loop's, the laws', the reference's."""
+    return LOOP_SPECS + law_specs() + REFERENCE_SPECS
+
+
+def default_params(**overrides: Any) -> Params:
+    """The defaults of :func:`loop_specs`, with ``overrides`` (dotted names via a dict)."""
+    return {**{spec.name: spec.default for spec in loop_specs()}, **overrides}
+
+
+def build_config(params: Params, n_joints: int) -> Config:
+    """Build and check everything a configuration implies; ValueError names what is wrong.
+
+    ``max_stamp_gap`` < 0 means 10·L, 0 disables the gap check.
+    """
+    law = build_law(params, n_joints)
+    generator = Reference.from_params(params, n_joints)
+    mode = check_choice('reference.mode', params['reference.mode'], REFERENCE_MODES)
+    gap = finite_float('max_stamp_gap', params['max_stamp_gap'])
+    if gap < 0.0:
+        gap = 10.0 * law.sample_period
+    return Config(params, law, generator, mode,
+                  positive_float('reference.timeout', params['reference.timeout']),
+                  positive_float('state_timeout', params['state_timeout']),
+                  int(round(gap * 1e9)), bool(params['use_measured_effort']))
+
+
+class JointMap:
+    """Indices of the controlled joints in a message's name list (cached per name list)."""
+
+    def __init__(self, joints: Sequence[str]) -> None:
+        self.joints = tuple(joints)
+        self._names: tuple[str, ...] | None = None
+        self._index: np.ndarray | None = None
+        self._error = ''
+
+    def lookup(self, names: Sequence[str]) -> tuple[np.ndarray | None, str]:
+        """(indices, '') or (None, reason) with reason duplicate_names / missing_joint."""
+        key = tuple(names)
+        if key != self._names:
+            self._names = key
+            self._index, self._error = None, ''
+            if len(set(key)) != len(key):
+                self._error = 'duplicate_names'
+            else:
+                position = {name: i for i, name in enumerate(key)}
+                missing = [j for j in self.joints if j not in position]
+                if missing:
+                    self._error = 'missing_joint'
+                else:
+                    self._index = np.array([position[j] for j in self.joints], dtype=np.intp)
+        return self._index, self._error
+
+
+class RunStats:
+    """Tracking since the run started (or the last reset): a run explained by /diagnostics
+    alone, without recording the 1 kHz topics."""
+
+    def __init__(self) -> None:
+        self.ticks = 0
+        self.sum_sq: np.ndarray | None = None
+        self.max_error: np.ndarray | None = None
+        self.max_step = 0.0
+        self._last_effort: np.ndarray | None = None
+
+    def add(self, error: np.ndarray, effort: np.ndarray) -> None:
+        self.ticks += 1
+        if self.sum_sq is None or self.max_error is None:
+            self.sum_sq, self.max_error = error * error, np.abs(error)
+        else:
+            self.sum_sq = self.sum_sq + error * error
+            self.max_error = np.maximum(self.max_error, np.abs(error))
+        if self._last_effort is not None:
+            self.max_step = max(self.max_step, float(np.abs(effort - self._last_effort).max()))
+        self._last_effort = effort
+
+    def values(self) -> dict[str, str]:
+        if self.sum_sq is None or self.max_error is None:
+            return {}
+        rms = np.sqrt(self.sum_sq / self.ticks)
+        return {'run_ticks': str(self.ticks),
+                'run_rms_error_rad': ', '.join(f'{v:.9g}' for v in rms),
+                'run_max_error_rad': ', '.join(f'{v:.9g}' for v in self.max_error),
+                'run_max_effort_step': f'{self.max_step:.9g}'}
+
+
+@dataclass
+class Stats:
+    """Counters and timing windows for /diagnostics."""
+
+    ticks: int = 0
+    repeats: int = 0
+    saturated: int = 0
+    resets: int = 0
+    skipped: int = 0
+    configs_applied: int = 0
+    rejected: dict[str, int] = field(default_factory=dict)
+    faults: dict[str, int] = field(default_factory=dict)
+    reference: dict[str, int] = field(default_factory=dict)
+    # timing of the ticks since the last report: O(1) per tick, nothing to copy and sort
+    # when /diagnostics is built
+    compute: LatencyHistogram = field(default_factory=LatencyHistogram)
+    periods: RunningMoments = field(default_factory=RunningMoments)
+    run: RunStats = field(default_factory=RunStats)
+
+    @staticmethod
+    def bump(table: dict[str, int], key: str) -> None:
+        table[key] = table.get(key, 0) + 1
+
+
+class Supervisor:
+    """The loop's state (:class:`LoopState`) and what each stamp step means."""
+
+    def __init__(self) -> None:
+        self.state = LoopState.WAITING
+        self.last_ns: int | None = None       # the last answered stamp
+        self.last_wall: float | None = None   # wall time (s) of the last sample
+        self.fault_reason = ''
+        self.fault_latched = False            # a fault not yet reported by health()
+
+    def classify(self, stamp_ns: int, period_ns: int, max_gap_ns: int) -> Transition:
+        """The transition of a sample stamped ``stamp_ns`` (max_gap_ns 0: no gap check)."""
+        last = self.last_ns
+        if self.state is LoopState.WAITING or last is None:
+            return Transition.START
+        if stamp_ns < last:
+            return Transition.RESTART
+        if max_gap_ns and stamp_ns - last > max_gap_ns:
+            return Transition.GAP
+        if 2 * (stamp_ns - last) > 3 * period_ns:
+            return Transition.SKIP
+        if self.state is LoopState.FAULT:
+            return Transition.RECOVER
+        return Transition.CONTINUE
+
+    def fault(self, reason: str) -> bool:
+        """Enter the fault state (latched until reported); True if it was not in it."""
+        self.fault_reason = reason
+        self.fault_latched = True
+        entered = self.state is not LoopState.FAULT
+        self.state = LoopState.FAULT
+        return entered
+
+    def run(self) -> bool:
+        """Enter the running state; True if it leaves the fault state."""
+        left = self.state is LoopState.FAULT
+        self.state = LoopState.RUNNING
+        return left
+
+    def timed_out(self, now_s: float, state_timeout_s: float) -> bool:
+        return (self.state is LoopState.RUNNING and self.last_wall is not None
+                and now_s - self.last_wall > state_timeout_s)
+
+
+class ReferenceSource:
+    """θ_d at a tick's stamp from the configured ``reference.mode``: the generator (time
+    from the run's first stamp), the ``~/reference`` stream, or the active trajectory.
+
+    A trajectory is proposed as a builder (``(now_ns, present reference) → sampler``, the
+    message mapping stays in the node) and activated at the next tick, its time "now".
+    """
+
+    def __init__(self, n_joints: int, reference_timeout: float, stats: Stats,
+                 log: EventLog) -> None:
+        self.n = n_joints
+        self.stream = ReferenceStream(n_joints, reference_timeout)
+        self.trajectory: TrajectorySampler | None = None
+        self._pending_trajectory: TrajectoryBuilder | None = None
+        self.origin_ns: int | None = None
+        self.last: ReferenceSample | None = None     # θ_d of the last answered tick
+        self._stats = stats
+        self._log = log
+
+    def propose_trajectory(self, build: TrajectoryBuilder) -> None:
+        self._pending_trajectory = build
+
+    def activate_pending(self, sample: Sample) -> None:
+        """Build a trajectory received since the last tick, starting from the present
+        reference (or the sample's position, held, before the first tick)."""
+        # Taken and cleared in one step: a trajectory proposed while this one is built is
+        # activated at the next tick, not dropped.
+        build, self._pending_trajectory = self._pending_trajectory, None
+        if build is None:
+            return
+        current = self.last or ReferenceSample(sample.position, np.zeros(self.n),
+                                               np.zeros(self.n))
+        try:
+            self.trajectory = build(sample.stamp_ns, current)
+        except (ValueError, IndexError) as exc:
+            self._stats.bump(self._stats.reference, 'trajectory_rejected')
+            self._log(logging.WARNING, f'~/joint_trajectory rejected: {exc}', None)
+            return
+        self._stats.bump(self._stats.reference, 'trajectories')
+
+    def sample(self, config: Config, stamp_ns: int, sample: Sample) -> ReferenceSample:
+        """θ_d (and derivatives where known) at a tick's stamp."""
+        mode = config.mode
+        if mode == 'generator':
+            assert self.origin_ns is not None
+            return config.generator.sample(
+                tick_time_s(stamp_ns - self.origin_ns, config.law.sample_period))
+        status = 'none'
+        found: ReferenceSample | None = None
+        if mode == 'topic':
+            found, status = self.stream.sample(stamp_ns * 1e-9)
+        elif self.trajectory is not None:
+            found, status = self.trajectory.sample(stamp_ns * 1e-9)
+        if status in ('stale', 'empty', 'none'):
+            self._stats.bump(self._stats.reference, status)
+        if found is None:                   # nothing received yet: hold
+            held = self.last.position if self.last is not None else sample.position
+            zeros = np.zeros(self.n)
+            return ReferenceSample(held, zeros, zeros.copy())
+        return found
+
+
+class ControlLoop:
+    """One law on a stream of samples; see the module docstring.
+
+    ``clock`` is the wall clock (s) for the tick timing and ``state_timeout``; ``log``
+    receives the events a node logs. Not thread-safe: a node calls it under one lock.
+
+    Example::
+
+        loop = ControlLoop(params, n_joints=1)
+        result = loop.tick(Sample(0, np.zeros(1), np.zeros(1), np.zeros(1)))
+        result.effort   # τ(0)
+    """
+
+    def __init__(self, params: Params, n_joints: int,
+                 clock: Callable[[], float] = time.perf_counter,
+                 log: EventLog = _silent) -> None:
+        self.n = n_joints
+        self.config = build_config(params, n_joints)
+        self.law = self.config.law
+        self._pending: Config | None = None
+        self.stats = Stats()
+        self.supervisor = Supervisor()
+        self.reference = ReferenceSource(n_joints, self.config.reference_timeout, self.stats,
+                                         log)
+        self._last_effort: np.ndarray | None = None
+        self._warned_at = (0, 0)           # rejected samples, stale references at last report
+        self._clock = clock
+        self._log = log
+
+    @property
+    def state(self) -> LoopState:
+        return self.supervisor.state
+
+    @property
+    def period_ns(self) -> int:
+        return int(round(self.law.sample_period * 1e9))
+
+    # ------------------------------------------------------------------ configuration
+    def propose(self, changes: Mapping[str, Any]) -> Config:
+        """Check ``changes`` on top of the newest configuration (applied or pending) and
+        queue the result for the next tick; ValueError (nothing queued) names what is
+        wrong."""
+        base = (self._pending or self.config).params
+        config = build_config({**base, **changes}, self.n)
+        self._pending = config
+        return config
+
+    def _apply_pending(self, stamp_ns: int) -> None:
+        """Swap in the queued configuration at this tick, bumpless from the old law."""
+        config, self._pending = self._pending, None
+        assert config is not None
+        if self.state is not LoopState.WAITING:
+            config.law.restore(self.law.history())
+        old = self.config
+        self.config, self.law = config, config.law
+        self.stats.configs_applied += 1
+        if config.reference_timeout != old.reference_timeout:
+            self.reference.stream.timeout = config.reference_timeout
+        changed = sorted(k for k, v in config.params.items() if old.params.get(k) != v)
+        self._log(logging.INFO, f'configuration applied at stamp {stamp_ns * 1e-9:.9f} s: '
+                  f'{", ".join(changed) or "no change"} (law {self.law.name})', None)
+
+    # ------------------------------------------------------------------ references
+    def add_reference(self, knot: Knot) -> None:
+        """A ``~/reference`` knot (topic mode interpolates between them)."""
+        self.reference.stream.add(knot)
+
+    def propose_trajectory(self, build: TrajectoryBuilder) -> None:
+        """A trajectory to activate at the next tick (replacing the present one)."""
+        self.reference.propose_trajectory(build)
+
+    def count_reference(self, kind: str) -> None:
+        """Count a reference input the node could not use (``rejected``, …)."""
+        self.stats.bump(self.stats.reference, kind)
+
+    # ------------------------------------------------------------------ one tick
+    def tick(self, sample: Sample | Rejected) -> TickResult:
+        """The answer to one joint_states sample; see the module docstring."""
+        started = self._clock()
+        stats, supervisor = self.stats, self.supervisor
+        if supervisor.last_wall is not None:
+            stats.periods.add(started - supervisor.last_wall)
+        supervisor.last_wall = started
+        if sample.stamp_ns == supervisor.last_ns and self._last_effort is not None:
+            stats.repeats += 1            # a re-sent state: the same answer, no second step
+            return TickResult(self._last_effort, Outcome.REPEAT)
+        if isinstance(sample, Rejected):
+            stats.bump(stats.rejected, sample.reason)
+            self._log(logging.WARNING, f'joint_states rejected ({sample.reason}); no command',
+                      'rejected')
+            return TickResult(None, Outcome.REJECTED, sample.reason)
+        if self._pending is not None:
+            self._apply_pending(sample.stamp_ns)
+        self._enter(supervisor.classify(sample.stamp_ns, self.period_ns,
+                                        self.config.max_stamp_gap_ns), sample)
+        return self._step(sample, started)
+
+    def _enter(self, transition: Transition, sample: Sample) -> None:
+        """Act on a sample's transition before the law steps."""
+        last_ns = self.supervisor.last_ns
+        if transition is Transition.START:
+            self._start(sample)
+        elif transition is Transition.RESTART:
+            assert last_ns is not None
+            self.stats.resets += 1
+            self._log(logging.WARNING,
+                      f'joint_states stamp went back {(last_ns - sample.stamp_ns) * 1e-9:.6g} '
+                      's: reset (simulator restart?)', None)
+            self._start(sample)
+        elif transition is Transition.GAP:
+            assert last_ns is not None
+            self._fault('stamp_gap', f'stamp gap of {(sample.stamp_ns - last_ns) * 1e-9:.6g} s')
+            self._resume(sample)
+        elif transition is Transition.SKIP:
+            self.stats.skipped += 1           # one or a few samples missed: not a fault
+            self._resume(sample)
+        elif transition is Transition.RECOVER:
+            self._clear_fault()               # no stamp gap: the history is still valid
+
+    def _start(self, sample: Sample) -> None:
+        """Start as the in-process loop does: θ(k−1) = θ(k−2) = θ, τ(k−1) = applied."""
+        reference = self.reference
+        reference.origin_ns = sample.stamp_ns
+        reference.last = None
+        self.stats.run = RunStats()
+        previous = None
+        if self.config.mode != 'generator':
+            # θ_d(k−1) from the stream, so TDCIM's θ_d difference does not see the step from
+            # "reference = position" to the stream's first value. (The generator starts at
+            # θ_d(0) = θ(0) as the in-process loop does, and must stay identical to it.)
+            reference.activate_pending(sample)
+            previous = reference.sample(self.config, sample.stamp_ns - self.period_ns,
+                                        sample).position
+        self.law.reset(sample.position, self._initial_effort(sample), reference=previous)
+        self._clear_fault()
+
+    def _resume(self, sample: Sample) -> None:
+        """Re-initialise the sample history after a gap: θ(k−1), θ(k−2) as if the arm moved
+        at its measured velocity (at rest if none), θ_d(k−1), θ_d(k−2) from the reference
+        one and two periods earlier, τ(k−1) the measured effort. The law's other state
+        (TDCIM's Σe*, filter states) is kept: it is an integral, not a difference quotient,
+        and dropping it on every missed sample would lose the disturbance estimate."""
+        period = self.law.sample_period
+        period_ns = self.period_ns
+        velocity = sample.velocity if sample.velocity is not None else np.zeros(self.n)
+        history = self.law.history()
+        history.position_prev = sample.position - velocity * period
+        history.position_prev2 = sample.position - 2.0 * velocity * period
+        history.reference_prev = self.reference.sample(
+            self.config, sample.stamp_ns - period_ns, sample).position
+        history.reference_prev2 = self.reference.sample(
+            self.config, sample.stamp_ns - 2 * period_ns, sample).position
+        if sample.effort is not None:
+            history.effort_prev = sample.effort.copy()
+        self.law.restore(history)
+        self._clear_fault()
+
+    def _initial_effort(self, sample: Sample) -> np.ndarray:
+        return sample.effort.copy() if sample.effort is not None else np.zeros(self.n)
+
+    def _step(self, sample: Sample, started: float) -> TickResult:
+        config = self.config
+        self.reference.activate_pending(sample)
+        reference = self.reference.sample(config, sample.stamp_ns, sample)
+        applied = sample.effort if config.use_measured_effort else None
+        try:
+            effort = self.law.step(reference.position, sample.position, reference.velocity,
+                                   reference.acceleration, applied)
+        except ValueError as exc:           # cannot happen for checked samples; never die
+            self.stats.bump(self.stats.rejected, 'law_error')
+            self._log(logging.ERROR, f'law step failed: {exc}', 'law_error')
+            return TickResult(None, Outcome.LAW_ERROR, str(exc))
+        if not math.isfinite(float(effort.sum())):
+            self._fault('non_finite_effort', 'the law produced a non-finite effort')
+            self.law.reset(sample.position, self._initial_effort(sample))
+            return TickResult(None, Outcome.FAULT, 'non_finite_effort')
+        self.reference.last = reference
+        self.supervisor.last_ns = sample.stamp_ns
+        self._last_effort = effort
+        stats = self.stats
+        stats.ticks += 1
+        if (effort != self.law.effort_unsaturated).any():
+            stats.saturated += 1
+        stats.run.add(reference.position - sample.position, effort)
+        stats.compute.add(self._clock() - started)
+        return TickResult(effort, Outcome.COMMAND)
+
+    # ------------------------------------------------------------------ faults
+    def _fault(self, kind: str, text: str) -> bool:
+        """Enter the fault state (counted by kind); True if newly entered. The ERROR is left
+        to the next :meth:`health` (the fault is latched until then)."""
+        self.stats.bump(self.stats.faults, kind)
+        entered = self.supervisor.fault(text)
+        if entered:
+            self._log(logging.ERROR, f'fault: {text}', 'fault')
+        return entered
+
+    def _clear_fault(self) -> None:
+        if self.supervisor.run():
+            self._log(logging.INFO,
+                      f'samples resumed after fault ({self.supervisor.fault_reason})', 'resumed')
+
+    def check_timeout(self) -> bool:
+        """The watchdog: no sample for ``state_timeout`` (wall clock) while running is the
+        fault state. True if it entered it now (report it at once)."""
+        timeout = self.config.state_timeout
+        if self.supervisor.timed_out(self._clock(), timeout):
+            return self._fault('state_timeout', f'no joint_states for {timeout:g} s')
+        return False
+
+    # ------------------------------------------------------------------ diagnostics
+    def diagnostics_values(self) -> dict[str, str]:
+        stats = self.stats
+        values = {'law': self.law.name, 'state': self.state.value,
+                  'reference_mode': self.config.mode, 'ticks': str(stats.ticks),
+                  'repeated_states': str(stats.repeats), 'saturated_ticks': str(stats.saturated),
+                  'resets': str(stats.resets), 'skipped_samples': str(stats.skipped),
+                  'configs_applied': str(stats.configs_applied),
+                  'rejected_samples': str(sum(stats.rejected.values())),
+                  'faults': str(sum(stats.faults.values()))}
+        values.update(stats.run.values())
+        for prefix, table in (('rejected.', stats.rejected), ('fault.', stats.faults),
+                              ('reference.', stats.reference)):
+            values.update({prefix + key: str(count) for key, count in sorted(table.items())})
+        if stats.periods.count > 1:
+            values['tick_rate_hz'] = f'{1.0 / max(stats.periods.mean, 1e-12):.6g}'
+            values['period_jitter_ms'] = f'{stats.periods.std * 1e3:.4g}'
+        values.update(stats.compute.summary_us('compute'))
+        if self.supervisor.fault_reason:
+            values['last_fault'] = self.supervisor.fault_reason
+        return values
+
+    def health(self) -> Health:
+        """The report since the last one, and the start of a new one: ERROR while in (or
+        since the last report through) a fault, WARN while waiting or when samples were
+        rejected or the reference went stale since the last report, else OK. Starts a new
+        timing window (tick rate, jitter, compute time)."""
+        values = self.diagnostics_values()
+        stats, supervisor = self.stats, self.supervisor
+        stats.compute.reset()
+        stats.periods.reset()
+        if self.state is LoopState.FAULT or supervisor.fault_latched:
+            level, message = Level.ERROR, f'fault: {supervisor.fault_reason}'
+        elif self.state is LoopState.WAITING:
+            level, message = Level.WARN, 'waiting for joint_states'
+        else:
+            level, message = Level.OK, 'running'
+        warned = (sum(stats.rejected.values()), stats.reference.get('stale', 0))
+        if level is Level.OK and warned != self._warned_at:
+            level = Level.WARN
+            message = 'samples rejected' if warned[0] != self._warned_at[0] else 'reference stale'
+        self._warned_at = warned
+        supervisor.fault_latched = self.state is LoopState.FAULT
+        return Health(level, message, values)

@@ -1,0 +1,288 @@
+"""``tdc_controller``: :class:`tdc_control.loop.ControlLoop` on ROS 2 topics.
+
+What this node maps (the loop decides everything else):
+
+- ``joint_states`` (sensor_msgs/JointState) → :class:`~tdc_control.loop.Sample` in the
+  ``joints`` order, matched by name (any order, extra joints ignored), or
+  :class:`~tdc_control.loop.Rejected` (non-finite value, missing joint, duplicate names,
+  mismatched array lengths); one message is one tick;
+- the tick's effort → one ``effort_commands`` message (``command_type``: JointState stamped
+  with the state it answers, or Float64MultiArray in ``joints`` order) and one
+  ``~/controller_state`` (layout in :mod:`tdc_control.state_layout`); no effort, no message;
+- ``~/reference`` (JointState) → reference knots, ``~/joint_trajectory`` (JointTrajectory) →
+  a trajectory activated at the next tick;
+- parameters: declared from the specs; the on-set callback checks the whole new
+  configuration (``ControlLoop.propose``) and rejects it with the field, value and rule, or
+  queues it for the next tick;
+- ``ControlLoop.health()`` → ``/diagnostics`` at 1 Hz, and at once when the watchdog finds
+  ``state_timeout`` exceeded.
+
+Timing: ``joint_states`` is taken by a thread of its own
+(:class:`~tdc_control.ros_params.DedicatedSubscription`), not by the executor, whose
+per-wake-up overhead is most of a millisecond here; the executor serves parameters,
+references and diagnostics. Everything that touches the loop holds one lock; nothing is
+published under it but the tick's own messages.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import threading
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension, MultiArrayLayout
+from trajectory_msgs.msg import JointTrajectory
+
+from tdc_control import interface, state_layout
+from tdc_control.laws import law_specs
+from tdc_control.loop import LOOP_SPECS, ControlLoop, JointMap, Outcome, Rejected, Sample
+from tdc_control.params import ParamSpec, check_choice
+from tdc_control.realtime import REALTIME_SPECS, apply_process_settings
+from tdc_control.reference import REFERENCE_SPECS, ReferenceSample
+from tdc_control.reference_stream import Knot, TrajectorySampler, make_knot
+from tdc_control.ros import qos
+from tdc_control.ros.diagnostics import diagnostic_array
+from tdc_control.ros.events import NodeEventLog
+from tdc_control.ros.stamps import set_stamp, stamp_to_ns
+from tdc_control.ros_params import (
+    DedicatedSubscription,
+    check_types,
+    declare_specs,
+    parameters_to_dict,
+    run_node,
+)
+
+NODE_NAME = interface.CONTROLLER_NODE
+COMMAND_TYPES = interface.COMMAND_TYPES
+
+NODE_SPECS: tuple[ParamSpec, ...] = (
+    ParamSpec('joints', ['joint1'], 'string_array',
+              'Controlled joints, in the order of float64_multi_array commands; matched by '
+              'name in joint_states.', read_only=True),
+    ParamSpec('command_type', interface.JOINT_STATE_COMMAND, 'string',
+              'effort_commands type: joint_state (name + effort, stamp of the state it '
+              'answers) or float64_multi_array (joints order, e.g. JointGroupEffortController).',
+              read_only=True, choices=COMMAND_TYPES),
+    *LOOP_SPECS,
+    *REALTIME_SPECS,
+)
+
+
+class ControllerNode(Node):
+    """The ROS side of one :class:`~tdc_control.loop.ControlLoop`; see the module docstring."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(NODE_NAME, **kwargs)
+        self._specs = {spec.name: spec for spec in (NODE_SPECS + law_specs() + REFERENCE_SPECS)}
+        params = declare_specs(self, self._specs.values())
+        self.joints = tuple(params['joints'])
+        if not self.joints or len(set(self.joints)) != len(self.joints):
+            raise ValueError(f'joints: {list(self.joints)!r} must be distinct joint names')
+        self.n = len(self.joints)
+        self.command_type = check_choice('command_type', params['command_type'], COMMAND_TYPES)
+        self.loop = ControlLoop(params, self.n, log=NodeEventLog(self.get_logger()))
+        self._map = JointMap(self.joints)
+        self._reference_map = JointMap(self.joints)
+        # The input thread and the executor's callbacks share the loop: one lock.
+        self._lock = threading.Lock()
+
+        command_msg = (JointState if self.command_type == interface.JOINT_STATE_COMMAND
+                       else Float64MultiArray)
+        self._command_pub = self.create_publisher(command_msg, interface.EFFORT_COMMANDS,
+                                                  qos.STREAM)
+        # One command message, refilled each tick (building a JointState costs more than
+        # publishing it); it is also what a repeated state is answered with.
+        self._command_msg = (JointState(name=list(self.joints)) if command_msg is JointState
+                             else Float64MultiArray())
+        self._state_pub = self.create_publisher(Float64MultiArray, interface.CONTROLLER_STATE,
+                                                qos.STREAM)
+        self._state_msg = _state_message(self.joints)
+        self._diag_pub = self.create_publisher(DiagnosticArray, interface.DIAGNOSTICS,
+                                               qos.RELIABLE)
+        self._input = DedicatedSubscription(self, JointState, interface.JOINT_STATES,
+                                            self._on_joint_states, qos.SENSOR,
+                                            int(params['thread_priority']),
+                                            (self._watchdog_period(), self._watchdog))
+        self.create_subscription(JointState, interface.REFERENCE, self._on_reference,
+                                 qos.STREAM)
+        self.create_subscription(JointTrajectory, interface.JOINT_TRAJECTORY,
+                                 self._on_trajectory, qos.RELIABLE)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.create_timer(1.0, self._publish_diagnostics)
+        # every thread exists now
+        self._cpu_latency = apply_process_settings(params, self.get_logger())
+        config = self.loop.config
+        self.get_logger().info(
+            f'law {self.loop.law.name} on {", ".join(self.joints)}, L = '
+            f'{self.loop.law.sample_period * 1e3:g} ms, reference {config.mode}, commands '
+            f'{self.command_type}')
+
+    def close(self) -> None:
+        """Stop the input thread, withdraw the CPU latency request (before destroy_node)."""
+        self._input.close()
+        self._cpu_latency.close()
+
+    # ------------------------------------------------------------------ parameters
+    def _on_set_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
+        try:
+            check_types(self._specs, parameters)
+            changes = parameters_to_dict(parameters)
+            with self._lock:
+                self.loop.propose(changes)
+        except ValueError as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        return SetParametersResult(successful=True)
+
+    def _watchdog_period(self) -> float:
+        # Fixed at start-up (timers are not re-created from the input thread): a later,
+        # shorter state_timeout is detected to within this period.
+        return max(0.005, min(0.05, self.loop.config.state_timeout / 10.0))
+
+    # ------------------------------------------------------------------ inputs
+    def _on_joint_states(self, msg: JointState) -> None:
+        sample = self._sample(msg)
+        with self._lock:
+            result = self.loop.tick(sample)
+            if result.effort is None:
+                return
+            if result.outcome is Outcome.REPEAT:
+                self._command_pub.publish(self._command_msg)
+                return
+            self._publish(sample.stamp_ns, result.effort)
+
+    def _sample(self, msg: JointState) -> Sample | Rejected:
+        """The message in ``joints`` order, or the reason it is rejected."""
+        stamp_ns = stamp_to_ns(msg.header.stamp)
+        index, error = self._map.lookup(msg.name)
+        if index is None:
+            return Rejected(stamp_ns, error)
+        count = len(msg.name)
+        if len(msg.position) != count or len(msg.velocity) not in (0, count) or len(
+                msg.effort) not in (0, count):
+            return Rejected(stamp_ns, 'length_mismatch')
+        position = np.asarray(msg.position, dtype=float)[index]
+        velocity = np.asarray(msg.velocity, dtype=float)[index] if len(msg.velocity) else None
+        effort = np.asarray(msg.effort, dtype=float)[index] if len(msg.effort) else None
+        total = position.sum()
+        if velocity is not None:
+            total += velocity.sum()
+        if effort is not None:
+            total += effort.sum()
+        if not math.isfinite(total):
+            return Rejected(stamp_ns, 'non_finite')
+        return Sample(stamp_ns, position, velocity, effort)
+
+    def _on_reference(self, msg: JointState) -> None:
+        index, error = self._reference_map.lookup(msg.name)
+        try:
+            if index is None:
+                raise ValueError(f'reference.name: {error}')
+            velocity = np.asarray(msg.velocity)[index] if len(msg.velocity) else None
+            if len(msg.position) != len(msg.name) or (
+                    velocity is not None and len(msg.velocity) != len(msg.name)):
+                raise ValueError('reference: array lengths do not match the names')
+            knot = make_knot(stamp_to_ns(msg.header.stamp) * 1e-9, self.n,
+                             np.asarray(msg.position)[index], velocity)
+        except ValueError as exc:
+            with self._lock:
+                self.loop.count_reference('rejected')
+            self.get_logger().warning(f'~/reference sample rejected: {exc}',
+                                      throttle_duration_sec=1.0)
+            return
+        with self._lock:
+            self.loop.add_reference(knot)
+
+    def _on_trajectory(self, msg: JointTrajectory) -> None:
+        missing = [j for j in self.joints if j not in msg.joint_names]
+        if missing or not msg.points:
+            with self._lock:
+                self.loop.count_reference('trajectory_rejected')
+            self.get_logger().warning(
+                f'~/joint_trajectory rejected: joints {missing} missing' if missing
+                else '~/joint_trajectory rejected: no points')
+            return
+        with self._lock:   # activated at the next tick (its time is "now")
+            self.loop.propose_trajectory(
+                lambda now_ns, current: self._trajectory(msg, now_ns, current))
+
+    def _trajectory(self, msg: JointTrajectory, now_ns: int,
+                    current: ReferenceSample) -> TrajectorySampler:
+        """The sampler of ``msg`` activated at ``now_ns`` from the present reference."""
+        index = [list(msg.joint_names).index(j) for j in self.joints]
+        start_ns = stamp_to_ns(msg.header.stamp) or now_ns   # zero stamp: start now
+        start_s = start_ns * 1e-9
+        points = []
+        for i, point in enumerate(msg.points):
+            offset = point.time_from_start.sec + point.time_from_start.nanosec * 1e-9
+
+            def pick(values: Sequence[float]) -> Any:
+                return [values[j] for j in index] if len(values) else None
+            if len(point.positions) != len(msg.joint_names):
+                raise ValueError(f'joint_trajectory.points[{i}].positions: '
+                                 f'{len(point.positions)} values for '
+                                 f'{len(msg.joint_names)} joints')
+            points.append(make_knot(start_s + offset, self.n, pick(point.positions),
+                                    pick(point.velocities), pick(point.accelerations),
+                                    field=f'joint_trajectory.points[{i}]'))
+        # The segment from the present reference to the first point interpolates with
+        # what the first point gives, like joint_trajectory_controller.
+        first, zeros = points[0], np.zeros(self.n)
+        velocity = current.velocity if current.velocity is not None else zeros
+        acceleration = current.acceleration if current.acceleration is not None else zeros
+        start = Knot(start_s, current.position,
+                     velocity if first.velocity is not None else None,
+                     acceleration if first.acceleration is not None else None)
+        return TrajectorySampler(start, points)
+
+    # ------------------------------------------------------------------ outputs
+    def _publish(self, stamp_ns: int, effort: np.ndarray) -> None:
+        command = self._command_msg
+        if self.command_type == interface.JOINT_STATE_COMMAND:
+            command.effort = effort.tolist()
+            set_stamp(command.header.stamp, stamp_ns)
+        else:
+            command.data = effort.tolist()
+        self._command_pub.publish(command)
+        self._state_msg.data = state_layout.pack(stamp_ns * 1e-9,
+                                                 self.loop.law.internals).tolist()
+        self._state_pub.publish(self._state_msg)
+
+    def _watchdog(self) -> None:
+        with self._lock:
+            faulted = self.loop.check_timeout()
+        if faulted:                 # off the tick path: report the fault at once
+            self._publish_diagnostics()
+
+    def _publish_diagnostics(self) -> None:
+        """Take the report under the lock; build and publish the message outside it, so
+        the report holds the tick path for microseconds only."""
+        with self._lock:
+            health = self.loop.health()
+        self._diag_pub.publish(diagnostic_array(self, 'control loop', health,
+                                                self.get_name()))
+
+
+def _state_message(joints: Sequence[str]) -> Float64MultiArray:
+    """An empty ``~/controller_state`` message with its self-describing layout."""
+    layout = state_layout.layout_for(joints)
+    return Float64MultiArray(layout=MultiArrayLayout(dim=[
+        MultiArrayDimension(label=layout.field_label, size=layout.n_fields,
+                            stride=layout.n_fields * layout.n_joints),
+        MultiArrayDimension(label=layout.joint_label, size=layout.n_joints,
+                            stride=layout.n_joints)], data_offset=0))
+
+
+def main(args: Sequence[str] | None = None) -> int:
+    return run_node(ControllerNode, NODE_NAME, args)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,443 @@
+"""ControlLoop in-process (no DDS): every branch of the supervisor, the configuration swap,
+the reference sources and the health report, with a fake wall clock."""
+
+from __future__ import annotations
+
+import logging
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from tdc_control.commands.common import load_configs
+from tdc_control.health import Level
+from tdc_control.loop import (
+    ControlLoop,
+    JointMap,
+    LoopState,
+    Outcome,
+    Rejected,
+    Sample,
+    Supervisor,
+    Transition,
+    default_params,
+)
+from tdc_control.reference import Reference, ReferenceSample
+from tdc_control.reference_stream import Knot, TrajectorySampler, make_knot
+from tdc_control.sim import simulate
+from tdc_plant_sim import build_plant
+
+CONFIG = Path(__file__).resolve().parents[1] / 'config'
+PERIOD_NS = 1_000_000
+
+
+class FakeClock:
+    """Wall time (s) that moves only when told to."""
+
+    def __init__(self) -> None:
+        self.now = 100.0
+
+    def __call__(self) -> float:
+        return self.now
+
+
+class Events:
+    """An EventLog that keeps what it is told."""
+
+    def __init__(self) -> None:
+        self.said: list[tuple[int, str, str | None]] = []
+
+    def __call__(self, level: int, text: str, throttle_key: str | None) -> None:
+        self.said.append((level, text, throttle_key))
+
+    def texts(self, level: int) -> list[str]:
+        return [text for lvl, text, _ in self.said if lvl == level]
+
+
+def make_loop(**overrides: Any) -> tuple[ControlLoop, FakeClock, Events]:
+    controller, _ = load_configs(str(CONFIG / 'tdcim.yaml'), str(CONFIG / 'arm_1dof.yaml'))
+    clock, events = FakeClock(), Events()
+    params = default_params(**{**controller, 'state_timeout': 0.3, **overrides})
+    return ControlLoop(params, 1, clock=clock, log=events), clock, events
+
+
+def sample(k: int, position: float = 0.0, velocity: float | None = 0.0,
+           effort: float | None = 0.0, base_ns: int = 0) -> Sample:
+    def vec(value: float | None) -> np.ndarray | None:
+        return None if value is None else np.array([value])
+    return Sample(base_ns + k * PERIOD_NS, np.array([position]), vec(velocity), vec(effort))
+
+
+def run(loop: ControlLoop, clock: FakeClock, ticks: range, base_ns: int = 0,
+        last: float = 0.0) -> list[np.ndarray]:
+    """Feed a plant that tracks eq33 exactly and reports as effort the last command
+    (``last`` before the first of ``ticks``)."""
+    reference = Reference('eq33', 1)
+    efforts: list[np.ndarray] = []
+    for k in ticks:
+        clock.now += 1e-3
+        ref = reference.sample(k * 1e-3)
+        result = loop.tick(sample(k, float(ref.position[0]), float(ref.velocity[0]), last,
+                                  base_ns))
+        assert result.outcome is Outcome.COMMAND and result.effort is not None
+        efforts.append(result.effort.copy())
+        last = float(result.effort[0])
+    return efforts
+
+
+# ---------------------------------------------------------------------- the plain run
+@pytest.mark.parametrize('controller, plant', [('tdcim.yaml', 'arm_1dof.yaml'),
+                                               ('filtered_tdc.yaml', 'azimuth_stage.yaml')])
+def test_loop_on_the_plant_reproduces_tdc_sim_bit_for_bit(controller: str, plant: str
+                                                          ) -> None:
+    c, p = load_configs(str(CONFIG / controller), str(CONFIG / plant))
+    offline = simulate(c, p, 0.5)
+    model = build_plant(p)
+    loop = ControlLoop(default_params(**c), model.n_joints)
+    efforts = []
+    for k in range(len(offline.time_s)):
+        m = model.measure()
+        result = loop.tick(Sample(k * PERIOD_NS, m.position, m.velocity, m.effort))
+        assert result.effort is not None
+        efforts.append(result.effort)
+        model.step(result.effort, 1e-3)
+    np.testing.assert_array_equal(np.array(efforts), offline.effort)
+    assert np.abs(offline.effort).max() > 0.5                 # not a trivial run
+    assert loop.stats.ticks == len(offline.time_s) and loop.state is LoopState.RUNNING
+
+
+def test_waiting_until_the_first_sample_then_running() -> None:
+    loop, clock, _ = make_loop()
+    assert loop.state is LoopState.WAITING
+    assert loop.check_timeout() is False            # nothing to time out before a start
+    health = loop.health()
+    assert (health.level, health.message) == (Level.WARN, 'waiting for joint_states')
+    result = loop.tick(sample(0, 0.0, 0.0, 5.0))
+    assert result.outcome is Outcome.COMMAND and result.effort is not None
+    assert np.isfinite(result.effort).all()
+    assert loop.state is LoopState.RUNNING
+    health = loop.health()
+    assert (health.level, health.message) == (Level.OK, 'running')
+    assert health.values['state'] == 'running' and health.values['ticks'] == '1'
+
+
+# ---------------------------------------------------------------------- supervisor
+@pytest.mark.parametrize('state, last, stamp, gap, expected', [
+    (LoopState.WAITING, 5, 6, 0, Transition.START),
+    (LoopState.RUNNING, None, 6, 0, Transition.START),
+    (LoopState.RUNNING, 5, 4, 0, Transition.RESTART),
+    (LoopState.RUNNING, 5, 16, 10, Transition.GAP),
+    (LoopState.RUNNING, 5, 15, 10, Transition.SKIP),      # exactly the gap: not above it
+    (LoopState.RUNNING, 5, 200, 0, Transition.SKIP),      # gap check disabled
+    (LoopState.RUNNING, 5, 7, 10, Transition.SKIP),       # 2 periods > 1.5·L
+    (LoopState.RUNNING, 5, 6, 10, Transition.CONTINUE),
+    (LoopState.FAULT, 5, 6, 10, Transition.RECOVER),
+    (LoopState.FAULT, 5, 16, 10, Transition.GAP),
+])
+def test_supervisor_classifies_each_stamp_step(state: LoopState, last: int | None,
+                                               stamp: int, gap: int,
+                                               expected: Transition) -> None:
+    supervisor = Supervisor()
+    supervisor.state, supervisor.last_ns = state, last
+    assert supervisor.classify(stamp, 1, gap) is expected
+
+
+def test_repeated_stamp_is_answered_again_without_a_second_law_step() -> None:
+    loop, clock, _ = make_loop()
+    reference_loop, reference_clock, _ = make_loop()
+    first = run(loop, clock, range(5))
+    history = loop.law.history()
+    again = loop.tick(sample(4, 0.0, 0.0, 123.0))      # same stamp, other content
+    assert again.outcome is Outcome.REPEAT and again.effort is not None
+    np.testing.assert_array_equal(again.effort, first[-1])
+    after = loop.law.history()
+    np.testing.assert_array_equal(after.position_prev, history.position_prev)
+    np.testing.assert_array_equal(after.effort_prev, history.effort_prev)
+    assert (loop.stats.ticks, loop.stats.repeats) == (5, 1)
+    # and the run goes on exactly as one that never saw the repeat
+    np.testing.assert_array_equal(run(loop, clock, range(5, 10), last=float(first[-1][0])),
+                                  run(reference_loop, reference_clock, range(10))[5:])
+
+
+def test_rejected_samples_give_nothing_are_counted_and_warned_once() -> None:
+    loop, clock, events = make_loop()
+    first = loop.tick(Rejected(0, 'missing_joint'))
+    assert first.effort is None and first.outcome is Outcome.REJECTED
+    assert first.detail == 'missing_joint'
+    assert loop.state is LoopState.WAITING           # a bad sample does not start the law
+    run(loop, clock, range(3))
+    assert loop.tick(Rejected(3 * PERIOD_NS, 'non_finite')).effort is None
+    assert loop.tick(Rejected(3 * PERIOD_NS, 'non_finite')).effort is None
+    assert loop.stats.rejected == {'missing_joint': 1, 'non_finite': 2}
+    health = loop.health()
+    assert (health.level, health.message) == (Level.WARN, 'samples rejected')
+    assert health.values['rejected_samples'] == '3'
+    assert health.values['rejected.non_finite'] == '2'
+    assert loop.health().level is Level.OK          # WARN once per new rejection
+    assert all(key == 'rejected' for _, text, key in events.said if 'rejected' in text)
+    run(loop, clock, range(4, 6))                   # the loop goes on (4: a skipped sample)
+    assert loop.stats.skipped == 1
+
+
+def test_a_rejected_sample_at_the_answered_stamp_is_a_repeat() -> None:
+    loop, clock, _ = make_loop()
+    efforts = run(loop, clock, range(3))
+    again = loop.tick(Rejected(2 * PERIOD_NS, 'non_finite'))
+    assert again.outcome is Outcome.REPEAT
+    np.testing.assert_array_equal(again.effort, efforts[-1])
+
+
+def test_skipped_samples_reinitialise_the_history_without_a_fault() -> None:
+    loop, clock, events = make_loop()
+    run(loop, clock, range(10))
+    velocity = 0.25
+    result = loop.tick(sample(13, 0.5, velocity, 1.0))   # 3 periods: two samples missed
+    assert result.outcome is Outcome.COMMAND
+    assert loop.stats.skipped == 1 and loop.stats.faults == {}
+    assert loop.state is LoopState.RUNNING
+    # after the step θ(k−1) is the resumed sample, θ(k−2) the history made up for it
+    history = loop.law.history()
+    np.testing.assert_array_equal(history.position_prev, [0.5])
+    np.testing.assert_allclose(history.position_prev2, [0.5 - velocity * 1e-3], rtol=0,
+                               atol=1e-15)
+    assert not events.texts(logging.ERROR)
+
+
+def test_stamp_gap_faults_reinitialises_and_resumes() -> None:
+    loop, clock, events = make_loop(max_stamp_gap=0.05)
+    before = run(loop, clock, range(40))
+    steps = np.abs(np.diff(before, axis=0)).max()
+    after = run(loop, clock, range(1040, 1045), last=float(before[-1][0]))   # 1 s missing
+    assert loop.stats.faults == {'stamp_gap': 1}
+    assert loop.state is LoopState.RUNNING               # the resumed sample clears it
+    jumps = np.abs(np.diff(np.vstack([before[-1:], after]), axis=0)).max()
+    assert jumps <= 3.0 * steps + 1e-9, (jumps, steps)
+    errors = events.texts(logging.ERROR)
+    assert errors == ['fault: stamp gap of 1.001 s']
+    assert 'samples resumed after fault (stamp gap of 1.001 s)' in events.texts(logging.INFO)
+    health = loop.health()                               # latched until reported
+    assert health.level is Level.ERROR and health.message == 'fault: stamp gap of 1.001 s'
+    assert health.values['fault.stamp_gap'] == '1'
+    assert health.values['last_fault'] == 'stamp gap of 1.001 s'
+    assert loop.health().level is Level.OK
+
+
+def test_with_the_gap_check_disabled_a_long_step_is_a_skip() -> None:
+    """max_stamp_gap = 0: the same 1 s step re-initialises the history but is no fault."""
+    loop, clock, _ = make_loop(max_stamp_gap=0.0)
+    run(loop, clock, range(40))
+    run(loop, clock, range(1040, 1045))
+    assert loop.stats.faults == {} and loop.stats.skipped == 1
+
+
+def test_stamp_going_back_resets_as_at_start_up() -> None:
+    loop, clock, events = make_loop()
+    fresh, fresh_clock, _ = make_loop()
+    run(loop, clock, range(50), base_ns=10 * 10**9)
+    restarted = run(loop, clock, range(20))              # a simulator restart at t = 0
+    assert loop.stats.resets == 1 and loop.stats.faults == {}
+    np.testing.assert_array_equal(restarted, run(fresh, fresh_clock, range(20)))
+    assert loop.stats.run.ticks == 20                    # run statistics restart too
+    assert any('stamp went back 10.049 s' in text for text in events.texts(logging.WARNING))
+
+
+def test_state_timeout_is_a_fault_until_samples_resume() -> None:
+    loop, clock, events = make_loop()
+    run(loop, clock, range(5))
+    clock.now += 0.29
+    assert loop.check_timeout() is False and loop.state is LoopState.RUNNING
+    clock.now += 0.02
+    assert loop.check_timeout() is True                  # entered now: report at once
+    assert loop.state is LoopState.FAULT
+    assert loop.check_timeout() is False                 # already in it
+    assert loop.stats.faults == {'state_timeout': 1}
+    health = loop.health()
+    assert health.level is Level.ERROR and health.values['state'] == 'fault'
+    assert health.values['last_fault'] == 'no joint_states for 0.3 s'
+    assert loop.health().level is Level.ERROR            # still in it
+    # samples resume with the next stamp: no gap, the history is valid, running again
+    run(loop, clock, range(5, 8))
+    assert loop.state is LoopState.RUNNING and loop.stats.skipped == 0
+    assert loop.health().level is Level.ERROR            # the fault since the last report
+    assert loop.health().level is Level.OK
+    assert events.texts(logging.ERROR) == ['fault: no joint_states for 0.3 s']
+
+
+def test_non_finite_effort_is_a_fault_and_the_law_restarts(monkeypatch: pytest.MonkeyPatch
+                                                           ) -> None:
+    loop, clock, _ = make_loop()
+    run(loop, clock, range(5))
+    monkeypatch.setattr(loop.law, 'step', lambda *args: np.array([math.nan]))
+    result = loop.tick(sample(5))          # a law that does not check its own output
+    monkeypatch.undo()
+    assert result.effort is None and result.outcome is Outcome.FAULT
+    assert loop.state is LoopState.FAULT and loop.stats.faults == {'non_finite_effort': 1}
+    assert loop.stats.ticks == 5
+    recovered = loop.tick(sample(6, 0.0, 0.0, 0.0))
+    assert recovered.effort is not None and np.isfinite(recovered.effort).all()
+    assert loop.state is LoopState.RUNNING
+
+
+@pytest.mark.filterwarnings('ignore:overflow encountered:RuntimeWarning')
+def test_law_error_is_counted_and_gives_no_effort() -> None:
+    loop, clock, events = make_loop()
+    run(loop, clock, range(2))
+    result = loop.tick(sample(2, 1e308, 0.0, 1e308))    # finite input, the law overflows
+    assert result.effort is None and result.outcome is Outcome.LAW_ERROR
+    assert 'non-finite' in result.detail
+    assert loop.stats.rejected == {'law_error': 1}
+    assert events.texts(logging.ERROR) == [f'law step failed: {result.detail}']
+    assert loop.tick(sample(3)).effort is not None
+
+
+# ---------------------------------------------------------------------- configuration
+def test_propose_checks_everything_and_queues_for_the_next_tick() -> None:
+    loop, clock, events = make_loop()
+    run(loop, clock, range(5))
+    with pytest.raises(ValueError, match='k_p'):
+        loop.propose({'k_p': [-1.0]})
+    with pytest.raises(ValueError, match='no_such_law'):
+        loop.propose({'law': 'no_such_law'})
+    law = loop.law
+    loop.propose({'k_p': [150.0]})
+    loop.propose({'law': 'ipid'})               # on top of the pending one: both apply
+    assert loop.law is law and loop.stats.configs_applied == 0
+    run(loop, clock, range(5, 6))
+    assert loop.law.name == 'ipid' and loop.stats.configs_applied == 1
+    assert loop.config.params['k_p'] == [150.0]
+    assert any(text.startswith('configuration applied at stamp 0.005000000 s: k_p, law')
+               for text in events.texts(logging.INFO))
+
+
+def on_the_arm(changes: dict[int, dict[str, Any]], ticks: int) -> np.ndarray:
+    """Efforts of the loop on the 1-DOF arm, proposing ``changes[k]`` before tick k."""
+    c, p = load_configs(str(CONFIG / 'tdcim.yaml'), str(CONFIG / 'arm_1dof.yaml'))
+    model, loop = build_plant(p), ControlLoop(default_params(**c), 1)
+    efforts = []
+    for k in range(ticks):
+        if k in changes:
+            loop.propose(changes[k])
+        m = model.measure()
+        result = loop.tick(Sample(k * PERIOD_NS, m.position, m.velocity, m.effort))
+        assert result.effort is not None
+        efforts.append(result.effort)
+        model.step(result.effort, 1e-3)
+    return np.array(efforts)
+
+
+def test_law_swap_is_bumpless() -> None:
+    """TDCIM → iPID (Table-1 gains from the same M̄, K_D, K_P) changes nothing (shared
+    Σe*); new gains: no effort step beyond 3× the run's own (the DDS test's criterion)."""
+    plain = on_the_arm({}, 600)
+    swapped = on_the_arm({200: {'law': 'ipid'}}, 400)
+    np.testing.assert_allclose(swapped, plain[:400], rtol=0, atol=1e-9)
+    effort = on_the_arm({300: {'k_p': [150.0], 'k_d': [25.0]}}, 600)
+    steps = np.abs(np.diff(effort, axis=0))[:, 0]
+    assert steps[299] <= 3.0 * steps[199:299].max(), steps[299]
+    assert np.abs(effort[300:] - plain[300:]).max() > 1e-3      # the new gains act
+
+
+def test_swap_before_the_start_does_not_restore_a_history() -> None:
+    loop, clock, _ = make_loop()
+    loop.propose({'law': 'tdc'})
+    fresh, fresh_clock, _ = make_loop(law='tdc')
+    np.testing.assert_array_equal(run(loop, clock, range(10)),
+                                  run(fresh, fresh_clock, range(10)))
+
+
+def test_reference_timeout_change_reaches_the_stream() -> None:
+    loop, clock, _ = make_loop(**{'reference.mode': 'topic'})
+    loop.propose({'reference.timeout': 2.5})
+    run(loop, clock, range(1))
+    assert loop.reference.stream.timeout == 2.5
+
+
+# ---------------------------------------------------------------------- references
+def test_topic_reference_is_interpolated_at_the_tick_and_held_when_stale() -> None:
+    loop, clock, _ = make_loop(**{'reference.mode': 'topic', 'reference.timeout': 0.002})
+    held = loop.tick(sample(0, 0.1))                     # no knot yet: hold the position
+    assert held.effort is not None
+    assert loop.stats.reference == {'empty': 2}          # θ_d(k−1) and θ_d(k)
+    loop.add_reference(make_knot(0.0, 1, [0.0]))
+    loop.add_reference(make_knot(0.010, 1, [1.0]))
+    loop.tick(sample(5, 0.1))
+    np.testing.assert_allclose(loop.law.internals.reference, [0.5], rtol=0, atol=1e-12)
+    loop.tick(sample(15, 0.1))                           # 5 ms after the last knot: stale
+    assert loop.stats.reference['stale'] == 3            # θ_d(k−2), θ_d(k−1) of the skip, θ_d(k)
+    np.testing.assert_array_equal(loop.law.internals.reference, [1.0])
+    loop.count_reference('rejected')
+    assert loop.health().values['reference.rejected'] == '1'
+
+
+def test_trajectory_is_activated_at_the_next_tick_from_the_present_reference() -> None:
+    loop, clock, events = make_loop(**{'reference.mode': 'trajectory'})
+    loop.tick(sample(0, 0.2))
+    assert loop.stats.reference == {'none': 2}
+    seen: list[tuple[int, ReferenceSample]] = []
+
+    def build(now_ns: int, current: ReferenceSample) -> TrajectorySampler:
+        seen.append((now_ns, current))
+        return TrajectorySampler(Knot(now_ns * 1e-9, current.position),
+                                 [make_knot(now_ns * 1e-9 + 0.004, 1, [1.2])])
+    loop.propose_trajectory(build)
+    loop.tick(sample(1, 0.2))
+    assert [ns for ns, _ in seen] == [PERIOD_NS]
+    np.testing.assert_array_equal(seen[0][1].position, [0.2])   # the held reference
+    loop.tick(sample(3, 0.2))
+    np.testing.assert_allclose(loop.law.internals.reference, [0.7], rtol=0, atol=1e-12)
+    assert loop.stats.reference['trajectories'] == 1
+
+    def invalid(now_ns: int, current: ReferenceSample) -> TrajectorySampler:
+        raise ValueError('joint_trajectory.points[0].positions: 2 values for 1 joints')
+    loop.propose_trajectory(invalid)
+    loop.tick(sample(4, 0.2))
+    assert loop.stats.reference['trajectory_rejected'] == 1
+    assert events.texts(logging.WARNING) == [
+        '~/joint_trajectory rejected: joint_trajectory.points[0].positions: 2 values for '
+        '1 joints']
+    np.testing.assert_allclose(loop.law.internals.reference, [0.95], rtol=0, atol=1e-12)
+
+
+def test_a_trajectory_proposed_while_one_is_activated_is_kept() -> None:
+    loop, clock, _ = make_loop(**{'reference.mode': 'trajectory'})
+    loop.tick(sample(0, 0.0))
+
+    def ended(now_ns: int, current: ReferenceSample, position: float) -> TrajectorySampler:
+        """A trajectory over before ``now_ns``: θ_d is its last point."""
+        return TrajectorySampler(Knot(now_ns * 1e-9 - 0.01, current.position),
+                                 [make_knot(now_ns * 1e-9 - 0.005, 1, [position])])
+
+    def second(now_ns: int, current: ReferenceSample) -> TrajectorySampler:
+        return ended(now_ns, current, -1.0)
+
+    def first(now_ns: int, current: ReferenceSample) -> TrajectorySampler:
+        loop.propose_trajectory(second)      # arrives while the first is being built
+        return ended(now_ns, current, 1.0)
+    loop.propose_trajectory(first)
+    loop.tick(sample(1))
+    np.testing.assert_array_equal(loop.law.internals.reference, [1.0])
+    loop.tick(sample(2))
+    np.testing.assert_array_equal(loop.law.internals.reference, [-1.0])
+    assert loop.stats.reference['trajectories'] == 2
+
+
+# ---------------------------------------------------------------------- statistics
+def test_health_reports_the_run_and_the_timing_window() -> None:
+    loop, clock, _ = make_loop()
+    run(loop, clock, range(20))
+    values = loop.health().values
+    assert values['run_ticks'] == '20' and float(values['run_rms_error_rad']) >= 0.0
+    assert math.isclose(float(values['tick_rate_hz']), 1000.0, rel_tol=1e-6)
+    assert float(values['period_jitter_ms']) < 1e-6
+    assert 'tick_rate_hz' not in loop.health().values       # a new window
+    assert values['law'] == 'tdcim' and values['reference_mode'] == 'generator'
+
+
+def test_joint_map_matches_by_name_and_explains_failures() -> None:
+    joints = JointMap(('a', 'b'))
+    index, error = joints.lookup(['x', 'b', 'a'])
+    assert error == '' and index is not None and list(index) == [2, 1]
+    assert joints.lookup(['a', 'a', 'b']) == (None, 'duplicate_names')
+    assert joints.lookup(['a']) == (None, 'missing_joint')
