@@ -27,7 +27,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / 'src'))
 sys.path.insert(0, str(ROOT / 'test'))
 
-from test_bag_support import TOPICS, kill, start_publisher, start_recorder, stop, wait_recording  # noqa: E402
+from support.bags import TOPICS, kill, start_publisher, start_recorder, stop, wait_recording  # noqa: E402
 
 from tdc_control.bag.writer import BagWriter  # noqa: E402
 

@@ -1,7 +1,7 @@
 """Shared test fixtures.
 
 DDS isolation: every test that starts ROS nodes takes ``ros_env`` (or a module's tests
-share ``module_ros_env`` from test_ros_support), an environment with a ROS_DOMAIN_ID of its
+share ``module_ros_env`` from support.ros), an environment with a ROS_DOMAIN_ID of its
 own — held by an exclusive lock file for the test's duration (``tdc demo`` claims domains
 the same way), so parallel test runs and leftover nodes never cross-talk — and discovery
 limited to localhost.
@@ -16,7 +16,7 @@ from pathlib import Path
 
 import pytest
 
-from tdc_control.commands.demo import private_domain
+from tdc_control.live import private_domain
 
 REPO = Path(__file__).resolve().parents[1]
 CONFIG = REPO / 'config'

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from test_bag_support import TDC, check_third_party_readers, file_state
+from support.bags import TDC, check_third_party_readers, file_state
 
 from tdc_control.bag import BagReader
 from tdc_control.bag.cdr import deserialize

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 import yaml
-from test_bag_support import check_third_party_readers
+from support.bags import check_third_party_readers
 
 from tdc_control.bag import BagError, BagReader, BagWriter
 from tdc_control.bag.cdr import deserialize, serialize, typestore

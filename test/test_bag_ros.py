@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from test_bag_support import (
+from support.bags import (
     TDC,
     TOPICS,
     check_third_party_readers,

@@ -7,7 +7,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from test_bag_support import TOPICS, check_third_party_readers
+from support.bags import TOPICS, check_third_party_readers
 
 from tdc_control.bag import BagReader
 

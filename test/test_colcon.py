@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 
 from tdc_control.commands.common import load_configs
-from tdc_control.commands.demo import ros_args
 from tdc_control.laws import build_law
+from tdc_control.live import ros_args
 from tdc_control.reference import Reference
 from tdc_control.sim import run_closed_loop
 from tdc_plant_sim import build_plant

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticStatus
-from test_ros_support import (
+from support.ros import (
     CONFIG,
     Client,
     Processes,

@@ -13,11 +13,11 @@ import pytest
 from builtin_interfaces.msg import Duration
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
-from test_ros_support import CONFIG, Client, Processes, module_ros_env
+from support.ros import CONFIG, Client, Processes, module_ros_env
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from tdc_control.commands.common import load_configs
-from tdc_control.commands.demo import compare, run_live
+from tdc_control.live import compare, run_live
 from tdc_control.reference import Reference
 from tdc_control.sim import SimResult, simulate
 

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticStatus
-from test_ros_support import CONFIG, Client, Processes, module_ros_env, values
+from support.ros import CONFIG, Client, Processes, module_ros_env, values
 
 from tdc_control.commands.common import load_configs
 from tdc_control.sim import run_closed_loop, simulate

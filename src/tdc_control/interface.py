@@ -23,6 +23,8 @@ CLOCK = '/clock'
 JOINT_STATES_TOPIC = f'/{JOINT_STATES}'
 EFFORT_COMMANDS_TOPIC = f'/{EFFORT_COMMANDS}'
 CONTROLLER_STATE_TOPIC = f'/{CONTROLLER_NODE}/controller_state'
+CLOCK_TOPIC = CLOCK
+DIAGNOSTICS_TOPIC = DIAGNOSTICS
 
 # effort_commands message types: sensor_msgs/JointState (name + effort, stamped with the
 # state it answers) or std_msgs/Float64MultiArray (joints order, JointGroupEffortController)

@@ -20,20 +20,19 @@ from __future__ import annotations
 import gc
 import math
 import sys
-import threading
-import time
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from typing import Any
 
 import rclpy
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from tdc_control.params import Params, ParamSpec
-from tdc_control.realtime import set_thread_priority
+
+# moved to tdc_control.ros.input; the name stays importable from here
+from tdc_control.ros.input import DedicatedSubscription as DedicatedSubscription
 
 _TYPES: dict[str, Parameter.Type] = {
     'bool': Parameter.Type.BOOL,
@@ -194,83 +193,3 @@ def run_node(factory: Callable[[], Node], name: str, args: Sequence[str] | None 
         node.destroy_node()
         rclpy.try_shutdown()
     return 0
-
-
-class DedicatedSubscription:
-    """A subscription served by a thread of its own, outside the executor.
-
-    rclpy's executor rebuilds its wait set from every entity of the node on each wake-up
-    (parameter services, QoS event handlers, timers, …): about 0.4 ms per message here,
-    which caps a lockstep loop below 1 kHz. The per-tick input of a node gets a one-entity
-    wait set instead, waited on by this thread (the GIL is released while waiting), the
-    way ``rclpy.wait_for_message`` does it. The subscription lives on a small helper node
-    (``<name>_io``: no parameter services, no rosout) that no executor spins; global
-    remappings apply to it as to the main node. ``callback`` runs in this thread: guard
-    state shared with executor callbacks by a lock.
-
-    ``watchdog = (period_s, check)`` runs ``check`` in this thread at least every period
-    (also when no message comes): a timeout check that needs no executor timer, whose
-    wake-ups would hold the GIL for a good part of a millisecond, 20 times a second.
-    """
-
-    _count: dict[str, int] = {}
-
-    def __init__(self, node: Node, msg_type: Any, topic: str,
-                 callback: Callable[[Any], None], qos: Any, priority: int = 0,
-                 watchdog: tuple[float, Callable[[], None]] | None = None) -> None:
-        name = f'{node.get_name()}_io'
-        index = DedicatedSubscription._count.get(name, 0)
-        DedicatedSubscription._count[name] = index + 1
-        self._io = rclpy.create_node(name + (f'_{index}' if index else ''),
-                                     namespace=node.get_namespace(),
-                                     context=node.context, start_parameter_services=False,
-                                     enable_rosout=False)
-        self._logger = node.get_logger()
-        self._callback = callback
-        self._msg_type = msg_type
-        self.subscription = self._io.create_subscription(msg_type, topic, lambda _: None, qos)
-        self._wake = self._io.create_guard_condition(lambda: None)
-        self._running = True
-        self._priority = priority
-        self._watchdog = watchdog
-        self._thread = threading.Thread(target=self._run, name=f'{topic} input', daemon=True)
-        self._thread.start()
-
-    def _run(self) -> None:
-        set_thread_priority(self._priority, self._logger)
-        context = self._io.context
-        handle = self.subscription.handle
-        wait_set = _rclpy.WaitSet(1, 1, 0, 0, 0, 0, context.handle)
-        period = self._watchdog[0] if self._watchdog is not None else 0.1
-        last_check = time.monotonic()
-        while self._running and context.ok():
-            wait_set.clear_entities()
-            wait_set.add_subscription(handle)
-            wait_set.add_guard_condition(self._wake.handle)
-            wait_set.wait(int(period * 1e9))
-            if not self._running:
-                break
-            if self._watchdog is not None and time.monotonic() - last_check >= period:
-                last_check = time.monotonic()
-                self._watchdog[1]()
-            if handle.pointer not in wait_set.get_ready_entities('subscription'):
-                continue
-            while self._running:
-                taken = handle.take_message(self._msg_type, False)
-                if taken is None:
-                    break
-                try:
-                    self._callback(taken[0])
-                except Exception as exc:  # noqa: BLE001 - a node never dies on a message
-                    self._logger.error(f'{self.subscription.topic_name} callback failed: '
-                                       f'{type(exc).__name__}: {exc}',
-                                       throttle_duration_sec=1.0)
-
-    def close(self) -> None:
-        self._running = False
-        try:
-            self._wake.trigger()
-        except Exception:  # noqa: BLE001 - context already shut down
-            pass
-        self._thread.join(2.0)
-        self._io.destroy_node()

@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from tdc_control import interface
 from tdc_control.bag.cdr import typestore
 from tdc_control.bag.metadata import BagMetadata, default_qos
 from tdc_control.bag.writer import BagWriter
@@ -31,11 +32,11 @@ from tdc_control.laws.base import LawInternals
 from tdc_control.sim import SimResult
 from tdc_control.state_layout import layout_for, pack
 
-JOINT_STATES = '/joint_states'
-EFFORT_COMMANDS = '/effort_commands'
-CONTROLLER_STATE = '/tdc_controller/controller_state'
-CLOCK = '/clock'
-DIAGNOSTICS = '/diagnostics'
+JOINT_STATES = interface.JOINT_STATES_TOPIC
+EFFORT_COMMANDS = interface.EFFORT_COMMANDS_TOPIC
+CONTROLLER_STATE = interface.CONTROLLER_STATE_TOPIC
+CLOCK = interface.CLOCK_TOPIC
+DIAGNOSTICS = interface.DIAGNOSTICS_TOPIC
 TOPICS = {
     CLOCK: 'rosgraph_msgs/msg/Clock',
     JOINT_STATES: 'sensor_msgs/msg/JointState',

@@ -29,7 +29,6 @@ unknown or missing names) are rejected and counted; a non-finite input is never 
 
 from __future__ import annotations
 
-import copy
 import math
 import sys
 import threading
@@ -38,38 +37,33 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
+from tdc_control import interface
+from tdc_control.health import Health
 from tdc_control.params import ParamSpec, check_choice, positive_float
-from tdc_control.realtime import (
-    REALTIME_SPECS,
-    LatencyHistogram,
-    apply_process_settings,
-    set_thread_priority,
-)
-from tdc_control.ros_params import (
-    DedicatedSubscription,
-    check_types,
-    declare_specs,
-    parameters_to_dict,
-    run_node,
-)
+from tdc_control.realtime import REALTIME_SPECS, apply_process_settings, set_thread_priority
+from tdc_control.ros import qos
+from tdc_control.ros.diagnostics import diagnostic_array
+from tdc_control.ros.events import NodeEventLog
+from tdc_control.ros.input import DedicatedSubscription
+from tdc_control.ros.stamps import set_stamp, stamp_to_ns
+from tdc_control.ros_params import check_types, declare_specs, parameters_to_dict, run_node
 from tdc_plant_sim import build_plant, plant_specs
+from tdc_plant_sim.drivers import DRIVERS, Action, LockstepDriver, RealtimeDriver
 from tdc_plant_sim.registry import MODEL_SPEC
 
-NODE_NAME = 'tdc_plant_sim'
-MODES = ('lockstep', 'realtime')
-COMMAND_TYPES = ('joint_state', 'float64_multi_array')
-MAX_BACKOFF_S = 1.0
+NODE_NAME = interface.PLANT_NODE
+MODES = tuple(DRIVERS)
+COMMAND_TYPES = interface.COMMAND_TYPES
 ACK_TIMEOUT_S = 1.0
 
 NODE_SPECS: tuple[ParamSpec, ...] = (
@@ -115,144 +109,194 @@ class PlantNode(Node):
         self.joints = self.plant.joint_names
         self.n = self.plant.n_joints
         self.period = positive_float('sample_period', self.params['sample_period'])
-        self.period_ns = int(round(self.period * 1e9))
-        self.mode = check_choice('mode', self.params['mode'], MODES)
+        mode = check_choice('mode', self.params['mode'], MODES)
         self.command_type = check_choice('command_type', self.params['command_type'],
                                          COMMAND_TYPES)
         duration = float(self.params['duration'])
-        self.total_steps = int(round(duration / self.period)) if duration > 0 else 0
-        self.finished: Future | None = Future() if self.total_steps else None
-
-        self.step_index = 0
-        self.effort = self.plant.measure().effort.copy()   # in effect now (holding)
-        self.reported_effort = self.effort.copy()
-        self.braked = True
-        self.pending_runtime: dict[str, Any] = {}
+        total_steps = int(round(duration / self.period)) if duration > 0 else 0
+        self.finished: Future | None = Future() if total_steps else None
+        self.driver = DRIVERS[mode](self.plant, self.period, total_steps,
+                                    float(self.params['lockstep_timeout']),
+                                    float(self.params['command_timeout']),
+                                    NodeEventLog(self.get_logger()))
         self.rejected: dict[str, int] = {}
-        self.stale_commands = 0
-        self.republished = 0
-        self.answered_in_time = 0
-        self.states_sent = 0
-        self.watchdog_active = False
-        self.watchdog_trips = 0
-        self._answered = True
         self._stopping = False
-        self._started = False
-        self._sent_at = 0.0
-        self._backoff = 0.0
-        self._last_command_wall: float | None = None
-        self._segments: list[tuple[float, np.ndarray]] = []
-        # realtime timing, for /diagnostics and the final log line: how late each tick woke
-        # against its wall-clock deadline, and how long each state took to be answered
-        self._tick_late = LatencyHistogram()
-        self._answer = LatencyHistogram()
-        self._sent_wall: dict[int, float] = {}
-        self._period_start = time.perf_counter()
         self._index = {name: i for i, name in enumerate(self.joints)}
 
-        reliable = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
-                              reliability=ReliabilityPolicy.RELIABLE)
-        # Depth 1: only the newest command matters (zero-order hold), never a backlog.
-        best_effort = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
-                                 reliability=ReliabilityPolicy.BEST_EFFORT)
         # joint_states reliable like joint_state_broadcaster (matches both kinds of
-        # subscriber); commands taken best effort, which matches both kinds of publisher.
-        # A deep history on the per-period publishers: a reliable reader that stalls (a bag
-        # recorder on a busy host) is re-sent what it missed instead of losing it once ten
-        # newer samples have replaced it; KEEP_LAST never blocks the loop.
-        stream = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
-                            reliability=ReliabilityPolicy.RELIABLE)
-        self._state_pub = self.create_publisher(JointState, 'joint_states', stream)
-        self._clock_pub = (self.create_publisher(Clock, '/clock', stream)
+        # subscriber), deep (a stalled recorder catches up); commands taken best effort,
+        # which matches both kinds of publisher, depth 1 (zero-order hold: the newest).
+        self._state_pub = self.create_publisher(JointState, interface.JOINT_STATES, qos.STREAM)
+        self._clock_pub = (self.create_publisher(Clock, interface.CLOCK, qos.STREAM)
                            if self.params['publish_clock'] else None)
-        self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', reliable)
-        command_msg = JointState if self.command_type == 'joint_state' else Float64MultiArray
-        # The input thread and the executor's callbacks share the model: one lock.
-        self._lock = threading.RLock()
-        self._input = DedicatedSubscription(self, command_msg, 'effort_commands',
-                                            self._on_command, best_effort,
-                                            int(self.params['thread_priority']))
+        self._diag_pub = self.create_publisher(DiagnosticArray, interface.DIAGNOSTICS,
+                                               qos.RELIABLE)
+        joint_state_commands = self.command_type == interface.JOINT_STATE_COMMAND
+        # The input thread and the executor's callbacks share the driver: one lock.
+        self._lock = threading.Lock()
+        self._input = DedicatedSubscription(
+            self, JointState if joint_state_commands else Float64MultiArray,
+            interface.EFFORT_COMMANDS, self._on_command, qos.SENSOR,
+            int(self.params['thread_priority']))
+        self._parse = self._joint_state_command if joint_state_commands else self._array_command
         self.add_on_set_parameters_callback(self._on_set_parameters)
-        self.create_timer(1.0, self._publish_diagnostics)
+        self.create_timer(1.0, self._report)
         self._msg = JointState(name=list(self.joints))
         self._clock_thread: threading.Thread | None = None
-        if self.mode == 'lockstep':
-            self.create_timer(0.005, self._lockstep_watch)
-        else:
+        if isinstance(self.driver, RealtimeDriver):
             # A thread on the monotonic clock, not an executor timer: the executor's
             # overhead per wake-up is a good part of a millisecond.
             self._clock_thread = threading.Thread(target=self._realtime_loop,
-                                                  name='realtime clock', daemon=True)
+                                                  args=(self.driver,), name='realtime clock',
+                                                  daemon=True)
             self._clock_thread.start()
+        else:
+            assert isinstance(self.driver, LockstepDriver)
+            lockstep = self.driver
+            self.create_timer(0.005, lambda: self._lockstep_watch(lockstep))
         self._cpu_latency = apply_process_settings(self.params, self.get_logger())
         self.get_logger().info(
-            f'model {model} ({", ".join(self.joints)}), {self.mode}, L = '
+            f'model {model} ({", ".join(self.joints)}), {mode}, L = '
             f'{self.period * 1e3:g} ms, duration {duration:g} s')
 
     # ------------------------------------------------------------------ parameters
     def _on_set_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
-        with self._lock:
-            return self._check_parameters(parameters)
-
-    def _check_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
+        node_names = {s.name for s in NODE_SPECS}
         try:
             check_types(self._specs, parameters)
             changes = parameters_to_dict(parameters)
-            runtime = {k: v for k, v in changes.items() if k not in
-                       {s.name for s in NODE_SPECS}}
-            if runtime:
-                # Check on a copy: a rejected change must leave the running model untouched.
-                copy.deepcopy(self.plant).set_runtime_params({**self.pending_runtime,
-                                                              **runtime})
+            runtime = {k: v for k, v in changes.items() if k not in node_names}
+            with self._lock:
+                if runtime:
+                    self.driver.propose_runtime(runtime)
+                self.params.update(changes)
+                self.driver.resend_timeout_s = float(self.params['lockstep_timeout'])
+                self.driver.command_timeout_s = float(self.params['command_timeout'])
         except ValueError as exc:
             return SetParametersResult(successful=False, reason=str(exc))
-        self.params.update(changes)
-        self.pending_runtime.update(runtime)
         return SetParametersResult(successful=True)
 
-    def _apply_runtime(self) -> None:
-        changes, self.pending_runtime = self.pending_runtime, {}
-        self.plant.set_runtime_params(changes)
-        self.get_logger().info(f'run-time parameters applied at t = {self.sim_time:.6g} s: '
-                               + ', '.join(f'{k} = {v!r}' for k, v in changes.items()))
-
     # ------------------------------------------------------------------ commands
-    @property
-    def sim_time(self) -> float:
-        return self.step_index * self.period
-
     def _reject(self, kind: str) -> None:
         self.rejected[kind] = self.rejected.get(kind, 0) + 1
         self.get_logger().warning(f'effort command rejected ({kind})',
                                   throttle_duration_sec=1.0)
 
-    def _parse(self, msg: Any) -> np.ndarray | None:
-        """The command in joint order, or None (counted) if it must not be applied."""
-        if self.command_type == 'joint_state':
-            names, values = msg.name, msg.effort
-            if len(names) != len(values):
-                self._reject('length_mismatch')
-                return None
-            if len(set(names)) != len(names):
-                self._reject('duplicate_names')
-                return None
-            if any(name not in self._index for name in names):
-                self._reject('unknown_joint')
-                return None
-            if len(names) != self.n:
-                self._reject('missing_joint')
-                return None
-            effort = np.empty(self.n)
-            effort[[self._index[name] for name in names]] = values
-        else:
-            if len(msg.data) != self.n:
-                self._reject('length_mismatch')
-                return None
-            effort = np.asarray(msg.data, dtype=float)
-        if not math.isfinite(float(effort.sum())):
-            self._reject('non_finite')
-            return None
-        return effort
+    def _joint_state_command(self, msg: JointState) -> tuple[np.ndarray, int | None] | str:
+        """(effort in joint order, the stamp it answers) or why it must not be applied."""
+        names, values = msg.name, msg.effort
+        if len(names) != len(values):
+            return 'length_mismatch'
+        if len(set(names)) != len(names):
+            return 'duplicate_names'
+        if any(name not in self._index for name in names):
+            return 'unknown_joint'
+        if len(names) != self.n:
+            return 'missing_joint'
+        effort = np.empty(self.n)
+        effort[[self._index[name] for name in names]] = values
+        return effort, stamp_to_ns(msg.header.stamp)
+
+    def _array_command(self, msg: Float64MultiArray) -> tuple[np.ndarray, int | None] | str:
+        """(effort in joint order, None: no stamp) or why it must not be applied."""
+        if len(msg.data) != self.n:
+            return 'length_mismatch'
+        return np.asarray(msg.data, dtype=float), None
+
+    def _on_command(self, msg: Any) -> None:
+        parsed = self._parse(msg)
+        if not isinstance(parsed, str) and not math.isfinite(float(parsed[0].sum())):
+            parsed = 'non_finite'
+        with self._lock:
+            if isinstance(parsed, str):
+                self._reject(parsed)
+                return
+            self._act(self.driver.command(*parsed, time.perf_counter()))
+
+    def _ready(self) -> bool:
+        """``wait_for_subscribers`` joint_states subscribers and a command publisher, both
+        matched (commands sent before the match would be lost, and the controller would
+        integrate its error against a braked arm)."""
+        wanted = int(self.params['wait_for_subscribers'])
+        return self._state_pub.get_subscription_count() >= wanted and (
+            wanted == 0 or self._input.subscription.get_publisher_count() > 0)
+
+    # ------------------------------------------------------------------ timing
+    def _lockstep_watch(self, driver: LockstepDriver) -> None:
+        with self._lock:
+            self._act(driver.watch(time.perf_counter(), driver.started or self._ready()))
+
+    def _realtime_loop(self, driver: RealtimeDriver) -> None:
+        """Step every ``sample_period`` of wall time (a late period is not made up: the
+        simulated time then lags, but never jumps). Starts once :meth:`_ready`."""
+        set_thread_priority(int(self.params['thread_priority']), self.get_logger())
+        while not self._stopping and self.context.ok() and not self._ready():
+            time.sleep(0.005)
+        self.get_logger().info('realtime: starting')
+        deadline = time.perf_counter()
+        while not self._stopping and self.context.ok():
+            deadline += self.period
+            delay = deadline - time.perf_counter()
+            if delay > 0.0:
+                time.sleep(delay)
+                driver.tick_late.add(time.perf_counter() - deadline)
+            else:
+                driver.tick_late.add(-delay)
+                deadline = time.perf_counter()
+            with self._lock:
+                if self.finished is not None and self.finished.done():
+                    return
+                self._act(driver.tick(time.perf_counter()))
+
+    # ------------------------------------------------------------------ output
+    def _act(self, action: Action) -> None:
+        """Do what the driver asked (under the lock)."""
+        if action.report:
+            self._publish_diagnostics()
+        if action.finish:
+            self._finish()
+        elif action.publish or action.resend:
+            self._publish_state(resend=action.resend)
+
+    def _publish_state(self, resend: bool = False) -> None:
+        measurement = self.plant.measure()
+        msg = self._msg
+        set_stamp(msg.header.stamp, self.driver.state_ns)
+        msg.position = measurement.position.tolist()
+        msg.velocity = [] if measurement.velocity is None else measurement.velocity.tolist()
+        msg.effort = self.driver.reported_effort.tolist()
+        self._state_pub.publish(msg)
+        if self._clock_pub is not None and not resend:
+            self._clock_pub.publish(Clock(clock=msg.header.stamp))
+        self.driver.sent(time.perf_counter(), resend)
+
+    def _finish(self) -> None:
+        driver = self.driver
+        fraction = driver.answered_in_time / max(driver.states_sent, 1)
+        self.get_logger().info(
+            f'done: {driver.step_index} periods ({driver.sim_time:.6g} s), answered '
+            f'{driver.answered_in_time}/{driver.states_sent} ({100.0 * fraction:.2f} %), '
+            f'republished {driver.republished}, final position '
+            f'{[float(v) for v in self.plant.measure().position]!r}'
+            + ''.join(f', {k} {v}' for k, v in driver.timing_values().items()))
+        self._publish_diagnostics()
+        if self.finished is not None and not self.finished.done():
+            self.finished.set_result(True)
+
+    def _report(self) -> None:
+        """The 1 Hz report: taken under the lock, published outside it, so it holds the
+        real-time tick and the command input for microseconds only."""
+        with self._lock:
+            health = self.driver.health(self.rejected)
+        self._publish_health(health)
+
+    def _publish_diagnostics(self) -> None:
+        """Report now, from the tick path (a watchdog trip, the finish): the caller holds
+        the lock; these are single events, not per tick."""
+        self._publish_health(self.driver.health(self.rejected))
+
+    def _publish_health(self, health: Health) -> None:
+        self._diag_pub.publish(diagnostic_array(self, 'plant', health, self.plant.model))
 
     def close(self) -> None:
         """Stop the input and clock threads, withdraw the CPU latency request (before
@@ -268,219 +312,6 @@ class PlantNode(Node):
             for publisher in (self._state_pub, self._clock_pub):
                 if publisher is not None:
                     publisher.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S))
-
-    def _on_command(self, msg: Any) -> None:
-        with self._lock:
-            self._command(msg)
-
-    def _command(self, msg: Any) -> None:
-        effort = self._parse(msg)
-        if effort is None:
-            return
-        now = time.perf_counter()
-        if self.mode == 'realtime':
-            if not self.braked and self.command_type == 'joint_state':
-                stamp_ns = self._stamp_ns(msg)
-                if stamp_ns == self._state_ns():
-                    self.answered_in_time += 1
-                sent = self._sent_wall.get(stamp_ns)
-                if sent is not None:
-                    self._answer.add(now - sent)
-            if self.braked:
-                self.braked = False
-                self._period_start = now
-                self.get_logger().info('first command: brake released')
-                self.effort = effort
-            else:
-                self._segments.append((now - self._period_start, effort))
-            if self.watchdog_active:
-                self.watchdog_active = False
-                self.get_logger().info('commands resumed')
-            self._last_command_wall = now
-            return
-        # lockstep: only the answer to the state just sent moves the plant
-        if self._answered or (self.command_type == 'joint_state'
-                              and self._stamp_ns(msg) != self._state_ns()):
-            self.stale_commands += 1
-            return
-        self._answered = True
-        self.answered_in_time += 1
-        self._advance(effort, self.period)
-        if self.total_steps and self.step_index >= self.total_steps:
-            self._finish()
-            return
-        self._publish_state()
-
-    @staticmethod
-    def _stamp_ns(msg: JointState) -> int:
-        return int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
-
-    def _state_ns(self) -> int:
-        return self.step_index * self.period_ns
-
-    def _advance(self, effort: np.ndarray, duration: float) -> None:
-        if self.pending_runtime:
-            self._apply_runtime()
-        self.plant.step(effort, duration)
-        self.effort = effort
-        self.reported_effort = self.plant.measure().effort
-        self.step_index += 1
-
-    def _ready(self) -> bool:
-        """``wait_for_subscribers`` joint_states subscribers and a command publisher, both
-        matched (commands sent before the match would be lost, and the controller would
-        integrate its error against a braked arm)."""
-        wanted = int(self.params['wait_for_subscribers'])
-        return self._state_pub.get_subscription_count() >= wanted and (
-            wanted == 0 or self._input.subscription.get_publisher_count() > 0)
-
-    # ------------------------------------------------------------------ lockstep
-    def _lockstep_watch(self) -> None:
-        with self._lock:
-            self._lockstep_check()
-
-    def _lockstep_check(self) -> None:
-        now = time.perf_counter()
-        if not self._started:
-            if self._ready():
-                self._started = True
-                self.get_logger().info('lockstep: starting')
-                self._publish_state()
-            return
-        if not self._answered and now - self._sent_at > self._backoff:
-            self.republished += 1
-            self._publish_state(resend=True)
-
-    # ------------------------------------------------------------------ realtime
-    def _realtime_loop(self) -> None:
-        """Step every ``sample_period`` of wall time (a late period is not made up: the
-        simulated time then lags, but never jumps). Starts once :meth:`_ready`."""
-        set_thread_priority(int(self.params['thread_priority']), self.get_logger())
-        while not self._stopping and self.context.ok() and not self._ready():
-            time.sleep(0.005)
-        self.get_logger().info('realtime: starting')
-        deadline = time.perf_counter()
-        while not self._stopping and self.context.ok():
-            deadline += self.period
-            delay = deadline - time.perf_counter()
-            if delay > 0.0:
-                time.sleep(delay)
-                self._tick_late.add(time.perf_counter() - deadline)
-            else:
-                self._tick_late.add(-delay)
-                deadline = time.perf_counter()
-            with self._lock:
-                if self.finished is not None and self.finished.done():
-                    return
-                self._realtime_tick()
-
-    def _realtime_tick(self) -> None:
-        now = time.perf_counter()
-        if not self.braked:
-            watchdog = float(self.params['command_timeout'])
-            if self._last_command_wall is not None and now - self._last_command_wall > watchdog:
-                if not self.watchdog_active:
-                    self.watchdog_active = True
-                    self.watchdog_trips += 1
-                    self.get_logger().error(f'no command for {watchdog:g} s: applying zero '
-                                            'effort')
-                    self._publish_diagnostics()
-                self.effort = np.zeros(self.n)
-                self._segments.clear()
-            # Piecewise zero-order hold: each command from its arrival within the period.
-            elapsed, mean = 0.0, np.zeros(self.n)
-            for offset, effort in self._segments:
-                offset = min(max(offset, elapsed), self.period)
-                if offset > elapsed:
-                    self.plant.step(self.effort, offset - elapsed)
-                    mean += self.effort * (offset - elapsed)
-                    elapsed = offset
-                self.effort = effort
-            self._segments.clear()
-            if self.pending_runtime:
-                self._apply_runtime()
-            if self.period > elapsed:
-                self.plant.step(self.effort, self.period - elapsed)
-                mean += self.effort * (self.period - elapsed)
-            self.reported_effort = mean / self.period
-        self.step_index += 1
-        self._period_start = now
-        if self.total_steps and self.step_index >= self.total_steps:
-            self._finish()
-            return
-        self._publish_state()
-
-    # ------------------------------------------------------------------ output
-    def _publish_state(self, resend: bool = False) -> None:
-        measurement = self.plant.measure()
-        msg = self._msg
-        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(self._state_ns(), 1_000_000_000)
-        msg.position = measurement.position.tolist()
-        msg.velocity = [] if measurement.velocity is None else measurement.velocity.tolist()
-        msg.effort = self.reported_effort.tolist()
-        self._state_pub.publish(msg)
-        if self._clock_pub is not None and not resend:
-            self._clock_pub.publish(Clock(clock=msg.header.stamp))
-        self._sent_at = time.perf_counter()
-        if self.mode == 'realtime':
-            # the last few states: an answer to one of them is timed against its send
-            self._sent_wall[self._state_ns()] = self._sent_at
-            self._sent_wall.pop(self._state_ns() - 8 * self.period_ns, None)
-        if resend:
-            self._backoff = min(MAX_BACKOFF_S, 2.0 * self._backoff)
-        else:
-            self._backoff = float(self.params['lockstep_timeout'])
-            if self.mode == 'lockstep' or not self.braked:   # realtime: from the 1st command
-                self.states_sent += 1
-        self._answered = False
-
-    def _finish(self) -> None:
-        measurement = self.plant.measure()
-        fraction = self.answered_in_time / max(self.states_sent, 1)
-        self.get_logger().info(
-            f'done: {self.step_index} periods ({self.sim_time:.6g} s), answered '
-            f'{self.answered_in_time}/{self.states_sent} ({100.0 * fraction:.2f} %), '
-            f'republished {self.republished}, final position '
-            f'{[float(v) for v in measurement.position]!r}'
-            + ''.join(f', {k} {v}' for k, v in self.timing_values().items()))
-        self._publish_diagnostics()
-        if self.finished is not None and not self.finished.done():
-            self.finished.set_result(True)
-
-    def timing_values(self) -> dict[str, str]:
-        """realtime: p50/p99/max (µs) of tick lateness and state-to-answer round trip."""
-        return {**self._tick_late.summary_us('tick_late'), **self._answer.summary_us('answer')}
-
-    def diagnostics_values(self) -> dict[str, str]:
-        values = {'model': self.plant.model, 'mode': self.mode, 'sim_time': f'{self.sim_time:.9g}',
-                  'periods': str(self.step_index), 'states_sent': str(self.states_sent),
-                  'answered_in_time': str(self.answered_in_time),
-                  'republished': str(self.republished), 'stale_commands': str(self.stale_commands),
-                  'braked': str(self.braked), 'watchdog_active': str(self.watchdog_active),
-                  'watchdog_trips': str(self.watchdog_trips),
-                  'rejected_commands': str(sum(self.rejected.values())),
-                  'applied_effort': ', '.join(f'{v:.6g}' for v in self.reported_effort)}
-        values.update({f'rejected.{k}': str(v) for k, v in sorted(self.rejected.items())})
-        values.update(self.timing_values())
-        return values
-
-    def _publish_diagnostics(self) -> None:
-        """Read the state under the lock; build and publish the message outside it, so the
-        1 Hz report holds the real-time tick and the command input for microseconds only."""
-        with self._lock:
-            if self.watchdog_active:
-                level, message = DiagnosticStatus.ERROR, 'command timeout: zero effort'
-            elif self.rejected:
-                level, message = DiagnosticStatus.WARN, 'commands rejected'
-            else:
-                level, message = DiagnosticStatus.OK, 'braked' if self.braked else 'running'
-            values = self.diagnostics_values()
-        status = DiagnosticStatus(level=level, name=f'{self.get_name()}: plant',
-                                  message=message, hardware_id=self.plant.model,
-                                  values=[KeyValue(key=k, value=v) for k, v in values.items()])
-        array = DiagnosticArray(status=[status])
-        array.header.stamp = self.get_clock().now().to_msg()
-        self._diag_pub.publish(array)
 
 
 def main(args: Sequence[str] | None = None) -> int:

@@ -68,9 +68,9 @@ ACK_TIMEOUT_S = 5.0
 
 def play(directory: str, options: PlayOptions, announce: Any = print) -> int:
     """Publish the bag; returns the number of messages published. Ends on SIGINT/SIGTERM."""
-    import rclpy
     from rclpy.duration import Duration
-    from rclpy.signals import SignalHandlerOptions
+
+    from tdc_control.ros.session import tool_node
 
     reader = BagReader(directory)
     reader.verify()      # a damaged bag fails here, before anything is published
@@ -89,14 +89,9 @@ def play(directory: str, options: PlayOptions, announce: Any = print) -> int:
     def on_pause(signum: int, frame: Any) -> None:
         state['paused'] = not state['paused']
 
-    previous = {sig: signal.signal(sig, handler) for sig, handler in (
-        (signal.SIGINT, on_stop), (signal.SIGTERM, on_stop), (signal.SIGUSR1, on_pause))}
-    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    handlers = {signal.SIGINT: on_stop, signal.SIGTERM: on_stop, signal.SIGUSR1: on_pause}
     published = 0
-    node = None
-    try:
-        node = rclpy.create_node('tdc_bag_player', start_parameter_services=False,
-                                 enable_rosout=False)
+    with tool_node('tdc_bag_player', handlers) as node:
         publishers = {
             topic: node.create_publisher(
                 schema.message_class(reader.topics[topic].type),
@@ -141,12 +136,6 @@ def play(directory: str, options: PlayOptions, announce: Any = print) -> int:
         # right after the last publish can drop what is still unacknowledged.
         for publisher in publishers.values():
             publisher.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S))
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
     return published
 
 

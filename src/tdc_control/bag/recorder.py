@@ -181,46 +181,32 @@ def record(output: str, selection: Selection, compression: str = 'zstd', max_siz
 
     Returns (metadata, per-topic report).
     """
-    import signal
-
-    import rclpy
     from rclpy.executors import SingleThreadedExecutor
-    from rclpy.signals import SignalHandlerOptions
+
+    from tdc_control.ros.session import StopFlag, tool_node
 
     writer = BagWriter(output, compression, max_size, max_duration_s, flush_interval_s)
-    stopping = {'now': False}
-
-    def on_signal(signum: int, frame: Any) -> None:
-        stopping['now'] = True
-
-    previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
-    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
-    node = None
+    stopping = StopFlag()
     try:
-        node = rclpy.create_node('tdc_bag_recorder', start_parameter_services=False,
-                                 enable_rosout=False)
-        recorder = Recorder(node, writer, selection, announce=announce)
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        if announce is not None:
-            announce(f'recording to {output}')
-        while not stopping['now'] and (stop is None or not stop()):
-            executor.spin_once(timeout_sec=0.05)
-            # Let messages gather: one executor round trip (~0.1-0.2 ms of wait-set
-            # rebuilding) then takes a batch instead of one message. The reception time the
-            # middleware stamps (log_time) is not affected; the reader queues are deep.
-            time.sleep(BATCH_S)
-        # Take what is already queued before closing.
-        deadline = time.monotonic() + 0.2
-        while time.monotonic() < deadline:
-            executor.spin_once(timeout_sec=0.01)
-        executor.remove_node(node)
-        report = recorder.report()
+        with tool_node('tdc_bag_recorder', stopping.handlers()) as node:
+            recorder = Recorder(node, writer, selection, announce=announce)
+            executor = SingleThreadedExecutor()
+            executor.add_node(node)
+            if announce is not None:
+                announce(f'recording to {output}')
+            while not stopping.is_set and (stop is None or not stop()):
+                executor.spin_once(timeout_sec=0.05)
+                # Let messages gather: one executor round trip (~0.1-0.2 ms of wait-set
+                # rebuilding) then takes a batch instead of one message. The reception time
+                # the middleware stamps (log_time) is not affected; the reader queues are
+                # deep.
+                time.sleep(BATCH_S)
+            # Take what is already queued before closing.
+            deadline = time.monotonic() + 0.2
+            while time.monotonic() < deadline:
+                executor.spin_once(timeout_sec=0.01)
+            executor.remove_node(node)
+            report = recorder.report()
     finally:
-        metadata = writer.close()
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
+        metadata = writer.close()      # also when the node could not be created
     return metadata, report

@@ -12,14 +12,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from tdc_control import interface
 from tdc_control.bag.cdr import deserialize
 from tdc_control.bag.metadata import BagError
 from tdc_control.bag.reader import BagReader
 from tdc_control.state_layout import unpack
 
-JOINT_STATES = '/joint_states'
-EFFORT_COMMANDS = '/effort_commands'
-CONTROLLER_STATE = '/tdc_controller/controller_state'
+JOINT_STATES = interface.JOINT_STATES_TOPIC
+EFFORT_COMMANDS = interface.EFFORT_COMMANDS_TOPIC
+CONTROLLER_STATE = interface.CONTROLLER_STATE_TOPIC
 
 
 @dataclass

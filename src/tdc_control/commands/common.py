@@ -8,14 +8,15 @@ from typing import Any
 
 import numpy as np
 
+from tdc_control import interface
 from tdc_control.laws import law_specs
 from tdc_control.params import Params, load_params_file, parse_override
 from tdc_control.reference import REFERENCE_SPECS
 from tdc_plant_sim import plant_specs
 from tdc_plant_sim.registry import MODEL_SPEC
 
-CONTROLLER_NODE = 'tdc_controller'
-PLANT_NODE = 'tdc_plant_sim'
+CONTROLLER_NODE = interface.CONTROLLER_NODE
+PLANT_NODE = interface.PLANT_NODE
 
 
 def load_configs(controller_path: str, plant_path: str,

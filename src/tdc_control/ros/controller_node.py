@@ -51,9 +51,9 @@ from tdc_control.reference_stream import Knot, TrajectorySampler, make_knot
 from tdc_control.ros import qos
 from tdc_control.ros.diagnostics import diagnostic_array
 from tdc_control.ros.events import NodeEventLog
+from tdc_control.ros.input import DedicatedSubscription
 from tdc_control.ros.stamps import set_stamp, stamp_to_ns
 from tdc_control.ros_params import (
-    DedicatedSubscription,
     check_types,
     declare_specs,
     parameters_to_dict,

@@ -27,8 +27,8 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from tdc_control.commands.demo import executable, ros_args
-from tdc_control.ros_params import DedicatedSubscription
+from tdc_control.live import executable, ros_args
+from tdc_control.ros.input import DedicatedSubscription
 from tdc_control.state_layout import unpack
 
 REPO = Path(__file__).resolve().parents[1]

@@ -1,11 +1,7 @@
-"""Shared pieces of the bag tests: third-party reader checks, a test publisher, processes.
-
-(Collected by pytest as a test module too: its one test checks the publisher script runs.)
-"""
+"""Shared pieces of the bag tests: third-party reader checks, a test publisher, processes."""
 
 from __future__ import annotations
 
-import os
 import signal
 import subprocess
 import sys
@@ -168,8 +164,3 @@ def file_state(directory: Path) -> dict[str, tuple[int, bytes]]:
     """Names, sizes and contents of every file under ``directory`` (to prove nothing moved)."""
     return {str(p.relative_to(directory)): (p.stat().st_size, p.read_bytes())
             for p in sorted(directory.rglob('*')) if p.is_file()}
-
-
-def test_publisher_script_compiles() -> None:
-    compile(PUBLISHER, '<publisher>', 'exec')
-    assert os.path.exists(TDC)

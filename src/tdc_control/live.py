@@ -1,0 +1,324 @@
+"""Running the live system as processes: ``tdc_plant_sim`` and ``tdc_controller`` in lockstep
+over DDS, on a private ROS_DOMAIN_ID, with a collector node in this process.
+
+The pieces: :func:`executable` and :func:`ros_args` (a node's command line, as ``ros2 run``
+would build it), :func:`private_domain` (a domain id of its own, claimed by a lock file),
+:class:`Nodes` (the processes and their logs), :class:`Collector` (``~/controller_state`` and
+``joint_states`` of the run), and :func:`run_live`, which runs a configuration for a given
+simulated time and returns the collected :class:`~tdc_control.sim.SimResult` (``tdc demo``,
+the tests and the bench call it).
+"""
+
+from __future__ import annotations
+
+import fcntl
+import itertools
+import math
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import IO, Any
+
+import numpy as np
+
+from tdc_control import interface
+from tdc_control.commands.common import load_configs
+from tdc_control.params import to_param_value
+from tdc_control.sim import SimResult
+
+STATE_TOPIC = interface.CONTROLLER_STATE_TOPIC
+DEMO_TOPICS = (interface.JOINT_STATES_TOPIC, interface.EFFORT_COMMANDS_TOPIC, STATE_TOPIC,
+               interface.CLOCK_TOPIC, interface.DIAGNOSTICS_TOPIC)
+LOCK_DIR = Path(os.environ.get('TMPDIR', '/tmp')) / 'tdc_control_domains'
+
+
+def executable(name: str) -> str:
+    """The console script ``name`` next to this Python (a venv) or on PATH."""
+    local = Path(sys.executable).parent / name
+    if local.exists():
+        return str(local)
+    found = shutil.which(name)
+    if found is None:
+        raise FileNotFoundError(f'{name}: executable not found next to {sys.executable} nor '
+                                'on PATH (pip install -e . installs it)')
+    return found
+
+
+def ros_args(params_files: Sequence[str | Path], overrides: Mapping[str, Any]) -> list[str]:
+    """``--ros-args --params-file F … -p name:=value …`` for a node's command line."""
+    args = ['--ros-args']
+    for path in params_files:
+        args += ['--params-file', str(path)]
+    for name, value in overrides.items():
+        args += ['-p', f'{name}:={param_text(to_param_value(value))}']
+    return args
+
+
+def param_text(value: Any) -> str:
+    """A value as rcl reads it after ``-p name:=`` (YAML: true, 1.0, [1.0, 2.0], text)."""
+    if isinstance(value, bool):
+        return 'true' if value else 'false'
+    if isinstance(value, float):
+        return repr(value) if math.isfinite(value) else ('.nan' if math.isnan(value)
+                                                         else ('.inf' if value > 0 else '-.inf'))
+    if isinstance(value, (list, tuple)):
+        return '[' + ', '.join(param_text(v) for v in value) + ']'
+    return str(value)
+
+
+_CLAIMS = itertools.count()
+
+
+@contextmanager
+def private_domain(env: Mapping[str, str] | None = None) -> Iterator[dict[str, str]]:
+    """An environment on a ROS_DOMAIN_ID of its own (kept if already set), localhost only.
+
+    Claims the id with an exclusive lock file, the same scheme as the test suite's, so
+    parallel demos and tests never cross-talk. Successive claims in one process move on to
+    the next id: a domain just released may still hold the endpoints of processes killed
+    with SIGKILL (until their discovery lease runs out), which a new run would count as its
+    subscribers.
+    """
+    environment = dict(os.environ if env is None else env)
+    environment.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    environment.setdefault('PYTHONUNBUFFERED', '1')
+    if 'ROS_DOMAIN_ID' in environment:
+        yield environment
+        return
+    LOCK_DIR.mkdir(parents=True, exist_ok=True)
+    start = (os.getpid() + next(_CLAIMS) * 37) % 100
+    for offset in range(100):
+        domain = 1 + (start + offset) % 100
+        handle = open(LOCK_DIR / f'{domain}.lock', 'w')
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            handle.close()
+            continue
+        try:
+            environment['ROS_DOMAIN_ID'] = str(domain)
+            yield environment
+        finally:
+            handle.close()
+        return
+    raise RuntimeError(f'no free ROS_DOMAIN_ID in 1..100 (locks in {LOCK_DIR})')
+
+
+@dataclass
+class Nodes:
+    """The processes of one live run and their log files."""
+
+    processes: dict[str, subprocess.Popen[bytes]] = field(default_factory=dict)
+    logs: dict[str, IO[bytes]] = field(default_factory=dict)
+
+    def start(self, name: str, command: Sequence[str], env: Mapping[str, str],
+              log_dir: Path) -> subprocess.Popen[bytes]:
+        log = open(log_dir / f'{name}.log', 'wb')
+        self.logs[name] = log
+        process = subprocess.Popen(list(command), env=dict(env), stdout=log,
+                                   stderr=subprocess.STDOUT)
+        self.processes[name] = process
+        return process
+
+    def stop(self, timeout: float = 5.0) -> None:
+        """SIGINT each running process, then SIGKILL what is left after ``timeout``."""
+        for process in self.processes.values():
+            if process.poll() is None:
+                process.send_signal(2)
+        deadline = time.monotonic() + timeout
+        for process in self.processes.values():
+            try:
+                process.wait(max(0.1, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                process.kill()
+                process.wait(5.0)
+        for log in self.logs.values():
+            log.close()
+
+    def log_text(self, name: str) -> str:
+        if not self.logs[name].closed:
+            self.logs[name].flush()
+        return Path(self.logs[name].name).read_text(encoding='utf-8', errors='replace')
+
+
+class Collector:
+    """A node in this process that records ``~/controller_state`` and ``joint_states``."""
+
+    def __init__(self, domain_id: int, state_topic: str = STATE_TOPIC) -> None:
+        import rclpy
+        from rclpy.context import Context
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+        from sensor_msgs.msg import JointState
+        from std_msgs.msg import Float64MultiArray
+
+        self.context = Context()
+        rclpy.init(context=self.context, domain_id=domain_id)
+        self.node = rclpy.create_node('tdc_demo_collector', context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        deep = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100_000,
+                          reliability=ReliabilityPolicy.RELIABLE)
+        sensor = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100_000,
+                            reliability=ReliabilityPolicy.BEST_EFFORT)
+        self.states: list[Any] = []
+        self.joint_states: list[Any] = []
+        self.state_sub = self.node.create_subscription(
+            Float64MultiArray, state_topic, self.states.append, deep)
+        self.joint_sub = self.node.create_subscription(
+            JointState, interface.JOINT_STATES, self.joint_states.append, sensor)
+
+    def spin_until(self, done: Any, timeout: float) -> bool:
+        """Spin until ``done()`` is true or ``timeout`` seconds passed; returns done()."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if done():
+                return True
+            self.executor.spin_once(timeout_sec=0.01)
+        return bool(done())
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self.context.try_shutdown()
+
+    def result(self, law: str, sample_period: float) -> SimResult:
+        """The collected run as a :class:`SimResult` (ticks ordered by stamp, one per stamp)."""
+        from tdc_control.state_layout import unpack
+        rows: dict[float, dict[str, np.ndarray]] = {}
+        joints: tuple[str, ...] = ()
+        for msg in self.states:
+            joints, values = unpack(msg.layout.dim[0].label, msg.layout.dim[1].label, msg.data)
+            rows[float(values['stamp'][0])] = values
+        stamps = sorted(rows)
+        velocity: dict[float, list[float]] = {}
+        for msg in self.joint_states:
+            stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+            if len(msg.velocity):
+                velocity[round(stamp, 9)] = list(msg.velocity)
+
+        def column(name: str) -> np.ndarray:
+            return np.array([rows[s][name] for s in stamps]).reshape(len(stamps), len(joints))
+        n = len(joints)
+        times = np.array(stamps) - (stamps[0] if stamps else 0.0)
+        vel = np.array([velocity.get(round(s, 9), [np.nan] * n) for s in stamps]).reshape(-1, n)
+        return SimResult(law, sample_period, joints, times, column('reference'),
+                         column('position'), vel, column('effort'),
+                         column('effort_unsaturated'), column('time_delay_estimate'))
+
+
+@dataclass
+class LiveRun:
+    """A finished live run: the collected result and the processes' logs."""
+
+    result: SimResult
+    logs: dict[str, str]
+    ticks_expected: int
+    wall_time_s: float
+
+
+def start_nodes(nodes: Nodes, controller_files: Sequence[str | Path],
+                plant_files: Sequence[str | Path], controller_overrides: Mapping[str, Any],
+                plant_overrides: Mapping[str, Any], env: Mapping[str, str], log_dir: Path,
+                collector: Collector, timeout: float,
+                prepare: Callable[[Any], None] | None = None) -> None:
+    """Start the controller, wait until this process sees its state topic, call
+    ``prepare(collector node)`` (e.g. to publish a reference stream), start the plant."""
+    nodes.start('controller', [executable(interface.CONTROLLER_NODE)]
+                + ros_args(controller_files, controller_overrides), env, log_dir)
+    if not collector.spin_until(lambda: collector.state_sub.get_publisher_count() > 0,
+                                timeout):
+        raise RuntimeError(f'tdc_controller did not come up within {timeout:g} s:\n'
+                           + nodes.log_text('controller'))
+    if prepare is not None:
+        prepare(collector)
+    nodes.start('plant', [executable(interface.PLANT_NODE)]
+                + ros_args(plant_files, plant_overrides), env, log_dir)
+
+
+def wait_for_log(nodes: Nodes, name: str, lines: Sequence[str], timeout: float) -> None:
+    """Wait until the log of process ``name`` contains every one of ``lines``."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        text = nodes.log_text(name)
+        if all(line in text for line in lines):
+            return
+        if nodes.processes[name].poll() is not None:
+            break
+        time.sleep(0.05)
+    raise RuntimeError(f'{name}: no {", ".join(map(repr, lines))} within {timeout:g} s:\n'
+                       + nodes.log_text(name))
+
+
+def run_live(controller_file: str | Path, plant_file: str | Path, duration: float,
+             env: Mapping[str, str] | None = None,
+             controller_overrides: Mapping[str, Any] | None = None,
+             plant_overrides: Mapping[str, Any] | None = None,
+             timeout: float = 120.0, log_dir: str | Path | None = None,
+             prepare: Callable[[Any], None] | None = None,
+             bag: str | Path | None = None) -> LiveRun:
+    """Run plant and controller in lockstep for ``duration`` s of simulated time, collect
+    (and record ``DEMO_TOPICS`` to the new bag directory ``bag``, if given)."""
+    controller, plant = load_configs(str(controller_file), str(plant_file))
+    period = float(controller.get('sample_period', 0.001))
+    ticks = int(round(duration / period))
+    # The plant's first state waits for its joint_states subscribers: the controller, the
+    # collector and, when recording, the recorder (so the bag starts at tick 0).
+    plant_params = {'mode': 'lockstep', 'duration': duration,
+                    'wait_for_subscribers': 3 if bag is not None else 2,
+                    **(plant_overrides or {})}
+    with private_domain(env) as environment, tempfile.TemporaryDirectory() as tmp:
+        logs_at = Path(log_dir) if log_dir is not None else Path(tmp)
+        logs_at.mkdir(parents=True, exist_ok=True)
+        collector = Collector(int(environment['ROS_DOMAIN_ID']))
+        nodes = Nodes()
+        started = time.monotonic()
+        def before_plant(collector_node: Any) -> None:
+            if bag is not None:     # the controller's topics are recorded from the start
+                wait_for_log(nodes, 'recorder', [f'recording {topic} ' for topic in
+                                                 (interface.EFFORT_COMMANDS_TOPIC,
+                                                  STATE_TOPIC)], 30.0)
+            if prepare is not None:
+                prepare(collector_node)
+
+        try:
+            if bag is not None:
+                nodes.start('recorder', [executable('tdc'), 'bag', 'record', '-o', str(bag),
+                                         *DEMO_TOPICS], environment, logs_at)
+            start_nodes(nodes, [controller_file], [plant_file], controller_overrides or {},
+                        plant_params, environment, logs_at, collector, 30.0, before_plant)
+            plant_process = nodes.processes['plant']
+            collector.spin_until(lambda: plant_process.poll() is not None
+                                 or len(collector.states) >= ticks, timeout)
+            collector.spin_until(lambda: plant_process.poll() is not None, 10.0)
+            collector.spin_until(lambda: len(collector.states) >= ticks, 2.0)
+            wall = time.monotonic() - started
+            if bag is not None:
+                collector.spin_until(lambda: False, 0.5)   # the recorder's last messages
+        finally:
+            nodes.stop()
+            logs = {name: nodes.log_text(name) for name in nodes.logs}
+            collector_result = collector
+            collector.close()
+        if len(collector_result.states) < ticks:
+            raise RuntimeError(f'live run: {len(collector_result.states)} of {ticks} ticks '
+                               f'collected within {timeout:g} s\n--- plant:\n'
+                               f'{logs.get("plant", "")}\n--- controller:\n'
+                               f'{logs.get("controller", "")}')
+        result = collector_result.result(str(controller.get('law', 'tdcim')), period)
+    return LiveRun(result, logs, ticks, wall)
+
+
+def compare(live: SimResult, offline: SimResult) -> float:
+    """max |Δτ| between two runs over their common ticks (N·m, or V)."""
+    ticks = min(len(live.time_s), len(offline.time_s))
+    return float(np.max(np.abs(live.effort[:ticks] - offline.effort[:ticks])))
+
+

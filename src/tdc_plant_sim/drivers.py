@@ -1,0 +1,303 @@
+"""How the plant node moves its model in time, without ROS: lockstep or real time.
+
+A driver owns the model's clock (the step index, sim time k·L), the effort in effect, the
+run-time parameter changes waiting for the next step and the counters ``/diagnostics``
+reports. The node feeds it commands (already parsed: the effort in joint order and the
+stamp of the state they answer, None for a Float64MultiArray) and the wall clock, and does
+what the returned :class:`Action` says: publish the state, re-send it, finish.
+
+- :class:`LockstepDriver`: publish the state of period k, wait for the command answering it
+  (matched by stamp, else the first after the state), step one period. An unanswered state
+  is re-sent after ``lockstep_timeout``, doubling up to :data:`MAX_BACKOFF_S`.
+- :class:`RealtimeDriver`: a wall-clock tick at L steps the model, each command applied
+  from the moment it arrived (piecewise zero-order hold) and the period's mean reported; a
+  brake until the first command; with no command for ``command_timeout`` zero effort (a
+  drive's watchdog). It times itself: tick lateness, state → answer round trip.
+"""
+
+from __future__ import annotations
+
+import copy
+import logging
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from tdc_control.health import Health, Level
+from tdc_control.loop import EventLog
+from tdc_control.realtime import LatencyHistogram
+from tdc_plant_sim.plant import Plant
+
+MAX_BACKOFF_S = 1.0
+
+
+@dataclass(frozen=True)
+class Action:
+    """What the node does after a driver call."""
+
+    publish: bool = False     # publish the state (joint_states, /clock)
+    resend: bool = False      # publish the state again (no /clock), it was not answered
+    finish: bool = False      # the run's duration is reached: stop
+    report: bool = False      # publish /diagnostics now (a watchdog trip)
+
+
+NOTHING = Action()
+PUBLISH = Action(publish=True)
+RESEND = Action(resend=True)
+FINISH = Action(finish=True)
+
+
+def _silent(level: int, text: str, throttle_key: str | None) -> None:
+    """Say nothing (the default :class:`~tdc_control.loop.EventLog`)."""
+
+
+class Driver:
+    """What both drivers share: the model's clock, run-time changes, counters."""
+
+    mode = ''
+
+    def __init__(self, plant: Plant, period_s: float, total_steps: int,
+                 resend_timeout_s: float, command_timeout_s: float,
+                 log: EventLog = _silent) -> None:
+        self.plant = plant
+        self.resend_timeout_s = resend_timeout_s      # lockstep_timeout: first re-send
+        self.command_timeout_s = command_timeout_s    # realtime: the drive's watchdog
+        self.period = period_s
+        self.period_ns = int(round(period_s * 1e9))
+        self.total_steps = total_steps
+        self.step_index = 0
+        self.effort = plant.measure().effort.copy()   # in effect now (holding)
+        self.reported_effort = self.effort.copy()
+        self.pending_runtime: dict[str, Any] = {}
+        self.stale_commands = 0
+        self.republished = 0
+        self.answered_in_time = 0
+        self.states_sent = 0
+        self._answered = True
+        self._sent_at = 0.0
+        self._backoff = 0.0
+        self._log = log
+
+    @property
+    def sim_time(self) -> float:
+        return self.step_index * self.period
+
+    @property
+    def state_ns(self) -> int:
+        """The stamp of the present state (sim time, ns)."""
+        return self.step_index * self.period_ns
+
+    @property
+    def done(self) -> bool:
+        return bool(self.total_steps) and self.step_index >= self.total_steps
+
+    # ------------------------------------------------------------------ run-time params
+    def propose_runtime(self, changes: Mapping[str, Any]) -> None:
+        """Queue payload changes for the next step; ValueError (nothing queued) when the
+        model refuses them. Checked on a copy: a rejected change leaves the model as is."""
+        merged = {**self.pending_runtime, **changes}
+        copy.deepcopy(self.plant).set_runtime_params(merged)
+        self.pending_runtime.update(changes)
+
+    def _apply_runtime(self) -> None:
+        if not self.pending_runtime:
+            return
+        changes, self.pending_runtime = self.pending_runtime, {}
+        self.plant.set_runtime_params(changes)
+        self._log(logging.INFO, f'run-time parameters applied at t = {self.sim_time:.6g} s: '
+                  + ', '.join(f'{k} = {v!r}' for k, v in changes.items()), None)
+
+    # ------------------------------------------------------------------ what the node calls
+    def command(self, effort: np.ndarray, stamp_ns: int | None, now_s: float) -> Action:
+        """A parsed command arrived at wall time ``now_s``."""
+        raise NotImplementedError
+
+    def sent(self, now_s: float, resend: bool) -> None:
+        """The node published the present state at ``now_s``."""
+        self._sent_at = now_s
+        if resend:
+            self._backoff = min(MAX_BACKOFF_S, 2.0 * self._backoff)
+        else:
+            self._backoff = self.resend_timeout_s
+        self._answered = False
+
+    def values(self) -> dict[str, str]:
+        return {'model': self.plant.model, 'mode': self.mode, 'sim_time': f'{self.sim_time:.9g}',
+                'periods': str(self.step_index), 'states_sent': str(self.states_sent),
+                'answered_in_time': str(self.answered_in_time),
+                'republished': str(self.republished),
+                'stale_commands': str(self.stale_commands)}
+
+    def health(self, rejected: Mapping[str, int]) -> Health:
+        values = self.values()
+        values['rejected_commands'] = str(sum(rejected.values()))
+        values['applied_effort'] = ', '.join(f'{v:.6g}' for v in self.reported_effort)
+        values.update({f'rejected.{k}': str(v) for k, v in sorted(rejected.items())})
+        values.update(self.timing_values())
+        if rejected:
+            return Health(Level.WARN, 'commands rejected', values)
+        return Health(Level.OK, 'running', values)
+
+    def timing_values(self) -> dict[str, str]:
+        return {}
+
+
+class LockstepDriver(Driver):
+    """See the module docstring."""
+
+    mode = 'lockstep'
+
+    def __init__(self, plant: Plant, period_s: float, total_steps: int,
+                 resend_timeout_s: float, command_timeout_s: float,
+                 log: EventLog = _silent) -> None:
+        super().__init__(plant, period_s, total_steps, resend_timeout_s, command_timeout_s,
+                         log)
+        self.started = False
+
+    def watch(self, now_s: float, ready: bool) -> Action:
+        """Called every few ms: the first state once ``ready``, then re-sends."""
+        if not self.started:
+            if ready:
+                self.started = True
+                self._log(logging.INFO, 'lockstep: starting', None)
+                return PUBLISH
+            return NOTHING
+        if not self._answered and now_s - self._sent_at > self._backoff:
+            self.republished += 1
+            return RESEND
+        return NOTHING
+
+    def command(self, effort: np.ndarray, stamp_ns: int | None, now_s: float) -> Action:
+        # only the answer to the state just sent moves the plant
+        if self._answered or (stamp_ns is not None and stamp_ns != self.state_ns):
+            self.stale_commands += 1
+            return NOTHING
+        self._answered = True
+        self.answered_in_time += 1
+        self._apply_runtime()
+        self.plant.step(effort, self.period)
+        self.effort = effort
+        self.reported_effort = self.plant.measure().effort
+        self.step_index += 1
+        return FINISH if self.done else PUBLISH
+
+    def sent(self, now_s: float, resend: bool) -> None:
+        super().sent(now_s, resend)
+        if not resend:
+            self.states_sent += 1
+
+    def values(self) -> dict[str, str]:
+        return {**super().values(), 'braked': 'False', 'watchdog_active': 'False',
+                'watchdog_trips': '0'}
+
+
+class RealtimeDriver(Driver):
+    """See the module docstring."""
+
+    mode = 'realtime'
+
+    def __init__(self, plant: Plant, period_s: float, total_steps: int,
+                 resend_timeout_s: float, command_timeout_s: float,
+                 log: EventLog = _silent) -> None:
+        super().__init__(plant, period_s, total_steps, resend_timeout_s, command_timeout_s,
+                         log)
+        self.braked = True
+        self.watchdog_active = False
+        self.watchdog_trips = 0
+        self._last_command_wall: float | None = None
+        self._period_start = 0.0
+        self._segments: list[tuple[float, np.ndarray]] = []
+        # how late each tick woke against its deadline, how long each state took to be
+        # answered
+        self.tick_late = LatencyHistogram()
+        self.answer = LatencyHistogram()
+        self._sent_wall: dict[int, float] = {}
+
+    def command(self, effort: np.ndarray, stamp_ns: int | None, now_s: float) -> Action:
+        if not self.braked and stamp_ns is not None:
+            if stamp_ns == self.state_ns:
+                self.answered_in_time += 1
+            sent = self._sent_wall.get(stamp_ns)
+            if sent is not None:
+                self.answer.add(now_s - sent)
+        if self.braked:
+            self.braked = False
+            self._period_start = now_s
+            self._log(logging.INFO, 'first command: brake released', None)
+            self.effort = effort
+        else:
+            self._segments.append((now_s - self._period_start, effort))
+        if self.watchdog_active:
+            self.watchdog_active = False
+            self._log(logging.INFO, 'commands resumed', None)
+        self._last_command_wall = now_s
+        return NOTHING
+
+    def tick(self, now_s: float) -> Action:
+        """One period of wall time has passed: step the model over it."""
+        report = False
+        if not self.braked:
+            if (self._last_command_wall is not None
+                    and now_s - self._last_command_wall > self.command_timeout_s):
+                if not self.watchdog_active:
+                    self.watchdog_active = True
+                    self.watchdog_trips += 1
+                    self._log(logging.ERROR, f'no command for {self.command_timeout_s:g} s: '
+                              'applying zero effort', None)
+                    report = True
+                self.effort = np.zeros(self.plant.n_joints)
+                self._segments.clear()
+            self._hold_period()
+        self.step_index += 1
+        self._period_start = now_s
+        if self.done:
+            return Action(finish=True, report=report)
+        return Action(publish=True, report=report)
+
+    def _hold_period(self) -> None:
+        """Piecewise zero-order hold: each command from its arrival within the period."""
+        elapsed, mean = 0.0, np.zeros(self.plant.n_joints)
+        for offset, effort in self._segments:
+            offset = min(max(offset, elapsed), self.period)
+            if offset > elapsed:
+                self.plant.step(self.effort, offset - elapsed)
+                mean += self.effort * (offset - elapsed)
+                elapsed = offset
+            self.effort = effort
+        self._segments.clear()
+        self._apply_runtime()
+        if self.period > elapsed:
+            self.plant.step(self.effort, self.period - elapsed)
+            mean += self.effort * (self.period - elapsed)
+        self.reported_effort = mean / self.period
+
+    def sent(self, now_s: float, resend: bool) -> None:
+        super().sent(now_s, resend)
+        # the last few states: an answer to one of them is timed against its send
+        self._sent_wall[self.state_ns] = now_s
+        self._sent_wall.pop(self.state_ns - 8 * self.period_ns, None)
+        if not resend and not self.braked:          # counted from the first command
+            self.states_sent += 1
+
+    def values(self) -> dict[str, str]:
+        return {**super().values(), 'braked': str(self.braked),
+                'watchdog_active': str(self.watchdog_active),
+                'watchdog_trips': str(self.watchdog_trips)}
+
+    def health(self, rejected: Mapping[str, int]) -> Health:
+        health = super().health(rejected)
+        if self.watchdog_active:
+            return Health(Level.ERROR, 'command timeout: zero effort', health.values)
+        if health.level is Level.OK and self.braked:
+            return Health(Level.OK, 'braked', health.values)
+        return health
+
+    def timing_values(self) -> dict[str, str]:
+        """p50/p99/max (µs) of tick lateness and state-to-answer round trip."""
+        return {**self.tick_late.summary_us('tick_late'), **self.answer.summary_us('answer')}
+
+
+DRIVERS: dict[str, type[Driver]] = {LockstepDriver.mode: LockstepDriver,
+                                    RealtimeDriver.mode: RealtimeDriver}

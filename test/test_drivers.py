@@ -1,0 +1,135 @@
+"""The plant node's drivers in-process (no DDS): lockstep matching and re-sends, the
+real-time zero-order hold, brake and watchdog, run-time parameters."""
+
+from __future__ import annotations
+
+import copy
+import logging
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tdc_control.health import Level
+from tdc_control.params import load_params_file
+from tdc_plant_sim import build_plant
+from tdc_plant_sim.drivers import (
+    FINISH,
+    NOTHING,
+    PUBLISH,
+    RESEND,
+    LockstepDriver,
+    RealtimeDriver,
+)
+from tdc_plant_sim.plant import Plant
+
+CONFIG = Path(__file__).resolve().parents[1] / 'config'
+L = 1e-3
+
+
+def arm() -> Plant:
+    return build_plant(load_params_file(str(CONFIG / 'arm_1dof.yaml'), 'tdc_plant_sim'))
+
+
+def test_lockstep_starts_when_ready_and_steps_only_on_the_answer() -> None:
+    plant, reference = arm(), arm()
+    said: list[str] = []
+    driver = LockstepDriver(plant, L, 3, 0.05, 0.1, lambda level, text, key: said.append(text))
+    assert driver.watch(0.0, ready=False) is NOTHING
+    assert driver.watch(0.0, ready=True) is PUBLISH and said == ['lockstep: starting']
+    driver.sent(0.0, resend=False)
+    effort = np.array([7.0])
+    assert driver.command(effort, 5, 0.001) is NOTHING          # answers another state
+    assert driver.stale_commands == 1 and driver.step_index == 0
+    assert driver.command(effort, 0, 0.001) is PUBLISH
+    reference.step(effort, L)
+    np.testing.assert_array_equal(plant.measure().position, reference.measure().position)
+    assert driver.command(effort, 0, 0.002) is NOTHING          # already answered
+    assert driver.stale_commands == 2
+    driver.sent(0.002, resend=False)
+    assert driver.command(effort, None, 0.003) is PUBLISH       # no stamp: the first after
+    driver.sent(0.003, resend=False)
+    assert driver.command(effort, driver.state_ns, 0.004) is FINISH
+    assert driver.step_index == 3 and driver.done
+    assert (driver.states_sent, driver.answered_in_time) == (3, 3)
+
+
+def test_lockstep_resends_an_unanswered_state_with_a_doubling_backoff() -> None:
+    driver = LockstepDriver(arm(), L, 0, 0.05, 0.1)
+    driver.watch(0.0, ready=True)
+    driver.sent(0.0, resend=False)
+    assert driver.watch(0.04, ready=True) is NOTHING
+    assert driver.watch(0.06, ready=True) is RESEND
+    driver.sent(0.06, resend=True)
+    assert driver.watch(0.06 + 0.09, ready=True) is NOTHING      # now 0.1 s
+    assert driver.watch(0.06 + 0.11, ready=True) is RESEND
+    for _ in range(10):
+        driver.sent(0.0, resend=True)
+    assert driver._backoff == 1.0                                # capped
+    assert driver.republished == 2 and driver.states_sent == 1
+
+
+def test_realtime_brake_zero_order_hold_and_watchdog() -> None:
+    plant, reference = arm(), arm()
+    driver = RealtimeDriver(plant, L, 0, 0.05, 0.1)
+    holding = plant.measure().effort.copy()
+    assert driver.tick(0.0) == PUBLISH                           # braked: not stepped
+    np.testing.assert_array_equal(plant.measure().position, reference.measure().position)
+    assert driver.health({}).message == 'braked'
+    driver.sent(0.0, resend=False)
+    assert driver.states_sent == 0                               # counted from the 1st command
+    driver.command(np.array([1.0]), 1_000_000, 0.0)              # releases the brake
+    assert not driver.braked
+    driver.command(np.array([3.0]), 1_000_000, 0.00025)          # a quarter into the period
+    driver.tick(0.001)
+    reference.step(np.array([1.0]), 0.00025)
+    reference.step(np.array([3.0]), 0.00075)
+    np.testing.assert_array_equal(plant.measure().position, reference.measure().position)
+    np.testing.assert_allclose(driver.reported_effort, [2.5], rtol=0, atol=1e-12)
+    assert not np.array_equal(holding, driver.reported_effort)
+    # no command for longer than command_timeout: zero effort, reported at once
+    tripped = driver.tick(0.2)
+    assert tripped.report and tripped.publish and driver.watchdog_active
+    np.testing.assert_array_equal(driver.reported_effort, [0.0])
+    health = driver.health({})
+    assert health.level is Level.ERROR and health.message == 'command timeout: zero effort'
+    assert not driver.tick(0.201).report                         # tripped once
+    driver.command(np.array([1.0]), None, 0.202)
+    assert not driver.watchdog_active and driver.watchdog_trips == 1
+
+
+def test_realtime_times_the_answers_to_recent_states() -> None:
+    driver = RealtimeDriver(arm(), L, 0, 0.05, 0.1)
+    driver.command(np.array([0.0]), None, 0.0)                   # brake off
+    driver.tick(0.001)
+    driver.sent(0.001, resend=False)
+    driver.command(np.array([0.0]), driver.state_ns, 0.0013)
+    assert driver.answered_in_time == 1
+    assert float(driver.timing_values()['answer_max_us']) == pytest.approx(300.0, rel=0.01)
+
+
+def test_runtime_parameters_are_checked_on_a_copy_and_applied_at_the_next_step() -> None:
+    plant = arm()
+    said: list[tuple[int, str]] = []
+    driver = LockstepDriver(plant, L, 0, 0.05, 0.1,
+                            lambda lvl, text, key: said.append((lvl, text)))
+    before = copy.deepcopy(plant)
+    with pytest.raises(ValueError, match='not changeable at run time'):
+        driver.propose_runtime({'length': 2.0})
+    assert driver.pending_runtime == {}
+    name = plant.RUNTIME_PARAMS[0]
+    driver.propose_runtime({name: 2.0})
+    assert plant.measure().position == before.measure().position
+    driver.watch(0.0, ready=True)
+    driver.sent(0.0, resend=False)
+    driver.command(np.array([0.0]), 0, 0.0)
+    assert driver.pending_runtime == {}
+    assert said[-1] == (logging.INFO, f'run-time parameters applied at t = 0 s: {name} = 2.0')
+
+
+def test_rejected_commands_warn() -> None:
+    driver = LockstepDriver(arm(), L, 0, 0.05, 0.1)
+    health = driver.health({'non_finite': 2})
+    assert (health.level, health.message) == (Level.WARN, 'commands rejected')
+    assert health.values['rejected_commands'] == '2'
+    assert health.values['rejected.non_finite'] == '2'
