@@ -34,18 +34,15 @@ from typing import Any
 import numpy as np
 import scipy.linalg
 
+from tdc_control.azimuth_nominal import DEG, NOMINAL_B_RAD, NOMINAL_OMEGA_N, NOMINAL_ZETA_N
 from tdc_control.params import ParamSpec, finite_float, positive_float
 from tdc_plant_sim.plant import Array, Measurement, Plant, joint_names_from
 
-DEG = math.pi / 180.0
 ARCMIN_RAD = DEG / 60.0
 RDC_16BIT_RAD = 2.0 * math.pi / 2**16
-# b = 1500 deg/(V·s²) of paper 001, section 4, in rad/(V·s²).
-PAPER_B_RAD = 1500.0 * DEG
+PAPER_B_RAD = NOMINAL_B_RAD
 
 NOMINAL_INERTIA = 0.01          # J_m (kg·m²)
-NOMINAL_OMEGA_N = 5.0           # ω_n (rad/s)
-NOMINAL_ZETA_N = 0.05           # ζ_n
 
 
 @dataclass(frozen=True)

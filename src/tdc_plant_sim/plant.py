@@ -5,7 +5,7 @@ from __future__ import annotations
 import abc
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import Any, ClassVar, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -66,6 +66,29 @@ class Plant(abc.ABC):
         if unknown:
             raise ValueError(f'{", ".join(sorted(unknown))}: not changeable at run time for '
                              f'model {self.model} (run-time: {", ".join(self.RUNTIME_PARAMS)})')
+
+
+@runtime_checkable
+class HasMassMatrix(Protocol):
+    """A plant that knows its joint-space mass matrix (``tdc tune`` picks M̄ from it)."""
+
+    def mass_matrix(self, position: Any) -> Array:
+        """M(θ) (kg·m²) at ``position`` (rad), n × n, symmetric positive definite."""
+        ...
+
+
+@runtime_checkable
+class HasJointLimits(Protocol):
+    """A plant with a configuration range (the workspace ``tdc tune`` samples)."""
+
+    def joint_limits(self) -> tuple[Array, Array]:
+        """(lower, upper) per joint (rad)."""
+        ...
+
+
+@runtime_checkable
+class InertiaModel(HasMassMatrix, HasJointLimits, Protocol):
+    """Both: M(θ) over a workspace."""
 
 
 def joint_names_from(params: Mapping[str, Any], default: tuple[str, ...]) -> tuple[str, ...]:

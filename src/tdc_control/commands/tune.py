@@ -20,7 +20,7 @@ from tdc_control.stability import INERTIA_LAWS
 from tdc_control.tune import TuneResult, tune_m_bar
 from tdc_plant_sim import build_plant
 from tdc_plant_sim.arm_1dof import Arm1Dof
-from tdc_plant_sim.plant import Plant
+from tdc_plant_sim.plant import InertiaModel, Plant
 
 Array = np.ndarray
 
@@ -30,12 +30,10 @@ def plant_inertia_model(plant: Plant) -> tuple[Callable[[Array], Array], Array, 
     if isinstance(plant, Arm1Dof):
         inertia = plant.params.inertia_kg_m2            # m·l², constant
         return (lambda theta: np.array([[inertia]]), np.array([-np.pi]), np.array([np.pi]))
-    mass_matrix = getattr(plant, 'mass_matrix', None)
-    limits = getattr(plant, 'joint_limits', None)
-    if mass_matrix is None or limits is None:
+    if not isinstance(plant, InertiaModel):
         raise ValueError(f'model: {plant.model!r} has no mass matrix M(θ) to tune M̄ from')
-    lower, upper = limits()
-    return mass_matrix, np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
+    lower, upper = plant.joint_limits()
+    return plant.mass_matrix, np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
 
 
 def tune_plant(plant_params: dict[str, Any], law: str = 'tdcim', k_d: Any = 20.0,

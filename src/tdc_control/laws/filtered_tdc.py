@@ -11,18 +11,15 @@ Defaults for the state feedback (the paper gives none): K_p, K_d place the inner
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
+from tdc_control.azimuth_nominal import NOMINAL_B_RAD, NOMINAL_OMEGA_N, NOMINAL_ZETA_N
 from tdc_control.laws.base import COMMON_SPECS, Array, Law, LawHistory
 from tdc_control.params import ParamSpec, check_choice, joint_array
 
 FILTER_PLACEMENTS = ('tde_loop', 'command')
 
-# Nominal azimuth stage of paper 001 (see tdc_plant_sim.azimuth_stage): b = 1500 deg/(V·s²).
-NOMINAL_B = 1500.0 * math.pi / 180.0
-NOMINAL_OMEGA_N = 5.0
-NOMINAL_ZETA_N = 0.05
+NOMINAL_B = NOMINAL_B_RAD    # the nominal azimuth stage of paper 001 (b = 1500 deg/(V·s²))
 INNER_OMEGA = 30.0
 INNER_ZETA = 0.7
 
