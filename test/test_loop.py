@@ -441,3 +441,22 @@ def test_joint_map_matches_by_name_and_explains_failures() -> None:
     assert error == '' and index is not None and list(index) == [2, 1]
     assert joints.lookup(['a', 'a', 'b']) == (None, 'duplicate_names')
     assert joints.lookup(['a']) == (None, 'missing_joint')
+
+
+def test_staged_changes_reach_the_law_together_at_commit() -> None:
+    loop, clock, events = make_loop()
+    run(loop, clock, range(3))
+    loop.stage({'law': 'filtered_tdc'})
+    loop.stage({'b_hat': [2.0]})                 # checked on top of the staged law
+    run(loop, clock, range(3, 4))
+    assert loop.law.name == 'tdcim' and loop.stats.configs_applied == 0   # not committed
+    loop.commit()
+    loop.commit()                                # nothing more staged: no second change
+    run(loop, clock, range(4, 6))
+    assert loop.law.name == 'filtered_tdc' and loop.stats.configs_applied == 1
+    assert loop.config.params['b_hat'] == [2.0]
+    with pytest.raises(ValueError, match='b_hat'):
+        loop.stage({'b_hat': [-1.0]})
+    loop.commit()
+    run(loop, clock, range(6, 7))
+    assert loop.stats.configs_applied == 1       # a rejected change stages nothing

@@ -392,7 +392,8 @@ class ControlLoop:
         self.n = n_joints
         self.config = build_config(params, n_joints)
         self.law = self.config.law
-        self._pending: Config | None = None
+        self._pending: Config | None = None     # applied at the next tick
+        self._staged: Config | None = None      # checked, waiting for commit()
         self.stats = Stats()
         self.supervisor = Supervisor()
         self.reference = ReferenceSource(n_joints, self.config.reference_timeout, self.stats,
@@ -412,13 +413,27 @@ class ControlLoop:
 
     # ------------------------------------------------------------------ configuration
     def propose(self, changes: Mapping[str, Any]) -> Config:
-        """Check ``changes`` on top of the newest configuration (applied or pending) and
-        queue the result for the next tick; ValueError (nothing queued) names what is
-        wrong."""
-        base = (self._pending or self.config).params
-        config = build_config({**base, **changes}, self.n)
-        self._pending = config
+        """Check ``changes`` on top of the newest configuration (applied, pending or
+        staged) and queue the result for the next tick: :meth:`stage` then :meth:`commit`.
+        ValueError (nothing queued) names what is wrong."""
+        config = self.stage(changes)
+        self.commit()
         return config
+
+    def stage(self, changes: Mapping[str, Any]) -> Config:
+        """Check ``changes`` on top of the newest configuration and hold the result until
+        :meth:`commit`: several changes that belong together (the parameters of one
+        SetParameters request, which rclpy hands over one at a time) reach the law at one
+        tick. ValueError (nothing staged) names what is wrong."""
+        base = (self._staged or self._pending or self.config).params
+        config = build_config({**base, **changes}, self.n)
+        self._staged = config
+        return config
+
+    def commit(self) -> None:
+        """Queue the staged configuration (if any) for the next tick."""
+        if self._staged is not None:
+            self._pending, self._staged = self._staged, None
 
     def _apply_pending(self, stamp_ns: int) -> None:
         """Swap in the queued configuration at this tick, bumpless from the old law."""

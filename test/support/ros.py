@@ -31,7 +31,7 @@ from tdc_control.live import executable, ros_args
 from tdc_control.ros.input import DedicatedSubscription
 from tdc_control.state_layout import unpack
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 CONFIG = REPO / 'config'
 
 

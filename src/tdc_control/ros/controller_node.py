@@ -12,8 +12,8 @@ What this node maps (the loop decides everything else):
 - ``~/reference`` (JointState) → reference knots, ``~/joint_trajectory`` (JointTrajectory) →
   a trajectory activated at the next tick;
 - parameters: declared from the specs; the on-set callback checks the whole new
-  configuration (``ControlLoop.propose``) and rejects it with the field, value and rule, or
-  queues it for the next tick;
+  configuration (``ControlLoop.stage``) and rejects it with the field, value and rule, or
+  stages it; the parameters of one request are committed together for the next tick;
 - ``ControlLoop.health()`` → ``/diagnostics`` at 1 Hz, and at once when the watchdog finds
   ``state_timeout`` exceeded.
 
@@ -115,6 +115,7 @@ class ControllerNode(Node):
                                  qos.STREAM)
         self.create_subscription(JointTrajectory, interface.JOINT_TRAJECTORY,
                                  self._on_trajectory, qos.RELIABLE)
+        self._commit = self.create_guard_condition(self._on_commit)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.create_timer(1.0, self._publish_diagnostics)
         # every thread exists now
@@ -136,10 +137,18 @@ class ControllerNode(Node):
             check_types(self._specs, parameters)
             changes = parameters_to_dict(parameters)
             with self._lock:
-                self.loop.propose(changes)
+                self.loop.stage(changes)
         except ValueError as exc:
             return SetParametersResult(successful=False, reason=str(exc))
+        # rclpy's SetParameters service calls this once per parameter of a request; the
+        # guard condition fires once the request's callback is done, so the request's
+        # parameters reach the law together, at one tick.
+        self._commit.trigger()
         return SetParametersResult(successful=True)
+
+    def _on_commit(self) -> None:
+        with self._lock:
+            self.loop.commit()
 
     def _watchdog_period(self) -> float:
         # Fixed at start-up (timers are not re-created from the input thread): a later,
