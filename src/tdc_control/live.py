@@ -111,6 +111,18 @@ def private_domain(env: Mapping[str, str] | None = None) -> Iterator[dict[str, s
     raise RuntimeError(f'no free ROS_DOMAIN_ID in 1..100 (locks in {LOCK_DIR})')
 
 
+def spin_until(executor: Any, done: Callable[[], bool], timeout: float,
+               step_s: float = 0.01) -> bool:
+    """Spin ``executor`` until ``done()`` is true or ``timeout`` seconds passed (waking at
+    least every ``step_s``); returns done()."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if done():
+            return True
+        executor.spin_once(timeout_sec=step_s)
+    return bool(done())
+
+
 @dataclass
 class Nodes:
     """The processes of one live run and their log files."""
@@ -175,14 +187,9 @@ class Collector:
         self.joint_sub = self.node.create_subscription(
             JointState, interface.JOINT_STATES, self.joint_states.append, sensor)
 
-    def spin_until(self, done: Any, timeout: float) -> bool:
+    def spin_until(self, done: Callable[[], bool], timeout: float) -> bool:
         """Spin until ``done()`` is true or ``timeout`` seconds passed; returns done()."""
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            if done():
-                return True
-            self.executor.spin_once(timeout_sec=0.01)
-        return bool(done())
+        return spin_until(self.executor, done, timeout)
 
     def close(self) -> None:
         self.executor.shutdown()

@@ -79,6 +79,10 @@ class Driver:
         self._sent_at = 0.0
         self._backoff = 0.0
         self._log = log
+        self._init_mode()
+
+    def _init_mode(self) -> None:
+        """The state of the mode (a subclass's), set up at construction."""
 
     @property
     def sim_time(self) -> float:
@@ -149,11 +153,7 @@ class LockstepDriver(Driver):
 
     mode = 'lockstep'
 
-    def __init__(self, plant: Plant, period_s: float, total_steps: int,
-                 resend_timeout_s: float, command_timeout_s: float,
-                 log: EventLog = _silent) -> None:
-        super().__init__(plant, period_s, total_steps, resend_timeout_s, command_timeout_s,
-                         log)
+    def _init_mode(self) -> None:
         self.started = False
 
     def watch(self, now_s: float, ready: bool) -> Action:
@@ -198,11 +198,7 @@ class RealtimeDriver(Driver):
 
     mode = 'realtime'
 
-    def __init__(self, plant: Plant, period_s: float, total_steps: int,
-                 resend_timeout_s: float, command_timeout_s: float,
-                 log: EventLog = _silent) -> None:
-        super().__init__(plant, period_s, total_steps, resend_timeout_s, command_timeout_s,
-                         log)
+    def _init_mode(self) -> None:
         self.braked = True
         self.watchdog_active = False
         self.watchdog_trips = 0

@@ -27,7 +27,7 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from tdc_control.live import executable, ros_args
+from tdc_control.live import executable, ros_args, spin_until
 from tdc_control.ros.input import DedicatedSubscription
 from tdc_control.state_layout import unpack
 
@@ -141,12 +141,7 @@ class Client:
         return self.publishers[key]
 
     def spin_until(self, done: Callable[[], bool], timeout: float) -> bool:
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            if done():
-                return True
-            self.executor.spin_once(timeout_sec=0.005)
-        return bool(done())
+        return spin_until(self.executor, done, timeout, step_s=0.005)
 
     def spin_for(self, seconds: float) -> None:
         self.spin_until(lambda: False, seconds)
