@@ -1,9 +1,11 @@
-"""What a node's ``/diagnostics`` status says, without ROS: a level, a message, values."""
+"""What the pure parts report, without ROS: a ``/diagnostics`` status (level, message,
+values) and the events a node logs (:class:`EventLog`)."""
 
 from __future__ import annotations
 
 import enum
 from dataclasses import dataclass
+from typing import Protocol
 
 
 class Level(enum.IntEnum):
@@ -21,3 +23,16 @@ class Health:
     level: Level
     message: str
     values: dict[str, str]
+
+
+class EventLog(Protocol):
+    """Where the loop says what happened: ``(logging level, text, throttle key)``. An event
+    with a key (its kind: ``'rejected'``, ``'fault'``, …) may be dropped when one of the same
+    kind was said within the last second (a 1 kHz loop must not log at 1 kHz); one without
+    is always said."""
+
+    def __call__(self, level: int, text: str, throttle_key: str | None) -> None: ...
+
+
+def silent(level: int, text: str, throttle_key: str | None) -> None:
+    """An :class:`EventLog` that says nothing (the default)."""

@@ -32,11 +32,11 @@ import math
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Protocol
+from typing import Any
 
 import numpy as np
 
-from tdc_control.health import Health, Level
+from tdc_control.health import EventLog, Health, Level, silent
 from tdc_control.laws import Law, build_law, law_specs
 from tdc_control.params import Params, ParamSpec, check_choice, finite_float, positive_float
 from tdc_control.realtime import LatencyHistogram, RunningMoments
@@ -128,19 +128,6 @@ class TickResult:
     effort: np.ndarray | None
     outcome: Outcome
     detail: str = ''
-
-
-class EventLog(Protocol):
-    """Where the loop says what happened: ``(logging level, text, throttle key)``. An event
-    with a key (its kind: ``'rejected'``, ``'fault'``, …) may be dropped when one of the same
-    kind was said within the last second (a 1 kHz loop must not log at 1 kHz); one without
-    is always said."""
-
-    def __call__(self, level: int, text: str, throttle_key: str | None) -> None: ...
-
-
-def _silent(level: int, text: str, throttle_key: str | None) -> None:
-    """The default :class:`EventLog`: say nothing."""
 
 
 @dataclass
@@ -388,7 +375,7 @@ class ControlLoop:
 
     def __init__(self, params: Params, n_joints: int,
                  clock: Callable[[], float] = time.perf_counter,
-                 log: EventLog = _silent) -> None:
+                 log: EventLog = silent) -> None:
         self.n = n_joints
         self.config = build_config(params, n_joints)
         self.law = self.config.law

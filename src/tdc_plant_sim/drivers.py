@@ -25,8 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from tdc_control.health import Health, Level
-from tdc_control.loop import EventLog
+from tdc_control.health import EventLog, Health, Level, silent
 from tdc_control.realtime import LatencyHistogram
 from tdc_plant_sim.plant import Plant
 
@@ -49,10 +48,6 @@ RESEND = Action(resend=True)
 FINISH = Action(finish=True)
 
 
-def _silent(level: int, text: str, throttle_key: str | None) -> None:
-    """Say nothing (the default :class:`~tdc_control.loop.EventLog`)."""
-
-
 class Driver:
     """What both drivers share: the model's clock, run-time changes, counters."""
 
@@ -60,7 +55,7 @@ class Driver:
 
     def __init__(self, plant: Plant, period_s: float, total_steps: int,
                  resend_timeout_s: float, command_timeout_s: float,
-                 log: EventLog = _silent) -> None:
+                 log: EventLog = silent) -> None:
         self.plant = plant
         self.resend_timeout_s = resend_timeout_s      # lockstep_timeout: first re-send
         self.command_timeout_s = command_timeout_s    # realtime: the drive's watchdog

@@ -13,7 +13,7 @@ from typing import Any
 
 
 class NodeEventLog:
-    """An :class:`tdc_control.loop.EventLog` writing to ``logger`` (a node's)."""
+    """An :class:`tdc_control.health.EventLog` writing to ``logger`` (a node's)."""
 
     def __init__(self, logger: Any, period_s: float = 1.0) -> None:
         self._logger = logger
