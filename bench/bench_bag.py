@@ -25,11 +25,16 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / 'src'))
-sys.path.insert(0, str(ROOT / 'test'))
-
-from support.bags import TOPICS, kill, start_publisher, start_recorder, stop, wait_recording  # noqa: E402
 
 from tdc_control.bag.writer import BagWriter  # noqa: E402
+from tdc_control.live_load import (  # noqa: E402
+    TOPICS,
+    kill,
+    start_publisher,
+    start_recorder,
+    stop,
+    wait_recording,
+)
 
 
 def payloads(n: int) -> list[bytes]:

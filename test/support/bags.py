@@ -2,134 +2,27 @@
 
 from __future__ import annotations
 
-import signal
-import subprocess
-import sys
-import time
-from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import IO, Any
 
 import yaml
 
-VENV_BIN = Path(sys.executable).parent
-TDC = str(VENV_BIN / 'tdc')
+from tdc_control.live_load import (
+    PUBLISHER,
+    TDC,
+    TOPICS,
+    kill,
+    start,
+    start_publisher,
+    start_recorder,
+    stop,
+    wait_for_line,
+    wait_recording,
+)
 
-# A publisher of the live run's three 1 kHz topics, in its own process. Waits (bounded) until
-# every topic has a subscriber, publishes COUNT ticks at RATE Hz (joint_states,
-# effort_commands, controller_state per tick; header stamps = wall time of publication), then
-# prints "published N" and lingers so that reliable delivery can finish.
-PUBLISHER = r"""
-import sys, time
-import rclpy
-from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray, MultiArrayDimension
-rate, count, wait_subs = float(sys.argv[1]), int(sys.argv[2]), int(sys.argv[3])
-rclpy.init()
-node = rclpy.create_node('bag_test_publisher')
-pubs = [node.create_publisher(JointState, '/joint_states', 1000),
-        node.create_publisher(JointState, '/effort_commands', 1000),
-        node.create_publisher(Float64MultiArray, '/tdc_controller/controller_state', 1000)]
-deadline = time.monotonic() + 60.0
-while wait_subs and time.monotonic() < deadline and min(
-        p.get_subscription_count() for p in pubs) < 1:
-    time.sleep(0.02)
-print('matched', flush=True)
-state, command, array = JointState(), JointState(), Float64MultiArray()
-state.name = command.name = ['joint1']
-array.layout.dim = [MultiArrayDimension(label='fields:stamp,position', size=2, stride=2),
-                    MultiArrayDimension(label='joints:joint1', size=1, stride=1)]
-start = time.monotonic()
-for k in range(count):
-    due = start + k / rate
-    now = time.monotonic()
-    if due > now:
-        time.sleep(due - now)
-    stamp = time.time_ns()
-    for msg in (state, command):
-        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp, 1_000_000_000)
-    state.position = [k * 1e-3]
-    state.velocity = [1.0]
-    state.effort = [0.5 * k]
-    command.effort = [-0.5 * k]
-    array.data = [stamp * 1e-9, k * 1e-3]
-    pubs[0].publish(state)
-    pubs[1].publish(command)
-    pubs[2].publish(array)
-print(f'published {count}', flush=True)
-time.sleep(1.5)
-"""
-TOPICS = ('/joint_states', '/effort_commands', '/tdc_controller/controller_state')
-
-
-def start(args: Sequence[str], env: dict[str, str], stdout: Any = subprocess.PIPE
-          ) -> subprocess.Popen[str]:
-    return subprocess.Popen(list(args), env=env, stdout=stdout, stderr=subprocess.PIPE,
-                            text=True)
-
-
-def start_publisher(env: dict[str, str], rate: float, count: int, wait_subs: bool = True
-                    ) -> subprocess.Popen[str]:
-    return start([sys.executable, '-c', PUBLISHER, str(rate), str(count),
-                  str(int(wait_subs))], env)
-
-
-def start_recorder(env: dict[str, str], output: Path, *args: str) -> subprocess.Popen[str]:
-    return start([TDC, 'bag', 'record', '-o', str(output), *args], env)
-
-
-def wait_for_line(stream: IO[str], predicate: Callable[[str], bool], timeout: float,
-                  seen: list[str] | None = None) -> str:
-    """Read lines until one satisfies ``predicate``; AssertionError after ``timeout`` s."""
-    import selectors
-    selector = selectors.DefaultSelector()
-    selector.register(stream, selectors.EVENT_READ)
-    deadline = time.monotonic() + timeout
-    try:
-        while True:
-            remaining = deadline - time.monotonic()
-            assert remaining > 0, f'timed out; output so far: {seen}'
-            if not selector.select(remaining):
-                continue
-            line = stream.readline()
-            assert line, f'process ended; output so far: {seen}'
-            if seen is not None:
-                seen.append(line.rstrip())
-            if predicate(line):
-                return line
-    finally:
-        selector.close()
-
-
-def wait_recording(recorder: subprocess.Popen[str], topics: Sequence[str],
-                   timeout: float = 60.0) -> list[str]:
-    """Wait until the recorder has subscribed to every one of ``topics``."""
-    assert recorder.stdout is not None
-    seen: list[str] = []
-    pending = set(topics)
-    while pending:
-        line = wait_for_line(recorder.stdout, lambda text: text.startswith('recording /'),
-                             timeout, seen)
-        pending.discard(line.split()[1])
-    return seen
-
-
-def stop(process: subprocess.Popen[str], sig: int = signal.SIGINT, timeout: float = 20.0
-         ) -> tuple[str, str]:
-    process.send_signal(sig)
-    out, err = process.communicate(timeout=timeout)
-    return out, err
-
-
-def kill(*processes: subprocess.Popen[str]) -> None:
-    """For ``finally``: end whatever is still running (by its own handle)."""
-    for process in processes:
-        if process.poll() is None:
-            process.kill()
-            try:
-                process.communicate(timeout=10)
-            except subprocess.TimeoutExpired:
-                pass
+# the processes moved to tdc_control.live_load (the bench uses them too)
+__all__ = ['PUBLISHER', 'TDC', 'TOPICS', 'check_third_party_readers', 'file_state', 'kill',
+           'start', 'start_publisher', 'start_recorder', 'stop', 'wait_for_line',
+           'wait_recording']
 
 
 def check_third_party_readers(bag: Path) -> dict[str, int]:
