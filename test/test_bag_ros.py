@@ -16,10 +16,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from support.bags import (
+from support.bags import check_third_party_readers
+
+from tdc_control.bag import BagReader
+from tdc_control.bag.cdr import deserialize
+from tdc_control.live_load import (
     TDC,
     TOPICS,
-    check_third_party_readers,
     kill,
     start,
     start_publisher,
@@ -28,9 +31,6 @@ from support.bags import (
     wait_for_line,
     wait_recording,
 )
-
-from tdc_control.bag import BagReader
-from tdc_control.bag.cdr import deserialize
 
 pytestmark = pytest.mark.ros
 

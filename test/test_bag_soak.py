@@ -7,9 +7,10 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from support.bags import TOPICS, check_third_party_readers
+from support.bags import check_third_party_readers
 
 from tdc_control.bag import BagReader
+from tdc_control.live_load import TOPICS
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 

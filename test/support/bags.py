@@ -1,28 +1,12 @@
-"""Shared pieces of the bag tests: third-party reader checks, a test publisher, processes."""
+"""Shared pieces of the bag tests: third-party reader checks, file snapshots. (The load
+publisher and the recorder processes are :mod:`tdc_control.live_load`, shared with the
+bench.)"""
 
 from __future__ import annotations
 
 from pathlib import Path
 
 import yaml
-
-from tdc_control.live_load import (
-    PUBLISHER,
-    TDC,
-    TOPICS,
-    kill,
-    start,
-    start_publisher,
-    start_recorder,
-    stop,
-    wait_for_line,
-    wait_recording,
-)
-
-# the processes moved to tdc_control.live_load (the bench uses them too)
-__all__ = ['PUBLISHER', 'TDC', 'TOPICS', 'check_third_party_readers', 'file_state', 'kill',
-           'start', 'start_publisher', 'start_recorder', 'stop', 'wait_for_line',
-           'wait_recording']
 
 
 def check_third_party_readers(bag: Path) -> dict[str, int]:

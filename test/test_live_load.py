@@ -1,10 +1,10 @@
-"""The shared test helpers themselves (test/support/)."""
+"""The recorder's load publisher (tdc_control.live_load) is a valid script."""
 
 from __future__ import annotations
 
 import os
 
-from support.bags import PUBLISHER, TDC
+from tdc_control.live_load import PUBLISHER, TDC
 
 
 def test_publisher_script_compiles() -> None:
