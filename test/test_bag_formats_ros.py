@@ -8,12 +8,21 @@ import time
 from pathlib import Path
 
 import pytest
-from bag_formats import FORMATS, Msg, by_topic, read_bag
+from support.bag_formats import FORMATS, Msg, by_topic, read_bag
 from test_bag_ros import start_when_recording
-from test_bag_support import TDC, kill, start, start_recorder, stop, wait_for_line, wait_recording
+
+from tdc_control.live_load import (
+    TDC,
+    kill,
+    start,
+    start_recorder,
+    stop,
+    wait_for_line,
+    wait_recording,
+)
 
 pytestmark = pytest.mark.ros
-pytest_plugins = ['bag_format_fixtures']       # fixtures sim_bag, formats
+pytest_plugins = ['support.bag_format_fixtures']       # fixtures sim_bag, formats
 
 
 @pytest.mark.parametrize('name', list(FORMATS))

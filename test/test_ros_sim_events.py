@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from test_ros_support import CONFIG, Client, Processes, module_ros_env
+from support.ros import CONFIG, Client, Processes, module_ros_env
 
 from tdc_control.commands.common import load_configs
 from tdc_control.sim import Event, SimResult, simulate

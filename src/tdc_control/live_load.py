@@ -1,11 +1,10 @@
-"""Shared pieces of the bag tests: third-party reader checks, a test publisher, processes.
-
-(Collected by pytest as a test module too: its one test checks the publisher script runs.)
+"""Load for the bag recorder: a publisher process of the live run's three 1 kHz topics, and
+``tdc bag record`` as a process. The bag tests (test/support/bags.py) and
+bench/bench_bag.py share them.
 """
 
 from __future__ import annotations
 
-import os
 import signal
 import subprocess
 import sys
@@ -14,7 +13,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import IO, Any
 
-import yaml
+from tdc_control import interface
 
 VENV_BIN = Path(sys.executable).parent
 TDC = str(VENV_BIN / 'tdc')
@@ -63,28 +62,33 @@ for k in range(count):
 print(f'published {count}', flush=True)
 time.sleep(1.5)
 """
-TOPICS = ('/joint_states', '/effort_commands', '/tdc_controller/controller_state')
+TOPICS = (interface.JOINT_STATES_TOPIC, interface.EFFORT_COMMANDS_TOPIC,
+          interface.CONTROLLER_STATE_TOPIC)
 
 
 def start(args: Sequence[str], env: dict[str, str], stdout: Any = subprocess.PIPE
           ) -> subprocess.Popen[str]:
+    """A process with text pipes for stdout (unless given) and stderr."""
     return subprocess.Popen(list(args), env=env, stdout=stdout, stderr=subprocess.PIPE,
                             text=True)
 
 
 def start_publisher(env: dict[str, str], rate: float, count: int, wait_subs: bool = True
                     ) -> subprocess.Popen[str]:
+    """:data:`PUBLISHER` in a process: ``count`` ticks at ``rate`` Hz."""
     return start([sys.executable, '-c', PUBLISHER, str(rate), str(count),
                   str(int(wait_subs))], env)
 
 
 def start_recorder(env: dict[str, str], output: Path, *args: str) -> subprocess.Popen[str]:
+    """``tdc bag record -o output …`` in a process."""
     return start([TDC, 'bag', 'record', '-o', str(output), *args], env)
 
 
 def wait_for_line(stream: IO[str], predicate: Callable[[str], bool], timeout: float,
                   seen: list[str] | None = None) -> str:
-    """Read lines until one satisfies ``predicate``; AssertionError after ``timeout`` s."""
+    """Read lines until one satisfies ``predicate``; TimeoutError after ``timeout`` s,
+    RuntimeError if the stream ends first."""
     import selectors
     selector = selectors.DefaultSelector()
     selector.register(stream, selectors.EVENT_READ)
@@ -92,11 +96,13 @@ def wait_for_line(stream: IO[str], predicate: Callable[[str], bool], timeout: fl
     try:
         while True:
             remaining = deadline - time.monotonic()
-            assert remaining > 0, f'timed out; output so far: {seen}'
+            if remaining <= 0:
+                raise TimeoutError(f'timed out; output so far: {seen}')
             if not selector.select(remaining):
                 continue
             line = stream.readline()
-            assert line, f'process ended; output so far: {seen}'
+            if not line:
+                raise RuntimeError(f'process ended; output so far: {seen}')
             if seen is not None:
                 seen.append(line.rstrip())
             if predicate(line):
@@ -108,7 +114,8 @@ def wait_for_line(stream: IO[str], predicate: Callable[[str], bool], timeout: fl
 def wait_recording(recorder: subprocess.Popen[str], topics: Sequence[str],
                    timeout: float = 60.0) -> list[str]:
     """Wait until the recorder has subscribed to every one of ``topics``."""
-    assert recorder.stdout is not None
+    if recorder.stdout is None:
+        raise ValueError('recorder: started without stdout=PIPE')
     seen: list[str] = []
     pending = set(topics)
     while pending:
@@ -120,6 +127,7 @@ def wait_recording(recorder: subprocess.Popen[str], topics: Sequence[str],
 
 def stop(process: subprocess.Popen[str], sig: int = signal.SIGINT, timeout: float = 20.0
          ) -> tuple[str, str]:
+    """Signal ``process`` and collect its (stdout, stderr)."""
     process.send_signal(sig)
     out, err = process.communicate(timeout=timeout)
     return out, err
@@ -134,42 +142,3 @@ def kill(*processes: subprocess.Popen[str]) -> None:
                 process.communicate(timeout=10)
             except subprocess.TimeoutExpired:
                 pass
-
-
-def check_third_party_readers(bag: Path) -> dict[str, int]:
-    """Read ``bag`` with rosbags' AnyReader (every message deserialised) and with mcap +
-    mcap_ros2's decoder; both counts per topic must equal metadata.yaml's. Returns them."""
-    from mcap.reader import make_reader
-    from mcap_ros2.decoder import DecoderFactory
-    from rosbags.highlevel import AnyReader
-
-    meta = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
-    expected = {t['topic_metadata']['name']: t['message_count']
-                for t in meta['topics_with_message_count']}
-    counts: dict[str, int] = dict.fromkeys(expected, 0)
-    with AnyReader([bag]) as reader:
-        for connection, _, raw in reader.messages():
-            reader.deserialize(raw, connection.msgtype)
-            counts[connection.topic] += 1
-    assert counts == expected, ('rosbags', counts, expected)
-    counts = dict.fromkeys(expected, 0)
-    for entry in meta['files']:
-        with open(bag / entry['path'], 'rb') as stream:
-            reader = make_reader(stream, decoder_factories=[DecoderFactory()])
-            assert reader.get_header().profile == 'ros2'
-            for _, channel, _, decoded in reader.iter_decoded_messages():
-                assert decoded is not None
-                counts[channel.topic] += 1
-    assert counts == expected, ('mcap_ros2', counts, expected)
-    return counts
-
-
-def file_state(directory: Path) -> dict[str, tuple[int, bytes]]:
-    """Names, sizes and contents of every file under ``directory`` (to prove nothing moved)."""
-    return {str(p.relative_to(directory)): (p.stat().st_size, p.read_bytes())
-            for p in sorted(directory.rglob('*')) if p.is_file()}
-
-
-def test_publisher_script_compiles() -> None:
-    compile(PUBLISHER, '<publisher>', 'exec')
-    assert os.path.exists(TDC)

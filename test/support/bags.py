@@ -1,0 +1,43 @@
+"""Shared pieces of the bag tests: third-party reader checks, file snapshots. (The load
+publisher and the recorder processes are :mod:`tdc_control.live_load`, shared with the
+bench.)"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import yaml
+
+
+def check_third_party_readers(bag: Path) -> dict[str, int]:
+    """Read ``bag`` with rosbags' AnyReader (every message deserialised) and with mcap +
+    mcap_ros2's decoder; both counts per topic must equal metadata.yaml's. Returns them."""
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+    from rosbags.highlevel import AnyReader
+
+    meta = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    expected = {t['topic_metadata']['name']: t['message_count']
+                for t in meta['topics_with_message_count']}
+    counts: dict[str, int] = dict.fromkeys(expected, 0)
+    with AnyReader([bag]) as reader:
+        for connection, _, raw in reader.messages():
+            reader.deserialize(raw, connection.msgtype)
+            counts[connection.topic] += 1
+    assert counts == expected, ('rosbags', counts, expected)
+    counts = dict.fromkeys(expected, 0)
+    for entry in meta['files']:
+        with open(bag / entry['path'], 'rb') as stream:
+            reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+            assert reader.get_header().profile == 'ros2'
+            for _, channel, _, decoded in reader.iter_decoded_messages():
+                assert decoded is not None
+                counts[channel.topic] += 1
+    assert counts == expected, ('mcap_ros2', counts, expected)
+    return counts
+
+
+def file_state(directory: Path) -> dict[str, tuple[int, bytes]]:
+    """Names, sizes and contents of every file under ``directory`` (to prove nothing moved)."""
+    return {str(p.relative_to(directory)): (p.stat().st_size, p.read_bytes())
+            for p in sorted(directory.rglob('*')) if p.is_file()}
