@@ -31,9 +31,16 @@
   <exec_depend>python3-rosbags-pip</exec_depend>
   <!-- the mujoco plant model (optional: the other plants work without it) -->
   <exec_depend>python3-mujoco-pip</exec_depend>
+  <!-- the live view (tdc view): Foxglove's SDK from PyPI (foxglove-sdk); no upstream rosdep
+       key yet, the project's rosdep file maps this one to pip -->
+  <exec_depend>python3-foxglove-sdk-pip</exec_depend>
+  <!-- progress bars of the long commands on a terminal -->
+  <exec_depend>python3-tqdm</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-mcap-ros2-support-pip</test_depend>
+  <!-- the tests' Foxglove WebSocket client -->
+  <test_depend>python3-websockets</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -12,7 +12,7 @@ import importlib
 import sys
 from collections.abc import Sequence
 
-COMMANDS = ('sim', 'gains', 'bag', 'plot', 'rerun', 'analyze', 'tune', 'demo')
+COMMANDS = ('sim', 'gains', 'bag', 'plot', 'rerun', 'analyze', 'tune', 'demo', 'view')
 
 
 class UserError(Exception):

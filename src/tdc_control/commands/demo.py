@@ -33,6 +33,7 @@ from typing import IO, Any
 import numpy as np
 
 from tdc_control.commands.common import CONTROLLER_NODE, format_joint_values, load_configs
+from tdc_control.commands.view import add_demo_arguments, view_beside
 from tdc_control.params import to_param_value
 from tdc_control.sim import SimResult, simulate
 
@@ -355,6 +356,7 @@ def register(subparsers: Any) -> None:
     parser.add_argument('--bag', default=None, metavar='DIR',
                         help='record the run to this new bag directory (default '
                         'out/bags/<config>_<UTC time>); the plot is drawn from it')
+    add_demo_arguments(parser)
     parser.set_defaults(func=run)
 
 
@@ -373,7 +375,10 @@ def run(args: argparse.Namespace) -> int:
     if bag.exists():
         raise ValueError(f'--bag: {str(bag)!r} exists; a bag is never overwritten')
     bag.parent.mkdir(parents=True, exist_ok=True)
-    live = run_live(args.config, plant_file, args.duration, log_dir=args.logs, bag=bag)
+    with view_beside(args.view, args.view_host, args.view_port) as env:
+        # the view is one more joint_states subscriber: wait for it as well as the recorder's
+        live = run_live(args.config, plant_file, args.duration, env=env, log_dir=args.logs,
+                        bag=bag, plant_overrides={'wait_for_subscribers': 4} if env else None)
     offline = simulate(controller, plant, args.duration)
     delta = compare(live.result, offline)
     a, b = live.result.summary(), offline.summary()

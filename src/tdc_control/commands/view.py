@@ -1,0 +1,154 @@
+"""``tdc view``: the live loop on a local Foxglove WebSocket server (the Foxglove app connects).
+
+Bridges ``/joint_states``, ``/effort_commands``, ``/tdc_controller/controller_state`` (its
+fields named) and ``/diagnostics`` (see :mod:`tdc_control.view`) onto
+``ws://HOST:PORT`` with Foxglove's SDK, until SIGINT/SIGTERM. Bound to 127.0.0.1 unless
+``--host`` says otherwise: the server has no authentication. ``--layout FILE`` writes the
+Foxglove layout for ``--joints`` instead (``config/foxglove/tdc.json`` is the one for
+``joint1``). ``tdc demo --view`` runs this beside the demo (:func:`view_beside`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import subprocess
+import threading
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+DEFAULT_PORT = 8765
+DEFAULT_HOST = '127.0.0.1'
+READY = 'tdc view: Foxglove WebSocket server on '
+
+
+def add_server_arguments(parser: argparse.ArgumentParser, prefix: str = '') -> None:
+    """``--[prefix]port`` and ``--[prefix]host`` (``tdc view`` and ``tdc demo --view``)."""
+    parser.add_argument(f'--{prefix}port', type=int, default=DEFAULT_PORT, metavar='PORT',
+                        help=f'WebSocket port of the view (default {DEFAULT_PORT}; 0: any free)')
+    parser.add_argument(f'--{prefix}host', default=DEFAULT_HOST, metavar='ADDRESS',
+                        help=f'address the view binds to (default {DEFAULT_HOST}: this '
+                        'machine only; 0.0.0.0 for every interface)')
+
+
+def add_demo_arguments(parser: argparse.ArgumentParser) -> None:
+    """``tdc demo --view [--view-port P] [--view-host A]``."""
+    parser.add_argument('--view', action='store_true',
+                        help='run the live view (tdc view) beside the demo')
+    add_server_arguments(parser, 'view-')
+
+
+def register(subparsers: Any) -> None:
+    parser = subparsers.add_parser(
+        'view', help='live view: bridge the topics of the loop onto a Foxglove WebSocket server')
+    add_server_arguments(parser)
+    parser.add_argument('--layout', default=None, metavar='FILE.json',
+                        help='write the Foxglove layout for --joints to FILE and exit')
+    parser.add_argument('--joints', default='joint1', metavar='NAME[,NAME...]',
+                        help='joint names of the layout (default joint1)')
+    parser.set_defaults(func=run)
+
+
+def check_port(port: int, name: str = '--port') -> int:
+    if not 0 <= port <= 65535:
+        raise ValueError(f'{name}: {port} is not a TCP port (expected 0..65535)')
+    return port
+
+
+def run(args: argparse.Namespace) -> int:
+    from tdc_control.view.layout import dumps, layout
+    if args.layout is not None:
+        joints = [name.strip() for name in args.joints.split(',') if name.strip()]
+        Path(args.layout).write_text(dumps(layout(joints)), encoding='utf-8')
+        print(f'tdc view: layout for {", ".join(joints)} written to {args.layout}')
+        return 0
+    serve(args.host, check_port(args.port))
+    return 0
+
+
+def serve(host: str, port: int) -> None:
+    """Run the bridge until SIGINT/SIGTERM."""
+    import foxglove
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.signals import SignalHandlerOptions
+
+    from tdc_control.view.bridge import ViewBridge
+
+    stopping = {'now': False}
+
+    def on_signal(signum: int, frame: Any) -> None:
+        stopping['now'] = True
+
+    previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
+    context = foxglove.Context()
+    try:
+        server = foxglove.start_server(name='tdc_control', host=host, port=port,
+                                       context=context)
+    except RuntimeError as exc:
+        raise OSError(f'--host/--port: cannot serve on {host}:{port} ({exc})') from None
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    node = None
+    try:
+        node = rclpy.create_node('tdc_view', start_parameter_services=False,
+                                 enable_rosout=False)
+        bridge = ViewBridge(node, context, announce=lambda text: print(text, flush=True))
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        print(f'{READY}ws://{host}:{server.port} (Foxglove: Open connection → Foxglove '
+              'WebSocket; layout config/foxglove/tdc.json)', flush=True)
+        while not stopping['now']:
+            executor.spin_once(timeout_sec=0.1)
+        executor.remove_node(node)
+        counts = ', '.join(f'{topic} {count}' for topic, count in bridge.received.items())
+        print(f'tdc view: stopped; messages received: {counts}', flush=True)
+    finally:
+        server.stop()
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+
+@contextmanager
+def view_beside(enabled: bool, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT,
+                timeout_s: float = 30.0) -> Iterator[dict[str, str] | None]:
+    """``tdc view`` as a process on a private domain (yielded, for the run to use) while the
+    block runs; yields None (no view, the run picks its own domain) unless ``enabled``."""
+    if not enabled:
+        yield None
+        return
+    from tdc_control.commands.demo import executable, private_domain
+    check_port(port, '--view-port')
+    with private_domain() as env:
+        process = subprocess.Popen([executable('tdc'), 'view', '--host', host,
+                                    '--port', str(port)], env=env, stdout=subprocess.PIPE,
+                                   stderr=subprocess.STDOUT, text=True)
+        try:
+            assert process.stdout is not None
+            deadline = time.monotonic() + timeout_s
+            while time.monotonic() < deadline:
+                line = process.stdout.readline()
+                if not line:
+                    raise RuntimeError(f'tdc view exited ({process.wait()}) before serving')
+                if line.startswith(READY):
+                    print(line.rstrip(), flush=True)
+                    break
+            else:
+                raise RuntimeError(f'tdc view: not serving within {timeout_s:g} s')
+            # Keep reading its output so that a full pipe never stalls it.
+            threading.Thread(target=process.stdout.read, daemon=True).start()
+            yield env
+        finally:
+            if process.poll() is None:
+                process.send_signal(signal.SIGINT)
+                try:
+                    process.wait(5.0)
+                except subprocess.TimeoutExpired:
+                    process.kill()
+                    process.wait(5.0)
+

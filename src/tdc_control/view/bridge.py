@@ -1,0 +1,112 @@
+"""The rclpy side of ``tdc view``: subscribe to the loop's topics, log them on Foxglove channels.
+
+Every ``poll_s`` the graph is searched for the view's topics (:data:`VIEW_TOPICS`) that have a
+publisher; each gets a best-effort subscription (matches reliable and best-effort publishers
+and never holds a publisher back: a view must not slow the loop it watches) taking the raw
+CDR bytes. Those are logged unchanged on a ``cdr`` channel with the type's ``ros2msg``
+definition; ``~/controller_state`` is logged as JSON with its fields named
+(:func:`~tdc_control.view.channels.named_state`). A message's log time is its reception time
+as the middleware stamps it (wall clock, ns), so the app's timeline runs with the wall clock in
+lockstep and real-time runs alike; the tick's own stamp is in the message.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable, Sequence
+from typing import Any
+
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
+
+from tdc_control.bag import schema
+from tdc_control.view.channels import STATE_TOPIC, VIEW_TOPICS, named_state, state_schema
+
+DEPTH = 100
+STATE_TYPE = 'std_msgs/msg/Float64MultiArray'
+
+
+class ViewBridge:
+    """Bridge ``topics`` of ``node``'s graph onto the Foxglove ``context`` (its server)."""
+
+    def __init__(self, node: Node, context: Any, topics: Sequence[str] = VIEW_TOPICS,
+                 poll_s: float = 0.2, announce: Callable[[str], None] | None = None) -> None:
+        import foxglove
+        self._foxglove = foxglove
+        self.node = node
+        self.context = context
+        self.topics = tuple(topics)
+        self.channels: dict[str, Any] = {}
+        self.received: dict[str, int] = {topic: 0 for topic in self.topics}
+        self._subscriptions: dict[str, Any] = {}
+        self._state_joints: tuple[str, ...] | None = None
+        self._announce = announce
+        self._qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=DEPTH,
+                               reliability=ReliabilityPolicy.BEST_EFFORT,
+                               durability=DurabilityPolicy.VOLATILE)
+        self._timer = node.create_timer(poll_s, self.discover)
+        self.discover()
+
+    def discover(self) -> None:
+        """Subscribe to every view topic that has a publisher now."""
+        for name, types in self.node.get_topic_names_and_types():
+            if name not in self.topics or name in self._subscriptions:
+                continue
+            if len(types) != 1:
+                self.node.get_logger().warning(
+                    f'not viewing {name} yet: published with {len(types)} types '
+                    f'({", ".join(types)})', throttle_duration_sec=5.0)
+                continue
+            if self.node.count_publishers(name):
+                self._subscribe(name, types[0])
+
+    def _subscribe(self, name: str, type_name: str) -> None:
+        try:
+            cls = schema.message_class(type_name)
+            definition = schema.message_definition(type_name)
+        except ValueError as exc:
+            self.node.get_logger().warning(f'not viewing {name}: {exc}')
+            self._subscriptions[name] = None
+            return
+        if name == STATE_TOPIC and type_name == STATE_TYPE:
+            callback = self._on_state
+        else:
+            channel = self._foxglove.Channel(
+                name, schema=self._foxglove.Schema(name=type_name, encoding='ros2msg',
+                                                   data=definition.encode()),
+                message_encoding='cdr', context=self.context)
+            self.channels[name] = channel
+
+            def callback(data: bytes, info: dict[str, Any]) -> None:
+                channel.log(data, log_time=int(info['received_timestamp']))
+                self.received[name] += 1
+        self._subscriptions[name] = self.node.create_subscription(
+            cls, name, callback, self._qos, raw=True)  # type: ignore[arg-type]
+        if self._announce is not None:
+            self._announce(f'viewing {name} ({type_name})')
+
+    def _on_state(self, data: bytes, info: dict[str, Any]) -> None:
+        from std_msgs.msg import Float64MultiArray
+        msg = deserialize_message(data, Float64MultiArray)
+        try:
+            labels = [dim.label for dim in msg.layout.dim]
+            if len(labels) < 2:
+                raise ValueError(f'controller_state: {len(labels)} layout dimensions, '
+                                 'expected 2 (fields, joints)')
+            joints, message = named_state(labels[0], labels[1], msg.data)
+        except ValueError as exc:
+            self.node.get_logger().warning(f'{STATE_TOPIC}: not shown: {exc}',
+                                           throttle_duration_sec=5.0)
+            return
+        if joints != self._state_joints:     # first sample, or the controller's joints changed
+            if STATE_TOPIC in self.channels:
+                self.channels[STATE_TOPIC].close()
+            self.channels[STATE_TOPIC] = self._foxglove.Channel(
+                STATE_TOPIC, schema=state_schema(joints), context=self.context)
+            self._state_joints = joints
+        channel = self.channels[STATE_TOPIC]
+        if channel.has_sinks():
+            channel.log(json.dumps(message, allow_nan=False),
+                        log_time=int(info['received_timestamp']))
+        self.received[STATE_TOPIC] += 1

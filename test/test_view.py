@@ -1,0 +1,256 @@
+"""The live view: ``tdc view`` serves the loop's topics over the Foxglove WebSocket protocol
+(a client of the tests' own subscribes and decodes), and the shipped layout reads only
+channels the view offers."""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+import subprocess
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from tdc_control.laws.base import LawInternals
+from tdc_control.state_layout import FIELDS, layout_for, pack
+from tdc_control.view.channels import (
+    JOINT_FIELDS,
+    PASSTHROUGH_TOPICS,
+    STATE_TOPIC,
+    VIEW_TOPICS,
+    named_state,
+)
+from tdc_control.view.layout import dumps, layout, message_paths, mosaic_panels, topic_of
+
+REPO = Path(__file__).resolve().parents[1]
+LAYOUT_FILE = REPO / 'config' / 'foxglove' / 'tdc.json'
+
+
+def internals(i: int, joints: int) -> LawInternals:
+    """Distinct, non-round values per tick and field, so that any mix-up shows."""
+    base = np.arange(1, joints + 1) / 7.0 + i * 1e-3
+    return LawInternals(reference=base, position=base - 1e-4, error=np.full(joints, 1e-4),
+                        error_star=base / 3.0, time_delay_estimate=-base,
+                        effort_unsaturated=base * 11.0, effort=np.clip(base * 11.0, -5, 5))
+
+
+def resolve(message: dict[str, Any], path: str) -> Any:
+    """A Foxglove message path (``/topic.a.b``, names only) looked up in a decoded message."""
+    value: Any = message
+    for name in path.split('.')[1:]:
+        value = value[name]
+    return value
+
+
+# ------------------------------------------------------------------ the layout (no ROS)
+def test_shipped_layout_is_the_generated_one() -> None:
+    text = LAYOUT_FILE.read_text(encoding='utf-8')
+    assert text == dumps(layout(['joint1'])), 'regenerate: tdc view --layout ' + str(LAYOUT_FILE)
+
+
+def test_layout_names_only_channels_the_view_offers_and_paths_resolve() -> None:
+    shipped = json.loads(LAYOUT_FILE.read_text(encoding='utf-8'))
+    for value, joints in ((shipped, ['joint1']), (layout(['shoulder', 'elbow']),
+                                                  ['shoulder', 'elbow'])):
+        placed = list(mosaic_panels(value['layout']))
+        assert sorted(placed) == sorted(value['configById'])      # every panel, once
+        paths = message_paths(value)
+        assert {topic_of(path) for path in paths} <= set(VIEW_TOPICS)
+        # every plot path reads a number from the view's named controller_state message
+        state = layout_for(joints)
+        _, message = named_state(state.field_label, state.joint_label,
+                                 pack(0.25, internals(3, len(joints))).tolist())
+        plotted = [path for path in paths if topic_of(path) == STATE_TOPIC]
+        assert {path.split('.')[2] for path in plotted} == set(joints)
+        for path in plotted:
+            assert isinstance(resolve(message, path), float), path
+        kinds = {panel.split('!')[0] for panel in value['configById']}
+        assert {'Plot', 'DiagnosticSummary'} <= kinds
+        fields = {path.rsplit('.', 1)[1] for path in plotted}
+        assert {'reference', 'position', 'error', 'effort'} <= fields
+
+
+def test_layout_rejects_joint_names_that_collide() -> None:
+    with pytest.raises(ValueError, match="'a-1'.*twice"):
+        layout(['a_1', 'a-1'])
+    with pytest.raises(ValueError, match='no joint names'):
+        layout([])
+
+
+def test_named_state_keeps_every_value_and_nulls_the_non_finite() -> None:
+    state = layout_for(['j1', 'j2'])
+    data = pack(1.5, internals(7, 2))
+    data[FIELDS.index('error_star') * 2 + 1] = math.nan
+    joints, message = named_state(state.field_label, state.joint_label, data.tolist())
+    assert joints == ('j1', 'j2') and message['stamp_s'] == 1.5
+    table = data.reshape(len(FIELDS), 2)
+    for j, joint in enumerate(joints):
+        for name in JOINT_FIELDS:
+            expected = float(table[FIELDS.index(name), j])
+            got = message['joints'][joint][name]
+            assert got is None if math.isnan(expected) else got == expected, (joint, name)
+    json.dumps(message, allow_nan=False)
+
+
+def test_view_layout_cli_writes_the_layout(tmp_path: Path) -> None:
+    from tdc_control.cli import main
+    target = tmp_path / 'arm.json'
+    assert main(['view', '--layout', str(target), '--joints', 'j1,j2,j3']) == 0
+    assert json.loads(target.read_text(encoding='utf-8')) == layout(['j1', 'j2', 'j3'])
+    assert main(['view', '--port', '70000']) == 2
+
+
+# ------------------------------------------------------------------ over DDS and WebSocket
+class Publisher:
+    """The loop's four topics from this process, numbered samples at ~200 Hz in a thread."""
+
+    JOINTS = ('joint1', 'joint2')
+
+    def __init__(self, domain_id: int) -> None:
+        import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray
+        from rclpy.context import Context
+        from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+        from sensor_msgs.msg import JointState
+        from std_msgs.msg import Float64MultiArray
+        self.context = Context()
+        rclpy.init(context=self.context, domain_id=domain_id)
+        self.node = rclpy.create_node('view_test_publisher', context=self.context)
+        stream = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                            reliability=ReliabilityPolicy.RELIABLE)
+        self.pubs = {'/joint_states': self.node.create_publisher(JointState, '/joint_states',
+                                                                 stream),
+                     '/effort_commands': self.node.create_publisher(
+                         JointState, '/effort_commands', stream),
+                     STATE_TOPIC: self.node.create_publisher(Float64MultiArray, STATE_TOPIC,
+                                                             stream),
+                     '/diagnostics': self.node.create_publisher(DiagnosticArray,
+                                                                '/diagnostics', stream)}
+        self.sent: dict[str, dict[Any, Any]] = {topic: {} for topic in self.pubs}
+        self.stop = threading.Event()
+        self.thread = threading.Thread(target=self._run, daemon=True)
+
+    def messages(self, i: int) -> dict[str, Any]:
+        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+        from sensor_msgs.msg import JointState
+        from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+        n = len(self.JOINTS)
+        stamp_ns = 1_000_000 * i + 333
+        state = JointState(name=list(self.JOINTS))
+        state.header.stamp.sec, state.header.stamp.nanosec = divmod(stamp_ns, 10**9)
+        state.position = [math.sin(i / 10.0 + j) for j in range(n)]
+        state.velocity = [math.cos(i / 10.0 + j) / 3.0 for j in range(n)]
+        state.effort = [i / 7.0 - j for j in range(n)]
+        command = JointState(name=list(self.JOINTS), header=state.header,
+                             effort=[-e / 3.0 for e in state.effort])
+        layout = layout_for(self.JOINTS)
+        array = Float64MultiArray(data=pack(stamp_ns * 1e-9, internals(i, n)).tolist())
+        array.layout.dim = [MultiArrayDimension(label=layout.field_label, size=layout.n_fields,
+                                                stride=layout.n_fields * n),
+                            MultiArrayDimension(label=layout.joint_label, size=n, stride=n)]
+        diagnostics = DiagnosticArray(header=state.header, status=[DiagnosticStatus(
+            level=DiagnosticStatus.OK, name='tdc_controller: control loop',
+            message='running', values=[KeyValue(key='tick', value=str(i))])])
+        return {'/joint_states': state, '/effort_commands': command, STATE_TOPIC: array,
+                '/diagnostics': diagnostics}
+
+    def _run(self) -> None:
+        i = 0
+        while not self.stop.is_set():
+            for topic, msg in self.messages(i).items():
+                key = msg.data[0] if topic == STATE_TOPIC else (msg.header.stamp.sec,
+                                                                 msg.header.stamp.nanosec)
+                self.sent[topic][key] = msg
+                self.pubs[topic].publish(msg)
+            i += 1
+            time.sleep(0.005)
+
+    def close(self) -> None:
+        self.stop.set()
+        self.thread.join(5.0)
+        self.node.destroy_node()
+        self.context.try_shutdown()
+
+
+def start_view(env: dict[str, str], log: Path) -> tuple[subprocess.Popen[bytes], int]:
+    from tdc_control.commands.demo import executable
+    handle = open(log, 'wb')
+    process = subprocess.Popen([executable('tdc'), 'view', '--port', '0'], env=env,
+                               stdout=handle, stderr=subprocess.STDOUT)
+    handle.close()
+    deadline = time.monotonic() + 30.0
+    while time.monotonic() < deadline and process.poll() is None:
+        found = re.search(r'server on ws://127\.0\.0\.1:(\d+) ', log.read_text())
+        if found:
+            return process, int(found.group(1))
+        time.sleep(0.05)
+    process.kill()
+    raise AssertionError('tdc view did not serve:\n' + log.read_text())
+
+
+@pytest.mark.ros
+def test_view_serves_what_the_nodes_publish(ros_env: dict[str, str], tmp_path: Path) -> None:
+    from diagnostic_msgs.msg import DiagnosticArray
+    from foxglove_client import FoxgloveClient
+    from rclpy.serialization import deserialize_message
+    from sensor_msgs.msg import JointState
+
+    from tdc_control.bag.schema import message_definition
+
+    publisher = Publisher(int(ros_env['ROS_DOMAIN_ID']))
+    process, port = start_view(ros_env, tmp_path / 'view.log')
+    wanted = 30
+    try:
+        publisher.thread.start()
+        with FoxgloveClient(f'ws://127.0.0.1:{port}') as client:
+            assert client.server_info['name'] == 'tdc_control'
+            done = client.run_until(
+                lambda: all(len(client.messages.get(t, ())) >= wanted for t in VIEW_TOPICS),
+                60.0, VIEW_TOPICS)
+            assert done, ({t: len(m) for t, m in client.messages.items()},
+                          (tmp_path / 'view.log').read_text())
+    finally:
+        publisher.close()
+        process.send_signal(2)
+        try:
+            process.wait(10.0)
+        except subprocess.TimeoutExpired:
+            process.kill()
+    log = (tmp_path / 'view.log').read_text()
+    assert 'tdc view: stopped' in log, log
+    # the channels as advertised: ROS types with their definitions, the state as JSON
+    for topic, type_name in (('/joint_states', 'sensor_msgs/msg/JointState'),
+                             ('/effort_commands', 'sensor_msgs/msg/JointState'),
+                             ('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray')):
+        channel = client.topic_channel(topic)
+        assert channel is not None
+        assert (channel['encoding'], channel['schemaEncoding'], channel['schemaName']) == (
+            'cdr', 'ros2msg', type_name)
+        assert channel['schema'] == message_definition(type_name)   # as rosbag2 writes it
+    state_channel = client.topic_channel(STATE_TOPIC)
+    assert state_channel is not None and state_channel['encoding'] == 'json'
+    assert json.loads(state_channel['schema'])['properties']['joints']['properties'].keys() \
+        == set(Publisher.JOINTS)
+    # every message decodes to one that was published, field for field, bit for bit
+    classes = {'/joint_states': JointState, '/effort_commands': JointState,
+               '/diagnostics': DiagnosticArray}
+    for topic in PASSTHROUGH_TOPICS:
+        for received in client.messages[topic]:
+            msg = deserialize_message(received.payload, classes[topic])
+            sent = publisher.sent[topic][(msg.header.stamp.sec, msg.header.stamp.nanosec)]
+            assert msg == sent, topic
+            assert received.log_time_ns > 1e18       # wall-clock reception time, ns
+    table_fields = len(FIELDS)
+    for received in client.messages[STATE_TOPIC]:
+        message = json.loads(received.payload)
+        sent = publisher.sent[STATE_TOPIC][message['stamp_s']]
+        table = np.array(sent.data).reshape(table_fields, len(Publisher.JOINTS))
+        for j, joint in enumerate(Publisher.JOINTS):
+            for name in JOINT_FIELDS:
+                assert message['joints'][joint][name] == table[FIELDS.index(name), j]
+    assert len(client.messages[STATE_TOPIC]) >= wanted
