@@ -53,6 +53,9 @@ class FoxgloveClient:
     def __exit__(self, *exc: Any) -> None:
         self._socket.close()
 
+    def channels_by_topic(self) -> dict[str, dict[str, Any]]:
+        return {c['topic']: c for c in self.channels.values()}
+
     def topic_channel(self, topic: str) -> dict[str, Any] | None:
         found = [c for c in self.channels.values() if c['topic'] == topic]
         return found[-1] if found else None

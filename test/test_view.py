@@ -234,8 +234,8 @@ def test_view_serves_what_the_nodes_publish(ros_env: dict[str, str], tmp_path: P
         assert channel['schema'] == message_definition(type_name)   # as rosbag2 writes it
     state_channel = client.topic_channel(STATE_TOPIC)
     assert state_channel is not None and state_channel['encoding'] == 'json'
-    assert json.loads(state_channel['schema'])['properties']['joints']['properties'].keys() \
-        == set(Publisher.JOINTS)
+    joint_schema = json.loads(state_channel['schema'])['properties']['joints']
+    assert set(joint_schema['additionalProperties']['properties']) == set(JOINT_FIELDS)
     # every message decodes to one that was published, field for field, bit for bit
     classes = {'/joint_states': JointState, '/effort_commands': JointState,
                '/diagnostics': DiagnosticArray}
@@ -254,3 +254,52 @@ def test_view_serves_what_the_nodes_publish(ros_env: dict[str, str], tmp_path: P
             for name in JOINT_FIELDS:
                 assert message['joints'][joint][name] == table[FIELDS.index(name), j]
     assert len(client.messages[STATE_TOPIC]) >= wanted
+
+
+@pytest.mark.ros
+def test_view_of_a_live_lockstep_run_shows_the_controller_values(
+        ros_env: dict[str, str], tmp_path: Path) -> None:
+    """Plant and controller processes in lockstep: what the view serves equals what this
+    process collected from the controller directly, tick by tick."""
+    from foxglove_client import FoxgloveClient
+
+    from tdc_control.commands.demo import LiveRun, run_live
+
+    process, port = start_view(ros_env, tmp_path / 'view.log')
+    runs: list[LiveRun | BaseException] = []
+
+    def run() -> None:
+        try:
+            # the view is a third joint_states subscriber: the plant waits for it too
+            runs.append(run_live(REPO / 'config' / 'tdcim.yaml', REPO / 'config' /
+                                 'arm_1dof.yaml', 0.5, env=ros_env,
+                                 plant_overrides={'wait_for_subscribers': 3}))
+        except BaseException as exc:    # reported below, in the test's thread
+            runs.append(exc)
+
+    thread = threading.Thread(target=run)
+    try:
+        with FoxgloveClient(f'ws://127.0.0.1:{port}') as client:
+            thread.start()
+            client.run_until(lambda: not thread.is_alive(), 180.0, VIEW_TOPICS)
+            client.run_until(lambda: False, 0.5, VIEW_TOPICS)     # the last frames
+    finally:
+        thread.join(60.0)
+        process.send_signal(2)
+        try:
+            process.wait(10.0)
+        except subprocess.TimeoutExpired:
+            process.kill()
+    live = runs[0]
+    if isinstance(live, BaseException):
+        raise live
+    tick_of = {round(float(t) * 1e9): k for k, t in enumerate(live.result.time_s)}
+    shown = [json.loads(m.payload) for m in client.messages.get(STATE_TOPIC, [])]
+    assert len(shown) >= 0.5 * len(live.result.time_s), len(shown)   # best effort: most
+    for message in shown:
+        k = tick_of[round(message['stamp_s'] * 1e9)]
+        values = message['joints']['joint1']
+        assert values['reference'] == live.result.reference[k, 0]
+        assert values['position'] == live.result.position[k, 0]
+        assert values['effort'] == live.result.effort[k, 0]
+    assert len(client.messages.get('/joint_states', [])) >= 0.5 * len(live.result.time_s)

@@ -40,7 +40,6 @@ class ViewBridge:
         self.channels: dict[str, Any] = {}
         self.received: dict[str, int] = {topic: 0 for topic in self.topics}
         self._subscriptions: dict[str, Any] = {}
-        self._state_joints: tuple[str, ...] | None = None
         self._announce = announce
         self._qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=DEPTH,
                                reliability=ReliabilityPolicy.BEST_EFFORT,
@@ -70,6 +69,9 @@ class ViewBridge:
             self._subscriptions[name] = None
             return
         if name == STATE_TOPIC and type_name == STATE_TYPE:
+            # Advertised now, before the first tick, so that a client is subscribed by then.
+            self.channels[name] = self._foxglove.Channel(name, schema=state_schema(),
+                                                         context=self.context)
             callback = self._on_state
         else:
             channel = self._foxglove.Channel(
@@ -88,25 +90,20 @@ class ViewBridge:
 
     def _on_state(self, data: bytes, info: dict[str, Any]) -> None:
         from std_msgs.msg import Float64MultiArray
+        self.received[STATE_TOPIC] += 1
+        channel = self.channels[STATE_TOPIC]
+        if not channel.has_sinks():     # nobody watches: skip the decoding
+            return
         msg = deserialize_message(data, Float64MultiArray)
         try:
             labels = [dim.label for dim in msg.layout.dim]
             if len(labels) < 2:
                 raise ValueError(f'controller_state: {len(labels)} layout dimensions, '
                                  'expected 2 (fields, joints)')
-            joints, message = named_state(labels[0], labels[1], msg.data)
+            _, message = named_state(labels[0], labels[1], msg.data)
         except ValueError as exc:
             self.node.get_logger().warning(f'{STATE_TOPIC}: not shown: {exc}',
                                            throttle_duration_sec=5.0)
             return
-        if joints != self._state_joints:     # first sample, or the controller's joints changed
-            if STATE_TOPIC in self.channels:
-                self.channels[STATE_TOPIC].close()
-            self.channels[STATE_TOPIC] = self._foxglove.Channel(
-                STATE_TOPIC, schema=state_schema(joints), context=self.context)
-            self._state_joints = joints
-        channel = self.channels[STATE_TOPIC]
-        if channel.has_sinks():
-            channel.log(json.dumps(message, allow_nan=False),
-                        log_time=int(info['received_timestamp']))
-        self.received[STATE_TOPIC] += 1
+        channel.log(json.dumps(message, allow_nan=False),
+                    log_time=int(info['received_timestamp']))

@@ -44,10 +44,11 @@ def _number(value: float) -> float | None:
     return number if math.isfinite(number) else None
 
 
-def state_schema(joints: Sequence[str], fields: Sequence[str] = JOINT_FIELDS) -> dict[str, Any]:
-    """The JSON schema of :func:`named_state`'s messages for these joints."""
-    joint = {'type': 'object', 'properties': {name: {'type': 'number'} for name in fields}}
+def state_schema(fields: Sequence[str] = JOINT_FIELDS) -> dict[str, Any]:
+    """The JSON schema of :func:`named_state`'s messages: any joints (known only once the
+    first sample's labels arrive), each with these fields."""
+    joint = {'type': 'object', 'properties': {name: {'type': ['number', 'null']}
+                                              for name in fields}}
     return {'title': STATE_SCHEMA_NAME, 'type': 'object',
             'properties': {'stamp_s': {'type': 'number', 'description': 'tick stamp, s'},
-                           'joints': {'type': 'object',
-                                      'properties': {name: joint for name in joints}}}}
+                           'joints': {'type': 'object', 'additionalProperties': joint}}}
