@@ -9,7 +9,7 @@ period under τ(k) held constant (zero-order hold).
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -72,16 +72,20 @@ class SimResult:
         }
 
 
+# How often run_closed_loop tells its progress callback (ticks).
+PROGRESS_TICKS = 500
 # A loop whose position leaves this bound (rad) has blown up; the run stops there.
 DIVERGENCE_BOUND_RAD = 1e6
 
 
 def run_closed_loop(law: Law, plant: Plant, reference: Reference, duration_s: float,
-                    use_reference_derivatives: bool = True) -> SimResult:
+                    use_reference_derivatives: bool = True,
+                    progress: Callable[[float], None] | None = None) -> SimResult:
     """Run ``law`` on ``plant`` tracking ``reference`` for ``duration_s`` seconds.
 
     An unstable loop is stopped at the first tick whose position or effort is non-finite or
     beyond ``DIVERGENCE_BOUND_RAD``; the result then has ``diverged`` set and ends there.
+    ``progress(t_s)`` (optional) is told the simulated time every ``PROGRESS_TICKS`` ticks.
     """
     duration_s = positive_float('duration', duration_s)
     if law.n_joints != plant.n_joints or reference.n_joints != plant.n_joints:
@@ -107,6 +111,8 @@ def run_closed_loop(law: Law, plant: Plant, reference: Reference, duration_s: fl
     step_law, step_plant, measure = law.step, plant.step, plant.measure
     diverged = False
     for k in range(ticks):
+        if progress is not None and k % PROGRESS_TICKS == 0:
+            progress(k * period)
         m = measure()
         if not np.all(np.abs(m.position) < DIVERGENCE_BOUND_RAD):
             diverged, ticks = True, k
@@ -139,7 +145,7 @@ def check_joints(controller: Mapping[str, Any], plant: Plant) -> None:
 
 
 def simulate(controller: Mapping[str, Any], plant_params: Mapping[str, Any],
-             duration_s: float) -> SimResult:
+             duration_s: float, progress: Callable[[float], None] | None = None) -> SimResult:
     """Build law, plant and reference from flat params (the params files) and run them."""
     plant = build_plant(plant_params)
     check_joints(controller, plant)
@@ -150,4 +156,4 @@ def simulate(controller: Mapping[str, Any], plant_params: Mapping[str, Any],
                          'they must agree')
     law = build_law(controller, plant.n_joints)
     reference = Reference.from_params(controller, plant.n_joints)
-    return run_closed_loop(law, plant, reference, duration_s)
+    return run_closed_loop(law, plant, reference, duration_s, progress=progress)

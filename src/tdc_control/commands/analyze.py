@@ -23,6 +23,7 @@ from tdc_control.laws import LAWS, build_law
 from tdc_control.laws.filtered_tdc import FilteredTdc
 from tdc_control.laws.gains import TdcGains, tdcim_gains_from_ipid
 from tdc_control.params import Params, apply_defaults, check_choice, positive_float
+from tdc_control.progress import track
 from tdc_control.stability import (
     INERTIA_LAWS,
     FilteredTdcLoop,
@@ -130,7 +131,7 @@ def analyze_001(args: argparse.Namespace, controller: Params, plant_params: Para
         name, grid = parse_sweep(args.sweep, LOOP_SWEEPS)
         scale = unit if name in ('b_hat', 'b') else 1.0
         sweep = []
-        for value in grid:
+        for value in track(grid, len(grid), f'sweep {name}', quiet=args.json):
             point = loop.with_(**{name: float(value) * scale})
             entry = {name: float(value), **_loop_entry(point, unit)}
             plain = analyze_filtered_tdc(point.with_(omega_c=math.inf))
@@ -233,7 +234,7 @@ def analyze_000(args: argparse.Namespace, law_name: str, controller: Params,
         name, grid = parse_sweep(args.sweep, INERTIA_SWEEPS)
         base = {'m_bar': m_bar, 'inertia': inertia, 'k_d': k_d, 'k_p': k_p}
         sweep = []
-        for value in grid:
+        for value in track(grid, len(grid), f'sweep {name}', quiet=args.json):
             point = {**base, name: float(value)}
             sweep.append({name: float(value), **_inertia_entry(
                 law_name, point['m_bar'], point['inertia'], point['k_d'], point['k_p'],

@@ -35,6 +35,7 @@ import numpy as np
 from tdc_control.commands.common import CONTROLLER_NODE, format_joint_values, load_configs
 from tdc_control.commands.view import add_demo_arguments, view_beside
 from tdc_control.params import to_param_value
+from tdc_control.progress import Progress
 from tdc_control.sim import SimResult, simulate
 
 STATE_TOPIC = f'/{CONTROLLER_NODE}/controller_state'
@@ -375,10 +376,13 @@ def run(args: argparse.Namespace) -> int:
     if bag.exists():
         raise ValueError(f'--bag: {str(bag)!r} exists; a bag is never overwritten')
     bag.parent.mkdir(parents=True, exist_ok=True)
-    with view_beside(args.view, args.view_host, args.view_port) as env:
+    ticks = round(args.duration / float(controller.get('sample_period', 0.001)))
+    with view_beside(args.view, args.view_host, args.view_port) as env, \
+            Progress(ticks, 'tdc demo', unit='tick') as progress:
         # the view is one more joint_states subscriber: wait for it as well as the recorder's
         live = run_live(args.config, plant_file, args.duration, env=env, log_dir=args.logs,
-                        bag=bag, plant_overrides={'wait_for_subscribers': 4} if env else None)
+                        bag=bag, plant_overrides={'wait_for_subscribers': 4} if env else None,
+                        prepare=progress.follow_collector())
     offline = simulate(controller, plant, args.duration)
     delta = compare(live.result, offline)
     a, b = live.result.summary(), offline.summary()

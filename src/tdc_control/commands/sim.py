@@ -11,6 +11,7 @@ from tdc_control.commands.common import (
     load_configs,
     print_json,
 )
+from tdc_control.progress import Progress
 from tdc_control.sim import SimResult, simulate
 from tdc_control.step_metrics import step_metrics
 
@@ -43,7 +44,8 @@ def summarise(result: SimResult) -> dict[str, Any]:
 
 def run(args: argparse.Namespace) -> int:
     controller, plant = load_configs(args.controller, args.plant, args.overrides)
-    result = simulate(controller, plant, args.duration)
+    with Progress(args.duration, 'tdc sim', unit='s', quiet=args.json) as progress:
+        result = simulate(controller, plant, args.duration, progress.update_to)
     if args.output:
         from tdc_control.sim_bag import write_sim_bag
         write_sim_bag(result, args.output)

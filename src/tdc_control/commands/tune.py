@@ -16,6 +16,7 @@ from tdc_control.commands.common import (
 )
 from tdc_control.commands.gains import _floats
 from tdc_control.params import dump_params_yaml, load_params_file, parse_override
+from tdc_control.progress import Progress
 from tdc_control.stability import INERTIA_LAWS
 from tdc_control.tune import TuneResult, tune_m_bar
 from tdc_plant_sim import build_plant
@@ -40,14 +41,16 @@ def plant_inertia_model(plant: Plant) -> tuple[Callable[[Array], Array], Array, 
 
 def tune_plant(plant_params: dict[str, Any], law: str = 'tdcim', k_d: Any = 20.0,
                k_p: Any = 100.0, sample_period: float | None = None, samples: int = 256,
-               safety: float = 0.5) -> TuneResult:
-    """Build the plant from flat params and choose M̄ over its workspace."""
+               safety: float = 0.5, quiet: bool = True) -> TuneResult:
+    """Build the plant from flat params and choose M̄ over its workspace (a progress bar
+    over the configurations unless ``quiet``)."""
     plant = build_plant(plant_params)
     if sample_period is None:
         sample_period = float(plant_params.get('sample_period', 0.001))
     mass_matrix, lower, upper = plant_inertia_model(plant)
-    return tune_m_bar(mass_matrix, lower, upper, plant.joint_names, law, k_d, k_p,
-                      sample_period, samples, safety)
+    with Progress(samples, 'tdc tune: M(θ)', unit='configuration', quiet=quiet) as progress:
+        return tune_m_bar(progress.counting(mass_matrix), lower, upper, plant.joint_names,
+                          law, k_d, k_p, sample_period, samples, safety)
 
 
 def register(subparsers: Any) -> None:
@@ -77,7 +80,7 @@ def run(args: argparse.Namespace) -> int:
         name, value = parse_override(text)
         plant_params[name] = value
     result = tune_plant(plant_params, args.law, args.k_d, args.k_p, args.sample_period,
-                        args.workspace, args.safety)
+                        args.workspace, args.safety, quiet=args.json)
     if args.json:
         summary = result.summary()
         summary['params'] = result.controller_params()
