@@ -14,7 +14,6 @@ bounded assertions only). Skipped, with the reason, only where namespaces cannot
 from __future__ import annotations
 
 import os
-import re
 import shutil
 import subprocess
 import time
@@ -31,6 +30,7 @@ from tdc_control.bag.reader import BagReader
 from tdc_control.bag.series import controller_state_series
 from tdc_control.commands.common import load_configs
 from tdc_control.commands.demo import executable
+from tdc_control.commands.demo_realtime import parse_plant_summary
 from tdc_control.sim import simulate
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
@@ -161,20 +161,15 @@ def test_plant_and_controller_on_two_hosts(ros_env: dict[str, str], tmp_path: Pa
     # ... and went over the veth: at least the joint_states, ~100 bytes each, left the robot
     assert sent >= 100 * ticks, sent
     # real time: the plant's own count of states answered before the next tick, round trips
-    done = re.search(r'done: (\d+) periods .* answered (\d+)/(\d+) \(([0-9.]+) %\)',
-                     realtime_log)
-    assert done is not None, realtime_log
-    periods, answered, states = (int(done.group(i)) for i in (1, 2, 3))
-    timing = dict(re.findall(r'(answer_p50_us|answer_p99_us|answer_max_us) ([0-9.e+]+)',
-                             realtime_log))
+    figures = parse_plant_summary(realtime_log)
     with capsys.disabled():
         print(f'\ntwo hosts (veth {robot.address} ↔ {control.address}): lockstep {ticks} '
               f'ticks bit-identical to tdc sim, {sent} bytes robot → control PC; real time '
-              f'1 kHz: answered {answered}/{states} ({100.0 * answered / max(states, 1):.1f} '
-              f'%), state → command p50 {timing.get("answer_p50_us")} µs, p99 '
-              f'{timing.get("answer_p99_us")} µs, max {timing.get("answer_max_us")} µs')
-    assert periods == ticks and 0.9 * ticks <= states <= ticks
-    assert 0 < answered <= states
-    assert 0.0 < float(timing['answer_p50_us']) <= float(timing['answer_p99_us']) \
-        <= float(timing['answer_max_us'])
-    assert float(timing['answer_p50_us']) < 50_000.0       # answered within 50 ms, median
+              f'1 kHz: answered {figures.answered}/{figures.states} '
+              f'({100.0 * figures.answered_fraction:.1f} %), state → command p50 '
+              f'{figures.answer_p50_us:g} µs, p99 {figures.answer_p99_us:g} µs, max '
+              f'{figures.answer_max_us:g} µs')
+    assert figures.periods == ticks and 0.9 * ticks <= figures.states <= ticks
+    assert 0 < figures.answered <= figures.states
+    assert 0.0 < figures.answer_p50_us <= figures.answer_p99_us <= figures.answer_max_us
+    assert figures.answer_p50_us < 50_000.0       # answered within 50 ms, median

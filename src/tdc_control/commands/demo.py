@@ -33,6 +33,8 @@ from typing import IO, Any
 import numpy as np
 
 from tdc_control.commands.common import CONTROLLER_NODE, format_joint_values, load_configs
+from tdc_control.commands.demo_realtime import add_arguments as add_realtime_arguments
+from tdc_control.commands.demo_realtime import run_realtime
 from tdc_control.commands.view import add_demo_arguments, view_beside
 from tdc_control.params import to_param_value
 from tdc_control.progress import Progress
@@ -358,6 +360,7 @@ def register(subparsers: Any) -> None:
                         help='record the run to this new bag directory (default '
                         'out/bags/<config>_<UTC time>); the plot is drawn from it')
     add_demo_arguments(parser)
+    add_realtime_arguments(parser)
     parser.set_defaults(func=run)
 
 
@@ -404,4 +407,6 @@ def run(args: argparse.Namespace) -> int:
     Path(args.plot).parent.mkdir(parents=True, exist_ok=True)
     plot_from_bag(bag, offline, args.plot)
     print(f'plot (from the bag) written to {args.plot}')
+    if args.realtime:
+        run_realtime(args, plant_file, live, offline, bag)
     return 0

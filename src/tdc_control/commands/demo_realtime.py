@@ -1,0 +1,126 @@
+"""``tdc demo --realtime``: the same experiment once more on the plant's wall-clock 1 kHz loop.
+
+After the lockstep run, plant and controller run again with the plant in ``mode: realtime``
+(a state every period by the wall clock, the last command held), recorded to a second bag
+(``<bag>_realtime``). Printed beside the lockstep figures: the plant's own count of states
+answered before the next tick and the state → command round trip (p50/p99/max, from its final
+log line), and the tracking of both runs; the plot shows both runs and the in-process one.
+
+The real-time settings of the nodes (:mod:`tdc_control.realtime`) are requested:
+SCHED_FIFO priority ``REALTIME_PRIORITY`` for the per-tick threads, ``cpu_dma_latency`` 0,
+and, with two or more cores, the plant and the controller on cores of their own. Each needs
+privileges (root, or CAP_SYS_NICE and write access to /dev/cpu_dma_latency); a node that may
+not apply one says so in a warning and runs without it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import re
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+from tdc_control.commands.common import format_joint_values
+from tdc_control.progress import Progress
+from tdc_control.sim import SimResult
+
+REALTIME_PRIORITY = 80
+# A real-time run is complete with this share of the controller's states collected.
+COLLECTED_AT_LEAST = 0.9
+_DONE = re.compile(r'done: (\d+) periods .*? answered (\d+)/(\d+)')
+_TIMING = re.compile(r'(answer_p50_us|answer_p99_us|answer_max_us) ([0-9.e+]+)')
+
+
+@dataclass(frozen=True)
+class RealtimeFigures:
+    """The plant's summary of a real-time run (its final ``done:`` log line)."""
+
+    periods: int
+    answered: int
+    states: int
+    answer_p50_us: float
+    answer_p99_us: float
+    answer_max_us: float
+
+    @property
+    def answered_fraction(self) -> float:
+        return self.answered / max(self.states, 1)
+
+
+def parse_plant_summary(log: str) -> RealtimeFigures:
+    """:class:`RealtimeFigures` from a ``tdc_plant_sim`` log in ``realtime`` mode."""
+    done = _DONE.search(log)
+    timing = dict(_TIMING.findall(log))
+    if done is None or len(timing) != 3:
+        raise ValueError('tdc_plant_sim log: no final "done: … answered …" line with the '
+                         'answer_p50/p99/max_us round trips (a realtime run that finished)')
+    return RealtimeFigures(int(done.group(1)), int(done.group(2)), int(done.group(3)),
+                           float(timing['answer_p50_us']), float(timing['answer_p99_us']),
+                           float(timing['answer_max_us']))
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument('--realtime', action='store_true',
+                        help='then run the wall-clock 1 kHz loop too, record it, print its '
+                        'answered fraction and round trips beside the lockstep figures and '
+                        'plot both')
+
+
+def realtime_overrides() -> tuple[dict[str, Any], dict[str, Any]]:
+    """(controller, plant) parameter overrides of the real-time run."""
+    common = {'thread_priority': REALTIME_PRIORITY, 'cpu_dma_latency': 0}
+    cores = sorted(os.sched_getaffinity(0)) if hasattr(os, 'sched_getaffinity') else []
+    if len(cores) >= 2:
+        return ({**common, 'cpu_affinity': [cores[-1]]},
+                {**common, 'cpu_affinity': [cores[0]]})
+    return dict(common), dict(common)
+
+
+def run_realtime(args: argparse.Namespace, plant_file: str, lockstep: Any, offline: SimResult,
+                 lockstep_bag: Path) -> RealtimeFigures:
+    """Run, print and plot the real-time run (``lockstep``: the demo's :class:`LiveRun`),
+    with its own live view if the demo has one (``--view``)."""
+    from tdc_control.commands.demo import run_live
+    from tdc_control.commands.plot import Trace, load_trace
+    from tdc_control.commands.plot import plot as plot_traces
+    from tdc_control.commands.view import view_beside
+    bag = lockstep_bag.with_name(lockstep_bag.name + '_realtime')
+    if bag.exists():
+        raise ValueError(f'--bag: {str(bag)!r} exists; a bag is never overwritten')
+    controller_settings, plant_settings = realtime_overrides()
+    print(f'tdc demo --realtime: {args.duration:g} s on the wall clock at 1 kHz '
+          '(SCHED_FIFO, cpu_dma_latency 0, own cores, where permitted) ...', flush=True)
+    ticks = len(offline.time_s)
+    with view_beside(args.view, args.view_host, args.view_port) as env, \
+            Progress(ticks, 'tdc demo --realtime', unit='tick') as progress:
+        # The plant runs the whole duration; the collection may end short by the states the
+        # controller skipped (it answers the newest state, as a real-time loop must).
+        live = run_live(args.config, plant_file, COLLECTED_AT_LEAST * args.duration, env=env,
+                        log_dir=args.logs, bag=bag, controller_overrides=controller_settings,
+                        plant_overrides={'mode': 'realtime', 'duration': args.duration,
+                                         **plant_settings,
+                                         'wait_for_subscribers': 4 if env else 3},
+                        prepare=progress.follow_collector())
+    figures = parse_plant_summary(live.logs.get('plant', ''))
+    a, b = lockstep.result.summary(), live.result.summary()
+    print(f'  {"":<28} {"lockstep":>18} {"real time":>18}')
+    print(f'  {"RMS error [rad]":<28} {format_joint_values(a["rms_error_rad"]):>18} '
+          f'{format_joint_values(b["rms_error_rad"]):>18}')
+    print(f'  {"max |error| [rad]":<28} {format_joint_values(a["max_error_rad"]):>18} '
+          f'{format_joint_values(b["max_error_rad"]):>18}')
+    print(f'  {"answered before next tick":<28} {"all (waits)":>18} '
+          f'{figures.answered}/{figures.states} ({100.0 * figures.answered_fraction:.1f} %)')
+    print(f'  {"state → command [µs]":<28} {"-":>18} p50 {figures.answer_p50_us:g}, p99 '
+          f'{figures.answer_p99_us:g}, max {figures.answer_max_us:g}')
+    print(f'bag written to {bag}/')
+    inprocess = Trace('in-process (tdc sim)', offline.joint_names, offline.time_s,
+                      offline.reference, offline.position, offline.effort)
+    realtime_trace = load_trace(str(bag))
+    realtime_trace = replace(realtime_trace, label=f'{realtime_trace.label} (real time)')
+    lockstep_trace = load_trace(str(lockstep_bag))
+    lockstep_trace = replace(lockstep_trace, label=f'{lockstep_trace.label} (lockstep)')
+    plot_traces([lockstep_trace, realtime_trace, inprocess], str(args.plot))
+    print(f'plot (lockstep, real time, in-process) written to {args.plot}')
+    return figures
