@@ -16,6 +16,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
+from websockets.exceptions import ConnectionClosed
 from websockets.sync.client import connect
 
 SUBPROTOCOL = 'foxglove.sdk.v1'
@@ -51,7 +52,7 @@ class FoxgloveClient:
         return self
 
     def __exit__(self, *exc: Any) -> None:
-        self._socket.close()
+        self._socket.close()        # closing a closed connection is allowed
 
     def channels_by_topic(self) -> dict[str, dict[str, Any]]:
         return {c['topic']: c for c in self.channels.values()}
@@ -71,6 +72,8 @@ class FoxgloveClient:
                 frame = self._socket.recv(timeout=0.2)
             except TimeoutError:
                 continue
+            except ConnectionClosed:         # the server stopped
+                break
             if isinstance(frame, bytes):
                 opcode, subscription, log_time = _HEADER.unpack_from(frame)
                 if opcode == MESSAGE_DATA and subscription in self._subscribed:

@@ -303,3 +303,49 @@ def test_view_of_a_live_lockstep_run_shows_the_controller_values(
         assert values['position'] == live.result.position[k, 0]
         assert values['effort'] == live.result.effort[k, 0]
     assert len(client.messages.get('/joint_states', [])) >= 0.5 * len(live.result.time_s)
+
+
+@pytest.mark.ros
+def test_demo_view_serves_the_demo_run(ros_env: dict[str, str], tmp_path: Path) -> None:
+    """``tdc demo --view``: a client of the demo's view sees the values the bag recorded."""
+    from foxglove_client import FoxgloveClient
+
+    from tdc_control.bag.reader import BagReader
+    from tdc_control.bag.series import controller_state_series
+    from tdc_control.commands.demo import executable
+
+    bag = tmp_path / 'run'
+    process = subprocess.Popen(
+        [executable('tdc'), 'demo', '--duration', '0.5', '--view', '--view-port', '0',
+         '--bag', str(bag), '--plot', str(tmp_path / 'p.png')],
+        env={k: v for k, v in ros_env.items() if k != 'ROS_DOMAIN_ID'}, cwd=REPO,
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    lines: list[str] = []
+    try:
+        assert process.stdout is not None
+        for line in process.stdout:
+            lines.append(line)
+            found = re.search(r'server on ws://127\.0\.0\.1:(\d+) ', line)
+            if found:
+                break
+        assert found, ''.join(lines)
+        drain = threading.Thread(target=lambda: lines.extend(process.stdout or ()),
+                                 daemon=True)
+        drain.start()
+        with FoxgloveClient(f'ws://127.0.0.1:{found.group(1)}') as client:
+            client.run_until(lambda: process.poll() is not None, 300.0, VIEW_TOPICS)
+        assert process.wait(60.0) == 0, ''.join(lines)
+    finally:
+        if process.poll() is None:
+            process.kill()
+            process.wait(10.0)
+    drain.join(10.0)
+    assert 'max |Δτ| live − in-process: 0\n' in ''.join(lines), ''.join(lines)
+    _, fields = controller_state_series(BagReader(str(bag)))
+    tick_of = {round(float(s) * 1e9): k for k, s in enumerate(fields['stamp'][:, 0])}
+    shown = [json.loads(m.payload) for m in client.messages.get(STATE_TOPIC, [])]
+    assert len(shown) >= 0.5 * len(tick_of), (len(shown), len(tick_of))
+    for message in shown:
+        k = tick_of[round(message['stamp_s'] * 1e9)]
+        for name in ('reference', 'position', 'error', 'effort'):
+            assert message['joints']['joint1'][name] == fields[name][k, 0], name
