@@ -57,6 +57,9 @@ class FoxgloveClient:
     def channels_by_topic(self) -> dict[str, dict[str, Any]]:
         return {c['topic']: c for c in self.channels.values()}
 
+    def subscribed_topics(self) -> set[str]:
+        return set(self._subscribed.values())
+
     def topic_channel(self, topic: str) -> dict[str, Any] | None:
         found = [c for c in self.channels.values() if c['topic'] == topic]
         return found[-1] if found else None

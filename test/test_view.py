@@ -177,6 +177,17 @@ class Publisher:
         self.context.try_shutdown()
 
 
+def listening_addresses(port: int) -> list[str]:
+    """The IPv4 addresses a TCP socket listens on at ``port`` (from /proc/net/tcp)."""
+    found = []
+    for line in Path('/proc/net/tcp').read_text().splitlines()[1:]:
+        local, state = line.split()[1], line.split()[3]
+        address, port_hex = local.split(':')
+        if state == '0A' and int(port_hex, 16) == port:           # 0A: LISTEN
+            found.append('.'.join(str(b) for b in reversed(bytes.fromhex(address))))
+    return found
+
+
 def start_view(env: dict[str, str], log: Path) -> tuple[subprocess.Popen[bytes], int]:
     from tdc_control.commands.demo import executable
     handle = open(log, 'wb')
@@ -209,6 +220,7 @@ def test_view_serves_what_the_nodes_publish(ros_env: dict[str, str], tmp_path: P
         publisher.thread.start()
         with FoxgloveClient(f'ws://127.0.0.1:{port}') as client:
             assert client.server_info['name'] == 'tdc_control'
+            assert listening_addresses(port) == ['127.0.0.1'], 'bound to this machine only'
             done = client.run_until(
                 lambda: all(len(client.messages.get(t, ())) >= wanted for t in VIEW_TOPICS),
                 60.0, VIEW_TOPICS)
@@ -267,13 +279,21 @@ def test_view_of_a_live_lockstep_run_shows_the_controller_values(
 
     process, port = start_view(ros_env, tmp_path / 'view.log')
     runs: list[LiveRun | BaseException] = []
+    watching = threading.Event()
+
+    def before_plant(collector: Any) -> None:
+        # a viewer that is watching when the run starts sees it from its first tick (and
+        # the view's subscription has had half a second to match the controller's topic)
+        assert watching.wait(60.0), 'the client never subscribed to the state channel'
+        time.sleep(0.5)
 
     def run() -> None:
         try:
             # the view is a third joint_states subscriber: the plant waits for it too
             runs.append(run_live(REPO / 'config' / 'tdcim.yaml', REPO / 'config' /
                                  'arm_1dof.yaml', 0.5, env=ros_env,
-                                 plant_overrides={'wait_for_subscribers': 3}))
+                                 plant_overrides={'wait_for_subscribers': 3},
+                                 prepare=before_plant))
         except BaseException as exc:    # reported below, in the test's thread
             runs.append(exc)
 
@@ -281,7 +301,12 @@ def test_view_of_a_live_lockstep_run_shows_the_controller_values(
     try:
         with FoxgloveClient(f'ws://127.0.0.1:{port}') as client:
             thread.start()
-            client.run_until(lambda: not thread.is_alive(), 180.0, VIEW_TOPICS)
+
+            def run_over() -> bool:
+                if STATE_TOPIC in client.subscribed_topics():
+                    watching.set()
+                return not thread.is_alive()
+            client.run_until(run_over, 180.0, VIEW_TOPICS)
             client.run_until(lambda: False, 0.5, VIEW_TOPICS)     # the last frames
     finally:
         thread.join(60.0)
@@ -295,7 +320,8 @@ def test_view_of_a_live_lockstep_run_shows_the_controller_values(
         raise live
     tick_of = {round(float(t) * 1e9): k for k, t in enumerate(live.result.time_s)}
     shown = [json.loads(m.payload) for m in client.messages.get(STATE_TOPIC, [])]
-    assert len(shown) >= 0.5 * len(live.result.time_s), len(shown)   # best effort: most
+    # best effort, but on one machine none lost from the first tick on, as a rule
+    assert len(shown) >= 0.9 * len(live.result.time_s), (len(shown), len(live.result.time_s))
     for message in shown:
         k = tick_of[round(message['stamp_s'] * 1e9)]
         values = message['joints']['joint1']
@@ -349,3 +375,24 @@ def test_demo_view_serves_the_demo_run(ros_env: dict[str, str], tmp_path: Path) 
         k = tick_of[round(message['stamp_s'] * 1e9)]
         for name in ('reference', 'position', 'error', 'effort'):
             assert message['joints']['joint1'][name] == fields[name][k, 0], name
+
+
+@pytest.mark.ros
+def test_view_binds_where_host_says(ros_env: dict[str, str], tmp_path: Path) -> None:
+    from tdc_control.commands.demo import executable
+    log = tmp_path / 'view.log'
+    with open(log, 'wb') as handle:
+        process = subprocess.Popen([executable('tdc'), 'view', '--port', '0', '--host',
+                                    '0.0.0.0'], env=ros_env, stdout=handle,
+                                   stderr=subprocess.STDOUT)
+    try:
+        deadline = time.monotonic() + 30.0
+        while time.monotonic() < deadline and not (
+                found := re.search(r'server on ws://0\.0\.0\.0:(\d+) ', log.read_text())):
+            assert process.poll() is None, log.read_text()
+            time.sleep(0.05)
+        assert found, log.read_text()
+        assert listening_addresses(int(found.group(1))) == ['0.0.0.0']
+    finally:
+        process.send_signal(2)
+        process.wait(10.0)

@@ -131,15 +131,18 @@ def view_beside(enabled: bool, host: str = DEFAULT_HOST, port: int = DEFAULT_POR
         try:
             assert process.stdout is not None
             deadline = time.monotonic() + timeout_s
+            said = ''
             while time.monotonic() < deadline:
                 line = process.stdout.readline()
                 if not line:
-                    raise RuntimeError(f'tdc view exited ({process.wait()}) before serving')
+                    raise OSError(f'--view: tdc view exited ({process.wait()}) before serving: '
+                                  + said.strip())
+                said = line
                 if line.startswith(READY):
                     print(line.rstrip(), flush=True)
                     break
             else:
-                raise RuntimeError(f'tdc view: not serving within {timeout_s:g} s')
+                raise OSError(f'--view: tdc view not serving within {timeout_s:g} s')
             # Keep reading its output so that a full pipe never stalls it.
             threading.Thread(target=process.stdout.read, daemon=True).start()
             yield env
