@@ -71,7 +71,8 @@ def layout(joints: Sequence[str]) -> dict[str, Any]:
             ids.append(panel)
         columns.append(_split(ids, 'column'))
     panels['DiagnosticSummary!tdc'] = {'topicToRender': DIAGNOSTICS_TOPIC, 'pinnedIds': [],
-                                       'hardwareIdFilter': '', 'sortByLevel': True}
+                                       'minLevel': 0, 'hardwareIdFilter': '',
+                                       'sortByLevel': True}
     panels['RawMessages!commands'] = {'topicPath': COMMANDS_TOPIC, 'diffEnabled': False,
                                       'diffMethod': 'custom', 'diffTopicPath': '',
                                       'showFullMessageForDiff': False, 'expansion': 'all'}
