@@ -107,10 +107,10 @@ def test_counting_and_track_pass_everything_through() -> None:
 
 # ------------------------------------------------------------------ the commands
 SIM = ['sim', '--controller', str(CONFIG / 'tdcim.yaml'), '--plant', str(CONFIG / 'arm_1dof.yaml'),
-       '--duration', '3']
+       '--duration', '30']
 SWEEP = ['analyze', '--controller', str(CONFIG / 'filtered_tdc.yaml'), '--plant',
-         str(CONFIG / 'azimuth_stage.yaml'), '--deg', '--sweep', 'b_hat=300:1500:4']
-TUNE = ['tune', '--plant', str(CONFIG / 'arm6.yaml'), '--workspace', '2000']
+         str(CONFIG / 'azimuth_stage.yaml'), '--deg', '--sweep', 'b_hat=300:1500:40']
+TUNE = ['tune', '--plant', str(CONFIG / 'arm6.yaml'), '--workspace', '20000']
 
 
 @pytest.mark.parametrize('command, label', [(SIM, 'tdc sim:'), (SWEEP, 'sweep b_hat:'),
