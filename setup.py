@@ -16,10 +16,11 @@ setup(
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/config', glob('config/*.yaml')),
         ('share/' + package_name + '/config/models', glob('config/models/*')),
+        ('share/' + package_name + '/config/foxglove', glob('config/foxglove/*.json')),
         ('share/' + package_name + '/rosdep', glob('rosdep/*.yaml')),
     ],
     install_requires=['setuptools', 'numpy', 'scipy', 'control', 'pyyaml', 'matplotlib',
-                      'mcap', 'zstandard', 'rosbags'],
+                      'mcap', 'zstandard', 'rosbags', 'foxglove-sdk', 'tqdm'],
     # 'test': what colcon test looks for to run the package's tests with pytest
     extras_require={'mujoco': ['mujoco'], 'test': ['pytest']},
     zip_safe=True,

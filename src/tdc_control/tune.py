@@ -337,10 +337,17 @@ class _Samples:
 
 def _loop_samples(plant: Any, law_params: dict[str, Any], poses: Array,
                   payloads: list[float | None], latency: float,
-                  use_measured_effort: bool) -> _Samples:
+                  use_measured_effort: bool,
+                  progress: Callable[[], None] | None = None) -> _Samples:
     law = build_law(law_params, plant.n_joints)
     spec = LoopSpec(law_model(law), latency, use_measured_effort)
-    rows = pose_loops(plant, spec, poses, payloads)
+    if progress is None:
+        rows = pose_loops(plant, spec, poses, payloads)
+    else:                                       # pose by pose, telling ``progress`` each
+        rows = []
+        for pose in poses:
+            rows.extend(pose_loops(plant, spec, pose[np.newaxis, :], payloads))
+            progress()
     return _Samples([loop for row in rows for loop in row], poses, payloads)
 
 
@@ -387,7 +394,8 @@ def tune_loop(plant: Any, law: str, k_d: Any, k_p: Any, sample_period: float, po
               payloads: list[float | None], latency: float = 0.0,
               use_measured_effort: bool = True, margin: float = 0.3,
               gains: bool = False, remedies: bool = True,
-              box: tuple[Array, Array] | None = None) -> LoopTuneResult:
+              box: tuple[Array, Array] | None = None,
+              progress: Callable[[], None] | None = None) -> LoopTuneResult:
     """Choose a diagonal M̄ (and with ``gains`` a common bandwidth scaling of K_D, K_P) that
     keeps the linearised coupled loop stable with ``margin`` on every pose × payload at the
     latency, with the best predicted tracking among those (:class:`LoopTuneResult`).
@@ -398,7 +406,8 @@ def tune_loop(plant: Any, law: str, k_d: Any, k_p: Any, sample_period: float, po
     refined joint by joint (×1.3, ×0.77, kept while robust and better). When none is robust,
     ``remedies`` says what would make one exist: K_P (with K_D at the same damping ratio), L,
     the region (``box`` = centre, half-range; else the poses drawn towards their mean) or
-    the latency, each lowered until one is.
+    the latency, each lowered until one is. ``progress()`` (optional) is called after each
+    pose analysed for each set of gains tried (not for the remedies).
     """
     n = plant.n_joints
     if law not in INERTIA_LAWS:
@@ -423,10 +432,12 @@ def tune_loop(plant: Any, law: str, k_d: Any, k_p: Any, sample_period: float, po
     analysed = 'tdcim' if law == 'ipid' else law      # iPID ≡ TDCIM by Table 1
 
     def attempt(kd: Array, kp: Array, period_s: float, where: Array, delay: float,
-                refine: bool) -> tuple[_Samples, Array | None, float]:
+                refine: bool, tell: Callable[[], None] | None = None
+                ) -> tuple[_Samples, Array | None, float]:
         params = {'law': analysed, 'sample_period': period_s, 'm_bar': np.ones(n),
                   'k_d': kd, 'k_p': kp}
-        samples = _loop_samples(plant, params, where, payloads, delay, use_measured_effort)
+        samples = _loop_samples(plant, params, where, payloads, delay, use_measured_effort,
+                                tell)
         m_bar, cost = _search(samples, directions, margin, refine)
         return samples, m_bar, cost
 
@@ -436,7 +447,7 @@ def tune_loop(plant: Any, law: str, k_d: Any, k_p: Any, sample_period: float, po
                                                               0.35, 0.25)]
     best: tuple[Array, Array, _Samples, Array | None, float] | None = None
     for kd, kp in candidates:
-        samples, m_bar, cost = attempt(kd, kp, period, poses, latency, True)
+        samples, m_bar, cost = attempt(kd, kp, period, poses, latency, True, progress)
         if best is None or (m_bar is not None and cost < best[4]):
             best = (kd, kp, samples, m_bar, cost)
     assert best is not None

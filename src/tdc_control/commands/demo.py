@@ -16,6 +16,9 @@ from pathlib import Path
 from typing import Any
 
 from tdc_control.commands.common import format_joint_values, load_configs
+from tdc_control.commands.demo_realtime import add_arguments as add_realtime_arguments
+from tdc_control.commands.demo_realtime import run_realtime
+from tdc_control.commands.view import add_demo_arguments, view_beside
 
 # run_live and its pieces moved to tdc_control.live; these names stay importable from here
 from tdc_control.live import DEMO_TOPICS as DEMO_TOPICS
@@ -25,6 +28,7 @@ from tdc_control.live import executable as executable
 from tdc_control.live import private_domain as private_domain
 from tdc_control.live import ros_args as ros_args
 from tdc_control.live import run_live as run_live
+from tdc_control.progress import Progress
 from tdc_control.sim import SimResult, simulate
 
 
@@ -60,6 +64,8 @@ def register(subparsers: Any) -> None:
     parser.add_argument('--bag', default=None, metavar='DIR',
                         help='record the run to this new bag directory (default '
                         'out/bags/<config>_<UTC time>); the plot is drawn from it')
+    add_demo_arguments(parser)
+    add_realtime_arguments(parser)
     parser.set_defaults(func=run)
 
 
@@ -78,7 +84,13 @@ def run(args: argparse.Namespace) -> int:
     if bag.exists():
         raise ValueError(f'--bag: {str(bag)!r} exists; a bag is never overwritten')
     bag.parent.mkdir(parents=True, exist_ok=True)
-    live = run_live(args.config, plant_file, args.duration, log_dir=args.logs, bag=bag)
+    ticks = round(args.duration / float(controller.get('sample_period', 0.001)))
+    with view_beside(args.view, args.view_host, args.view_port) as env, \
+            Progress(ticks, 'tdc demo', unit='tick') as progress:
+        # the view is one more joint_states subscriber: wait for it as well as the recorder's
+        live = run_live(args.config, plant_file, args.duration, env=env, log_dir=args.logs,
+                        bag=bag, plant_overrides={'wait_for_subscribers': 4} if env else None,
+                        prepare=progress.follow_collector())
     offline = simulate(controller, plant, args.duration)
     delta = compare(live.result, offline)
     a, b = live.result.summary(), offline.summary()
@@ -100,4 +112,6 @@ def run(args: argparse.Namespace) -> int:
     Path(args.plot).parent.mkdir(parents=True, exist_ok=True)
     plot_from_bag(bag, offline, args.plot)
     print(f'plot (from the bag) written to {args.plot}')
+    if args.realtime:
+        run_realtime(args, plant_file, live, offline, bag)
     return 0
