@@ -41,3 +41,13 @@ python3-zstandard:
   osx:
     pip:
       packages: [zstandard]
+python3-foxglove-sdk-pip:
+  debian:
+    pip:
+      packages: [foxglove-sdk]
+  fedora:
+    pip:
+      packages: [foxglove-sdk]
+  ubuntu:
+    pip:
+      packages: [foxglove-sdk]

@@ -21,6 +21,7 @@ rosdep:
 absent:
   - python3-control
   - python3-control-pip
+  - python3-foxglove-sdk-pip
   - python3-mcap-pip
   - python3-mcap-ros2-support-pip
   - python3-zstandard
