@@ -38,7 +38,7 @@ from tdc_control.loop_analysis import (
 )
 from tdc_control.params import Params, apply_defaults, check_choice, positive_float
 from tdc_control.progress import track
-from tdc_control.region import parse_payload, region_poses
+from tdc_control.region import add_region_arguments, parse_payload, region_poses
 from tdc_control.stability import (
     INERTIA_LAWS,
     FilteredTdcLoop,
@@ -76,25 +76,12 @@ def register(subparsers: Any) -> None:
     parser.add_argument('--plot', metavar='FILE.png',
                         help='filtered_tdc on the azimuth stage: Nyquist plot of G(z) with and '
                         'without the filter; otherwise the spectral radius over the region')
-    parser.add_argument('--region', metavar='REGION',
-                        help='poses to analyse: POSE±RANGE (YAML lists, rad, e.g. '
-                        "'[0,0.5]±[0.3]'), 'reference' (the configured reference along "
-                        '--duration), or a bag directory (its joint_states); default: the '
-                        'reference at t = 0')
-    parser.add_argument('--samples', type=int, default=32,
-                        help='poses sampled from the region (default 32)')
-    parser.add_argument('--duration', type=float, default=10.0,
-                        help='seconds of the reference for --region reference (default 10)')
-    parser.add_argument('--payload', metavar='MIN:MAX',
-                        help="payload range (the plant's payload parameter, kg), 3 values")
-    parser.add_argument('--latency', default='0', metavar='SPEC',
-                        help='transport latency state → command: seconds (default 0), or '
-                        'uniform:LOW:HIGH / normal:MEAN:STD (their mean), bag:DIR (the median '
-                        'round trip the bag recorded)')
-    parser.add_argument('--effort', choices=('reported', 'commanded'),
-                        help="τ(k−1) of the estimate: the plant's reported (period-mean) "
-                        'effort or the commanded one (default: use_measured_effort of the '
-                        'controller config, true)')
+    add_region_arguments(
+        parser, "poses to analyse: POSE±RANGE (YAML lists, rad, e.g. '[0,0.5]±[0.3]'), "
+        "'reference' (the configured reference along --duration), or a bag directory (its "
+        'joint_states); default: the reference at t = 0', 32,
+        "τ(k−1) of the estimate: the plant's reported (period-mean) effort or the commanded "
+        'one (default: use_measured_effort of the controller config, true)')
     parser.add_argument('--json', action='store_true', help='print one JSON object')
     parser.set_defaults(func=run)
 

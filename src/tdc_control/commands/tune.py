@@ -25,7 +25,7 @@ from tdc_control.commands.gains import _floats
 from tdc_control.latency import check_latency
 from tdc_control.params import dump_params_yaml, load_params_file, parse_override, positive_float
 from tdc_control.progress import Progress
-from tdc_control.region import parse_box, parse_payload, region_poses
+from tdc_control.region import add_region_arguments, parse_box, parse_payload, region_poses
 from tdc_control.stability import INERTIA_LAWS
 from tdc_control.tune import LoopTuneResult, TuneResult, tune_loop, tune_m_bar, workspace_samples
 from tdc_plant_sim import build_plant
@@ -69,22 +69,11 @@ def register(subparsers: Any) -> None:
                         help='controller params file: law, k_d, k_p, sample_period, '
                         'use_measured_effort and the reference (for --region reference) as '
                         'defaults')
-    parser.add_argument('--region', metavar='REGION',
-                        help="POSE±RANGE (YAML lists, rad), 'reference' or a bag directory "
-                        "(see tdc analyze); default: the model's joint ranges (±π where none)")
-    parser.add_argument('--workspace', '--samples', type=int, default=64, dest='samples',
-                        metavar='SAMPLES', help='poses sampled from the region (default 64)')
-    parser.add_argument('--duration', type=float, default=10.0,
-                        help='seconds of the reference for --region reference (default 10)')
-    parser.add_argument('--payload', metavar='MIN:MAX',
-                        help="payload range (the plant's payload parameter, kg), 3 values")
-    parser.add_argument('--latency', default='0', metavar='SPEC',
-                        help='transport latency state → command: seconds (default 0), or '
-                        'uniform:LOW:HIGH / normal:MEAN:STD (their mean), bag:DIR (the median '
-                        'round trip the bag recorded)')
-    parser.add_argument('--effort', choices=('reported', 'commanded'),
-                        help="τ(k−1) of the estimate (default: the controller's "
-                        'use_measured_effort, else reported)')
+    add_region_arguments(
+        parser, "POSE±RANGE (YAML lists, rad), 'reference' or a bag directory (see tdc "
+        "analyze); default: the model's joint ranges (±π where none)", 64,
+        "τ(k−1) of the estimate (default: the controller's use_measured_effort, else "
+        'reported)')
     parser.add_argument('--margin', type=float, default=0.3,
                         help='stable for every M̄ × c, 1/(1+g) ≤ c ≤ 1+g, on every sample '
                         '(default g = 0.3)')
