@@ -242,7 +242,7 @@ class Probe:
 
 
 def round_trip_table(env: dict[str, str], samples: int, blocks: int, logs: Path) -> None:
-    from tdc_control.commands.demo import executable, ros_args
+    from tdc_control.live import executable, ros_args
     print(f'round trip joint_states → effort_commands: {samples} samples per responder in '
           f'{blocks} alternating blocks, one outstanding, after {WARMUP} warm-up samples')
     for n_joints, config in ((1, 'tdcim.yaml'), (6, 'tdcim_arm6.yaml')):
@@ -281,7 +281,7 @@ def lockstep_rate(env: dict[str, str], seconds: float, logs: Path,
                   plant_settings: dict[str, object], controller_settings: dict[str, object]
                   ) -> float:
     """Periods per second of a lockstep run (plant log: 'lockstep: starting' → 'done')."""
-    from tdc_control.commands.demo import executable, ros_args
+    from tdc_control.live import executable, ros_args
     controller = subprocess.Popen(
         [executable('tdc_controller')] + ros_args([CONFIG / 'tdcim.yaml'], controller_settings),
         env=env, stdout=open(logs / 'controller.log', 'wb'), stderr=subprocess.STDOUT)
@@ -352,7 +352,7 @@ def realtime_round(env: dict[str, str], responder: list[str], seconds: float, lo
                    plant_settings: dict[str, object]) -> dict[str, float]:
     """One real-time run of the plant answered by ``responder``: answered fraction,
     plant timing percentiles (µs), stolen ticks."""
-    from tdc_control.commands.demo import executable, ros_args
+    from tdc_control.live import executable, ros_args
     process = subprocess.Popen(responder, env=env, stdout=open(logs / 'responder.log', 'wb'),
                                stderr=subprocess.STDOUT)
     stolen = steal_ticks()
@@ -380,7 +380,7 @@ def realtime_round(env: dict[str, str], responder: list[str], seconds: float, lo
 def realtime_table(env: dict[str, str], rounds: int, seconds: float, logs: Path) -> None:
     """Rows: each responder with SCHED_FIFO and a core each (as test_ros_realtime), and
     with ``cpu_dma_latency`` 0 on top, alternating within every round."""
-    from tdc_control.commands.demo import executable, ros_args
+    from tdc_control.live import executable, ros_args
     echo = echo_command('raw', '--priority', str(RESPONDER_PRIORITY), '--cpus',
                         ','.join(map(str, RESPONDER_CPUS)))
 
@@ -437,7 +437,7 @@ def main() -> int:
     parser.add_argument('--only', choices=('round_trip', 'lockstep', 'realtime'),
                         help='run one part only')
     args = parser.parse_args()
-    from tdc_control.commands.demo import private_domain
+    from tdc_control.live import private_domain
 
     base = {k: v for k, v in os.environ.items() if k != 'ROS_DOMAIN_ID'}
     parts = [args.only] if args.only else ['round_trip', 'lockstep', 'realtime']

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 import yaml
-from bag_formats import (
+from support.bag_formats import (
     FORMATS,
     STATES,
     Msg,
@@ -25,17 +25,18 @@ from bag_formats import (
     read_bag,
     write_mcap,
 )
-from test_bag_support import TDC, file_state
+from support.bags import file_state
 
 from tdc_control.bag import BagReader
 from tdc_control.bag.metadata import BagError
 from tdc_control.bag.recover import recover
 from tdc_control.bag.series import select_loop_topics
 from tdc_control.cli import main
+from tdc_control.live_load import TDC
 
 REPO = Path(__file__).resolve().parents[1]
 CONFIG = REPO / 'config' / 'tdcim.yaml'      # the sim bag's (bag_formats.sim_bag)
-pytest_plugins = ['bag_format_fixtures']       # fixtures sim_bag, formats
+pytest_plugins = ['support.bag_format_fixtures']       # fixtures sim_bag, formats
 DIRECTORIES = [name for name in FORMATS if not name.startswith('single')]
 
 

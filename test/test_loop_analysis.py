@@ -23,7 +23,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 import scipy.linalg
-from loop_validation import (
+from support.loop_validation import (
     CONFIG,
     MODELS,
     PERIOD,

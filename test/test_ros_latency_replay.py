@@ -29,14 +29,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 from conftest import isolated_ros_env
-from test_bag_support import kill, start_recorder, stop, wait_recording
-from test_ros_support import CONFIG, Processes
+from support.ros import CONFIG, Processes
 
 from tdc_control.bag.reader import BagReader
 from tdc_control.bag.series import controller_state_series
 from tdc_control.commands import analyze
 from tdc_control.commands.common import load_configs
 from tdc_control.latency import LatencyModel, bag_round_trips
+from tdc_control.live_load import kill, start_recorder, stop, wait_recording
 from tdc_control.sim import SimResult, simulate
 
 pytestmark = pytest.mark.ros

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import copy
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
@@ -96,6 +96,8 @@ class SimResult:
         }
 
 
+# How often run_closed_loop tells its progress callback (ticks).
+PROGRESS_TICKS = 500
 # A loop whose position leaves this bound (rad) has blown up; the run stops there.
 DIVERGENCE_BOUND_RAD = 1e6
 
@@ -174,7 +176,8 @@ def run_closed_loop(law: Law, plant: Plant, reference: Reference, duration_s: fl
                     use_reference_derivatives: bool = True,
                     start: Literal['reference', 'plant'] = 'reference',
                     events: EventSchedule | None = None, latency: LatencyModel | None = None,
-                    use_measured_effort: bool = True) -> SimResult:
+                    use_measured_effort: bool = True,
+                    progress: Callable[[float], None] | None = None) -> SimResult:
     """Run ``law`` on ``plant`` tracking ``reference`` for ``duration_s`` seconds.
 
     ``start``: ``reference`` resets the plant at rest at θ_d(0) (paper 000); ``plant`` starts
@@ -186,6 +189,7 @@ def run_closed_loop(law: Law, plant: Plant, reference: Reference, duration_s: fl
 
     An unstable loop is stopped at the first tick whose position or effort is non-finite or
     beyond ``DIVERGENCE_BOUND_RAD``; the result then has ``diverged`` set and ends there.
+    ``progress(t_s)`` (optional) is told the simulated time every ``PROGRESS_TICKS`` ticks.
     """
     duration_s = positive_float('duration', duration_s)
     if law.n_joints != plant.n_joints or reference.n_joints != plant.n_joints:
@@ -219,6 +223,8 @@ def run_closed_loop(law: Law, plant: Plant, reference: Reference, duration_s: fl
     reported: Array | None = None
     diverged = False
     for k in range(ticks):
+        if progress is not None and k % PROGRESS_TICKS == 0:
+            progress(k * period)
         m = measure()
         if reported is not None:
             m = Measurement(m.position, m.velocity, reported)
@@ -279,10 +285,12 @@ def plant_effort_limit(controller: Mapping[str, Any], plant: Plant) -> dict[str,
 
 def simulate(controller: Mapping[str, Any], plant_params: Mapping[str, Any],
              duration_s: float, events: Sequence[Event] = (),
-             latency: LatencyModel | None = None) -> SimResult:
+             latency: LatencyModel | None = None,
+             progress: Callable[[float], None] | None = None) -> SimResult:
     """Build law, plant and reference from flat params (the params files) and run them as
     the live nodes do (module docstring), with ``events`` applied at their ticks and
-    ``latency`` between each sample and its command's application."""
+    ``latency`` between each sample and its command's application; ``progress(t_s)`` as in
+    :func:`run_closed_loop`."""
     plant = build_plant(plant_params)
     check_joints(controller, plant)
     period = controller.get('sample_period', 0.001)
@@ -299,7 +307,8 @@ def simulate(controller: Mapping[str, Any], plant_params: Mapping[str, Any],
     result = run_closed_loop(law, plant, reference, duration_s, start='plant',
                              events=schedule, latency=latency,
                              use_measured_effort=bool(controller.get('use_measured_effort',
-                                                                     True)))
+                                                                     True)),
+                             progress=progress)
     result.meta['events'] = [{'time_s': e.time_s, 'name': e.name, 'value': e.value}
                              for e in events]
     result.meta['plant_notes'] = list(getattr(plant, 'notes', ()))

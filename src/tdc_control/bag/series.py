@@ -15,14 +15,15 @@ from pathlib import Path
 
 import numpy as np
 
+from tdc_control import interface
 from tdc_control.bag.cdr import deserialize
 from tdc_control.bag.metadata import BagError
 from tdc_control.bag.reader import BagReader
 from tdc_control.state_layout import unpack
 
-JOINT_STATES = '/joint_states'
-EFFORT_COMMANDS = '/effort_commands'
-CONTROLLER_STATE = '/tdc_controller/controller_state'
+JOINT_STATES = interface.JOINT_STATES_TOPIC
+EFFORT_COMMANDS = interface.EFFORT_COMMANDS_TOPIC
+CONTROLLER_STATE = interface.CONTROLLER_STATE_TOPIC
 JOINT_STATE_TYPE = 'sensor_msgs/msg/JointState'
 ARRAY_TYPE = 'std_msgs/msg/Float64MultiArray'
 # A command topic carries JointState (efforts by name) or Float64MultiArray (ros2_control's

@@ -13,6 +13,7 @@ from tdc_control.commands.common import (
     print_json,
 )
 from tdc_control.latency import add_latency_arguments, latency_from_arguments
+from tdc_control.progress import Progress
 from tdc_control.run_metrics import DEFAULT_CUTOFF_HZ, DEFAULT_SETTLE_S, RunMetrics
 from tdc_control.sim import Event, SimResult, simulate
 from tdc_control.step_metrics import step_metrics
@@ -83,7 +84,10 @@ def summarise(result: SimResult, settle_s: float = DEFAULT_SETTLE_S,
 def run(args: argparse.Namespace) -> int:
     controller, plant = load_configs(args.controller, args.plant, args.overrides)
     events = [Event.parse(text) for text in args.events]
-    result = simulate(controller, plant, args.duration, events, latency_from_arguments(args))
+    latency = latency_from_arguments(args)
+    with Progress(args.duration, 'tdc sim', unit='s', quiet=args.json) as progress:
+        result = simulate(controller, plant, args.duration, events, latency,
+                          progress=progress.update_to)
     for note in result.meta.get('plant_notes', []):
         print(f'plant: {note}', file=sys.stderr)
     if args.output:

@@ -16,9 +16,9 @@ from tdc_control.latency import LatencyModel
 from tdc_control.params import load_params_file
 from tdc_control.sim import simulate
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 CONFIG = ROOT / 'config'
-MODELS = Path(__file__).resolve().parent / 'models'
+MODELS = ROOT / 'test' / 'models'
 PERIOD = 0.001
 CUTOFF_HZ = 10.0          # the probe reference is 0.5 Hz: effort above this is chatter
 # High-frequency effort below this RMS is no chatter (the probe's own harmonics, integration
