@@ -34,6 +34,10 @@ BAG_SPECS = {'bag:': 'bag', 'bag-sequence:': 'bag_sequence'}
 # bag-sequence: a tick whose command the bag does not hold never reached the plant; its delay
 # is made long enough that a newer command takes effect first (a stale one is dropped)
 NEVER_ARRIVED_S = 1.0
+# A command this many periods late is an outage, not a transport latency (the controller's
+# default max_stamp_gap, 10·L, draws the same line between late samples and a gap): the mean
+# latency of a bag (check_latency, the analysis) leaves those out, a replay keeps them.
+OUTAGE_PERIODS = 10
 # stamps below this (s) are a simulated time from 0, not a wall-clock time
 SIM_TIME_START_S = 1.0
 
@@ -52,6 +56,7 @@ class LatencyModel:
     seed: int = 0
     samples_s: tuple[float, ...] = ()
     source: str = ''
+    outage_s: float = math.inf
 
     def __post_init__(self) -> None:
         check_choice('latency distribution', self.distribution, DISTRIBUTIONS)
@@ -67,10 +72,11 @@ class LatencyModel:
         for prefix, distribution in BAG_SPECS.items():
             if str(text).startswith(prefix):
                 directory = str(text)[len(prefix):]
-                trips = bag_round_trips(directory)
+                _, trips, period = bag_delays(directory)
                 samples = trips if distribution == 'bag' else bag_delay_sequence(directory)
                 return cls(distribution, float(np.median(trips)), float(trips.max()), seed,
-                           tuple(float(v) for v in samples), directory)
+                           tuple(float(v) for v in samples), directory,
+                           OUTAGE_PERIODS * period if period > 0 else math.inf)
         parts = str(text).split(':')
         try:
             if len(parts) == 1:
@@ -86,11 +92,10 @@ class LatencyModel:
     def mean_s(self) -> float:
         if self.distribution == 'uniform':
             return 0.5 * (self.low_s + self.high_s)
-        if self.distribution == 'bag':
-            return float(np.mean(self.samples_s))
-        if self.distribution == 'bag_sequence':
+        if self.distribution in BAG_SPECS.values():
             samples = np.asarray(self.samples_s)
-            return float(np.mean(samples[samples < NEVER_ARRIVED_S]))
+            latencies = samples[samples < min(self.outage_s, NEVER_ARRIVED_S)]
+            return float(np.mean(latencies if latencies.size else samples))
         return self.low_s
 
     def describe(self) -> str:
@@ -187,7 +192,9 @@ def check_latency(value: Any) -> float:
     """A constant latency (s) for the analysis from seconds or a SPEC: the mean of
     ``uniform``/``normal`` and of a bag's latencies; finite and >= 0.
 
-    The mean, not the median or a high percentile: the plant's input over a period is
+    The mean (of a bag's latencies below ``OUTAGE_PERIODS`` periods; one run here had its
+    last 111 commands 0.15–0.4 s late, which made its plain mean 9 ms), not the median or a
+    high percentile: the plant's input over a period is
     affine in the arrival time d of its command ((d/L)·τ(k−1) + (1 − d/L)·τ(k), and so is the
     reported period mean), so a loop with independent random latencies has, to first order,
     the mean dynamics of the loop at the mean latency. Over thirteen live 1 kHz runs here
@@ -250,15 +257,17 @@ def bag_delays(directory: str) -> tuple[Array, Array, float]:
     period's mean applied effort in the next ``/joint_states``, ē(k+1) = (d/L)·τ(k−1) +
     (1 − d/L)·τ(k) when τ(k) arrives d into the period, so d = L·(τ(k) − ē(k+1)) / (τ(k) −
     τ(k−1)) exactly (float64 efforts, commands and states in the same joint order; the joint
-    whose command changed most). The recorder's
-    log times miss the part the plant spends between its tick and the publication of the
-    state (stepping the model, publishing) and see the rest through the recorder's own
-    wake-ups; measured at 1 kHz here they gave a median 0.19 ms where the plant applied
-    0.47 ms. So log times (``/effort_commands`` minus the ``/joint_states`` of the same
-    stamp) are used only for the ticks the efforts cannot resolve — a command that missed
-    its period (d ≥ L), or a period with several commands — shifted by the median
-    difference between the two on the resolved ticks. A bag whose efforts do not fit the
-    period mean (a drive's measured effort) gives the log-time round trips. A lockstep bag
+    whose command changed most). The recorder's log times miss the part the plant spends
+    between its tick and the publication of the state (stepping the model, publishing) and
+    see the rest through the recorder's own wake-ups (measured at 1 kHz here: a median
+    0.19 ms where the plant applied 0.47 ms; a recorder stalled by a write, 0.4 s). The
+    publishers' send times (``publish_time``: ``/effort_commands`` minus the
+    ``/joint_states`` of the same stamp) do not depend on the recorder but miss the plant's
+    part and the last leg too (0.21 ms), so they are used only for the ticks the efforts
+    cannot resolve — a command that missed its period (d ≥ L), or a period with several
+    commands — shifted by the median difference between the two on the resolved ticks. A
+    bag whose efforts do not fit the period mean (a drive's measured effort) gives the
+    send-time round trips. A lockstep bag
     gives 0: there the command takes effect at the sample in simulated time.
     """
     from tdc_control.bag.cdr import deserialize
@@ -270,24 +279,24 @@ def bag_delays(directory: str) -> tuple[Array, Array, float]:
         msg = deserialize(message.data, message.type)
         stamp = int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
         table = states if message.topic == '/joint_states' else commands
-        table.setdefault(stamp, (message.log_time_ns, np.asarray(msg.effort, dtype=float)))
-    log_trips = {s: (commands[s][0] - states[s][0]) * 1e-9 for s in sorted(commands)
-                 if s in states and commands[s][0] >= states[s][0]}
-    if not log_trips:
+        table.setdefault(stamp, (message.publish_time_ns, np.asarray(msg.effort, dtype=float)))
+    send_trips = {s: (commands[s][0] - states[s][0]) * 1e-9 for s in sorted(commands)
+                  if s in states and commands[s][0] >= states[s][0]}
+    if not send_trips:
         raise ValueError(f'latency: bag:{directory}: no /effort_commands answering a '
                          '/joint_states stamp (needs both topics, commands stamped with the '
                          'state they answer)')
-    stamps = np.asarray(list(log_trips), dtype=np.int64)
+    stamps = np.asarray(list(send_trips), dtype=np.int64)
     applied = applied_delays(states, commands)
     if applied is None:
         period = float(np.median(np.diff(sorted(states)))) * 1e-9 if len(states) > 1 else 0.0
-        return stamps, np.asarray(list(log_trips.values()), dtype=float), period
+        return stamps, np.asarray(list(send_trips.values()), dtype=float), period
     resolved, period = applied
-    offsets = [resolved[s] - log_trips[s] for s in resolved if s in log_trips
+    offsets = [resolved[s] - send_trips[s] for s in resolved if s in send_trips
                and resolved[s] < period]
     shift = float(np.median(offsets)) if offsets else 0.0
     delays = []
-    for stamp, trip in log_trips.items():
+    for stamp, trip in send_trips.items():
         delay = resolved.get(stamp)
         if delay is None or delay >= period:
             delay = max(trip + shift, period if delay is not None else 0.0)
