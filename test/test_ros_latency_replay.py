@@ -225,7 +225,7 @@ def test_analyze_at_the_live_latency_predicts_which_m_bar_chatters(
     latency beyond 0.3's critical one, ~0.65 ms, makes the 0.3 run chatter too, and then the
     analysis must say so. A run whose mean latency is within 5 % of its M̄'s critical latency
     is at the edge, where a first-order model cannot call it: measured there, 0.657 ms
-    tracked and 0.663, 0.663 and 0.673 ms chattered mildly against 0.653 ms; it is printed, not
+    tracked and 0.663, 0.663 and 0.675 ms chattered mildly against 0.653 ms; it is printed, not
     asserted.) Where the M̄ = 0.5 run chatters, it does so at the frequency of
     the analysis' dominant mode (measured 95–103 Hz live, 99–102 Hz predicted)."""
     def verdict(m_bar: float, run: LiveRun) -> dict:
