@@ -161,18 +161,19 @@ def test_replay_with_the_bags_latency_gives_the_live_rms(
     (measured at M̄ = 0.3: 1.00, 1.00, 1.00×).
 
     Beyond the edge it does not, every time. At the paper's M̄ = 0.5 (far beyond: radius
-    1.01–1.05) the replay chatters as the live loop does, but over eight live runs it gave
-    0.58, 0.71, 0.75, 0.76, 0.78, 0.80, 0.83 and 1.01× the live RMS, while the live RMS itself
-    varied 2.4× from run to run (3.5–8.5e-4 rad, 2.7–6.5× lockstep); so this test holds
-    that the replay chatters (RMS ≥ 1.25× lockstep) and prints the ratio. M̄ = 0.3 runs that
-    a loaded host pushed just past the edge (radius 1.001–1.007; live 1.26, 1.33, 1.52, 1.76,
-    5.97 and 60× lockstep) replayed at 0.80, 0.80, 0.81, 0.66, 0.18 and 0.03× live: the
-    replay barely chatters there (1.0–1.2× lockstep), and for those the test asserts
-    nothing. What the replay does not carry is the rest of what the host did to the run:
-    states the controller skipped (its history is re-initialised then; the offline law never
-    skips), the plant's late ticks, and a loop beyond its edge amplifies each of them.
-    Resampling the latencies (``bag:``, printed) breaks up the bursts of late commands and
-    under-predicts more (0.17–0.79× live).
+    1.01–1.05) the replay chatters as the live loop does, but over ten live runs it gave
+    0.58–1.07× the live RMS (median 0.78×), while the live RMS itself varied 2.4× from run
+    to run (3.5–8.5e-4 rad, 2.7–6.5× lockstep); so this test holds that the replay chatters
+    (RMS ≥ 1.25× lockstep) and prints the ratio. M̄ = 0.3 runs that a loaded host pushed
+    just past the edge (radius 1.001–1.007; live 1.26, 1.33, 1.52, 1.76, 1.76, 5.97 and 60×
+    lockstep) replayed at 0.80, 0.80, 0.81, 0.66, 0.79, 0.18 and 0.03× live: the replay
+    barely chatters there (1.0–1.4× lockstep), and for those the test asserts nothing. (One
+    run had its controller answer its last 111 states 0.15–0.4 s late; replaying that gave
+    29× the live RMS.) What the replay does not carry is the rest of what the host did to
+    the run: states the controller skipped (its history is re-initialised then; the offline
+    law never skips), the plant's late ticks; and a loop beyond its edge amplifies each of
+    them. Resampling the latencies (``bag:``, printed) breaks up the bursts of late commands
+    and under-predicts more (0.17–0.79× live).
     """
     lines = []
     checks = []
