@@ -58,6 +58,8 @@ EDGE_BAND = 0.05        # |latency / critical latency − 1| within which a run 
 # at M̄ = 0.5: 2.7–6.5×; at 0.3: 1.00× in three runs, 1.26–1.52× in three on a loaded host)
 CHATTER_RMS_RATIO = 1.25
 
+RECORD_ATTEMPTS = 3
+
 
 @dataclass
 class LiveRun:
@@ -68,14 +70,22 @@ class LiveRun:
     ticks: int
     effort: np.ndarray
 
+    def answered(self) -> tuple[int, int]:
+        """(states answered before the next one, states sent), from the plant's log."""
+        done = re.search(r'answered (\d+)/(\d+)', self.plant_log)
+        assert done is not None, self.plant_log
+        return int(done.group(1)), int(done.group(2))
+
+    def real_time(self) -> bool:
+        answered, sent = self.answered()
+        return answered >= ANSWERED_IN_TIME * sent
+
     def check_real_time(self) -> None:
         """test_ros_realtime's criterion of a real-time run on this host: at least 80 % of
         the states answered before the next one. Below it the run is the host's stalls (a
         loaded 2-core host has given 62 % and a mean latency of 6 ms), not the loop's
         latency, and no figure of it is a measurement of the loop."""
-        done = re.search(r'answered (\d+)/(\d+)', self.plant_log)
-        assert done is not None, self.plant_log
-        answered, sent = int(done.group(1)), int(done.group(2))
+        answered, sent = self.answered()
         assert answered >= ANSWERED_IN_TIME * sent, (
             f'M̄ = {self.m_bar}: host stalls dominated the run, {answered}/{sent} states '
             'answered in time')
@@ -116,9 +126,18 @@ def record_realtime_run(env: dict[str, str], directory: Path, m_bar: float) -> L
 @pytest.fixture(scope='module')
 def live_runs(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[float, LiveRun]]:
     root = tmp_path_factory.mktemp('latency_replay')
+    runs: dict[float, LiveRun] = {}
     with isolated_ros_env() as env:
-        runs = {m: record_realtime_run(env, root / f'm_bar_{m}', m)
-                for m in (SAFE_M_BAR, PAPER_M_BAR)}
+        for m in (SAFE_M_BAR, PAPER_M_BAR):
+            # A run the host stalled is no measurement of the loop (check_real_time): it is
+            # recorded again, at most RECORD_ATTEMPTS times; every verdict below is on the
+            # first run that was real time, and none is retried.
+            for attempt in range(RECORD_ATTEMPTS):
+                runs[m] = record_realtime_run(env, root / f'm_bar_{m}_{attempt}', m)
+                if runs[m].real_time():
+                    break
+                print(f'M̄ = {m}: run {attempt + 1} stalled by the host '
+                      f'({"/".join(map(str, runs[m].answered()))} answered in time)')
     for run in runs.values():
         run.check_real_time()
     yield runs
