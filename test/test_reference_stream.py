@@ -1,4 +1,4 @@
-"""Reference streams and trajectories sampled at the tick (ROS-free)."""
+"""Reference streams sampled at the tick (ROS-free); trajectories: test_trajectory.py."""
 
 from __future__ import annotations
 
@@ -8,7 +8,6 @@ import pytest
 from tdc_control.reference_stream import (
     Knot,
     ReferenceStream,
-    TrajectorySampler,
     interpolate,
     make_knot,
 )
@@ -96,26 +95,6 @@ def test_knot_validation_names_field_and_rule() -> None:
     with pytest.raises(ValueError, match='reference.velocity.*finite'):
         make_knot(0.0, 1, [1.0], [float('nan')])
     assert make_knot(0.0, 1, [1.0], []).velocity is None
-
-
-def test_trajectory_from_start_state_to_points_then_holds_last() -> None:
-    start = knot(10.0, 0.0, 0.0, 0.0)
-    points = [knot(11.0, 1.0, 0.0, 0.0), knot(12.0, 3.0, 0.0, 0.0)]
-    trajectory = TrajectorySampler(start, points)
-    before, status = trajectory.sample(9.0)
-    assert status == 'before' and before.position[0] == 0.0
-    mid, status = trajectory.sample(10.5)
-    assert status == 'ok' and mid.position[0] == pytest.approx(0.5)   # symmetric quintic
-    after, status = trajectory.sample(13.0)
-    assert status == 'done' and after.position[0] == 3.0 and after.velocity[0] == 0.0
-    assert trajectory.end_time == 12.0
-
-
-def test_trajectory_rejects_decreasing_times() -> None:
-    with pytest.raises(ValueError, match='must not decrease'):
-        TrajectorySampler(knot(0.0, 0.0), [knot(2.0, 1.0), knot(1.0, 2.0)])
-    with pytest.raises(ValueError, match='empty'):
-        TrajectorySampler(knot(0.0, 0.0), [])
 
 
 def test_smooth_stream_gives_smooth_second_differences() -> None:

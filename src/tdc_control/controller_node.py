@@ -67,13 +67,20 @@ from tdc_control.realtime import (
     apply_process_settings,
 )
 from tdc_control.reference import REFERENCE_SPECS, Reference, ReferenceSample, tick_time_s
-from tdc_control.reference_stream import Knot, ReferenceStream, TrajectorySampler, make_knot
+from tdc_control.reference_stream import ReferenceStream, make_knot
 from tdc_control.ros_params import (
     DedicatedSubscription,
     check_types,
     declare_specs,
     parameters_to_dict,
     run_node,
+)
+from tdc_control.trajectory import (
+    JointTrajectoryReference,
+    Rejection,
+    Started,
+    TrajectoryOptions,
+    from_msg,
 )
 
 NODE_NAME = 'tdc_controller'
@@ -93,6 +100,15 @@ NODE_SPECS: tuple[ParamSpec, ...] = (
               '(~/reference JointState stream, interpolated at the tick stamp) or trajectory '
               '(~/joint_trajectory, sampled like joint_trajectory_controller).',
               choices=REFERENCE_MODES),
+    ParamSpec('allow_partial_joints_goal', False, 'bool',
+              'trajectory mode, as joint_trajectory_controller: accept a trajectory naming only '
+              'some joints (the others hold their measured position).'),
+    ParamSpec('allow_nonzero_velocity_at_trajectory_end', False, 'bool',
+              'trajectory mode, as joint_trajectory_controller: accept a last point with a '
+              'non-zero velocity.'),
+    ParamSpec('interpolate_from_desired_state', False, 'bool',
+              'trajectory mode, as joint_trajectory_controller: a new trajectory starts from '
+              'the last θ_d instead of the measured state.'),
     ParamSpec('reference.timeout', 0.5, 'double',
               'topic mode: hold the last reference sample for at most this long (s); beyond '
               'it the reference is stale (still held, reported).', min_value=1e-6),
@@ -265,8 +281,8 @@ class ControllerNode(Node):
         self._reference_map = JointMap(self.joints)
         self._warned_at = (0, 0)           # rejected samples, stale references at last diag
         self._stream = ReferenceStream(self.n, self.config.reference_timeout)
-        self._trajectory: TrajectorySampler | None = None
-        self._pending_trajectory: JointTrajectory | None = None
+        self._trajectory = JointTrajectoryReference(
+            self.joints, TrajectoryOptions.from_params(params), self._period_ns())
 
         layout = state_layout.layout_for(self.joints)
         self._state_msg = Float64MultiArray(layout=MultiArrayLayout(dim=[
@@ -340,6 +356,8 @@ class ControllerNode(Node):
         self.stats.configs_applied += 1
         if config.reference_timeout != old.reference_timeout:
             self._stream.timeout = config.reference_timeout
+        self._trajectory.options = TrajectoryOptions.from_params(config.params)
+        self._trajectory.update_period_ns = self._period_ns()
         changed = sorted(k for k, v in config.params.items() if old.params.get(k) != v)
         self.get_logger().info(f'configuration applied at stamp {stamp_ns * 1e-9:.9f} s: '
                                f'{", ".join(changed) or "no change"} (law {self.law.name})')
@@ -369,48 +387,17 @@ class ControllerNode(Node):
                                       throttle_duration_sec=1.0)
 
     def _on_trajectory(self, msg: JointTrajectory) -> None:
-        missing = [j for j in self.joints if j not in msg.joint_names]
-        if missing or not msg.points:
-            self.stats.bump(self.stats.reference, 'trajectory_rejected')
-            self.get_logger().warning(
-                f'~/joint_trajectory rejected: joints {missing} missing' if missing
-                else '~/joint_trajectory rejected: no points')
-            return
-        self._pending_trajectory = msg   # activated at the next tick (its time is "now")
+        # checked now, against the clock of the ticks (the last stamp); started at the next
+        with self._lock:
+            rejection = self._trajectory.receive(from_msg(msg), self._last_ns)
+            if rejection is not None:
+                self._trajectory_rejected(rejection)
 
-    def _activate_trajectory(self, msg: JointTrajectory, now_ns: int,
-                             current: ReferenceSample) -> None:
-        index = [list(msg.joint_names).index(j) for j in self.joints]
-        start_ns = stamp_to_ns(msg.header.stamp) or now_ns   # zero stamp: start now
-        start_s = start_ns * 1e-9
-        try:
-            points = []
-            for i, point in enumerate(msg.points):
-                offset = point.time_from_start.sec + point.time_from_start.nanosec * 1e-9
-
-                def pick(values: Sequence[float]) -> Any:
-                    return [values[j] for j in index] if len(values) else None
-                if len(point.positions) != len(msg.joint_names):
-                    raise ValueError(f'joint_trajectory.points[{i}].positions: '
-                                     f'{len(point.positions)} values for '
-                                     f'{len(msg.joint_names)} joints')
-                points.append(make_knot(start_s + offset, self.n, pick(point.positions),
-                                        pick(point.velocities), pick(point.accelerations),
-                                        field=f'joint_trajectory.points[{i}]'))
-            # The segment from the present reference to the first point interpolates with
-            # what the first point gives, like joint_trajectory_controller.
-            first, zeros = points[0], np.zeros(self.n)
-            velocity = current.velocity if current.velocity is not None else zeros
-            acceleration = current.acceleration if current.acceleration is not None else zeros
-            start = Knot(start_s, current.position,
-                         velocity if first.velocity is not None else None,
-                         acceleration if first.acceleration is not None else None)
-            self._trajectory = TrajectorySampler(start, points)
-        except (ValueError, IndexError) as exc:
-            self.stats.bump(self.stats.reference, 'trajectory_rejected')
-            self.get_logger().warning(f'~/joint_trajectory rejected: {exc}')
-            return
-        self.stats.bump(self.stats.reference, 'trajectories')
+    def _trajectory_rejected(self, rejection: Rejection) -> None:
+        self.stats.bump(self.stats.reference, 'trajectory_rejected')
+        self.stats.bump(self.stats.reference, f'trajectory_rejected.{rejection.reason}')
+        self.get_logger().warning(f'~/joint_trajectory rejected ({rejection.reason}): '
+                                  f'{rejection.message}; the previous trajectory goes on')
 
     def _parse(self, msg: JointState) -> Sample | str:
         """The sample in ``joints`` order, or the reason it is rejected."""
@@ -491,7 +478,8 @@ class ControllerNode(Node):
             # θ_d(k−1) from the stream, so TDCIM's θ_d difference does not see the step from
             # "reference = position" to the stream's first value. (The generator starts at
             # θ_d(0) = θ(0) as the in-process loop does, and must stay identical to it.)
-            self._activate_trajectory_if_pending(sample)
+            self._trajectory.hold(sample.position, sample.stamp_ns)   # as JTC's activation
+            self._update_trajectory(sample)
             previous = self._reference(sample.stamp_ns - self._period_ns(), sample).position
         self.law.reset(sample.position, self._initial_effort(sample), reference=previous)
         if self.state == 'fault':
@@ -523,7 +511,7 @@ class ControllerNode(Node):
 
     def _step(self, sample: Sample, started: float) -> None:
         config = self.config
-        self._activate_trajectory_if_pending(sample)
+        self._update_trajectory(sample)
         reference = self._reference(sample.stamp_ns, sample)
         applied = sample.effort if config.use_measured_effort else None
         try:
@@ -550,12 +538,18 @@ class ControllerNode(Node):
     def _period_ns(self) -> int:
         return int(round(self.law.sample_period * 1e9))
 
-    def _activate_trajectory_if_pending(self, sample: Sample) -> None:
-        if self._pending_trajectory is not None:
-            current = self._last_reference or ReferenceSample(
-                sample.position, np.zeros(self.n), np.zeros(self.n))
-            self._activate_trajectory(self._pending_trajectory, sample.stamp_ns, current)
-            self._pending_trajectory = None
+    def _update_trajectory(self, sample: Sample) -> None:
+        """A received trajectory starts at this tick (joint_trajectory_controller's update)."""
+        result = self._trajectory.update(sample.stamp_ns, sample.position, sample.velocity)
+        if isinstance(result, Rejection):
+            self._trajectory_rejected(result)
+        elif isinstance(result, Started):
+            self.stats.bump(self.stats.reference, 'trajectories')
+            if result.late_ns:
+                self.stats.bump(self.stats.reference, 'trajectory_joined_late')
+                self.get_logger().warning(
+                    f'~/joint_trajectory started {result.late_ns * 1e-9:.6g} s after its first '
+                    "point's time: θ_d joins it there (a step, as joint_trajectory_controller)")
 
     def _reference(self, stamp_ns: int, sample: Sample) -> ReferenceSample:
         """θ_d (and derivatives where known) at a tick's stamp, from the configured source."""
@@ -568,8 +562,8 @@ class ControllerNode(Node):
         found: ReferenceSample | None = None
         if mode == 'topic':
             found, status = self._stream.sample(stamp_ns * 1e-9)
-        elif self._trajectory is not None:
-            found, status = self._trajectory.sample(stamp_ns * 1e-9)
+        else:
+            found, status = self._trajectory.sample(stamp_ns)
         if status in ('stale', 'empty', 'none'):
             self.stats.bump(self.stats.reference, status)
         if found is None:                   # nothing received yet: hold

@@ -2,8 +2,8 @@
 
 TDCIM differences θ_d(k) − θ_d(k−1) and divides by L² (000-eq. 18), so θ_d must be a smooth
 function of the tick's time, never "the latest message": a reference that changes out of
-step with the ticks puts its steps straight into the torque. Both classes here therefore
-keep the knots they were given and interpolate at the tick's stamp.
+step with the ticks puts its steps straight into the torque. The stream here therefore
+keeps the knots it was given and interpolates at the tick's stamp.
 
 Segment interpolation follows ros2_control's joint_trajectory_controller
 (``Trajectory::interpolate_between_points``): with position, velocity and acceleration on
@@ -14,16 +14,15 @@ line. Times are in seconds on the clock of the joint_states stamps.
   before the first knot its value, between knots the segment, after the last knot its
   position held for at most ``timeout`` s, then *stale* (still held: the only value that
   does not jump, but reported).
-- :class:`TrajectorySampler`: one JointTrajectory (start time + time_from_start), from the
-  state at its start to the first point as joint_trajectory_controller does, then point to
-  point, holding the last point's position after the end.
+
+The ``~/joint_trajectory`` reference (one JointTrajectory, JTC's timing and validation) is
+:mod:`tdc_control.trajectory`; it shares :func:`polynomial_segment`.
 """
 
 from __future__ import annotations
 
 import bisect
 import math
-from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -76,25 +75,37 @@ def interpolate(a: Knot, b: Knot, time_s: float) -> ReferenceSample:
     Quintic when both knots have velocity and acceleration, cubic with velocity, linear
     with positions only (its velocity is the chord's slope, no acceleration).
     """
-    duration = b.time - a.time
-    t = time_s - a.time
-    p0, p1 = a.position, b.position
-    if a.velocity is None or b.velocity is None:
-        slope = (p1 - p0) / duration if duration > 0.0 else np.zeros_like(p0)
+    velocities = a.velocity is not None and b.velocity is not None
+    accelerations = velocities and a.acceleration is not None and b.acceleration is not None
+    return polynomial_segment(a.position, a.velocity if velocities else None,
+                              a.acceleration if accelerations else None, b.position,
+                              b.velocity if velocities else None,
+                              b.acceleration if accelerations else None,
+                              time_s - a.time, b.time - a.time)
+
+
+def polynomial_segment(p0: Array, v0: Array | None, a0: Array | None, p1: Array,
+                       v1: Array | None, a1: Array | None, elapsed_s: float,
+                       duration_s: float) -> ReferenceSample:
+    """The segment of ``Trajectory::interpolate_between_points`` (joint_trajectory_controller)
+    from (p0, v0, a0) to (p1, v1, a1) over ``duration_s``, at ``elapsed_s`` into it: quintic
+    with velocities and accelerations (both ends), cubic with velocities, else linear (its
+    velocity the chord's slope, acceleration None). A zero duration keeps p0 (and v0)."""
+    t = elapsed_s
+    if v0 is None or v1 is None:
+        slope = (p1 - p0) / duration_s if duration_s != 0.0 else np.zeros_like(p0)
         return ReferenceSample(p0 + slope * t, slope, None)
-    v0, v1 = a.velocity, b.velocity
-    if a.acceleration is None or b.acceleration is None:
+    if a0 is None or a1 is None:
         c2 = c3 = np.zeros_like(p0)
-        if duration > 0.0:
-            d1, d2, d3 = duration, duration**2, duration**3
+        if duration_s != 0.0:
+            d1, d2, d3 = duration_s, duration_s**2, duration_s**3
             c2 = (-3.0 * p0 + 3.0 * p1 - 2.0 * v0 * d1 - v1 * d1) / d2
             c3 = (2.0 * p0 - 2.0 * p1 + v0 * d1 + v1 * d1) / d3
         return ReferenceSample(p0 + t * (v0 + t * (c2 + t * c3)),
                                v0 + t * (2.0 * c2 + 3.0 * t * c3), 2.0 * c2 + 6.0 * t * c3)
-    a0, a1 = a.acceleration, b.acceleration
     c3 = c4 = c5 = np.zeros_like(p0)
-    if duration > 0.0:
-        d1, d2, d3, d4, d5 = (duration**i for i in range(1, 6))
+    if duration_s != 0.0:
+        d1, d2, d3, d4, d5 = (duration_s**i for i in range(1, 6))
         c3 = (-20.0 * p0 + 20.0 * p1 - 3.0 * a0 * d2 + a1 * d2 - 12.0 * v0 * d1
               - 8.0 * v1 * d1) / (2.0 * d3)
         c4 = (30.0 * p0 - 30.0 * p1 + 3.0 * a0 * d2 - 2.0 * a1 * d2 + 16.0 * v0 * d1
@@ -181,37 +192,3 @@ class ReferenceStream:
     def clear(self) -> None:
         self._times.clear()
         self._knots.clear()
-
-
-class TrajectorySampler:
-    """One trajectory: ``start`` knot (the state when it was received, at its start time)
-    and ``points`` with absolute times; see the module docstring."""
-
-    def __init__(self, start: Knot, points: Sequence[Knot]) -> None:
-        if not points:
-            raise ValueError('joint_trajectory.points: empty; expected at least one point')
-        times = [p.time for p in points]
-        if any(b < a for a, b in zip(times, times[1:])):
-            raise ValueError(f'joint_trajectory.points: time_from_start {times!r} must not '
-                             'decrease')
-        if times[0] < start.time:
-            raise ValueError(f'joint_trajectory.points[0]: time {times[0]!r} is before the '
-                             f'trajectory start {start.time!r}')
-        # Like joint_trajectory_controller: the segment start → first point uses what both
-        # have; the start state carries the derivatives only if the first point has them.
-        self._knots = [start] + list(points)
-        self._times = [start.time] + times
-
-    @property
-    def end_time(self) -> float:
-        return self._times[-1]
-
-    def sample(self, time_s: float) -> tuple[ReferenceSample, str]:
-        """(θ_d, status): ``'before'`` (ahead of the start: the start state held), ``'ok'``
-        or ``'done'`` (after the last point: its position held)."""
-        if time_s <= self._times[0]:
-            return held(self._knots[0]), 'before'
-        if time_s >= self._times[-1]:
-            return held(self._knots[-1]), 'done'
-        index = bisect.bisect_right(self._times, time_s)
-        return interpolate(self._knots[index - 1], self._knots[index], time_s), 'ok'
