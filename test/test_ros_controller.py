@@ -15,7 +15,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticStatus
+from jtc_model import JtcModel, Msg, Point
 from test_ros_support import (
     CONFIG,
     Client,
@@ -25,6 +27,7 @@ from test_ros_support import (
     stamp_ns,
     values,
 )
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from tdc_control.reference import Reference
 
@@ -224,3 +227,59 @@ def test_parameter_changes_are_checked_and_explained(rig: tuple) -> None:
     assert good.successful, good.reason
     run(client, fresh_base(), 3)
     wait_diag(client, lambda v, s: int(v['configs_applied']) == applied + 1)
+
+
+def test_joint_trajectory_gives_jtc_theta_d_and_rejections_are_counted(rig: tuple) -> None:
+    """~/joint_trajectory on lockstep stamps: θ_d in ~/controller_state is the JTC model's
+    (test/jtc_model.py) at every tick; a refused trajectory is counted by reason and the
+    previous one goes on."""
+    client, _ = rig
+    assert client.set_parameters({'reference.mode': 'trajectory'})[0].successful
+    try:
+        base = fresh_base()
+        publisher = client.publisher('/tdc_controller/joint_trajectory', JointTrajectory)
+        model = JtcModel(list(JOINTS), PERIOD_NS)
+        # a future stamp (JTC moves at once) and a quintic to a stop, then one with equal
+        # times (refused: JTC's "not strictly increasing")
+        good = Msg(list(JOINTS), [Point([0.3, -0.2], [0.5, 0.0], [0.0, 1.0], 60 * PERIOD_NS),
+                                  Point([0.4, 0.1], [0.0, 0.0], [0.0, 0.0], 120 * PERIOD_NS)],
+                   base + 40 * PERIOD_NS)
+        bad = Msg(list(JOINTS), [Point([1.0, 1.0], [], [], 10 * PERIOD_NS),
+                                 Point([2.0, 2.0], [], [], 10 * PERIOD_NS)], 0)
+        sends = {20: good, 60: bad}
+        before = values(client.latest_diagnostic('tdc_controller') or DiagnosticStatus())
+        rejected_before = int(before.get('reference.trajectory_rejected.time_not_increasing', 0))
+        expected, stamps = [], []
+        for k in range(220):
+            if k in sends:
+                msg = sends[k]
+                ros = JointTrajectory(joint_names=msg.joint_names)
+                ros.header.stamp.sec, ros.header.stamp.nanosec = divmod(msg.stamp, 10**9)
+                for p in msg.points:
+                    ros.points.append(JointTrajectoryPoint(
+                        positions=p.positions, velocities=p.velocities,
+                        accelerations=p.accelerations,
+                        time_from_start=Duration(sec=0, nanosec=p.time_from_start)))
+                publisher.publish(ros)
+                client.spin_for(0.3)          # received before the next tick, as the model
+                model.topic_callback(msg, base + (k - 1) * PERIOD_NS)
+            position = [0.1 + 0.01 * math.sin(0.7 * k), 0.2 + 0.01 * math.cos(0.3 * k)]
+            velocity = [0.3 * math.cos(0.5 * k), -0.1]
+            stamp = base + k * PERIOD_NS
+            if k == 0:
+                model.activate(position, velocity)
+            expected.append(model.update(stamp, position, velocity).positions)
+            stamps.append(stamp)
+            assert tick(client, joint_state(JOINTS, position, velocity, [0.0, 0.0],
+                                            stamp)) is not None, f'tick {k}'
+        assert client.spin_until(lambda: sum(
+            1 for s in client.states if int(round(s['stamp'][0] * 1e9)) >= stamps[-1]) > 0, 3.0)
+        by_stamp = {int(round(s['stamp'][0] * 1e9)): s['reference'] for s in client.states}
+        theta_d = np.array([by_stamp[s] for s in stamps])
+        np.testing.assert_allclose(theta_d, np.array(expected), rtol=0, atol=1e-9)
+        assert np.abs(theta_d[100] - theta_d[19]).max() > 0.1        # it did move
+        np.testing.assert_allclose(theta_d[-1], [0.4, 0.1], atol=1e-12)
+        wait_diag(client, lambda v, s: int(v.get(
+            'reference.trajectory_rejected.time_not_increasing', 0)) == rejected_before + 1)
+    finally:
+        assert client.set_parameters({'reference.mode': 'generator'})[0].successful

@@ -213,7 +213,10 @@ def test_joint_trajectory_reference_tracks_without_spikes(
             accelerations=sample.acceleration.tolist(),
             time_from_start=Duration(sec=sec, nanosec=nanosec)))
     live = run_live(CONFIG / 'tdcim.yaml', CONFIG / 'arm_1dof.yaml', 2.0, env=module_ros_env,
-                    controller_overrides={'reference.mode': 'trajectory'},
+                    # the last point (2.1 s, after the run) is still moving: refused by
+                    # joint_trajectory_controller's default, as by the node's
+                    controller_overrides={'reference.mode': 'trajectory',
+                                          'allow_nonzero_velocity_at_trajectory_end': True},
                     prepare=publish_when_matched('/tdc_controller/joint_trajectory',
                                                  JointTrajectory, [trajectory]))
     check_like_generator(live.result, offline('tdcim.yaml', 'arm_1dof.yaml', 2.0))
