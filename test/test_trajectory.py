@@ -93,9 +93,6 @@ def run_both(joints: Sequence[str], options: TrajectoryOptions,
         for i, msg in by_tick.get(k, []):
             clock = tick_time(k - 1) if k > 0 else None
             rejection = ours.receive(to_ours(msg), clock)
-            if rejection is None and k == 0:
-                # checked at the first tick here (no clock before it), as JTC's on reception
-                rejection = check_trajectory(to_ours(msg), joints, options, tick_time(0))
             if rejection is not None:
                 run.rejected[i] = rejection
             if rejection is not None and rejection.reason in STRICTER:
@@ -107,7 +104,9 @@ def run_both(joints: Sequence[str], options: TrajectoryOptions,
         if isinstance(result, Started):
             run.started[k] = result
         elif isinstance(result, Rejection):
-            raise AssertionError(f'checked again at the first tick and rejected: {result}')
+            # received before the first tick, checked there (JTC: on reception, at t(0))
+            assert k == 0 and len(by_tick[0]) == 1, result
+            run.rejected[by_tick[0][0][0]] = result
         before = jtc.current_trajectory.trajectory_msg
         desired = copy.deepcopy(jtc.update(tick_time(k), position.tolist(),
                                            velocity.tolist() if velocity_state else []))
@@ -313,6 +312,21 @@ def test_received_before_the_first_tick_is_checked_there() -> None:
     result = ours.update(BASE, np.zeros(2), None)
     assert isinstance(result, Rejection) and result.reason == 'ended_in_past'
     assert ours.sample(BASE)[0].position.tolist() == [0.0, 0.0]   # type: ignore[union-attr]
+
+
+def test_accept_receives_and_starts_at_once() -> None:
+    ours = JointTrajectoryReference(TWO, DEFAULT, PERIOD)
+    ours.hold(np.array([0.1, 0.2]), BASE)
+    moving = to_ours(Msg(['b', 'a'], [point(100, [0.5, 0.4], [0.0, 1.0])]))
+    rejection = ours.accept(moving, BASE + MS, np.array([0.1, 0.2]), None)
+    assert isinstance(rejection, Rejection) and rejection.reason == 'nonzero_end_velocity'
+    assert ours.sample(BASE + 50 * MS)[0].position.tolist() == [0.1, 0.2]  # type: ignore
+    started = ours.accept(to_ours(Msg(['b', 'a'], [point(100, [0.5, 0.4])])), BASE + MS,
+                          np.array([0.1, 0.2]), None)
+    assert started == Started(0)
+    assert ours.sample(BASE + 101 * MS)[1] == 'done'
+    np.testing.assert_allclose(ours.sample(BASE + 51 * MS)[0].position,  # type: ignore
+                               [0.25, 0.35])                 # halfway, in the joints' order
 
 
 def test_from_msg_reads_a_joint_trajectory_message() -> None:
