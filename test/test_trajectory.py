@@ -423,10 +423,12 @@ def scenario(data: st.DataObject, valid_only: bool, future_first_point: bool = F
                                            options.allow_partial_joints_goal, valid_only,
                                            future_first_point), label=f'msg{k}'))
                   for k in ticks]
-    return joints, options, receptions, ticks[-1] + 950
+    ends = [((msg.stamp or tick_time(k)) + msg.points[-1].time_from_start - BASE) // PERIOD
+            for k, msg in receptions if msg.points]
+    return joints, options, receptions, max([ticks[-1], *ends]) + 30   # and the hold after
 
 
-SETTINGS = settings(max_examples=60, deadline=None,
+SETTINGS = settings(max_examples=100, deadline=None,
                     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 
 
