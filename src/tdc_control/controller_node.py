@@ -1,8 +1,9 @@
 """``tdc_controller``: a control law on ROS 2 topics (``ros2 run tdc_control tdc_controller``).
 
 Thin by design: parameters, topics and timing. The law comes from
-:func:`tdc_control.laws.build_law`, the reference from :class:`tdc_control.reference.Reference`
-or :mod:`tdc_control.reference_stream`; nothing of the control math is here.
+:func:`tdc_control.laws.build_law`, the reference from :class:`tdc_control.reference.Reference`,
+:mod:`tdc_control.reference_stream` or :mod:`tdc_control.trajectory` (joint_trajectory_controller's
+semantics); nothing of the control math is here.
 
 Each ``joint_states`` message is one control tick: joints matched by name (any order, extra
 joints ignored), θ_d sampled at the tick's stamp, one law step, one ``effort_commands``

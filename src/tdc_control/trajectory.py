@@ -247,10 +247,6 @@ class JointTrajectoryReference:
         self._active: _Active | None = None
         self._last_update_ns: int | None = None
 
-    @property
-    def active(self) -> bool:
-        return self._active is not None
-
     def hold(self, position: Array, now_ns: int) -> None:
         """Hold ``position`` (JTC on activation: a one-point trajectory, no last command)."""
         start = State(np.array(position, dtype=float))
