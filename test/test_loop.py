@@ -24,9 +24,16 @@ from tdc_control.loop import (
     Transition,
     default_params,
 )
-from tdc_control.reference import Reference, ReferenceSample
-from tdc_control.reference_stream import Knot, TrajectorySampler, make_knot
+from tdc_control.reference import Reference
+from tdc_control.reference_stream import make_knot
 from tdc_control.sim import simulate
+from tdc_control.trajectory import (
+    Rejection,
+    Started,
+    Trajectory,
+    TrajectoryOptions,
+    TrajectoryPoint,
+)
 from tdc_plant_sim import build_plant
 
 CONFIG = Path(__file__).resolve().parents[1] / 'config'
@@ -371,51 +378,114 @@ def test_topic_reference_is_interpolated_at_the_tick_and_held_when_stale() -> No
     assert loop.health().values['reference.rejected'] == '1'
 
 
-def test_trajectory_is_activated_at_the_next_tick_from_the_present_reference() -> None:
-    loop, clock, events = make_loop(**{'reference.mode': 'trajectory'})
-    loop.tick(sample(0, 0.2))
-    assert loop.stats.reference == {'none': 2}
-    seen: list[tuple[int, ReferenceSample]] = []
+def one_joint_trajectory(*points: tuple[int, float], stamp_ns: int = 0) -> Trajectory:
+    """A trajectory of ``joint1``: (time_from_start ns, position rad) points."""
+    return Trajectory(('joint1',), tuple(TrajectoryPoint(t, (p,)) for t, p in points), stamp_ns)
 
-    def build(now_ns: int, current: ReferenceSample) -> TrajectorySampler:
-        seen.append((now_ns, current))
-        return TrajectorySampler(Knot(now_ns * 1e-9, current.position),
-                                 [make_knot(now_ns * 1e-9 + 0.004, 1, [1.2])])
-    loop.propose_trajectory(build)
+
+def test_trajectory_starts_at_the_next_tick_from_the_measured_state() -> None:
+    loop, clock, events = make_loop(**{'reference.mode': 'trajectory'})
+    loop.tick(sample(0, 0.2))                            # start-up: hold the position
+    np.testing.assert_array_equal(loop.law.internals.reference, [0.2])
+    assert loop.stats.reference == {}
+    # checked at the last tick's stamp, started at the next: a line from (1 ms, 0.2 rad) to
+    # the point at 1 ms + 4 ms (no velocities: linear, as JTC)
+    assert loop.receive_trajectory(one_joint_trajectory((4 * PERIOD_NS, 1.2))) is None
+    assert loop.stats.reference == {}
     loop.tick(sample(1, 0.2))
-    assert [ns for ns, _ in seen] == [PERIOD_NS]
-    np.testing.assert_array_equal(seen[0][1].position, [0.2])   # the held reference
+    assert loop.stats.reference == {'trajectories': 1}
+    np.testing.assert_allclose(loop.law.internals.reference, [0.2], rtol=0, atol=1e-12)
     loop.tick(sample(3, 0.2))
     np.testing.assert_allclose(loop.law.internals.reference, [0.7], rtol=0, atol=1e-12)
-    assert loop.stats.reference['trajectories'] == 1
+    loop.tick(sample(6, 0.2))                            # after its last point: held there
+    np.testing.assert_array_equal(loop.law.internals.reference, [1.2])
+    assert events.texts(logging.WARNING) == []
 
-    def invalid(now_ns: int, current: ReferenceSample) -> TrajectorySampler:
-        raise ValueError('joint_trajectory.points[0].positions: 2 values for 1 joints')
-    loop.propose_trajectory(invalid)
+
+def test_a_refused_trajectory_is_counted_by_reason_and_the_previous_goes_on() -> None:
+    loop, clock, events = make_loop(**{'reference.mode': 'trajectory'})
+    loop.tick(sample(0, 0.2))
+    loop.receive_trajectory(one_joint_trajectory((4 * PERIOD_NS, 1.2)))
+    loop.tick(sample(1, 0.2))
+    loop.tick(sample(3, 0.2))
+    # stamped 1 ms, over at 2 ms: before the last answered stamp (3 ms), so JTC refuses it
+    rejection = loop.receive_trajectory(one_joint_trajectory((PERIOD_NS, -1.0),
+                                                             stamp_ns=PERIOD_NS))
+    assert rejection is not None and rejection.reason == 'ended_in_past'
     loop.tick(sample(4, 0.2))
-    assert loop.stats.reference['trajectory_rejected'] == 1
-    assert events.texts(logging.WARNING) == [
-        '~/joint_trajectory rejected: joint_trajectory.points[0].positions: 2 values for '
-        '1 joints']
     np.testing.assert_allclose(loop.law.internals.reference, [0.95], rtol=0, atol=1e-12)
+    values = loop.health().values
+    assert values['reference.trajectory_rejected'] == '1'
+    assert values['reference.trajectory_rejected.ended_in_past'] == '1'
+    assert values['reference.trajectories'] == '1'
+    assert events.texts(logging.WARNING) == [
+        f'~/joint_trajectory rejected (ended_in_past): {rejection.message}; the previous '
+        'trajectory goes on']
+    # one naming a joint the loop does not control
+    unknown = Trajectory(('elbow',), (TrajectoryPoint(PERIOD_NS, (0.0,)),))
+    assert loop.receive_trajectory(unknown) == Rejection(
+        'unknown_joint', "joint_trajectory.joint_names: ['elbow'] not controller joints "
+        "['joint1']")
+    assert loop.stats.reference['trajectory_rejected'] == 2
 
 
-def test_a_trajectory_proposed_while_one_is_activated_is_kept() -> None:
+def test_a_trajectory_received_before_the_first_tick_starts_at_it() -> None:
+    loop, clock, _ = make_loop(**{'reference.mode': 'trajectory'})
+    assert loop.receive_trajectory(one_joint_trajectory((2 * PERIOD_NS, 1.0))) is None
+    loop.tick(sample(0, 0.4))
+    assert loop.stats.reference == {'trajectories': 1}
+    np.testing.assert_array_equal(loop.law.internals.reference, [0.4])
+    loop.tick(sample(1, 0.4))
+    np.testing.assert_allclose(loop.law.internals.reference, [0.7], rtol=0, atol=1e-12)
+
+
+def test_a_trajectory_joined_after_its_first_point_is_reported() -> None:
+    loop, clock, events = make_loop(**{'reference.mode': 'trajectory'})
+    loop.tick(sample(0, 0.0))
+    loop.tick(sample(1, 0.0))
+    # stamped 0.5 ms, first point at 1.5 ms: past when it starts at the tick of 2 ms
+    loop.receive_trajectory(one_joint_trajectory((PERIOD_NS, 1.0), (9 * PERIOD_NS, 1.0),
+                                                 stamp_ns=PERIOD_NS // 2))
+    loop.tick(sample(2, 0.0))
+    np.testing.assert_array_equal(loop.law.internals.reference, [1.0])   # the step, as JTC
+    assert loop.stats.reference['trajectory_joined_late'] == 1
+    assert events.texts(logging.WARNING) == [
+        "~/joint_trajectory started 0.0005 s after its first point's time: θ_d joins it there "
+        '(a step, as joint_trajectory_controller)']
+
+
+def test_trajectory_options_follow_the_configuration() -> None:
     loop, clock, _ = make_loop(**{'reference.mode': 'trajectory'})
     loop.tick(sample(0, 0.0))
+    moving_end = Trajectory(('joint1',), (TrajectoryPoint(PERIOD_NS, (1.0,), (0.5,)),))
+    rejection = loop.receive_trajectory(moving_end)
+    assert rejection is not None and rejection.reason == 'nonzero_end_velocity'
+    loop.propose({'allow_nonzero_velocity_at_trajectory_end': True,
+                  'sample_period': 0.002})
+    assert loop.receive_trajectory(moving_end) is not None       # at the next tick only
+    loop.tick(sample(1, 0.0))
+    assert loop.reference.trajectory.options == TrajectoryOptions(
+        allow_nonzero_velocity_at_trajectory_end=True)
+    assert loop.reference.trajectory.update_period_ns == 2 * PERIOD_NS
+    assert loop.receive_trajectory(moving_end) is None
 
-    def ended(now_ns: int, current: ReferenceSample, position: float) -> TrajectorySampler:
-        """A trajectory over before ``now_ns``: θ_d is its last point."""
-        return TrajectorySampler(Knot(now_ns * 1e-9 - 0.01, current.position),
-                                 [make_knot(now_ns * 1e-9 - 0.005, 1, [position])])
 
-    def second(now_ns: int, current: ReferenceSample) -> TrajectorySampler:
-        return ended(now_ns, current, -1.0)
+def test_a_trajectory_received_while_one_starts_is_kept(monkeypatch: pytest.MonkeyPatch
+                                                       ) -> None:
+    """The received trajectory is taken before it is started: one received meanwhile (n1's
+    race: the node's callbacks and ticks are serialised by a lock, but the order inside a
+    start must not lose it) starts at the next tick."""
+    loop, clock, _ = make_loop(**{'reference.mode': 'trajectory'})
+    loop.tick(sample(0, 0.0))
+    trajectory = loop.reference.trajectory
+    start = trajectory._start
 
-    def first(now_ns: int, current: ReferenceSample) -> TrajectorySampler:
-        loop.propose_trajectory(second)      # arrives while the first is being built
-        return ended(now_ns, current, 1.0)
-    loop.propose_trajectory(first)
+    def start_while_another_arrives(*args: Any) -> Started:
+        monkeypatch.setattr(trajectory, '_start', start)   # once
+        assert loop.receive_trajectory(one_joint_trajectory((0, -1.0))) is None
+        return start(*args)
+    monkeypatch.setattr(trajectory, '_start', start_while_another_arrives)
+    loop.receive_trajectory(one_joint_trajectory((0, 1.0)))   # a first point at 0: at once
     loop.tick(sample(1))
     np.testing.assert_array_equal(loop.law.internals.reference, [1.0])
     loop.tick(sample(2))
