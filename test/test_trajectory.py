@@ -24,7 +24,6 @@ from tdc_control.trajectory import (
     TrajectoryOptions,
     TrajectoryPoint,
     check_trajectory,
-    from_msg,
 )
 
 MS = 1_000_000
@@ -332,6 +331,8 @@ def test_accept_receives_and_starts_at_once() -> None:
 def test_from_msg_reads_a_joint_trajectory_message() -> None:
     from builtin_interfaces.msg import Duration
     from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+    from tdc_control.ros.trajectory_msg import from_msg
     msg = JointTrajectory(joint_names=['b', 'a'])
     msg.header.stamp.sec, msg.header.stamp.nanosec = 12, 5
     msg.points.append(JointTrajectoryPoint(positions=[1.0, 2.0], velocities=[0.0, 0.0],

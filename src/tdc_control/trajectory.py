@@ -90,19 +90,6 @@ class Trajectory:
     stamp_ns: int = 0
 
 
-def duration_ns(duration: Any) -> int:
-    """A builtin_interfaces Duration or Time (``sec``, ``nanosec``) in nanoseconds."""
-    return int(duration.sec) * NS_PER_S + int(duration.nanosec)
-
-
-def from_msg(msg: Any) -> Trajectory:
-    """Plain data from a ``trajectory_msgs/JointTrajectory`` (read by attribute)."""
-    return Trajectory(tuple(msg.joint_names), tuple(
-        TrajectoryPoint(duration_ns(p.time_from_start), tuple(p.positions), tuple(p.velocities),
-                        tuple(p.accelerations), tuple(p.effort)) for p in msg.points),
-        duration_ns(msg.header.stamp))
-
-
 @dataclass(frozen=True)
 class TrajectoryOptions:
     """JTC's parameters of the same names (defaults as JTC Jazzy)."""

@@ -54,13 +54,13 @@ from tdc_control.ros.diagnostics import diagnostic_array
 from tdc_control.ros.events import NodeEventLog
 from tdc_control.ros.input import DedicatedSubscription
 from tdc_control.ros.stamps import set_stamp, stamp_to_ns
+from tdc_control.ros.trajectory_msg import from_msg
 from tdc_control.ros_params import (
     check_types,
     declare_specs,
     parameters_to_dict,
     run_node,
 )
-from tdc_control.trajectory import from_msg
 
 NODE_NAME = interface.CONTROLLER_NODE
 COMMAND_TYPES = interface.COMMAND_TYPES

@@ -1,4 +1,4 @@
-"""builtin_interfaces/Time ↔ integer nanoseconds (exact: no float in between)."""
+"""builtin_interfaces/Time (and Duration) ↔ integer nanoseconds (exact: no float in between)."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ NS_PER_S = 1_000_000_000
 
 
 def stamp_to_ns(stamp: Any) -> int:
-    """A ``builtin_interfaces/Time`` (``sec``, ``nanosec``) as nanoseconds."""
+    """A ``builtin_interfaces/Time`` or ``Duration`` (``sec``, ``nanosec``) as nanoseconds."""
     return int(stamp.sec) * NS_PER_S + int(stamp.nanosec)
 
 
