@@ -40,6 +40,7 @@
   <exec_depend>python3-tqdm</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-hypothesis</test_depend>
   <test_depend>python3-mcap-ros2-support-pip</test_depend>
   <!-- the tests' Foxglove WebSocket client -->
   <test_depend>python3-websockets</test_depend>

@@ -41,7 +41,14 @@ from tdc_control.laws import Law, build_law, law_specs
 from tdc_control.params import Params, ParamSpec, check_choice, finite_float, positive_float
 from tdc_control.realtime import LatencyHistogram, RunningMoments
 from tdc_control.reference import REFERENCE_SPECS, Reference, ReferenceSample, tick_time_s
-from tdc_control.reference_stream import Knot, ReferenceStream, TrajectorySampler
+from tdc_control.reference_stream import Knot, ReferenceStream
+from tdc_control.trajectory import (
+    JointTrajectoryReference,
+    Rejection,
+    Started,
+    Trajectory,
+    TrajectoryOptions,
+)
 
 REFERENCE_MODES = ('generator', 'topic', 'trajectory')
 
@@ -51,6 +58,15 @@ LOOP_SPECS: tuple[ParamSpec, ...] = (
               '(~/reference JointState stream, interpolated at the tick stamp) or trajectory '
               '(~/joint_trajectory, sampled like joint_trajectory_controller).',
               choices=REFERENCE_MODES),
+    ParamSpec('allow_partial_joints_goal', False, 'bool',
+              'trajectory mode, as joint_trajectory_controller: accept a trajectory naming only '
+              'some joints (the others hold their measured position).'),
+    ParamSpec('allow_nonzero_velocity_at_trajectory_end', False, 'bool',
+              'trajectory mode, as joint_trajectory_controller: accept a last point with a '
+              'non-zero velocity.'),
+    ParamSpec('interpolate_from_desired_state', False, 'bool',
+              'trajectory mode, as joint_trajectory_controller: a new trajectory starts from '
+              'the last θ_d instead of the measured state.'),
     ParamSpec('reference.timeout', 0.5, 'double',
               'topic mode: hold the last reference sample for at most this long (s); beyond '
               'it the reference is stale (still held, reported).', min_value=1e-6),
@@ -67,9 +83,6 @@ LOOP_SPECS: tuple[ParamSpec, ...] = (
               'Use joint_states.effort (when present and finite) as the applied τ(k−1) of '
               "the time-delay estimate; otherwise the law's own clamped output."),
 )
-
-# (now_ns, present reference) → the sampler of a received trajectory; ValueError if invalid
-TrajectoryBuilder = Callable[[int, ReferenceSample], TrajectorySampler]
 
 
 class LoopState(enum.Enum):
@@ -138,6 +151,7 @@ class Config:
     law: Law
     generator: Reference
     mode: str
+    trajectory: TrajectoryOptions
     reference_timeout: float
     state_timeout: float
     max_stamp_gap_ns: int
@@ -165,7 +179,7 @@ def build_config(params: Params, n_joints: int) -> Config:
     gap = finite_float('max_stamp_gap', params['max_stamp_gap'])
     if gap < 0.0:
         gap = 10.0 * law.sample_period
-    return Config(params, law, generator, mode,
+    return Config(params, law, generator, mode, TrajectoryOptions.from_params(params),
                   positive_float('reference.timeout', params['reference.timeout']),
                   positive_float('state_timeout', params['state_timeout']),
                   int(round(gap * 1e9)), bool(params['use_measured_effort']))
@@ -300,43 +314,69 @@ class Supervisor:
 
 class ReferenceSource:
     """θ_d at a tick's stamp from the configured ``reference.mode``: the generator (time
-    from the run's first stamp), the ``~/reference`` stream, or the active trajectory.
+    from the run's first stamp), the ``~/reference`` stream, or ``~/joint_trajectory`` as
+    joint_trajectory_controller runs it
+    (:class:`~tdc_control.trajectory.JointTrajectoryReference`).
 
-    A trajectory is proposed as a builder (``(now_ns, present reference) → sampler``, the
-    message mapping stays in the node) and activated at the next tick, its time "now".
+    A trajectory is received as plain data (the message mapping stays in the node), checked
+    against the clock of the ticks (the last answered stamp) and started at the next tick;
+    a refused one is counted by reason and logged, and the previous one goes on.
     """
 
-    def __init__(self, n_joints: int, reference_timeout: float, stats: Stats,
+    def __init__(self, joints: Sequence[str], config: Config, period_ns: int, stats: Stats,
                  log: EventLog) -> None:
-        self.n = n_joints
-        self.stream = ReferenceStream(n_joints, reference_timeout)
-        self.trajectory: TrajectorySampler | None = None
-        self._pending_trajectory: TrajectoryBuilder | None = None
+        self.n = len(joints)
+        self.stream = ReferenceStream(self.n, config.reference_timeout)
+        self.trajectory = JointTrajectoryReference(joints, config.trajectory, period_ns)
         self.origin_ns: int | None = None
         self.last: ReferenceSample | None = None     # θ_d of the last answered tick
         self._stats = stats
         self._log = log
 
-    def propose_trajectory(self, build: TrajectoryBuilder) -> None:
-        self._pending_trajectory = build
+    def configure(self, config: Config, period_ns: int) -> None:
+        """A new configuration (at a tick): the stream's timeout, JTC's options, the period."""
+        self.stream.timeout = config.reference_timeout
+        self.trajectory.options = config.trajectory
+        self.trajectory.update_period_ns = period_ns
 
-    def activate_pending(self, sample: Sample) -> None:
-        """Build a trajectory received since the last tick, starting from the present
-        reference (or the sample's position, held, before the first tick)."""
-        # Taken and cleared in one step: a trajectory proposed while this one is built is
-        # activated at the next tick, not dropped.
-        build, self._pending_trajectory = self._pending_trajectory, None
-        if build is None:
-            return
-        current = self.last or ReferenceSample(sample.position, np.zeros(self.n),
-                                               np.zeros(self.n))
-        try:
-            self.trajectory = build(sample.stamp_ns, current)
-        except (ValueError, IndexError) as exc:
-            self._stats.bump(self._stats.reference, 'trajectory_rejected')
-            self._log(logging.WARNING, f'~/joint_trajectory rejected: {exc}', None)
-            return
-        self._stats.bump(self._stats.reference, 'trajectories')
+    def receive_trajectory(self, trajectory: Trajectory, now_ns: int | None) -> Rejection | None:
+        """A ``~/joint_trajectory`` trajectory, checked at ``now_ns`` (None before the first
+        tick: checked again when it starts); it starts at the next tick."""
+        rejection = self.trajectory.receive(trajectory, now_ns)
+        if rejection is not None:
+            self._rejected(rejection)
+        return rejection
+
+    def start(self, sample: Sample) -> None:
+        """At start-up or a restart: hold the measured position (JTC's activation); a
+        trajectory received before starts at this tick."""
+        self.trajectory.hold(sample.position, sample.stamp_ns)
+        self.update(sample)
+
+    def update(self, sample: Sample) -> None:
+        """The start of a tick (JTC's update): a trajectory received since the last tick
+        starts here, from the measured state (or, ``interpolate_from_desired_state``, from
+        the last θ_d)."""
+        # JointTrajectoryReference takes the received trajectory and clears it before it
+        # starts it: a trajectory received meanwhile starts at the next tick, not dropped.
+        result = self.trajectory.update(sample.stamp_ns, sample.position, sample.velocity)
+        if isinstance(result, Rejection):
+            self._rejected(result)
+        elif isinstance(result, Started):
+            self._stats.bump(self._stats.reference, 'trajectories')
+            if result.late_ns:
+                self._stats.bump(self._stats.reference, 'trajectory_joined_late')
+                self._log(logging.WARNING,
+                          f'~/joint_trajectory started {result.late_ns * 1e-9:.6g} s after its '
+                          "first point's time: θ_d joins it there (a step, as "
+                          'joint_trajectory_controller)', None)
+
+    def _rejected(self, rejection: Rejection) -> None:
+        stats = self._stats
+        stats.bump(stats.reference, 'trajectory_rejected')
+        stats.bump(stats.reference, f'trajectory_rejected.{rejection.reason}')
+        self._log(logging.WARNING, f'~/joint_trajectory rejected ({rejection.reason}): '
+                  f'{rejection.message}; the previous trajectory goes on', None)
 
     def sample(self, config: Config, stamp_ns: int, sample: Sample) -> ReferenceSample:
         """θ_d (and derivatives where known) at a tick's stamp."""
@@ -349,8 +389,8 @@ class ReferenceSource:
         found: ReferenceSample | None = None
         if mode == 'topic':
             found, status = self.stream.sample(stamp_ns * 1e-9)
-        elif self.trajectory is not None:
-            found, status = self.trajectory.sample(stamp_ns * 1e-9)
+        else:
+            found, status = self.trajectory.sample(stamp_ns)
         if status in ('stale', 'empty', 'none'):
             self._stats.bump(self._stats.reference, status)
         if found is None:                   # nothing received yet: hold
@@ -364,7 +404,9 @@ class ControlLoop:
     """One law on a stream of samples; see the module docstring.
 
     ``clock`` is the wall clock (s) for the tick timing and ``state_timeout``; ``log``
-    receives the events a node logs. Not thread-safe: a node calls it under one lock.
+    receives the events a node logs; ``joint_names`` (default ``joint1`` … ``jointN``, as the
+    node's default ``joints``) are what a ``~/joint_trajectory`` trajectory names. Not
+    thread-safe: a node calls it under one lock.
 
     Example::
 
@@ -375,7 +417,12 @@ class ControlLoop:
 
     def __init__(self, params: Params, n_joints: int,
                  clock: Callable[[], float] = time.perf_counter,
-                 log: EventLog = silent) -> None:
+                 log: EventLog = silent, joint_names: Sequence[str] | None = None) -> None:
+        if joint_names is None:
+            joint_names = [f'joint{i + 1}' for i in range(n_joints)]
+        if len(joint_names) != n_joints:
+            raise ValueError(f'joint_names: {list(joint_names)!r} name {len(joint_names)} '
+                             f'joints; expected n_joints = {n_joints}')
         self.n = n_joints
         self.config = build_config(params, n_joints)
         self.law = self.config.law
@@ -383,7 +430,7 @@ class ControlLoop:
         self._staged: Config | None = None      # checked, waiting for commit()
         self.stats = Stats()
         self.supervisor = Supervisor()
-        self.reference = ReferenceSource(n_joints, self.config.reference_timeout, self.stats,
+        self.reference = ReferenceSource(joint_names, self.config, self.period_ns, self.stats,
                                          log)
         self._last_effort: np.ndarray | None = None
         self._warned_at = (0, 0)           # rejected samples, stale references at last report
@@ -431,8 +478,7 @@ class ControlLoop:
         old = self.config
         self.config, self.law = config, config.law
         self.stats.configs_applied += 1
-        if config.reference_timeout != old.reference_timeout:
-            self.reference.stream.timeout = config.reference_timeout
+        self.reference.configure(config, self.period_ns)
         changed = sorted(k for k, v in config.params.items() if old.params.get(k) != v)
         self._log(logging.INFO, f'configuration applied at stamp {stamp_ns * 1e-9:.9f} s: '
                   f'{", ".join(changed) or "no change"} (law {self.law.name})', None)
@@ -442,9 +488,12 @@ class ControlLoop:
         """A ``~/reference`` knot (topic mode interpolates between them)."""
         self.reference.stream.add(knot)
 
-    def propose_trajectory(self, build: TrajectoryBuilder) -> None:
-        """A trajectory to activate at the next tick (replacing the present one)."""
-        self.reference.propose_trajectory(build)
+    def receive_trajectory(self, trajectory: Trajectory) -> Rejection | None:
+        """A ``~/joint_trajectory`` trajectory: checked now (at the last answered stamp, as
+        joint_trajectory_controller on reception), started at the next tick, replacing the
+        present one. A refused one (returned) is counted by reason and logged; the present
+        one goes on."""
+        return self.reference.receive_trajectory(trajectory, self.supervisor.last_ns)
 
     def count_reference(self, kind: str) -> None:
         """Count a reference input the node could not use (``rejected``, …)."""
@@ -505,7 +554,7 @@ class ControlLoop:
             # θ_d(k−1) from the stream, so TDCIM's θ_d difference does not see the step from
             # "reference = position" to the stream's first value. (The generator starts at
             # θ_d(0) = θ(0) as the in-process loop does, and must stay identical to it.)
-            reference.activate_pending(sample)
+            reference.start(sample)
             previous = reference.sample(self.config, sample.stamp_ns - self.period_ns,
                                         sample).position
         self.law.reset(sample.position, self._initial_effort(sample), reference=previous)
@@ -537,7 +586,7 @@ class ControlLoop:
 
     def _step(self, sample: Sample, started: float) -> TickResult:
         config = self.config
-        self.reference.activate_pending(sample)
+        self.reference.update(sample)
         reference = self.reference.sample(config, sample.stamp_ns, sample)
         applied = sample.effort if config.use_measured_effort else None
         try:

@@ -10,7 +10,8 @@ What this node maps (the loop decides everything else):
   with the state it answers, or Float64MultiArray in ``joints`` order) and one
   ``~/controller_state`` (layout in :mod:`tdc_control.state_layout`); no effort, no message;
 - ``~/reference`` (JointState) → reference knots, ``~/joint_trajectory`` (JointTrajectory) →
-  a trajectory activated at the next tick;
+  :class:`~tdc_control.trajectory.Trajectory` (checked and started by the loop as
+  joint_trajectory_controller does, :mod:`tdc_control.trajectory`);
 - parameters: declared from the specs; the on-set callback checks the whole new
   configuration (``ControlLoop.stage``) and rejects it with the field, value and rule, or
   stages it; the parameters of one request are committed together for the next tick;
@@ -46,13 +47,14 @@ from tdc_control.laws import law_specs
 from tdc_control.loop import LOOP_SPECS, ControlLoop, JointMap, Outcome, Rejected, Sample
 from tdc_control.params import ParamSpec, check_choice
 from tdc_control.realtime import REALTIME_SPECS, apply_process_settings
-from tdc_control.reference import REFERENCE_SPECS, ReferenceSample
-from tdc_control.reference_stream import Knot, TrajectorySampler, make_knot
+from tdc_control.reference import REFERENCE_SPECS
+from tdc_control.reference_stream import make_knot
 from tdc_control.ros import qos
 from tdc_control.ros.diagnostics import diagnostic_array
 from tdc_control.ros.events import NodeEventLog
 from tdc_control.ros.input import DedicatedSubscription
 from tdc_control.ros.stamps import set_stamp, stamp_to_ns
+from tdc_control.ros.trajectory_msg import from_msg
 from tdc_control.ros_params import (
     check_types,
     declare_specs,
@@ -88,7 +90,8 @@ class ControllerNode(Node):
             raise ValueError(f'joints: {list(self.joints)!r} must be distinct joint names')
         self.n = len(self.joints)
         self.command_type = check_choice('command_type', params['command_type'], COMMAND_TYPES)
-        self.loop = ControlLoop(params, self.n, log=NodeEventLog(self.get_logger()))
+        self.loop = ControlLoop(params, self.n, log=NodeEventLog(self.get_logger()),
+                                joint_names=self.joints)
         self._map = JointMap(self.joints)
         self._reference_map = JointMap(self.joints)
         # The input thread and the executor's callbacks share the loop: one lock.
@@ -210,46 +213,9 @@ class ControllerNode(Node):
             self.loop.add_reference(knot)
 
     def _on_trajectory(self, msg: JointTrajectory) -> None:
-        missing = [j for j in self.joints if j not in msg.joint_names]
-        if missing or not msg.points:
-            with self._lock:
-                self.loop.count_reference('trajectory_rejected')
-            self.get_logger().warning(
-                f'~/joint_trajectory rejected: joints {missing} missing' if missing
-                else '~/joint_trajectory rejected: no points')
-            return
-        with self._lock:   # activated at the next tick (its time is "now")
-            self.loop.propose_trajectory(
-                lambda now_ns, current: self._trajectory(msg, now_ns, current))
-
-    def _trajectory(self, msg: JointTrajectory, now_ns: int,
-                    current: ReferenceSample) -> TrajectorySampler:
-        """The sampler of ``msg`` activated at ``now_ns`` from the present reference."""
-        index = [list(msg.joint_names).index(j) for j in self.joints]
-        start_ns = stamp_to_ns(msg.header.stamp) or now_ns   # zero stamp: start now
-        start_s = start_ns * 1e-9
-        points = []
-        for i, point in enumerate(msg.points):
-            offset = point.time_from_start.sec + point.time_from_start.nanosec * 1e-9
-
-            def pick(values: Sequence[float]) -> Any:
-                return [values[j] for j in index] if len(values) else None
-            if len(point.positions) != len(msg.joint_names):
-                raise ValueError(f'joint_trajectory.points[{i}].positions: '
-                                 f'{len(point.positions)} values for '
-                                 f'{len(msg.joint_names)} joints')
-            points.append(make_knot(start_s + offset, self.n, pick(point.positions),
-                                    pick(point.velocities), pick(point.accelerations),
-                                    field=f'joint_trajectory.points[{i}]'))
-        # The segment from the present reference to the first point interpolates with
-        # what the first point gives, like joint_trajectory_controller.
-        first, zeros = points[0], np.zeros(self.n)
-        velocity = current.velocity if current.velocity is not None else zeros
-        acceleration = current.acceleration if current.acceleration is not None else zeros
-        start = Knot(start_s, current.position,
-                     velocity if first.velocity is not None else None,
-                     acceleration if first.acceleration is not None else None)
-        return TrajectorySampler(start, points)
+        trajectory = from_msg(msg)
+        with self._lock:   # checked now (the last tick's stamp), started at the next tick
+            self.loop.receive_trajectory(trajectory)
 
     # ------------------------------------------------------------------ outputs
     def _publish(self, stamp_ns: int, effort: np.ndarray) -> None:
