@@ -17,6 +17,7 @@ from support.ros import CONFIG, Client, Processes, module_ros_env
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from tdc_control.commands.common import load_configs
+from tdc_control.latency import LatencyModel
 from tdc_control.live import compare, run_live
 from tdc_control.reference import Reference
 from tdc_control.sim import SimResult, simulate
@@ -39,6 +40,25 @@ def test_tdcim_on_the_arm_reproduces_tdc_sim(module_ros_env: dict[str, str]) -> 
     np.testing.assert_allclose(live.result.position, reference.position, atol=1e-12, rtol=0)
     assert np.abs(reference.effort).max() > 5.0           # a real run, not a trivial one
 
+
+
+@pytest.mark.parametrize('latency', ['0.0003', 'uniform:0.0002:0.0013'])
+def test_lockstep_with_latency_reproduces_tdc_sim_latency(module_ros_env: dict[str, str],
+                                                          latency: str) -> None:
+    """The plant's ``latency`` (issue 11): each command applied that long after its state
+    (within the period, or over a period later), the previous one held until then, the state
+    reporting the period-mean effort — exactly what ``tdc sim --latency`` runs."""
+    live = run_live(CONFIG / 'tdcim.yaml', CONFIG / 'arm_1dof.yaml', 1.0, env=module_ros_env,
+                    plant_overrides={'latency': latency, 'latency_seed': 7})
+    c, p = load_configs(str(CONFIG / 'tdcim.yaml'), str(CONFIG / 'arm_1dof.yaml'))
+    reference = simulate(c, p, 1.0, latency=LatencyModel.parse(latency, 7))
+    assert len(live.result.time_s) == len(reference.time_s) == 1000
+    assert np.array_equal(live.result.effort, reference.effort)
+    assert np.array_equal(live.result.position, reference.position)
+    # the delay is felt: the reported effort is no longer the command of the period before
+    plain = simulate(c, p, 1.0)
+    assert not np.array_equal(reference.applied_effort, plain.applied_effort)
+    assert np.abs(reference.applied_effort[1:] - reference.effort[:-1]).max() > 1e-3
 
 def test_filtered_tdc_on_the_azimuth_stage_reproduces_tdc_sim(
         module_ros_env: dict[str, str]) -> None:

@@ -30,7 +30,7 @@ import numpy as np
 
 from tdc_control import interface
 from tdc_control.commands.common import load_configs
-from tdc_control.params import to_param_value
+from tdc_control.params import to_param_value, yaml_load
 from tdc_control.sim import SimResult
 
 STATE_TOPIC = interface.CONTROLLER_STATE_TOPIC
@@ -70,6 +70,9 @@ def param_text(value: Any) -> str:
                                                          else ('.inf' if value > 0 else '-.inf'))
     if isinstance(value, (list, tuple)):
         return '[' + ', '.join(param_text(v) for v in value) + ']'
+    if isinstance(value, str) and not isinstance(yaml_load(value) if value else '', str):
+        # text YAML would read as another type ('0.0003', 'true'): quoted, it stays a string
+        return "'" + value.replace("'", "''") + "'"
     return str(value)
 
 

@@ -150,6 +150,10 @@ class LockstepDriver(Driver):
 
     def _init_mode(self) -> None:
         self.started = False
+        # ``latency`` (tdc_control.latency.DelayLine, set by the node): each answer reaches
+        # the plant that long after its state, the previous command held until then, and the
+        # next state reports the period's mean applied effort, as ``tdc sim --latency``.
+        self.delay: Any = None
 
     def watch(self, now_s: float, ready: bool) -> Action:
         """Called every few ms: the first state once ``ready``, then re-sends."""
@@ -172,9 +176,12 @@ class LockstepDriver(Driver):
         self._answered = True
         self.answered_in_time += 1
         self._apply_runtime()
-        self.plant.step(effort, self.period)
         self.effort = effort
-        self.reported_effort = self.plant.measure().effort
+        if self.delay is None:
+            self.plant.step(effort, self.period)
+            self.reported_effort = self.plant.measure().effort
+        else:
+            self.reported_effort = self.delay.step(effort)
         self.step_index += 1
         return FINISH if self.done else PUBLISH
 

@@ -49,7 +49,8 @@ from std_msgs.msg import Float64MultiArray
 
 from tdc_control import interface
 from tdc_control.health import Health
-from tdc_control.params import ParamSpec, check_choice, positive_float
+from tdc_control.latency import DelayLine, LatencyModel
+from tdc_control.params import ConfigError, ParamSpec, check_choice, positive_float
 from tdc_control.realtime import REALTIME_SPECS, apply_process_settings, set_thread_priority
 from tdc_control.ros import qos
 from tdc_control.ros.diagnostics import diagnostic_array
@@ -90,6 +91,15 @@ NODE_SPECS: tuple[ParamSpec, ...] = (
               'Send the first state once joint_states has this many subscribers (and '
               'effort_commands a publisher); 0: at once.',
               min_value=0),
+    ParamSpec('latency', '0', 'string',
+              'lockstep mode: a transport delay between each state and its command, as '
+              'tdc sim --latency: seconds (e.g. 0.0003), uniform:LOW:HIGH, normal:MEAN:STD, '
+              'bag:DIR or bag-sequence:DIR (seeded by latency_seed); the previous command is '
+              'held until the new one arrives and joint_states.effort reports the period mean '
+              'of the applied effort. realtime mode: 0 (the transport has its own delay).',
+              read_only=True),
+    ParamSpec('latency_seed', 0, 'integer', 'Seed of the latency distribution.',
+              read_only=True),
     ParamSpec('publish_clock', True, 'bool', 'Publish /clock with the simulation time.',
               read_only=True),
     *REALTIME_SPECS,
@@ -119,6 +129,15 @@ class PlantNode(Node):
                                     float(self.params['lockstep_timeout']),
                                     float(self.params['command_timeout']),
                                     NodeEventLog(self.get_logger()))
+        latency = LatencyModel.parse(str(self.params['latency']),
+                                     int(self.params['latency_seed']))
+        if latency.distribution != 'constant' or latency.low_s > 0:
+            if mode != 'lockstep':
+                raise ConfigError(f'latency: {self.params["latency"]!r} is for lockstep mode; '
+                                  f'mode is {mode!r} (its transport has its own delay)')
+            assert isinstance(self.driver, LockstepDriver)
+            self.driver.delay = DelayLine(latency, self.period, self.plant)
+            self.get_logger().info(f'lockstep with latency {latency.describe()} s')
         self.rejected: dict[str, int] = {}
         self._stopping = False
         self._index = {name: i for i, name in enumerate(self.joints)}
