@@ -159,9 +159,9 @@ def test_switch_between_tdcim_and_ipid_is_exact():
     ('m_bar', -1.0, 'm_bar'),
     ('k_d', float('nan'), 'k_d: nan must be finite'),
     ('k_p', [1.0, 2.0, 3.0], 'k_p: [1.0, 2.0, 3.0] has 3 values; expected 1 or 2'),
-    ('sample_period', 0.0, 'sample_period: 0.0 must be > 0'),
+    ('sample_period', 0.0, 'sample_period: 0.0 must be >= 1e-06'),
     ('effort_limit', -5.0, 'effort_limit: -5.0 must be > 0'),
-    ('k_d', 'fast', "k_d: 'fast' is not a number"),
+    ('k_d', 'fast', "k_d: 'fast' is not a list (type double_array)"),
 ])
 def test_invalid_gains_raise_value_error_naming_the_field(field, value, message):
     params = {'law': 'tdcim', 'sample_period': 0.001, 'm_bar': 0.5, 'k_d': 20.0,

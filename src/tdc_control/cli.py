@@ -11,19 +11,27 @@ import argparse
 import importlib
 import sys
 from collections.abc import Sequence
+from typing import NoReturn
+
+from tdc_control.params import ConfigError, UserError
 
 COMMANDS = ('sim', 'gains', 'bag', 'plot', 'rerun', 'analyze', 'tune', 'demo')
 
 
-class UserError(Exception):
-    """An error caused by the input; printed as one line, exit code 2."""
+class _OneLineParser(argparse.ArgumentParser):
+    """argparse, but a usage error is one line (``tdc sim: error: …``), exit 2: the usage
+    text is what ``--help`` is for."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f'{self.prog}: error: {" ".join(message.split())}\n')
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _OneLineParser(
         prog='tdc', description='Time-delay control (TDC, TDCIM, iPID, ...): simulate, '
         'analyse, record and replay.')
-    subparsers = parser.add_subparsers(dest='command', required=True, metavar='COMMAND')
+    subparsers = parser.add_subparsers(dest='command', required=True, metavar='COMMAND',
+                                       parser_class=_OneLineParser)
     for name in COMMANDS:
         importlib.import_module(f'tdc_control.commands.{name}').register(subparsers)
     return parser
@@ -37,11 +45,28 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(args_in)
     try:
         return int(args.func(args) or 0)
-    except (UserError, ValueError, OSError) as exc:
-        print(f'tdc {args.command}: error: {exc}', file=sys.stderr)
+    except (UserError, OSError) as exc:
+        print(f'tdc {args.command}: error: {one_line(exc)}', file=sys.stderr)
+        return 2
+    except ValueError as exc:
+        # Modules not yet on the UserError family (bags, plots) still raise ValueError for
+        # bad input; a ValueError that is a bug looks the same. Kept until they migrate.
+        print(f'tdc {args.command}: error: {one_line(exc)}', file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         return 130
+
+
+def one_line(exc: BaseException) -> str:
+    """An exception's message on one line (an OSError with its path)."""
+    if isinstance(exc, OSError) and exc.filename is not None and exc.strerror:
+        text = f'{exc.filename}: {exc.strerror}'
+    else:
+        text = str(exc) or type(exc).__name__
+    return ' '.join(text.split())
+
+
+__all__ = ['ConfigError', 'UserError', 'build_parser', 'main']
 
 
 if __name__ == '__main__':

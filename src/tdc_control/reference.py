@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from tdc_control.params import ParamSpec, check_choice, finite_float, joint_array
+from tdc_control.params import ParamSpec, spec_array
 
 Array = np.ndarray
 
@@ -30,15 +30,16 @@ REFERENCE_SPECS: tuple[ParamSpec, ...] = (
               'Built-in reference: eq33 (paper 000 eq. 33), step, sine, hold.',
               choices=GENERATORS),
     ParamSpec('reference.amplitude', [math.radians(10.0)], 'double_array',
-              'Amplitude A per joint (rad); eq33 in the paper: 10° = 0.1745 rad.'),
+              'Amplitude A per joint (rad); eq33 in the paper: 10° = 0.1745 rad.', per_joint=1),
     ParamSpec('reference.frequency', [0.2], 'double_array',
               'Frequency f per joint (Hz) for eq33 and sine; eq33 in the paper: 1/5 Hz.',
-              min_value=0.0),
+              ge=0.0, per_joint=1),
     ParamSpec('reference.start_time', 0.0, 'double',
               'Time t₀ (s) at which the motion (or the step) starts.'),
     ParamSpec('reference.offset', [0.0], 'double_array',
-              'Offset per joint (rad): the held position before t₀ and for hold.'),
+              'Offset per joint (rad): the held position before t₀ and for hold.', per_joint=1),
 )
+_SPEC = {spec.name: spec for spec in REFERENCE_SPECS}
 
 
 def tick_time_s(delta_ns: int | Any, sample_period: float) -> Any:
@@ -74,13 +75,12 @@ class Reference:
 
     def __init__(self, generator: str, n_joints: int, amplitude: Any = math.radians(10.0),
                  frequency: Any = 0.2, start_time: float = 0.0, offset: Any = 0.0) -> None:
-        self.generator = check_choice('reference.generator', generator, GENERATORS)
+        self.generator = _SPEC['reference.generator'].check(generator)
         self.n_joints = n_joints
-        self.amplitude = joint_array('reference.amplitude', amplitude, n_joints)
-        self.frequency = joint_array('reference.frequency', frequency, n_joints,
-                                     non_negative=True)
-        self.start_time = finite_float('reference.start_time', start_time)
-        self.offset = joint_array('reference.offset', offset, n_joints)
+        self.amplitude = spec_array(_SPEC['reference.amplitude'], amplitude, n_joints)
+        self.frequency = spec_array(_SPEC['reference.frequency'], frequency, n_joints)
+        self.start_time = float(_SPEC['reference.start_time'].check(start_time))
+        self.offset = spec_array(_SPEC['reference.offset'], offset, n_joints)
         self._omega = 2.0 * math.pi * self.frequency
 
     @classmethod

@@ -12,27 +12,40 @@ Two rclpy details handled here so the nodes need not care:
 - an empty-array default (``ipid.k: []``) would be typed BYTE_ARRAY by rclpy's inference;
   it is declared with the spec's type (DOUBLE_ARRAY) explicitly;
 - a params file may write a double as ``1`` or ``[35]``; rclpy would then refuse the
-  declared DOUBLE type, so integer overrides of double specs are converted first.
+  declared DOUBLE type, so integer overrides of double specs are converted first (and only
+  those: a bool or a nested list is refused by name, :meth:`ParamSpec.check`).
+
+Start-up errors (a bad or unknown override, a missing or malformed ``--params-file``) are one
+line on stderr and exit code 2 (:func:`run_node`).
 """
 
 from __future__ import annotations
 
+import contextlib
 import gc
 import math
+import os
+import re
 import sys
+import tempfile
 import threading
 import time
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from typing import Any
 
 import rclpy
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    SetParametersResult,
+)
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from tdc_control.params import Params, ParamSpec
+from tdc_control.params import ConfigError, Params, ParamSpec, check_names
 from tdc_control.realtime import set_thread_priority
 
 _TYPES: dict[str, Parameter.Type] = {
@@ -52,12 +65,16 @@ def parameter_type(spec: ParamSpec) -> Parameter.Type:
 
 
 def descriptor(spec: ParamSpec) -> ParameterDescriptor:
-    """The ParameterDescriptor of ``spec`` (what ``ros2 param describe`` and rqt show)."""
+    """The ParameterDescriptor of ``spec`` (what ``ros2 param describe`` and rqt show).
+
+    The range is the spec's closed hull (a ROS range is closed: "> 0" shows as [0, …]);
+    ``additional_constraints`` always states the exact rule (:meth:`ParamSpec.rule`), which is
+    what the node accepts, and says so when the range is only the hull of an open bound.
+    """
     desc = ParameterDescriptor(description=spec.description, read_only=spec.read_only,
                                type=parameter_type(spec).value)
     low = -math.inf if spec.min_value is None else spec.min_value
     high = math.inf if spec.max_value is None else spec.max_value
-    constraints = []
     if spec.min_value is not None or spec.max_value is not None:
         if spec.type == 'double':
             # rclpy compares with the bounds; keep them finite for tools that draw sliders.
@@ -66,27 +83,19 @@ def descriptor(spec: ParamSpec) -> ParameterDescriptor:
                 to_value=min(high, sys.float_info.max), step=0.0)]
         elif spec.type == 'integer':
             desc.integer_range = [IntegerRange(
-                from_value=-_INT_MAX if math.isinf(low) else int(low),
-                to_value=_INT_MAX if math.isinf(high) else int(high), step=0)]
-        else:
-            constraints.append(f'each value in [{low:g}, {high:g}]')
-    if spec.choices:
-        constraints.append('one of: ' + ', '.join(spec.choices))
-    desc.additional_constraints = '; '.join(constraints)
+                from_value=-_INT_MAX if math.isinf(low) else math.ceil(low),
+                to_value=_INT_MAX if math.isinf(high) else math.floor(high), step=0)]
+    constraints = spec.rule()
+    if spec.open_bounds and spec.type in ('double', 'integer'):
+        constraints += ' (the range is the closed hull: its open end is not accepted)'
+    desc.additional_constraints = constraints
     return desc
 
 
 def coerce(spec: ParamSpec, value: Any) -> Any:
-    """``value`` in the Python type rclpy expects for ``spec.type`` (ints to floats for
-    doubles, tuples to lists); other mismatches are left for rclpy to reject by name."""
-    if spec.type == 'double' and isinstance(value, int) and not isinstance(value, bool):
-        return float(value)
-    if spec.type == 'double_array' and isinstance(value, (list, tuple)):
-        if all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value):
-            return [float(v) for v in value]
-    if isinstance(value, tuple):
-        return list(value)
-    return value
+    """``value`` in the Python type rclpy expects for ``spec.type``, checked by the spec's
+    rule (:meth:`ParamSpec.check`: ints to floats for doubles, nothing else coerced)."""
+    return spec.check(value)
 
 
 def to_parameter(spec: ParamSpec, value: Any) -> Parameter:
@@ -94,14 +103,31 @@ def to_parameter(spec: ParamSpec, value: Any) -> Parameter:
     return Parameter(spec.name, parameter_type(spec), coerce(spec, value))
 
 
+# Parameters rclpy or rcl declare themselves or read from overrides for their own use.
+_FRAMEWORK_PREFIXES = ('qos_overrides.',)
+_FRAMEWORK_NAMES = ('use_sim_time', 'start_type_description_service')
+
+
+def check_overrides(node: Node, specs: Iterable[ParamSpec]) -> None:
+    """Refuse overrides (``-p NAME:=…``, params file entries) that name no parameter of
+    the node: a typo such as ``m_barr`` would otherwise be ignored in silence."""
+    overrides: Mapping[str, Parameter] = getattr(node, '_parameter_overrides', {})
+    names = [name for name in overrides if not name.startswith(_FRAMEWORK_PREFIXES)
+             and name not in _FRAMEWORK_NAMES]
+    check_names(names, {spec.name for spec in specs} | set(node._parameters), node.get_name())
+
+
 def declare_specs(node: Node, specs: Iterable[ParamSpec],
-                  defaults: Mapping[str, Any] | None = None) -> Params:
+                  defaults: Mapping[str, Any] | None = None, *,
+                  complete: bool = True) -> Params:
     """Declare every spec on ``node`` and return the resulting flat parameters.
 
     The value is, in this order: the node's override (params file, ``-p``), ``defaults``
-    (node-specific defaults), the spec's default. Raises ``ValueError`` naming the parameter
-    when an override has a type that cannot be the spec's.
+    (node-specific defaults), the spec's default; each is checked by its spec's rule, so a
+    bad override is a :class:`ConfigError` naming it. With ``complete`` (the last call of a
+    node's declarations) an override that names no parameter declared is refused too.
     """
+    specs = tuple(specs)
     overrides: Mapping[str, Parameter] = getattr(node, '_parameter_overrides', {})
     values: Params = {}
     for spec in specs:
@@ -114,10 +140,7 @@ def declare_specs(node: Node, specs: Iterable[ParamSpec],
             value = defaults[spec.name]
         else:
             value = spec.default
-        try:
-            parameter = to_parameter(spec, value)
-        except (TypeError, ValueError, AssertionError):
-            raise ValueError(f'{spec.name}: {value!r} is not of type {spec.type}') from None
+        parameter = to_parameter(spec, value)
         if isinstance(parameter.value, list) and not parameter.value:
             # declare_parameter() re-infers the type from the value and calls an empty list
             # BYTE_ARRAY; declare the typed Parameter the way declare_parameters() does.
@@ -126,6 +149,8 @@ def declare_specs(node: Node, specs: Iterable[ParamSpec],
             node.declare_parameter(spec.name, parameter.value, descriptor(spec),
                                    ignore_override=True)
         values[spec.name] = parameter.value
+    if complete:
+        check_overrides(node, specs)
     return values
 
 
@@ -147,12 +172,39 @@ def node_params(node: Node, names: Iterable[str]) -> Params:
 
 
 def check_types(specs: Mapping[str, ParamSpec], changes: Sequence[Parameter]) -> None:
-    """Raise ``ValueError`` if a change has another type than its spec (for the reason)."""
+    """Raise :class:`ConfigError` naming the field if a change names no parameter (``''``
+    included), has another type than its spec or breaks the spec's rule."""
     for parameter in changes:
         spec = specs.get(parameter.name)
-        if spec is not None and parameter.type_ != parameter_type(spec):
-            raise ValueError(f'{parameter.name}: {parameter.value!r} is of type '
-                             f'{parameter.type_.name.lower()}; expected {spec.type}')
+        if spec is None:
+            check_names([parameter.name], specs, 'SetParameters')
+            continue
+        if parameter.type_ != parameter_type(spec):
+            raise ConfigError(f'{parameter.name}: {parameter.value!r} is of type '
+                              f'{parameter.type_.name.lower()}; expected {spec.type}')
+        spec.check(parameters_to_dict([parameter])[parameter.name])
+
+
+class CheckedParameters(Node):
+    """A node whose SetParameters answers name the field: unknown names (also ``''``,
+    which rclpy would create), wrong types and values that break a spec's rule are refused
+    with the field, the value and the rule before rclpy's own checks (whose reasons say
+    ``Wrong parameter type, expected 'Type.DOUBLE_ARRAY' got 'Type.STRING'``, or list no
+    name at all). Subclasses set ``self._specs`` (name → spec) before parameters change."""
+
+    _specs: Mapping[str, ParamSpec] = {}
+
+    def set_parameters(self, parameter_list: list[Parameter]) -> list[SetParametersResult]:
+        return [self.set_parameters_atomically([parameter]) for parameter in parameter_list]
+
+    def set_parameters_atomically(self, parameter_list: list[Parameter]
+                                  ) -> SetParametersResult:
+        if self._specs:
+            try:
+                check_types(self._specs, parameter_list)
+            except ConfigError as exc:
+                return SetParametersResult(successful=False, reason=str(exc))
+        return super().set_parameters_atomically(parameter_list)
 
 
 # ---------------------------------------------------------------------- running a node
@@ -161,13 +213,21 @@ def run_node(factory: Callable[[], Node], name: str, args: Sequence[str] | None 
     """The Jazzy ``main()`` of ros2/demos for one node: init, build, spin until shutdown
     (or until the node's ``finished`` future, if it has one, completes), clean up.
 
-    A configuration error (``ValueError`` from the constructor) prints one line, exit 2.
+    What the user can fix prints one line on stderr and returns exit code 2: arguments
+    rcl refuses (a missing or malformed ``--params-file``, a bad ``-p``), and a
+    :class:`ConfigError` from the node's constructor (a value breaking its rule, an unknown
+    parameter name). Anything else is a bug and keeps its traceback.
     """
-    rclpy.init(args=None if args is None else list(args))
+    try:
+        with _stderr_kept_on_success():
+            rclpy.init(args=None if args is None else list(args))
+    except (RuntimeError, ValueError) as exc:  # rcl refuses the arguments (RCLError)
+        print(f'{name}: error: {rcl_error_line(exc)}', file=sys.stderr)
+        return 2
     try:
         node = factory()
-    except ValueError as exc:
-        print(f'{name}: error: {exc}', file=sys.stderr)
+    except ConfigError as exc:
+        print(f'{name}: error: {" ".join(str(exc).split())}', file=sys.stderr)
         rclpy.try_shutdown()
         return 2
     # rclpy.experimental.EventsExecutor would cut the per-callback overhead, but in this
@@ -194,6 +254,34 @@ def run_node(factory: Callable[[], Node], name: str, args: Sequence[str] | None 
         node.destroy_node()
         rclpy.try_shutdown()
     return 0
+
+
+@contextlib.contextmanager
+def _stderr_kept_on_success() -> Iterator[None]:
+    """Hold what C code writes to stderr (rcl logs ``Failed to parse global arguments``
+    besides raising) and pass it on only if the block succeeds: a failure is one line."""
+    sys.stderr.flush()
+    saved = os.dup(2)
+    with tempfile.TemporaryFile() as held:
+        os.dup2(held.fileno(), 2)
+        ok = False
+        try:
+            yield
+            ok = True
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            if ok:
+                held.seek(0)
+                sys.stderr.write(held.read().decode(errors='replace'))
+
+
+def rcl_error_line(exc: BaseException) -> str:
+    """rcl's argument error as one line: its first line (rcl appends ``, at
+    ./src/rcl/arguments.c:…`` and the error-state backtrace), whitespace folded."""
+    text = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+    text = re.sub(r',? at \S+\.c:\d+.*$', '', text)
+    return ' '.join(text.split())
 
 
 class DedicatedSubscription:

@@ -22,19 +22,21 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from tdc_control.params import ParamSpec, joint_array, positive_float
+from tdc_control.params import ConfigError, ParamSpec, spec_array
 
 Array = np.ndarray
 
 COMMON_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec('sample_period', 0.001, 'double',
               'Control period L in seconds; also the time delay of the estimate.',
-              min_value=1e-6, max_value=1.0),
+              ge=1e-6, le=1.0),
     ParamSpec('effort_limit', [float('inf')], 'double_array',
               'Per-joint effort saturation |τ| ≤ limit (N·m, or V for the azimuth stage); '
               'length 1 broadcasts. The time-delay estimate uses the clamped effort.',
-              min_value=0.0),
+              gt=0.0, finite=False, per_joint=1),
 )
+
+SAMPLE_PERIOD_SPEC, EFFORT_LIMIT_SPEC = COMMON_SPECS
 
 
 @dataclass
@@ -77,11 +79,10 @@ class Law(abc.ABC):
     def __init__(self, n_joints: int, sample_period: float,
                  effort_limit: Any = float('inf')) -> None:
         if isinstance(n_joints, bool) or not isinstance(n_joints, int) or n_joints < 1:
-            raise ValueError(f'n_joints: {n_joints!r} must be an integer >= 1')
+            raise ConfigError(f'n_joints: {n_joints!r} must be an integer >= 1')
         self.n_joints = n_joints
-        self.sample_period = positive_float('sample_period', sample_period)
-        self.effort_limit = joint_array('effort_limit', effort_limit, n_joints,
-                                        positive=True, allow_inf=True)
+        self.sample_period = float(SAMPLE_PERIOD_SPEC.check(sample_period))
+        self.effort_limit = spec_array(EFFORT_LIMIT_SPEC, effort_limit, n_joints)
         self._limited = bool(np.isfinite(self.effort_limit).any())
         self._nan = np.full(n_joints, np.nan)
         self.reset(np.zeros(n_joints), np.zeros(n_joints))

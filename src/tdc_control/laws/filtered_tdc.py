@@ -15,7 +15,7 @@ import math
 from typing import Any
 
 from tdc_control.laws.base import COMMON_SPECS, Array, Law, LawHistory
-from tdc_control.params import ParamSpec, check_choice, joint_array
+from tdc_control.params import ParamSpec, spec_array
 
 FILTER_PLACEMENTS = ('tde_loop', 'command')
 
@@ -47,25 +47,27 @@ def filter_coefficients(omega_c: Array, sample_period: float) -> tuple[Array, Ar
 FILTERED_TDC_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec('b_hat', [NOMINAL_B], 'double_array',
               'b̂: estimate of the control input gain (rad/(V·s²)), per joint; paper 001 '
-              'section 4: 1500 deg/(V·s²) = 26.18 rad/(V·s²).', min_value=0.0),
+              'section 4: 1500 deg/(V·s²) = 26.18 rad/(V·s²).', gt=0.0, per_joint=1),
     ParamSpec('omega_r', [20.0], 'double_array',
               'ω_r: natural frequency of the reference model, 001-eq. (7) (rad/s).',
-              min_value=0.0),
+              gt=0.0, per_joint=1),
     ParamSpec('zeta_r', [1.0], 'double_array',
-              'ζ_r: damping ratio of the reference model, 001-eq. (7).', min_value=0.0),
+              'ζ_r: damping ratio of the reference model, 001-eq. (7).', ge=0.0, per_joint=1),
     ParamSpec('omega_c', [500.0], 'double_array',
               'ω_c: cut-off of the first-order filter, 001-eq. (10) (rad/s); .inf: none.',
-              min_value=0.0),
+              gt=0.0, finite=False, per_joint=1),
     ParamSpec('state_feedback.k_p', [DEFAULT_K_P], 'double_array',
               'K_p of u_s = −K_p·θ − K_d·θ̇, 001-eq. (11) (V/rad); default places the inner '
-              'loop at ω = 30 rad/s, ζ = 0.7 on the nominal plant: (ω² − ω_n²)/b.'),
+              'loop at ω = 30 rad/s, ζ = 0.7 on the nominal plant: (ω² − ω_n²)/b.',
+              per_joint=1),
     ParamSpec('state_feedback.k_d', [DEFAULT_K_D], 'double_array',
-              'K_d of u_s (V·s/rad); default (2ζω − 2ζ_nω_n)/b.'),
+              'K_d of u_s (V·s/rad); default (2ζω − 2ζ_nω_n)/b.', per_joint=1),
     ParamSpec('filter_placement', 'tde_loop', 'string',
               'tde_loop: the filter inside the time-delay estimate as 001-eqs. (9)–(10) write '
               'it (exactly b̂ → b̂/a_f1, no low-pass); command: the same filter on the '
               'command, outside the estimate (a real low-pass).', choices=FILTER_PLACEMENTS),
 )
+_SPEC = {spec.name: spec for spec in FILTERED_TDC_SPECS}
 
 
 class FilteredTdc(Law):
@@ -104,15 +106,13 @@ class FilteredTdc(Law):
                  omega_r: Any = 20.0, zeta_r: Any = 1.0, omega_c: Any = 500.0,
                  state_feedback_k_p: Any = DEFAULT_K_P, state_feedback_k_d: Any = DEFAULT_K_D,
                  filter_placement: str = 'tde_loop', effort_limit: Any = float('inf')) -> None:
-        self.b_hat = joint_array('b_hat', b_hat, n_joints, positive=True)
-        self.omega_r = joint_array('omega_r', omega_r, n_joints, positive=True)
-        self.zeta_r = joint_array('zeta_r', zeta_r, n_joints, non_negative=True)
-        self.omega_c = joint_array('omega_c', omega_c, n_joints, positive=True,
-                                   allow_inf=True)
-        self.k_p = joint_array('state_feedback.k_p', state_feedback_k_p, n_joints)
-        self.k_d = joint_array('state_feedback.k_d', state_feedback_k_d, n_joints)
-        self.filter_placement = check_choice('filter_placement', filter_placement,
-                                             FILTER_PLACEMENTS)
+        self.b_hat = spec_array(_SPEC['b_hat'], b_hat, n_joints)
+        self.omega_r = spec_array(_SPEC['omega_r'], omega_r, n_joints)
+        self.zeta_r = spec_array(_SPEC['zeta_r'], zeta_r, n_joints)
+        self.omega_c = spec_array(_SPEC['omega_c'], omega_c, n_joints)
+        self.k_p = spec_array(_SPEC['state_feedback.k_p'], state_feedback_k_p, n_joints)
+        self.k_d = spec_array(_SPEC['state_feedback.k_d'], state_feedback_k_d, n_joints)
+        self.filter_placement = _SPEC['filter_placement'].check(filter_placement)
         super().__init__(n_joints, sample_period, effort_limit)
         self.a_f0, self.a_f1 = filter_coefficients(self.omega_c, self.sample_period)
         self._inv_b = 1.0 / self.b_hat

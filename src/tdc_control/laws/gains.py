@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from tdc_control.params import ParamSpec, joint_array, positive_float
+from tdc_control.params import ParamSpec, joint_array, positive_float, spec_array
 
 Array = np.ndarray
 
@@ -17,23 +17,24 @@ TDC_GAIN_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec('m_bar', [0.5], 'double_array',
               'M̄: constant diagonal estimate of the inertia (kg·m²), per joint (000-eq. 2). '
               'Too large a ratio M̄/M makes the loop unstable: see `tdc analyze --law`.',
-              min_value=0.0),
+              gt=0.0, per_joint=1),
     ParamSpec('k_d', [20.0], 'double_array',
               'K_D: derivative gain of the error dynamics ë + K_D ė + K_P e = 0 (1/s), '
-              'per joint (000-eq. 3).', min_value=0.0),
+              'per joint (000-eq. 3).', ge=0.0, per_joint=1),
     ParamSpec('k_p', [100.0], 'double_array',
               'K_P: proportional gain of the error dynamics (1/s²), per joint (000-eq. 3).',
-              min_value=0.0),
+              ge=0.0, per_joint=1),
 )
+M_BAR_SPEC, K_D_SPEC, K_P_SPEC = TDC_GAIN_SPECS
 
 
 class TdcGains:
     """Validated M̄ > 0, K_D ≥ 0, K_P ≥ 0 per joint (length 1 broadcasts to n)."""
 
     def __init__(self, n_joints: int, m_bar: Any, k_d: Any, k_p: Any) -> None:
-        self.m_bar = joint_array('m_bar', m_bar, n_joints, positive=True)
-        self.k_d = joint_array('k_d', k_d, n_joints, non_negative=True)
-        self.k_p = joint_array('k_p', k_p, n_joints, non_negative=True)
+        self.m_bar = spec_array(M_BAR_SPEC, m_bar, n_joints)
+        self.k_d = spec_array(K_D_SPEC, k_d, n_joints)
+        self.k_p = spec_array(K_P_SPEC, k_p, n_joints)
         self._scaled: tuple[float, tuple[Array, Array, Array]] | None = None
 
     def scaled(self, sample_period: float) -> tuple[Array, Array, Array]:

@@ -4,21 +4,22 @@ from __future__ import annotations
 
 from typing import Any
 
-import numpy as np
-
 from tdc_control.laws.base import COMMON_SPECS, Array, Law
 from tdc_control.laws.gains import TDC_GAIN_SPECS, ipid_gains_from_tdcim
-from tdc_control.params import ParamSpec, joint_array
+from tdc_control.params import ConfigError, ParamSpec, joint_array, spec_array
 
 IPID_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec('ipid.k', [], 'double_array',
               'iPID gain K (N·m/(rad·s); Table 1: M̄·K_D/L²); empty: derived from '
-              'm_bar, k_d, k_p by Table 1.', min_value=0.0),
+              'm_bar, k_d, k_p by Table 1.', gt=0.0, per_joint=1, allow_empty=True),
     ParamSpec('ipid.t_d', [], 'double_array',
-              'iPID derivative time T_D (s); empty: 1/K_D (Table 1).', min_value=0.0),
+              'iPID derivative time T_D (s); empty: 1/K_D (Table 1).', ge=0.0, per_joint=1,
+              allow_empty=True),
     ParamSpec('ipid.t_i', [], 'double_array',
-              'iPID integral time T_I (s); empty: K_D/K_P (Table 1).', min_value=0.0),
+              'iPID integral time T_I (s); empty: K_D/K_P (Table 1).', gt=0.0, per_joint=1,
+              allow_empty=True),
 )
+IPID_K_SPEC, IPID_T_D_SPEC, IPID_T_I_SPEC = IPID_SPECS
 
 
 class IPid(Law):
@@ -41,9 +42,12 @@ class IPid(Law):
     def __init__(self, n_joints: int, sample_period: float, m_bar: Any = 0.5,
                  k_d: Any = 20.0, k_p: Any = 100.0, ipid_k: Any = (), ipid_t_d: Any = (),
                  ipid_t_i: Any = (), effort_limit: Any = float('inf')) -> None:
-        given = [np.size(v) > 0 for v in (ipid_k, ipid_t_d, ipid_t_i)]
+        ipid_k = spec_array(IPID_K_SPEC, ipid_k, n_joints)
+        ipid_t_d = spec_array(IPID_T_D_SPEC, ipid_t_d, n_joints)
+        ipid_t_i = spec_array(IPID_T_I_SPEC, ipid_t_i, n_joints)
+        given = [v.size > 0 for v in (ipid_k, ipid_t_d, ipid_t_i)]
         if any(given) and not all(given):
-            raise ValueError('ipid.k, ipid.t_d, ipid.t_i: give all three or none (none: '
+            raise ConfigError('ipid.k, ipid.t_d, ipid.t_i: give all three or none (none: '
                              f'derived from m_bar, k_d, k_p by Table 1); got {ipid_k!r}, '
                              f'{ipid_t_d!r}, {ipid_t_i!r}')
         if not all(given):
@@ -51,9 +55,7 @@ class IPid(Law):
                 joint_array('m_bar', m_bar, n_joints, positive=True),
                 joint_array('k_d', k_d, n_joints, positive=True),
                 joint_array('k_p', k_p, n_joints, positive=True), sample_period)
-        self.k = joint_array('ipid.k', ipid_k, n_joints, positive=True)
-        self.t_d = joint_array('ipid.t_d', ipid_t_d, n_joints, non_negative=True)
-        self.t_i = joint_array('ipid.t_i', ipid_t_i, n_joints, positive=True)
+        self.k, self.t_d, self.t_i = ipid_k, ipid_t_d, ipid_t_i
         super().__init__(n_joints, sample_period, effort_limit)
         # Constant factors of τ(k) − τ(k−1) = L·K·(T_D·Δe*/L + e* + L·Σe*/T_I).
         period = self.sample_period

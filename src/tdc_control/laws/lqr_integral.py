@@ -30,7 +30,7 @@ import numpy as np
 
 from tdc_control.laws.base import COMMON_SPECS, Array, Law
 from tdc_control.laws.filtered_tdc import NOMINAL_B, NOMINAL_OMEGA_N, NOMINAL_ZETA_N
-from tdc_control.params import ParamSpec, joint_array
+from tdc_control.params import ConfigError, ParamSpec, spec_array
 
 # Default weights: tuned to the bandwidth of the filtered TDC's reference model on the nominal
 # plant. With Q = diag(q_z, 0, 0), R = 1 the integral gain is K_I = √(q_z/R) and the product of
@@ -43,16 +43,18 @@ DEFAULT_R = 1.0
 LQR_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec('lqr.q', list(DEFAULT_Q), 'double_array',
               'Diagonal of Q for [z, θ, θ̇] (001-eq. 5): 3 values, or 3 per joint (joint-major); '
-              'must be ≥ 0 (Q positive semidefinite).', min_value=0.0),
+              'must be ≥ 0 (Q positive semidefinite).', ge=0.0, per_joint=3),
     ParamSpec('lqr.r', [DEFAULT_R], 'double_array', 'R > 0 per joint (001-eq. 5).',
-              min_value=0.0),
+              gt=0.0, per_joint=1),
     ParamSpec('lqr.b', [NOMINAL_B], 'double_array',
-              'Design model: control input gain b (rad/(V·s²)), per joint.', min_value=0.0),
+              'Design model: control input gain b (rad/(V·s²)), per joint.', gt=0.0,
+              per_joint=1),
     ParamSpec('lqr.omega_n', [NOMINAL_OMEGA_N], 'double_array',
-              'Design model: natural frequency ω_n (rad/s), per joint.', min_value=0.0),
+              'Design model: natural frequency ω_n (rad/s), per joint.', ge=0.0, per_joint=1),
     ParamSpec('lqr.zeta_n', [NOMINAL_ZETA_N], 'double_array',
-              'Design model: damping ratio ζ_n, per joint.', min_value=0.0),
+              'Design model: damping ratio ζ_n, per joint.', ge=0.0, per_joint=1),
 )
+_SPEC = {spec.name: spec for spec in LQR_SPECS}
 
 
 def augmented_model(b: float, omega_n: float, zeta_n: float) -> tuple[Array, Array]:
@@ -73,10 +75,10 @@ def lqr_gains(b: float, omega_n: float, zeta_n: float, q: Any, r: float) -> Arra
     try:
         gain, _, poles = control.lqr(a, bb, q_matrix, np.array([[float(r)]]))
     except (ValueError, np.linalg.LinAlgError, ArithmeticError) as exc:
-        raise ValueError(f'lqr.q: {q_values!r} with lqr.r {r!r} has no stabilising LQR '
+        raise ConfigError(f'lqr.q: {q_values!r} with lqr.r {r!r} has no stabilising LQR '
                          f'solution ({exc})') from None
     if not np.all(np.real(poles) < 0):
-        raise ValueError(f'lqr.q: {q_values!r} with lqr.r {r!r}: the LQR loop has poles '
+        raise ConfigError(f'lqr.q: {q_values!r} with lqr.r {r!r}: the LQR loop has poles '
                          f'{np.round(poles, 6).tolist()} not in the open left half-plane '
                          '(weight the integrator: q[0] > 0)')
     return np.asarray(gain, dtype=float).reshape(3)
@@ -92,19 +94,13 @@ class LqrIntegral(Law):
                  lqr_r: Any = DEFAULT_R, lqr_b: Any = NOMINAL_B,
                  lqr_omega_n: Any = NOMINAL_OMEGA_N, lqr_zeta_n: Any = NOMINAL_ZETA_N,
                  effort_limit: Any = float('inf')) -> None:
-        q = np.asarray(lqr_q, dtype=float).reshape(-1) if np.size(lqr_q) else np.zeros(0)
-        if q.size == 3:
-            q = np.tile(q, n_joints)
-        if q.size != 3 * n_joints:
-            raise ValueError(f'lqr.q: {lqr_q!r} has {q.size} values; expected 3 (the diagonal '
-                             f'of Q for [z, θ, θ̇]) or {3 * n_joints} (3 per joint)')
-        if not np.all(np.isfinite(q)) or (q < 0).any():
-            raise ValueError(f'lqr.q: {lqr_q!r} must be finite and >= 0 (Q positive '
-                             'semidefinite)')
-        r = joint_array('lqr.r', lqr_r, n_joints, positive=True)
-        b = joint_array('lqr.b', lqr_b, n_joints, positive=True)
-        omega_n = joint_array('lqr.omega_n', lqr_omega_n, n_joints, non_negative=True)
-        zeta_n = joint_array('lqr.zeta_n', lqr_zeta_n, n_joints, non_negative=True)
+        if isinstance(lqr_q, tuple):
+            lqr_q = list(lqr_q)
+        q = spec_array(_SPEC['lqr.q'], lqr_q, n_joints)     # 3 values (diagonal of Q) or 3n
+        r = spec_array(_SPEC['lqr.r'], lqr_r, n_joints)
+        b = spec_array(_SPEC['lqr.b'], lqr_b, n_joints)
+        omega_n = spec_array(_SPEC['lqr.omega_n'], lqr_omega_n, n_joints)
+        zeta_n = spec_array(_SPEC['lqr.zeta_n'], lqr_zeta_n, n_joints)
         gains = np.array([lqr_gains(b[j], omega_n[j], zeta_n[j], q[3 * j:3 * j + 3], r[j])
                           for j in range(n_joints)])
         self.q = q.reshape(n_joints, 3)
