@@ -123,7 +123,7 @@ def test_params_validation_names_the_field():
         build_plant({'model': 'arm_1dof', 'mass': -1.0})
     with pytest.raises(ValueError, match='static_friction: 2.0 must be >= coulomb_friction'):
         build_plant({'model': 'arm_1dof', 'static_friction': 2.0})
-    with pytest.raises(ValueError, match='substeps: 0 must be an integer >= 1'):
+    with pytest.raises(ValueError, match='substeps: 0 must be >= 1'):
         build_plant({'model': 'arm_1dof', 'substeps': 0})
     with pytest.raises(ValueError, match="model: 'arm_9dof' is not one of"):
         build_plant({'model': 'arm_9dof'})

@@ -58,8 +58,8 @@ def test_descriptor_carries_description_range_and_read_only() -> None:
     integer = descriptor(ParamSpec('n', 3, 'integer', 'N.', min_value=1, read_only=True))
     assert integer.integer_range[0].from_value == 1 and integer.read_only
     array = descriptor(ParamSpec('k', [1.0], 'double_array', 'K.', min_value=0.0))
-    assert not array.floating_point_range and 'each value in [0, inf]' in (
-        array.additional_constraints)
+    assert not array.floating_point_range and (
+        array.additional_constraints == 'each value >= 0 and finite')
     choice = descriptor(ParamSpec('m', 'a', 'string', 'M.', choices=('a', 'b')))
     assert choice.additional_constraints == 'one of: a, b'
 
@@ -80,7 +80,7 @@ def test_overrides_are_coerced_and_empty_arrays_typed(make_node: Any) -> None:
 
 def test_wrongly_typed_override_names_the_parameter(make_node: Any) -> None:
     node = make_node('-p', 'k_d:=fast')
-    with pytest.raises(ValueError, match="k_d: 'fast' is not of type double_array"):
+    with pytest.raises(ValueError, match=r"k_d: 'fast' is not a list \(type double_array\)"):
         declare_specs(node, law_specs())
 
 

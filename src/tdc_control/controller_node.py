@@ -50,7 +50,6 @@ import numpy as np
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
@@ -59,9 +58,10 @@ from trajectory_msgs.msg import JointTrajectory
 
 from tdc_control import state_layout
 from tdc_control.laws import Law, build_law, law_specs
-from tdc_control.params import Params, ParamSpec, check_choice, finite_float, positive_float
+from tdc_control.node_specs import COMMAND_TYPES, REFERENCE_MODES
+from tdc_control.node_specs import CONTROLLER_NODE_SPECS as NODE_SPECS
+from tdc_control.params import Params, check_choice, finite_float, positive_float
 from tdc_control.realtime import (
-    REALTIME_SPECS,
     LatencyHistogram,
     RunningMoments,
     apply_process_settings,
@@ -69,49 +69,16 @@ from tdc_control.realtime import (
 from tdc_control.reference import REFERENCE_SPECS, Reference, ReferenceSample, tick_time_s
 from tdc_control.reference_stream import Knot, ReferenceStream, TrajectorySampler, make_knot
 from tdc_control.ros_params import (
+    CheckedParameters,
     DedicatedSubscription,
     check_types,
     declare_specs,
     parameters_to_dict,
     run_node,
 )
+from tdc_control.validation import validate_params
 
 NODE_NAME = 'tdc_controller'
-COMMAND_TYPES = ('joint_state', 'float64_multi_array')
-REFERENCE_MODES = ('generator', 'topic', 'trajectory')
-
-NODE_SPECS: tuple[ParamSpec, ...] = (
-    ParamSpec('joints', ['joint1'], 'string_array',
-              'Controlled joints, in the order of float64_multi_array commands; matched by '
-              'name in joint_states.', read_only=True),
-    ParamSpec('command_type', 'joint_state', 'string',
-              'effort_commands type: joint_state (name + effort, stamp of the state it '
-              'answers) or float64_multi_array (joints order, e.g. JointGroupEffortController).',
-              read_only=True, choices=COMMAND_TYPES),
-    ParamSpec('reference.mode', 'generator', 'string',
-              'Where θ_d comes from: generator (reference.generator at the tick time), topic '
-              '(~/reference JointState stream, interpolated at the tick stamp) or trajectory '
-              '(~/joint_trajectory, sampled like joint_trajectory_controller).',
-              choices=REFERENCE_MODES),
-    ParamSpec('reference.timeout', 0.5, 'double',
-              'topic mode: hold the last reference sample for at most this long (s); beyond '
-              'it the reference is stale (still held, reported).', min_value=1e-6),
-    ParamSpec('state_timeout', 0.5, 'double',
-              'No joint_states for this long (s, wall time): fault state, diagnostics ERROR.',
-              min_value=1e-3, max_value=3600.0),
-    ParamSpec('max_stamp_gap', -1.0, 'double',
-              'A stamp step above this (s) is a gap in the samples: fault, history '
-              're-initialised from the resumed sample. A shorter step above 1.5·sample_period '
-              '(a skipped sample) re-initialises the history too — the difference quotients '
-              'of the time-delay estimate assume steps of L — but is only counted. '
-              'Negative (default): 10·sample_period; 0 disables.'),
-    ParamSpec('use_measured_effort', True, 'bool',
-              'Use joint_states.effort (when present and finite) as the applied τ(k−1) of '
-              "the time-delay estimate; otherwise the law's own clamped output."),
-    *REALTIME_SPECS,
-)
-
-
 @dataclass
 class Config:
     """A checked configuration: the law object and reference generator built from it."""
@@ -238,7 +205,7 @@ def stamp_to_ns(stamp: Time) -> int:
     return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
 
 
-class ControllerNode(Node):
+class ControllerNode(CheckedParameters):
     """The ROS side of one law; see the module docstring."""
 
     def __init__(self, **kwargs: Any) -> None:
@@ -250,6 +217,7 @@ class ControllerNode(Node):
             raise ValueError(f'joints: {list(self.joints)!r} must be distinct joint names')
         self.n = len(self.joints)
         self.command_type = check_choice('command_type', params['command_type'], COMMAND_TYPES)
+        validate_params(params, self.n, self._specs.values())
         self.config = build_config(params, self.n)
         self.law = self.config.law
         self._pending: Config | None = None
@@ -323,6 +291,8 @@ class ControllerNode(Node):
             check_types(self._specs, parameters)
             changes = parameters_to_dict(parameters)
             base = (self._pending or self.config).params
+            # the whole set, every law's rules (issue 16 item 8), not only the active law's
+            validate_params({**base, **changes}, self.n, self._specs.values())
             config = build_config({**base, **changes}, self.n)
         except ValueError as exc:
             return SetParametersResult(successful=False, reason=str(exc))

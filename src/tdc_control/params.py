@@ -44,6 +44,11 @@ class ConfigError(UserError, ValueError):
 
     A ``ValueError`` for callers that catch those."""
 
+    @property
+    def field(self) -> str:
+        """The parameter the message names first (messages read ``field: value …``)."""
+        return str(self).split(': ', 1)[0]
+
 
 _NUMBER_TYPES = ('double', 'integer', 'double_array', 'integer_array')
 _ARRAY_ELEMENT = {'double_array': 'double', 'integer_array': 'integer', 'string_array': 'string',

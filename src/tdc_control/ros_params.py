@@ -114,7 +114,8 @@ def check_overrides(node: Node, specs: Iterable[ParamSpec]) -> None:
     overrides: Mapping[str, Parameter] = getattr(node, '_parameter_overrides', {})
     names = [name for name in overrides if not name.startswith(_FRAMEWORK_PREFIXES)
              and name not in _FRAMEWORK_NAMES]
-    check_names(names, {spec.name for spec in specs} | set(node._parameters), node.get_name())
+    check_names(names, {spec.name for spec in specs} | set(node._parameters),
+                'parameter overrides (--ros-args -p, --params-file)')
 
 
 def declare_specs(node: Node, specs: Iterable[ParamSpec],

@@ -114,9 +114,8 @@ class Arm1Dof(Plant):
     SPECS = (
         ParamSpec('joints', ['joint1'], 'string_array', 'Joint name (one joint).',
                   read_only=True),
-        ParamSpec('mass', 1.0, 'double', 'Point mass at the link tip m (kg).',
-                  min_value=1e-9),
-        ParamSpec('length', 1.0, 'double', 'Link length l (m).', min_value=1e-9),
+        ParamSpec('mass', 1.0, 'double', 'Point mass at the link tip m (kg).', gt=0.0),
+        ParamSpec('length', 1.0, 'double', 'Link length l (m).', gt=0.0),
         ParamSpec('gravity', GRAVITY_M_S2, 'double', 'Gravity g (m/s²).'),
         ParamSpec('viscous_friction', 5.0, 'double', 'Viscous friction c (N·m·s/rad).',
                   min_value=0.0),

@@ -197,9 +197,9 @@ class Arm2Link(Plant):
         ParamSpec('joints', list(DEFAULT_JOINTS), 'string_array',
                   'Joint names (shoulder, elbow).', read_only=True),
         ParamSpec('mass', [2.0, 1.0], 'double_array', 'Link masses m₁, m₂ (kg).',
-                  min_value=1e-9),
+                  gt=0.0, per_joint=1),
         ParamSpec('length', [0.5, 0.4], 'double_array', 'Link lengths l₁, l₂ (m).',
-                  min_value=1e-9),
+                  gt=0.0, per_joint=1),
         ParamSpec('mass_distribution', 'uniform', 'string',
                   "point: each link's mass at its tip; uniform: spread along the link.",
                   choices=DISTRIBUTIONS),
@@ -207,16 +207,17 @@ class Arm2Link(Plant):
                   min_value=0.0),
         ParamSpec('gravity', GRAVITY_M_S2, 'double', 'Gravity g (m/s²).'),
         ParamSpec('viscous_friction', [1.0, 0.5], 'double_array',
-                  'Viscous friction c per joint (N·m·s/rad).', min_value=0.0),
+                  'Viscous friction c per joint (N·m·s/rad).', ge=0.0, per_joint=1),
         ParamSpec('coulomb_friction', [1.0, 0.5], 'double_array',
-                  'Coulomb friction F_c per joint (N·m).', min_value=0.0),
+                  'Coulomb friction F_c per joint (N·m).', ge=0.0, per_joint=1),
         ParamSpec('static_friction', [-1.0], 'double_array',
                   'Static (breakaway) friction F_s ≥ F_c per joint (N·m); negative: equal '
-                  'to F_c.'),
+                  'to F_c.', per_joint=1),
         ParamSpec('substeps', 10, 'integer', 'Integrator sub-steps per control period.',
                   min_value=1, read_only=True),
         ParamSpec('initial_position', [0.0, 0.0], 'double_array',
-                  'θ(0): shoulder from the horizontal, elbow relative to link 1 (rad).'),
+                  'θ(0): shoulder from the horizontal, elbow relative to link 1 (rad).',
+                  per_joint=1),
     )
     RUNTIME_PARAMS = ('payload', 'viscous_friction', 'coulomb_friction', 'static_friction')
 

@@ -114,14 +114,14 @@ class AzimuthStage(Plant):
         ParamSpec('joints', ['azimuth'], 'string_array', 'Joint name (one joint).',
                   read_only=True),
         ParamSpec('inertia', NOMINAL_INERTIA, 'double',
-                  'Polar moment of inertia J_m without added mass (kg·m²).', min_value=1e-12),
+                  'Polar moment of inertia J_m without added mass (kg·m²).', gt=0.0),
         ParamSpec('damping', AzimuthStageParams.damping, 'double',
                   'Torsional damping C_m (N·m·s/rad); default 2·ζ_n·ω_n·J_m.', min_value=0.0),
         ParamSpec('stiffness', AzimuthStageParams.stiffness, 'double',
                   'Torsional stiffness K_m (N·m/rad); default ω_n²·J_m.', min_value=0.0),
         ParamSpec('torque_gain', AzimuthStageParams.torque_gain, 'double',
                   'Torque path K_cm·K_T (N·m/V); default b·J_m with b = 26.18 rad/(V·s²) '
-                  '(1500 deg/(V·s²)).', min_value=1e-12),
+                  '(1500 deg/(V·s²)).', gt=0.0),
         ParamSpec('added_mass', 0.0, 'double',
                   'Working piece at the arm end m (kg); adds m·r² to the inertia '
                   '(paper cases: 0, 0.095, 0.120). Changeable at run time.', min_value=0.0),
@@ -129,7 +129,7 @@ class AzimuthStage(Plant):
                   min_value=0.0),
         ParamSpec('input_limit', 10.0, 'double',
                   'Amplifier input range |u| ≤ limit (V); the applied (clamped) voltage is '
-                  'what the plant reports.', min_value=1e-12),
+                  'what the plant reports.', gt=0.0),
         ParamSpec('resolver_resolution', ARCMIN_RAD, 'double',
                   'Resolver quantisation step (rad): 1 arcmin = 2.909e-4 (default); a 16-bit '
                   'RDC gives 2π/2¹⁶ = 9.587e-5; 0 disables quantisation.', min_value=0.0),

@@ -41,7 +41,6 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.duration import Duration
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
@@ -49,14 +48,17 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from tdc_control.params import ParamSpec, check_choice, positive_float
+from tdc_control.node_specs import COMMAND_TYPES
+from tdc_control.node_specs import PLANT_MODES as MODES
+from tdc_control.node_specs import PLANT_NODE_SPECS as NODE_SPECS
+from tdc_control.params import check_choice, positive_float
 from tdc_control.realtime import (
-    REALTIME_SPECS,
     LatencyHistogram,
     apply_process_settings,
     set_thread_priority,
 )
 from tdc_control.ros_params import (
+    CheckedParameters,
     DedicatedSubscription,
     check_types,
     declare_specs,
@@ -67,47 +69,16 @@ from tdc_plant_sim import build_plant, plant_specs
 from tdc_plant_sim.registry import MODEL_SPEC
 
 NODE_NAME = 'tdc_plant_sim'
-MODES = ('lockstep', 'realtime')
-COMMAND_TYPES = ('joint_state', 'float64_multi_array')
 MAX_BACKOFF_S = 1.0
 ACK_TIMEOUT_S = 1.0
 
-NODE_SPECS: tuple[ParamSpec, ...] = (
-    ParamSpec('sample_period', 0.001, 'double',
-              'Simulation period L (s): one joint_states message per period.',
-              min_value=1e-6, max_value=1.0, read_only=True),
-    ParamSpec('mode', 'lockstep', 'string',
-              'lockstep (wait for the command answering each state; deterministic) or '
-              'realtime (wall-clock timer, zero-order hold of the latest command).',
-              read_only=True, choices=MODES),
-    ParamSpec('command_type', 'joint_state', 'string',
-              'effort_commands type: joint_state or float64_multi_array (joints order).',
-              read_only=True, choices=COMMAND_TYPES),
-    ParamSpec('command_timeout', 0.1, 'double',
-              'realtime: with no command for this long (s) apply zero effort (watchdog).',
-              min_value=1e-3),
-    ParamSpec('duration', 0.0, 'double',
-              'Stop after this much simulated time (s); 0: run until shut down.',
-              min_value=0.0),
-    ParamSpec('lockstep_timeout', 0.05, 'double',
-              'lockstep: re-send an unanswered state after this long (s), doubling to 1 s.',
-              min_value=1e-4),
-    ParamSpec('wait_for_subscribers', 1, 'integer',
-              'Send the first state once joint_states has this many subscribers (and '
-              'effort_commands a publisher); 0: at once.',
-              min_value=0),
-    ParamSpec('publish_clock', True, 'bool', 'Publish /clock with the simulation time.',
-              read_only=True),
-    *REALTIME_SPECS,
-)
 
-
-class PlantNode(Node):
+class PlantNode(CheckedParameters):
     """See the module docstring."""
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(NODE_NAME, **kwargs)
-        model = declare_specs(self, (MODEL_SPEC,))['model']
+        model = declare_specs(self, (MODEL_SPEC,), complete=False)['model']
         specs = {s.name: s for s in NODE_SPECS + plant_specs(model)}
         self._specs = specs
         self.params = declare_specs(self, specs.values())

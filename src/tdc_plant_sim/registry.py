@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-from tdc_control.params import ParamSpec, check_choice
+from tdc_control.params import ConfigError, ParamSpec, check_choice, check_specs
 from tdc_plant_sim.arm_1dof import Arm1Dof
 from tdc_plant_sim.arm_2link import Arm2Link
 from tdc_plant_sim.azimuth_stage import AzimuthStage
@@ -27,7 +27,27 @@ def plant_specs(model: str) -> tuple[ParamSpec, ...]:
     return (MODEL_SPEC,) + PLANTS[check_choice('model', model, tuple(PLANTS))].SPECS
 
 
-def build_plant(params: Mapping[str, Any]) -> Plant:
-    """Build the plant named by ``params['model']`` from flat parameters."""
+def check_plant_params(params: Mapping[str, Any]) -> dict[str, Any]:
+    """Check every value that has a spec of the model against the spec's rule (the one the
+    node's descriptors show); the checked values. A ConfigError names the field."""
     model = check_choice('model', params.get('model', MODEL_SPEC.default), tuple(PLANTS))
-    return PLANTS[model].from_params(params)
+    specs = plant_specs(model)
+    joints = params.get('joints', next(s.default for s in specs if s.name == 'joints'))
+    n_joints = len(joints) if isinstance(joints, (list, tuple)) and joints else None
+    return check_specs(params, specs, n_joints)
+
+
+def build_plant(params: Mapping[str, Any]) -> Plant:
+    """Build the plant named by ``params['model']`` from flat parameters.
+
+    Values are checked by their specs first; what a model's constructor refuses beyond
+    them (a cross-field rule, a model file that does not load) is a ConfigError too: every
+    input here is configuration."""
+    checked = check_plant_params(params)
+    try:
+        return PLANTS[checked['model'] if 'model' in checked else MODEL_SPEC.default
+                      ].from_params(checked)
+    except ConfigError:
+        raise
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from exc

@@ -28,8 +28,9 @@ Array = np.ndarray
 
 COMMON_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec('sample_period', 0.001, 'double',
-              'Control period L in seconds; also the time delay of the estimate.',
-              ge=1e-6, le=1.0),
+              'Control period L in seconds; also the time delay of the estimate. Fixed while the '
+              'loop runs (every stamp check and difference quotient is built on it).',
+              ge=1e-6, le=1.0, read_only=True),
     ParamSpec('effort_limit', [float('inf')], 'double_array',
               'Per-joint effort saturation |τ| ≤ limit (N·m, or V for the azimuth stage); '
               'length 1 broadcasts. The time-delay estimate uses the clamped effort.',

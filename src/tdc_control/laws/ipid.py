@@ -5,8 +5,8 @@ from __future__ import annotations
 from typing import Any
 
 from tdc_control.laws.base import COMMON_SPECS, Array, Law
-from tdc_control.laws.gains import TDC_GAIN_SPECS, ipid_gains_from_tdcim
-from tdc_control.params import ConfigError, ParamSpec, joint_array, spec_array
+from tdc_control.laws.gains import TDC_GAIN_SPECS, TdcGains, ipid_gains_from_tdcim
+from tdc_control.params import ConfigError, ParamSpec, spec_array
 
 IPID_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec('ipid.k', [], 'double_array',
@@ -48,13 +48,18 @@ class IPid(Law):
         given = [v.size > 0 for v in (ipid_k, ipid_t_d, ipid_t_i)]
         if any(given) and not all(given):
             raise ConfigError('ipid.k, ipid.t_d, ipid.t_i: give all three or none (none: '
-                             f'derived from m_bar, k_d, k_p by Table 1); got {ipid_k!r}, '
-                             f'{ipid_t_d!r}, {ipid_t_i!r}')
+                              f'derived from m_bar, k_d, k_p by Table 1); got '
+                              f'{ipid_k.tolist()!r}, {ipid_t_d.tolist()!r}, '
+                              f'{ipid_t_i.tolist()!r}')
         if not all(given):
+            gains = TdcGains(n_joints, m_bar, k_d, k_p)
+            for name, values in (('k_d', gains.k_d), ('k_p', gains.k_p)):
+                if (values <= 0).any():
+                    raise ConfigError(f'{name}: {values.tolist()!r} must be > 0 for law ipid '
+                                      'with ipid.k, ipid.t_d, ipid.t_i empty (Table 1 derives '
+                                      'T_D = 1/K_D, T_I = K_D/K_P)')
             ipid_k, ipid_t_d, ipid_t_i = ipid_gains_from_tdcim(
-                joint_array('m_bar', m_bar, n_joints, positive=True),
-                joint_array('k_d', k_d, n_joints, positive=True),
-                joint_array('k_p', k_p, n_joints, positive=True), sample_period)
+                gains.m_bar, gains.k_d, gains.k_p, sample_period)
         self.k, self.t_d, self.t_i = ipid_k, ipid_t_d, ipid_t_i
         super().__init__(n_joints, sample_period, effort_limit)
         # Constant factors of τ(k) − τ(k−1) = L·K·(T_D·Δe*/L + e* + L·Σe*/T_I).

@@ -1,0 +1,74 @@
+"""The parameters of the two nodes themselves (beyond the laws', references' and plants'
+specs), without a ROS import: the offline tools check params files against them too, so a
+file written for a node is read the same way by ``tdc sim`` and an unknown name is refused
+everywhere."""
+
+from __future__ import annotations
+
+from tdc_control.params import ParamSpec
+from tdc_control.realtime import REALTIME_SPECS
+
+COMMAND_TYPES = ('joint_state', 'float64_multi_array')
+REFERENCE_MODES = ('generator', 'topic', 'trajectory')
+
+CONTROLLER_NODE_SPECS: tuple[ParamSpec, ...] = (
+    ParamSpec('joints', ['joint1'], 'string_array',
+              'Controlled joints, in the order of float64_multi_array commands; matched by '
+              'name in joint_states.', read_only=True),
+    ParamSpec('command_type', 'joint_state', 'string',
+              'effort_commands type: joint_state (name + effort, stamp of the state it '
+              'answers) or float64_multi_array (joints order, e.g. JointGroupEffortController).',
+              read_only=True, choices=COMMAND_TYPES),
+    ParamSpec('reference.mode', 'generator', 'string',
+              'Where θ_d comes from: generator (reference.generator at the tick time), topic '
+              '(~/reference JointState stream, interpolated at the tick stamp) or trajectory '
+              '(~/joint_trajectory, sampled like joint_trajectory_controller).',
+              choices=REFERENCE_MODES),
+    ParamSpec('reference.timeout', 0.5, 'double',
+              'topic mode: hold the last reference sample for at most this long (s); beyond '
+              'it the reference is stale (still held, reported).', min_value=1e-6),
+    ParamSpec('state_timeout', 0.5, 'double',
+              'No joint_states for this long (s, wall time): fault state, diagnostics ERROR.',
+              min_value=1e-3, max_value=3600.0),
+    ParamSpec('max_stamp_gap', -1.0, 'double',
+              'A stamp step above this (s) is a gap in the samples: fault, history '
+              're-initialised from the resumed sample. A shorter step above 1.5·sample_period '
+              '(a skipped sample) re-initialises the history too — the difference quotients '
+              'of the time-delay estimate assume steps of L — but is only counted. '
+              'Negative (default): 10·sample_period; 0 disables.'),
+    ParamSpec('use_measured_effort', True, 'bool',
+              'Use joint_states.effort (when present and finite) as the applied τ(k−1) of '
+              "the time-delay estimate; otherwise the law's own clamped output."),
+    *REALTIME_SPECS,
+)
+
+PLANT_MODES = ('lockstep', 'realtime')
+
+PLANT_NODE_SPECS: tuple[ParamSpec, ...] = (
+    ParamSpec('sample_period', 0.001, 'double',
+              'Simulation period L (s): one joint_states message per period.',
+              min_value=1e-6, max_value=1.0, read_only=True),
+    ParamSpec('mode', 'lockstep', 'string',
+              'lockstep (wait for the command answering each state; deterministic) or '
+              'realtime (wall-clock timer, zero-order hold of the latest command).',
+              read_only=True, choices=PLANT_MODES),
+    ParamSpec('command_type', 'joint_state', 'string',
+              'effort_commands type: joint_state or float64_multi_array (joints order).',
+              read_only=True, choices=COMMAND_TYPES),
+    ParamSpec('command_timeout', 0.1, 'double',
+              'realtime: with no command for this long (s) apply zero effort (watchdog).',
+              min_value=1e-3),
+    ParamSpec('duration', 0.0, 'double',
+              'Stop after this much simulated time (s); 0: run until shut down.',
+              min_value=0.0),
+    ParamSpec('lockstep_timeout', 0.05, 'double',
+              'lockstep: re-send an unanswered state after this long (s), doubling to 1 s.',
+              min_value=1e-4),
+    ParamSpec('wait_for_subscribers', 1, 'integer',
+              'Send the first state once joint_states has this many subscribers (and '
+              'effort_commands a publisher); 0: at once.',
+              min_value=0),
+    ParamSpec('publish_clock', True, 'bool', 'Publish /clock with the simulation time.',
+              read_only=True),
+    *REALTIME_SPECS,
+)

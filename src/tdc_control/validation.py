@@ -1,0 +1,65 @@
+"""The whole controller parameter set, checked at once: one function for the node's on-set
+callback and for the offline tools.
+
+A change is checked against every parameter's rule (:class:`~tdc_control.params.ParamSpec`)
+and against every law's own cross-field rules, whichever law is active: a value stored
+unchecked while another law runs (``b_hat: [nan]`` under ``tdcim``) would make a later,
+valid ``law: filtered_tdc`` fail, or worse, be used. No ROS import.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping
+from typing import Any
+
+from tdc_control.laws import LAW_SPEC, LAWS, law_specs
+from tdc_control.node_specs import CONTROLLER_NODE_SPECS
+from tdc_control.params import ConfigError, Params, ParamSpec, check_names, check_specs
+from tdc_control.reference import REFERENCE_SPECS, Reference
+
+
+def controller_specs() -> tuple[ParamSpec, ...]:
+    """Every parameter of the controller: laws, reference and the node's own, once each."""
+    specs: dict[str, ParamSpec] = {}
+    for spec in CONTROLLER_NODE_SPECS + law_specs() + REFERENCE_SPECS:
+        specs.setdefault(spec.name, spec)
+    return tuple(specs.values())
+
+
+def validate_params(params: Mapping[str, Any], n_joints: int,
+                    specs: Iterable[ParamSpec] | None = None) -> Params:
+    """Check a complete controller parameter set; return it checked (ints as floats for
+    doubles, arrays as lists), defaults filled in for names it lacks.
+
+    Raises :class:`ConfigError` (one line: the field, the value, the rule) if a name is
+    unknown, a value breaks its spec's rule (length per joint included), the active law
+    cannot be built from the set, or another law cannot because of a parameter only it reads
+    (``ipid.k`` given without ``ipid.t_d``, LQR weights without a stabilising solution).
+
+    >>> validate_params({'law': 'tdcim', 'b_hat': [float('nan')]}, 1)  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    tdc_control.params.ConfigError: b_hat: [nan] must be finite (rule: each value > 0 ...)
+    """
+    specs = tuple(controller_specs() if specs is None else specs)
+    check_names(params, {spec.name for spec in specs}, 'controller')
+    merged: Params = {spec.name: spec.default for spec in specs}
+    merged.update(params)
+    checked = check_specs(merged, specs, n_joints)
+    active = LAWS[LAW_SPEC.check(checked.get(LAW_SPEC.name, LAW_SPEC.default))]
+    active.from_params(checked, n_joints)
+    shared = {spec.name for spec in active.SPECS}
+    for law in LAWS.values():
+        if law is active:
+            continue
+        try:
+            law.from_params(checked, n_joints)
+        except ConfigError as exc:
+            # Refused when the fault is in a parameter only that law reads (ipid.k without
+            # ipid.t_d); a parameter the active law shares and accepts (k_p = 0 for tdcim,
+            # which iPID's Table 1 cannot map) is checked again if that law is chosen.
+            if exc.field not in shared:
+                raise ConfigError(f'{exc} (law {law.name} is not active, but a switch to '
+                                  'it must not find its parameters broken)') from None
+    Reference.from_params(checked, n_joints)
+    return checked
