@@ -58,7 +58,7 @@ def test_overrides_parse_yaml_values_and_go_to_the_right_file():
         parse_override('k_d')
     controller, plant = load_configs('config/tdcim.yaml', 'config/arm_1dof.yaml',
                                      ['law=ipid', 'coulomb_friction=2.0', 'sample_period=0.002',
-                                      'ipid.k=[1.0]'])
+                                      'ipid.k=[1.0]', 'ipid.t_d=[0.05]', 'ipid.t_i=[0.2]'])
     assert controller['law'] == 'ipid' and controller['ipid.k'] == [1.0]
     assert plant['coulomb_friction'] == 2.0 and 'coulomb_friction' not in controller
     assert controller['sample_period'] == plant['sample_period'] == 0.002

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from tdc_control.laws import Law, build_law
-from tdc_control.params import positive_float
+from tdc_control.params import period_count, positive_float
 from tdc_control.reference import Reference
 from tdc_plant_sim import build_plant
 from tdc_plant_sim.plant import Plant
@@ -89,7 +89,7 @@ def run_closed_loop(law: Law, plant: Plant, reference: Reference, duration_s: fl
                          f'plant {plant.n_joints} ({", ".join(plant.joint_names)}); '
                          'they must agree')
     period = law.sample_period
-    ticks = int(round(duration_s / period))
+    ticks = period_count(duration_s, period)      # >= 1, capped before allocating
     times = np.arange(ticks) * period
     ref_pos, ref_vel, ref_acc = reference.sample_many(times)
     if not use_reference_derivatives:

@@ -20,7 +20,8 @@ PLANTS: dict[str, type[Plant]] = {
 }
 
 MODEL_SPEC = ParamSpec('model', 'arm_1dof', 'string',
-                       'Plant model: ' + ', '.join(PLANTS) + '.', read_only=True)
+                       'Plant model: ' + ', '.join(PLANTS) + '.', read_only=True,
+                       choices=tuple(PLANTS))
 
 
 def plant_specs(model: str) -> tuple[ParamSpec, ...]:

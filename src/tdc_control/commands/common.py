@@ -1,35 +1,105 @@
-"""Helpers the sub-commands share: loading controller/plant configs with --set overrides."""
+"""Helpers the sub-commands share: loading controller/plant configs with --set overrides,
+checked as the nodes check them (unknown names, types, rules: one line naming the field)."""
 
 from __future__ import annotations
 
+import difflib
 import json
 from collections.abc import Iterable, Sequence
 from typing import Any
 
 import numpy as np
 
-from tdc_control.laws import law_specs
-from tdc_control.params import Params, load_params_file, parse_override
-from tdc_control.reference import REFERENCE_SPECS
+from tdc_control.node_specs import PLANT_NODE_SPECS
+from tdc_control.params import (
+    ConfigError,
+    Params,
+    check_names,
+    check_specs,
+    load_params_file,
+    parse_override,
+    period_count,
+)
+from tdc_control.validation import controller_specs, validate_params
 from tdc_plant_sim import plant_specs
-from tdc_plant_sim.registry import MODEL_SPEC
+from tdc_plant_sim.registry import MODEL_SPEC, check_plant_params
 
 CONTROLLER_NODE = 'tdc_controller'
 PLANT_NODE = 'tdc_plant_sim'
 
 
+def _plant_names(model: Any) -> set[str]:
+    return {s.name for s in plant_specs(model) + PLANT_NODE_SPECS}
+
+
+def _controller_names() -> set[str]:
+    return {s.name for s in controller_specs()}
+
+
+def _check_file_names(params: Params, known: set[str], path: str) -> None:
+    check_names(params, known, f'{path}')
+
+
+def load_controller(path: str, overrides: Sequence[str] = (),
+                    n_joints: int | None = None) -> Params:
+    """A controller params file with ``NAME=VALUE`` overrides, checked as the node checks
+    it: unknown names refused, every value by its spec's rule, and (given ``n_joints``,
+    else from its ``joints``) the whole set by :func:`validate_params`. The values as given
+    (ints as floats for doubles); defaults are not filled in."""
+    params = load_params_file(path, CONTROLLER_NODE)
+    _check_file_names(params, _controller_names(), path)
+    for text in overrides:
+        name, value = parse_override(text)
+        check_names([name], _controller_names(), f'--set {name}')
+        params[name] = value
+    return check_controller(params, n_joints)
+
+
+def check_controller(params: Params, n_joints: int | None = None) -> Params:
+    """``params`` checked by :func:`validate_params` (values by their specs; the whole set
+    when the number of joints is known, from ``n_joints`` or the ``joints`` parameter)."""
+    joints = params.get('joints')
+    if n_joints is None and isinstance(joints, list) and joints:
+        n_joints = len(joints)
+    checked = check_specs(params, controller_specs(), n_joints)
+    if n_joints is not None:
+        checked.update({k: v for k, v in validate_params(checked, n_joints).items()
+                        if k in params})
+    return checked
+
+
+def load_plant(path: str, overrides: Sequence[str] = ()) -> Params:
+    """A plant params file with ``NAME=VALUE`` overrides: names checked against the model's
+    and the plant node's specs, values by their rules."""
+    params = load_params_file(path, PLANT_NODE)
+    for text in overrides:
+        name, value = parse_override(text)
+        params[name] = value
+    return check_plant(params, path)
+
+
+def check_plant(params: Params, where: str) -> Params:
+    check_names(params, _plant_names(params.get('model', MODEL_SPEC.default)), where)
+    checked = check_plant_params(params)
+    return check_specs(checked, PLANT_NODE_SPECS)
+
+
 def load_configs(controller_path: str, plant_path: str,
                  overrides: Sequence[str] = ()) -> tuple[Params, Params]:
-    """Load both params files and apply ``NAME=VALUE`` overrides.
+    """Load both params files and apply ``NAME=VALUE`` overrides, checked as the nodes check
+    them (unknown names refused, every value by its spec, the controller's whole set by
+    :func:`validate_params` for the plant's number of joints).
 
     An override goes to every file that has the name; a name neither has goes to the file
     whose law/model declares it; a name nobody declares is an error.
     """
     controller = load_params_file(controller_path, CONTROLLER_NODE)
     plant = load_params_file(plant_path, PLANT_NODE)
-    controller_names = {s.name for s in law_specs() + REFERENCE_SPECS} | {'joints'}
+    controller_names = _controller_names()
+    _check_file_names(controller, controller_names, controller_path)
     model = plant.get('model', MODEL_SPEC.default)
-    plant_names = {s.name for s in plant_specs(model)}
+    plant_names = _plant_names(model)
+    _check_file_names(plant, plant_names, plant_path)
     for text in overrides:
         name, value = parse_override(text)
         targets = [params for params in (controller, plant) if name in params]
@@ -39,12 +109,24 @@ def load_configs(controller_path: str, plant_path: str,
             elif name in plant_names:
                 targets = [plant]
             else:
-                raise ValueError(f'--set {name}: no such parameter in {controller_path} or '
-                                 f'{plant_path}, nor of law {controller.get("law")!r} or '
-                                 f'model {model!r}')
+                known = controller_names | plant_names
+                close = difflib.get_close_matches(name, sorted(known), n=1)
+                raise ConfigError(f'--set {name}: no such parameter in {controller_path} or '
+                                  f'{plant_path}, nor of law {controller.get("law")!r} or '
+                                  f'model {model!r}'
+                                  + (f' (did you mean {close[0]!r}?)' if close else ''))
         for params in targets:
             params[name] = value
-    return controller, plant
+    plant = check_plant(plant, plant_path)
+    joints = plant.get('joints') or controller.get('joints')
+    n_joints = len(joints) if isinstance(joints, list) and joints else None
+    return check_controller(controller, n_joints), plant
+
+
+def check_duration(controller: Params, duration_s: Any, name: str = '--duration') -> int:
+    """The run's number of periods; a ConfigError for less than one period or more than
+    :data:`~tdc_control.params.MAX_PERIODS` (checked before anything is allocated)."""
+    return period_count(duration_s, float(controller.get('sample_period', 0.001)), name)
 
 
 def add_config_arguments(parser: Any, controller_example: str | None,

@@ -32,8 +32,13 @@ from typing import IO, Any
 
 import numpy as np
 
-from tdc_control.commands.common import CONTROLLER_NODE, format_joint_values, load_configs
-from tdc_control.params import to_param_value
+from tdc_control.commands.common import (
+    CONTROLLER_NODE,
+    check_duration,
+    format_joint_values,
+    load_configs,
+)
+from tdc_control.params import period_count, to_param_value
 from tdc_control.sim import SimResult, simulate
 
 STATE_TOPIC = f'/{CONTROLLER_NODE}/controller_state'
@@ -270,7 +275,7 @@ def run_live(controller_file: str | Path, plant_file: str | Path, duration: floa
     (and record ``DEMO_TOPICS`` to the new bag directory ``bag``, if given)."""
     controller, plant = load_configs(str(controller_file), str(plant_file))
     period = float(controller.get('sample_period', 0.001))
-    ticks = int(round(duration / period))
+    ticks = period_count(duration, period)
     # The plant's first state waits for its joint_states subscribers: the controller, the
     # collector and, when recording, the recorder (so the bag starts at tick 0).
     plant_params = {'mode': 'lockstep', 'duration': duration,
@@ -367,6 +372,7 @@ def default_plant(config: str) -> str:
 def run(args: argparse.Namespace) -> int:
     plant_file = args.plant or default_plant(args.config)
     controller, plant = load_configs(args.config, plant_file)
+    check_duration(controller, args.duration)
     print(f'tdc demo: {args.config} on {plant_file}, {args.duration:g} s in lockstep over '
           'DDS (tdc_plant_sim + tdc_controller) ...', flush=True)
     bag = Path(args.bag) if args.bag else default_bag(args.config)

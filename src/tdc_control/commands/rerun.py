@@ -17,8 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from tdc_control.commands.common import CONTROLLER_NODE, print_json
-from tdc_control.params import load_params_file, parse_override
+from tdc_control.commands.common import load_controller, print_json
 
 
 def register(subparsers: Any) -> None:
@@ -106,10 +105,7 @@ def _write_csv(directory: str, result: dict[str, Any]) -> Path:
 
 
 def run(args: argparse.Namespace) -> int:
-    params = load_params_file(args.params_file, CONTROLLER_NODE)
-    for text in args.overrides:
-        name, value = parse_override(text)
-        params[name] = value
+    params = load_controller(args.params_file, args.overrides)
     result = rerun_bag(args.bag, params)
     path = _write_csv(args.output, result) if args.output else None
     summary = {k: v for k, v in result.items() if not isinstance(v, np.ndarray)}

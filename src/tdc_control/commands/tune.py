@@ -9,13 +9,13 @@ from typing import Any
 import numpy as np
 
 from tdc_control.commands.common import (
-    PLANT_NODE,
     add_config_arguments,
     format_joint_values,
+    load_plant,
     print_json,
 )
 from tdc_control.commands.gains import _floats
-from tdc_control.params import dump_params_yaml, load_params_file, parse_override
+from tdc_control.params import dump_params_yaml
 from tdc_control.stability import INERTIA_LAWS
 from tdc_control.tune import TuneResult, tune_m_bar
 from tdc_plant_sim import build_plant
@@ -72,10 +72,7 @@ def register(subparsers: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    plant_params = load_params_file(args.plant, PLANT_NODE)
-    for text in args.overrides:
-        name, value = parse_override(text)
-        plant_params[name] = value
+    plant_params = load_plant(args.plant, args.overrides)
     result = tune_plant(plant_params, args.law, args.k_d, args.k_p, args.sample_period,
                         args.workspace, args.safety)
     if args.json:

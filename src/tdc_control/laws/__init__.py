@@ -16,7 +16,7 @@ from tdc_control.laws.ipid import IPid
 from tdc_control.laws.lqr_integral import LqrIntegral
 from tdc_control.laws.tdc import Tdc
 from tdc_control.laws.tdcim import Tdcim
-from tdc_control.params import ParamSpec, check_choice
+from tdc_control.params import ParamSpec
 
 LAWS: dict[str, type[Law]] = {
     Tdcim.name: Tdcim,
@@ -27,7 +27,8 @@ LAWS: dict[str, type[Law]] = {
 }
 
 LAW_SPEC = ParamSpec('law', 'tdcim', 'string',
-                     'Control law: ' + ', '.join(LAWS) + '. Swappable at run time (bumpless).')
+                     'Control law: ' + ', '.join(LAWS) + '. Swappable at run time (bumpless).',
+                     choices=tuple(LAWS))
 
 
 def law_specs() -> tuple[ParamSpec, ...]:
@@ -41,7 +42,7 @@ def law_specs() -> tuple[ParamSpec, ...]:
 
 def build_law(params: Mapping[str, Any], n_joints: int) -> Law:
     """Build the law named by ``params['law']`` from flat parameters (defaults filled in)."""
-    name = check_choice('law', params.get('law', LAW_SPEC.default), tuple(LAWS))
+    name = LAW_SPEC.check(params.get('law', LAW_SPEC.default))
     return LAWS[name].from_params(params, n_joints)
 
 
