@@ -8,8 +8,12 @@ the caller may pass ``applied_effort`` (the effort the drive reports), otherwise
 clamped output is used.
 
 Switching laws or gains at run time keeps the loop bumpless: ``history()`` exports the
-common state (last two positions and references, the last applied effort, the accumulated
-Σe* that TDCIM and iPID share) and ``restore()`` starts another law from it.
+common state (last two positions and references, the last applied effort and the last step
+of it, the accumulated Σe* that TDCIM and iPID share) and ``restore()`` starts another law
+from it. A law of another family (not TDCIM ↔ iPID, which compute the same τ) starts under a
+slew limit: its first steps are no larger than the step the loop was making, doubling per
+tick, so its first commands start from the applied effort instead of jumping (issue 16,
+item 5: filtered_tdc → tdcim went 5.1 → −100 N·m in one tick).
 """
 
 from __future__ import annotations
@@ -56,6 +60,10 @@ class LawHistory:
     effort_prev: Array
     error_star_sum: Array | None = None
     extra: dict[str, Array] = field(default_factory=dict)
+    # |τ(k−1) − τ(k−2)| per joint: how fast the effort was moving when the law handed over
+    # (the start of a successor's slew limit, see Law.restore); None: not known.
+    effort_step: Array | None = None
+    family: str = ''                  # Law.family of the law that exported it
 
 
 @dataclass(frozen=True)
@@ -76,6 +84,15 @@ class Law(abc.ABC):
 
     name: ClassVar[str]
     SPECS: ClassVar[tuple[ParamSpec, ...]]
+    # Laws of one family compute the same τ from the same history (TDCIM and iPID, 000-eq.
+    # 32 with Table 1): a switch within it needs no slew limit. '' : a family of its own.
+    family: ClassVar[str] = ''
+    # After a switch to another law the effort step per tick is limited, starting at the
+    # step the predecessor was making and doubling each tick, for at most this many ticks
+    # (or until the limit exceeds the effort range). Bumpless: the first commands start
+    # from the applied effort and move no faster than the loop was moving; the new law's
+    # incremental form reads the limited effort as applied, so nothing winds up.
+    SLEW_TICKS: ClassVar[int] = 64
 
     def __init__(self, n_joints: int, sample_period: float,
                  effort_limit: Any = float('inf')) -> None:
@@ -114,6 +131,9 @@ class Law(abc.ABC):
         self._ref1 = ref.copy()
         self._ref2 = ref.copy()
         self._effort_prev = self._vector('effort', effort).copy()
+        self._effort_before = self._effort_prev
+        self._slew: Array | None = None
+        self._slew_ticks = 0
         self._error_star_sum = np.zeros(self.n_joints)
         self._reset_law_state(None)
         self._tde = self._nan
@@ -123,7 +143,8 @@ class Law(abc.ABC):
         """Export the state a successor needs (see :class:`LawHistory`)."""
         return LawHistory(self.name, self._theta1.copy(), self._theta2.copy(),
                           self._ref1.copy(), self._ref2.copy(), self._effort_prev.copy(),
-                          self._error_star_sum.copy(), self._law_state())
+                          self._error_star_sum.copy(), self._law_state(),
+                          np.abs(self._effort_prev - self._effort_before), self.family)
 
     def restore(self, history: LawHistory) -> None:
         """Continue from another law's (or an older configuration's) state."""
@@ -134,6 +155,15 @@ class Law(abc.ABC):
         self._effort_prev = self._vector('effort_prev', history.effort_prev).copy()
         self._error_star_sum = (np.zeros(self.n_joints) if history.error_star_sum is None
                                 else self._vector('error_star_sum', history.error_star_sum))
+        self._effort_before = self._effort_prev
+        self._slew, self._slew_ticks = None, 0
+        other = history.family or history.law
+        if (history.effort_step is not None and self.SLEW_TICKS > 0
+                and other != (self.family or self.name)):
+            step = self._vector('effort_step', history.effort_step)
+            # never a zero limit: a loop at rest still gets moving (doubling from a floor)
+            floor = 1e-6 * np.maximum(1.0, np.abs(self._effort_prev))
+            self._slew, self._slew_ticks = np.maximum(step, floor), self.SLEW_TICKS
         self._reset_law_state(history)
 
     def _reset_law_state(self, history: LawHistory | None) -> None:
@@ -169,14 +199,30 @@ class Law(abc.ABC):
             effort = np.minimum(np.maximum(raw, -self.effort_limit), self.effort_limit)
         else:
             effort = raw
+        if self._slew is not None:
+            effort = self._limit_slew(effort)
         self._after_step(theta_d, theta, raw, effort)
         self._last = (theta_d, theta, self._theta1, self._tde, raw, effort)
         self._ref2 = self._ref1
         self._ref1 = theta_d
         self._theta2 = self._theta1
         self._theta1 = theta
+        self._effort_before = self._effort_prev
         self._effort_prev = effort
         return effort
+
+    def _limit_slew(self, effort: Array) -> Array:
+        """The first ticks after a switch: |τ(k) − τ(k−1)| ≤ limit, the limit doubling each
+        tick from the predecessor's last step (see ``SLEW_TICKS``)."""
+        limit = self._slew
+        assert limit is not None
+        base = self._effort_prev
+        limited = np.minimum(np.maximum(effort, base - limit), base + limit)
+        self._slew_ticks -= 1
+        wider = 2.0 * limit
+        done = self._slew_ticks <= 0 or bool(np.all(wider > 2.0 * self.effort_limit))
+        self._slew = None if done else wider
+        return limited
 
     @abc.abstractmethod
     def _compute(self, theta_d: Array, theta: Array, velocity_ref: Any,

@@ -37,6 +37,7 @@ class IPid(Law):
     """
 
     name = 'ipid'
+    family = 'imc'
     SPECS = COMMON_SPECS + TDC_GAIN_SPECS + IPID_SPECS
 
     def __init__(self, n_joints: int, sample_period: float, m_bar: Any = 0.5,

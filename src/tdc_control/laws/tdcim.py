@@ -26,6 +26,7 @@ class Tdcim(Law):
     """
 
     name = 'tdcim'
+    family = 'imc'
     SPECS = COMMON_SPECS + TDC_GAIN_SPECS
 
     def __init__(self, n_joints: int, sample_period: float, m_bar: Any = 0.5,
