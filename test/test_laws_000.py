@@ -174,7 +174,7 @@ def test_invalid_gains_raise_value_error_naming_the_field(field, value, message)
 def test_invalid_ipid_gains_and_unknown_law():
     with pytest.raises(ValueError, match='ipid.k, ipid.t_d, ipid.t_i: give all three'):
         build_law({'law': 'ipid', 'ipid.k': [1e7]}, 1)
-    with pytest.raises(ValueError, match='ipid.t_i: \\[0.0\\] must be > 0'):
+    with pytest.raises(ValueError, match='ipid.t_i: \\[0.0\\] must be >= 1e-12'):
         build_law({'law': 'ipid', 'ipid.k': [1e7], 'ipid.t_d': [0.05], 'ipid.t_i': [0.0]}, 1)
     with pytest.raises(ValueError, match="law: 'pid' is not one of"):
         build_law({'law': 'pid'}, 1)

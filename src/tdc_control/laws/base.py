@@ -106,6 +106,17 @@ class Law(abc.ABC):
         self.reset(np.zeros(n_joints), np.zeros(n_joints))
 
     # ----------------------------------------------------------------- construction
+    @staticmethod
+    def _check_coefficients(fields: str, **coefficients: Array) -> None:
+        """Constants derived from the gains must be finite: a combination each rule accepts
+        can still overflow double precision (``ipid.k = 1e300`` with ``ipid.t_i = 1e-12``
+        gives L²·K/T_I = inf); refused naming the fields instead of a non-finite τ later."""
+        for name, value in coefficients.items():
+            if not np.all(np.isfinite(value)):
+                raise ConfigError(f'{fields}: gives {name} = {np.asarray(value).tolist()!r}; '
+                                  'expected finite (values too small or large for double '
+                                  'precision)')
+
     @classmethod
     def from_params(cls, params: Mapping[str, Any], n_joints: int) -> Law:
         """Build the law from flat parameters (params-file names), defaults filled in."""

@@ -14,6 +14,8 @@ from __future__ import annotations
 import math
 from typing import Any
 
+import numpy as np
+
 from tdc_control.laws.base import COMMON_SPECS, Array, Law, LawHistory
 from tdc_control.params import ParamSpec, spec_array
 
@@ -47,15 +49,16 @@ def filter_coefficients(omega_c: Array, sample_period: float) -> tuple[Array, Ar
 FILTERED_TDC_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec('b_hat', [NOMINAL_B], 'double_array',
               'b̂: estimate of the control input gain (rad/(V·s²)), per joint; paper 001 '
-              'section 4: 1500 deg/(V·s²) = 26.18 rad/(V·s²).', gt=0.0, per_joint=1),
+              'section 4: 1500 deg/(V·s²) = 26.18 rad/(V·s²). At least 1e-12 (1/b̂ is used).',
+              ge=1e-12, per_joint=1),
     ParamSpec('omega_r', [20.0], 'double_array',
               'ω_r: natural frequency of the reference model, 001-eq. (7) (rad/s).',
               gt=0.0, per_joint=1),
     ParamSpec('zeta_r', [1.0], 'double_array',
               'ζ_r: damping ratio of the reference model, 001-eq. (7).', ge=0.0, per_joint=1),
     ParamSpec('omega_c', [500.0], 'double_array',
-              'ω_c: cut-off of the first-order filter, 001-eq. (10) (rad/s); .inf: none.',
-              gt=0.0, finite=False, per_joint=1),
+              'ω_c: cut-off of the first-order filter, 001-eq. (10) (rad/s); .inf: none. At '
+              'least 1e-12 (1/a_f1 is used).', ge=1e-12, finite=False, per_joint=1),
     ParamSpec('state_feedback.k_p', [DEFAULT_K_P], 'double_array',
               'K_p of u_s = −K_p·θ − K_d·θ̇, 001-eq. (11) (V/rad); default places the inner '
               'loop at ω = 30 rad/s, ζ = 0.7 on the nominal plant: (ω² − ω_n²)/b.',
@@ -114,8 +117,12 @@ class FilteredTdc(Law):
         self.k_d = spec_array(_SPEC['state_feedback.k_d'], state_feedback_k_d, n_joints)
         self.filter_placement = _SPEC['filter_placement'].check(filter_placement)
         super().__init__(n_joints, sample_period, effort_limit)
-        self.a_f0, self.a_f1 = filter_coefficients(self.omega_c, self.sample_period)
-        self._inv_b = 1.0 / self.b_hat
+        with np.errstate(over='ignore', divide='ignore', invalid='ignore', under='ignore'):
+            self.a_f0, self.a_f1 = filter_coefficients(self.omega_c, self.sample_period)
+            self._inv_b = 1.0 / self.b_hat
+            inv_a_f1 = 1.0 / self.a_f1
+        self._check_coefficients('omega_c', a_f1=self.a_f1, inv_a_f1=inv_a_f1)
+        self._check_coefficients('b_hat', inv_b_hat=self._inv_b)
         self._w2 = self.omega_r**2
         self._2zw = 2.0 * self.zeta_r * self.omega_r
         self._in_loop = self.filter_placement == 'tde_loop'

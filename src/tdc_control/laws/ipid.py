@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
+
 from tdc_control.laws.base import COMMON_SPECS, Array, Law
 from tdc_control.laws.gains import TDC_GAIN_SPECS, TdcGains, ipid_gains_from_tdcim
 from tdc_control.params import ConfigError, ParamSpec, spec_array
@@ -16,7 +18,8 @@ IPID_SPECS: tuple[ParamSpec, ...] = (
               'iPID derivative time T_D (s); empty: 1/K_D (Table 1).', ge=0.0, per_joint=1,
               allow_empty=True),
     ParamSpec('ipid.t_i', [], 'double_array',
-              'iPID integral time T_I (s); empty: K_D/K_P (Table 1).', gt=0.0, per_joint=1,
+              'iPID integral time T_I (s); empty: K_D/K_P (Table 1). At least 1e-12 (1/T_I '
+              'is used).', ge=1e-12, per_joint=1,
               allow_empty=True),
 )
 IPID_K_SPEC, IPID_T_D_SPEC, IPID_T_I_SPEC = IPID_SPECS
@@ -59,15 +62,25 @@ class IPid(Law):
                     raise ConfigError(f'{name}: {values.tolist()!r} must be > 0 for law ipid '
                                       'with ipid.k, ipid.t_d, ipid.t_i empty (Table 1 derives '
                                       'T_D = 1/K_D, T_I = K_D/K_P)')
-            ipid_k, ipid_t_d, ipid_t_i = ipid_gains_from_tdcim(
-                gains.m_bar, gains.k_d, gains.k_p, sample_period)
+            with np.errstate(over='ignore', divide='ignore', invalid='ignore'):
+                ipid_k, ipid_t_d, ipid_t_i = ipid_gains_from_tdcim(
+                    gains.m_bar, gains.k_d, gains.k_p, sample_period)
+            derived = np.concatenate([ipid_k, ipid_t_d, ipid_t_i])
+            if not np.all(np.isfinite(derived)) or not np.all(ipid_k > 0):
+                raise ConfigError(f'k_d: {gains.k_d.tolist()!r} with k_p {gains.k_p.tolist()!r}'
+                                  f', m_bar {gains.m_bar.tolist()!r}: Table 1 gives iPID gains '
+                                  f'K, T_D, T_I = {ipid_k.tolist()!r}, {ipid_t_d.tolist()!r}, '
+                                  f'{ipid_t_i.tolist()!r}; expected finite, K > 0')
         self.k, self.t_d, self.t_i = ipid_k, ipid_t_d, ipid_t_i
         super().__init__(n_joints, sample_period, effort_limit)
         # Constant factors of τ(k) − τ(k−1) = L·K·(T_D·Δe*/L + e* + L·Σe*/T_I).
         period = self.sample_period
-        self._c_derivative = self.k * self.t_d
-        self._c_proportional = self.k * period
-        self._c_integral = self.k * period * period / self.t_i
+        with np.errstate(over='ignore', divide='ignore', invalid='ignore', under='ignore'):
+            self._c_derivative = self.k * self.t_d
+            self._c_proportional = self.k * period
+            self._c_integral = self.k * period * period / self.t_i
+        self._check_coefficients('ipid.k, ipid.t_d, ipid.t_i', K_T_D=self._c_derivative,
+                                 L_K=self._c_proportional, L2_K_over_T_I=self._c_integral)
 
     def _compute(self, theta_d: Array, theta: Array, velocity_ref: Any,
                  acceleration_ref: Any) -> Array:

@@ -44,11 +44,12 @@ LQR_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec('lqr.q', list(DEFAULT_Q), 'double_array',
               'Diagonal of Q for [z, θ, θ̇] (001-eq. 5): 3 values, or 3 per joint (joint-major); '
               'must be ≥ 0 (Q positive semidefinite).', ge=0.0, per_joint=3),
-    ParamSpec('lqr.r', [DEFAULT_R], 'double_array', 'R > 0 per joint (001-eq. 5).',
-              gt=0.0, per_joint=1),
+    ParamSpec('lqr.r', [DEFAULT_R], 'double_array',
+              'R > 0 per joint (001-eq. 5); at least 1e-9, below which the Riccati solve '
+              'finds no stabilising solution in double precision.', ge=1e-9, per_joint=1),
     ParamSpec('lqr.b', [NOMINAL_B], 'double_array',
-              'Design model: control input gain b (rad/(V·s²)), per joint.', gt=0.0,
-              per_joint=1),
+              'Design model: control input gain b (rad/(V·s²)), per joint; at least 1e-9 '
+              '(the Riccati solve, as for lqr.r).', ge=1e-9, per_joint=1),
     ParamSpec('lqr.omega_n', [NOMINAL_OMEGA_N], 'double_array',
               'Design model: natural frequency ω_n (rad/s), per joint.', ge=0.0, per_joint=1),
     ParamSpec('lqr.zeta_n', [NOMINAL_ZETA_N], 'double_array',
