@@ -42,8 +42,9 @@ def one_line_error(capsys: Any, *args: str) -> str:
 ITEM8 = [({'b_hat': [math.nan]}, 'b_hat'), ({'lqr.r': [-1.0]}, 'lqr.r'),
          ({'lqr.q': [1.0, 2.0]}, 'lqr.q'), ({'omega_c': [-5.0]}, 'omega_c'),
          ({'filter_placement': 'bogus'}, 'filter_placement'),
-         ({'ipid.t_d': [math.nan]}, 'ipid.t_d'),
-         ({'ipid.k': [1.0e7]}, 'ipid.k, ipid.t_d, ipid.t_i')]
+         ({'ipid.t_d': [math.nan]}, 'ipid.t_d'), ({'lqr.b': [0.0]}, 'lqr.b'),
+         ({'ipid.t_i': [-1.0]}, 'ipid.t_i'), ({'reference.frequency': [-1.0]},
+                                              'reference.frequency')]
 
 
 @pytest.mark.parametrize('change,field', ITEM8)
@@ -60,6 +61,14 @@ def test_item8_a_valid_set_for_every_law_passes_and_a_later_switch_works() -> No
     base = validate_params({'law': 'tdcim'}, 2)
     for law in ('ipid', 'tdc', 'filtered_tdc', 'lqr_integral'):
         assert validate_params({**base, 'law': law}, 2)['law'] == law
+
+
+def test_item8_cross_field_rules_of_a_law_are_checked_when_it_is_chosen() -> None:
+    """iPID's three gains can be set one at a time while tdcim runs; the switch to ipid
+    with an incomplete triple is refused, naming the fields."""
+    partial = validate_params({'law': 'tdcim', 'ipid.k': [1.0e7]}, 1)
+    with pytest.raises(ConfigError, match='ipid.k, ipid.t_d, ipid.t_i: give all three'):
+        validate_params({**partial, 'law': 'ipid'}, 1)
 
 
 def test_item8_tdc_sim_set_nan_b_hat_exits_2(capsys: Any) -> None:

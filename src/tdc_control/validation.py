@@ -14,7 +14,7 @@ from typing import Any
 
 from tdc_control.laws import LAW_SPEC, LAWS, law_specs
 from tdc_control.node_specs import CONTROLLER_NODE_SPECS
-from tdc_control.params import ConfigError, Params, ParamSpec, check_names, check_specs
+from tdc_control.params import Params, ParamSpec, check_names, check_specs
 from tdc_control.reference import REFERENCE_SPECS, Reference
 
 
@@ -32,9 +32,10 @@ def validate_params(params: Mapping[str, Any], n_joints: int,
     doubles, arrays as lists), defaults filled in for names it lacks.
 
     Raises :class:`ConfigError` (one line: the field, the value, the rule) if a name is
-    unknown, a value breaks its spec's rule (length per joint included), the active law
-    cannot be built from the set, or another law cannot because of a parameter only it reads
-    (``ipid.k`` given without ``ipid.t_d``, LQR weights without a stabilising solution).
+    unknown, any value breaks its spec's rule (length per joint included) — the parameters
+    of the laws not in use too — or the active law cannot be built from the set (its
+    cross-field rules: ``ipid.k`` without ``ipid.t_d``, LQR weights without a stabilising
+    solution; another law's are checked when a switch to it is proposed).
 
     >>> validate_params({'law': 'tdcim', 'b_hat': [float('nan')]}, 1)  # doctest: +ELLIPSIS
     Traceback (most recent call last):
@@ -46,20 +47,12 @@ def validate_params(params: Mapping[str, Any], n_joints: int,
     merged: Params = {spec.name: spec.default for spec in specs}
     merged.update(params)
     checked = check_specs(merged, specs, n_joints)
-    active = LAWS[LAW_SPEC.check(checked.get(LAW_SPEC.name, LAW_SPEC.default))]
-    active.from_params(checked, n_joints)
-    shared = {spec.name for spec in active.SPECS}
-    for law in LAWS.values():
-        if law is active:
-            continue
-        try:
-            law.from_params(checked, n_joints)
-        except ConfigError as exc:
-            # Refused when the fault is in a parameter only that law reads (ipid.k without
-            # ipid.t_d); a parameter the active law shares and accepts (k_p = 0 for tdcim,
-            # which iPID's Table 1 cannot map) is checked again if that law is chosen.
-            if exc.field not in shared:
-                raise ConfigError(f'{exc} (law {law.name} is not active, but a switch to '
-                                  'it must not find its parameters broken)') from None
+    # Every value is checked by its rule above, whichever law reads it; the active law is
+    # also built (its cross-field rules: iPID's three gains together, a stabilising LQR).
+    # Another law's cross-field rules are checked when it is chosen: a switch that breaks
+    # them is refused then, and SetParameters, which sets one name at a time, can still
+    # change ipid.k, ipid.t_d, ipid.t_i in turn while another law runs.
+    LAWS[LAW_SPEC.check(checked.get(LAW_SPEC.name, LAW_SPEC.default))].from_params(
+        checked, n_joints)
     Reference.from_params(checked, n_joints)
     return checked
