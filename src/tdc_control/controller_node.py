@@ -291,7 +291,7 @@ class ControllerNode(CheckedParameters):
             check_types(self._specs, parameters)
             changes = parameters_to_dict(parameters)
             base = (self._pending or self.config).params
-            # the whole set, every law's rules (issue 16 item 8), not only the active law's
+            # the whole set: every parameter's rule, in use or not (issue 16 item 8)
             validate_params({**base, **changes}, self.n, self._specs.values())
             config = build_config({**base, **changes}, self.n)
         except ValueError as exc:
