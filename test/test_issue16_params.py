@@ -198,3 +198,12 @@ def test_item15_a_string_for_a_number_names_the_field(capsys: Any) -> None:
         line = one_line_error(capsys, 'sim', '--controller', CONTROLLER, '--plant', PLANT,
                               '--set', override)
         assert f'error: {field}: ' in line and 'could not convert' not in line
+
+
+def test_item14_a_plant_value_that_overflows_the_model_is_one_line(capsys: Any) -> None:
+    """A finite value the rule accepts but the model cannot take (r = 1e308: m·r² = inf):
+    one line naming it, not an OverflowError traceback."""
+    line = one_line_error(capsys, 'sim', '--controller', 'config/filtered_tdc.yaml',
+                          '--plant', 'config/azimuth_stage.yaml', '--set', 'arm_radius=1e308')
+    assert line.startswith('tdc sim: error: arm_radius: 1e+308: the azimuth_stage model '
+                           'overflows double precision')

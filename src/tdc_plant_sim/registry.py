@@ -52,3 +52,17 @@ def build_plant(params: Mapping[str, Any]) -> Plant:
         raise
     except ValueError as exc:
         raise ConfigError(str(exc)) from exc
+    except ArithmeticError as exc:     # finite values whose products overflow (r = 1e308)
+        name, value = max(((k, v) for k, v in checked.items() if _magnitude(v) >= 0),
+                          key=lambda item: _magnitude(item[1]), default=('model', None))
+        reason = exc.args[-1] if exc.args else exc
+        raise ConfigError(f'{name}: {value!r}: the {checked.get("model", MODEL_SPEC.default)} '
+                          f'model overflows double precision with it ({reason}); expected a '
+                          'physically sized value') from exc
+
+
+def _magnitude(value: Any) -> float:
+    """The largest |number| in a parameter value (-1 for non-numbers)."""
+    items = value if isinstance(value, list) else [value]
+    numbers = [abs(v) for v in items if isinstance(v, (int, float)) and not isinstance(v, bool)]
+    return max(numbers, default=-1.0)
