@@ -191,3 +191,37 @@ def test_laws_give_finite_saturated_outputs(case: tuple[dict[str, Any], int],
     for _ in range(data.draw(st.integers(1, 30))):
         tau = law.step(data.draw(samples), data.draw(samples))
         assert np.all(np.isfinite(tau)) and np.all(np.abs(tau) <= limit)
+
+
+@SETTINGS
+@given(st.text(max_size=120))
+def test_any_params_file_text_loads_or_is_one_line_config_error(text: str) -> None:
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / 'params.yaml'
+        path.write_text(text, encoding='utf-8')
+        try:
+            params = load_params_file(path)
+        except ConfigError as exc:
+            assert '\n' not in str(exc) and str(path) in str(exc)
+        else:
+            assert isinstance(params, dict)
+
+
+@SETTINGS
+@given(st.dictionaries(st.sampled_from(['law', 'k_d', 'm_bar', 'reference', 'ipid', 'x']),
+                       st.recursive(st.none() | st.booleans() | st.floats() | st.text(max_size=5),
+                                    lambda inner: st.lists(inner, max_size=3)
+                                    | st.dictionaries(st.text(max_size=3), inner, max_size=2),
+                                    max_leaves=6), max_size=4))
+def test_any_params_file_content_validates_or_is_one_line_config_error(
+        tree: dict[str, Any]) -> None:
+    """Whatever a params file holds, the controller check either accepts it or refuses it
+    in one line naming a field: never another exception."""
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / 'params.yaml'
+        path.write_text(yaml.safe_dump({'/**': {'ros__parameters': tree}}))
+        try:
+            params = load_params_file(path)
+            validate_params(params, 1)
+        except ConfigError as exc:
+            assert '\n' not in str(exc) and exc.field
