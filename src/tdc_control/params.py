@@ -110,9 +110,7 @@ class ParamSpec:
     def rule(self) -> str:
         """The rule in words, e.g. ``each value > 0 and finite; 1 or n_joints values``."""
         parts = []
-        bounds = [f'{op} {value:g}' for op, value in (('>', self.gt), ('>=', self.ge),
-                                                       ('<', self.lt), ('<=', self.le))
-                  if value is not None]
+        bounds = [self._bounds_text()] if self._bounds_text() else []
         if self.type in _NUMBER_TYPES:
             if self.type.endswith('array'):
                 what = 'each value'
