@@ -189,3 +189,24 @@ def test_item10_empty_name_is_not_created(controller: Client) -> None:
     names = list(future.result().result.names)
     assert 'm_bar' in names and '' not in names
     assert rclpy.ok(context=controller.context)
+
+
+def test_item10_plant_reasons_name_the_field(ros_env: dict[str, str], tmp_path: Path) -> None:
+    """The plant node answers SetParameters the same way (one mixin for both nodes)."""
+    procs = Processes(ros_env, tmp_path)
+    client = None
+    try:
+        procs.start('plant', 'tdc_plant_sim', [CONFIG / 'arm_1dof.yaml'])
+        client = Client(ros_env, name='plant_client', controller='/tdc_plant_sim', record=())
+        cases = [({'masss': 2.0}, "unknown parameter 'masss' (did you mean 'mass'?)"),
+                 ({'mass': 'heavy'}, "mass: 'heavy' is of type string; expected double"),
+                 ({'mass': -1.0}, 'mass: -1.0 must be > 0'),
+                 ({'sample_period': 0.002}, 'read-only')]
+        for change, text in cases:
+            result = client.set_parameters(change, timeout=30.0)[0]
+            assert not result.successful and text in result.reason, (change, result.reason)
+        assert client.set_parameters({'mass': 2.0})[0].successful
+    finally:
+        if client is not None:
+            client.close()
+        procs.kill_all()
