@@ -14,6 +14,7 @@ unknown names and checks every value against them: one rule per parameter, so wh
 
 from __future__ import annotations
 
+import array
 import difflib
 import math
 import re
@@ -149,7 +150,7 @@ class ParamSpec:
         whole = value if shown is None else shown
         kind = self.type
         if kind.endswith('_array'):
-            if not isinstance(value, (list, tuple)):
+            if not isinstance(value, (list, tuple, array.array)):   # array: rclpy's arrays
                 raise self._refuse(whole, f'is not a list (type {kind})')
             element = _ARRAY_ELEMENT[kind]
             items = [self._element(v, element, whole) for v in value]
