@@ -217,7 +217,7 @@ class ControllerNode(CheckedParameters):
             raise ValueError(f'joints: {list(self.joints)!r} must be distinct joint names')
         self.n = len(self.joints)
         self.command_type = check_choice('command_type', params['command_type'], COMMAND_TYPES)
-        validate_params(params, self.n, self._specs.values())
+        validate_params(params, self.n, self._specs.values(), build_active_law=False)
         self.config = build_config(params, self.n)
         self.law = self.config.law
         self._pending: Config | None = None
@@ -292,7 +292,8 @@ class ControllerNode(CheckedParameters):
             changes = parameters_to_dict(parameters)
             base = (self._pending or self.config).params
             # the whole set: every parameter's rule, in use or not (issue 16 item 8)
-            validate_params({**base, **changes}, self.n, self._specs.values())
+            validate_params({**base, **changes}, self.n, self._specs.values(),
+                            build_active_law=False)      # build_config builds it
             config = build_config({**base, **changes}, self.n)
         except ValueError as exc:
             return SetParametersResult(successful=False, reason=str(exc))

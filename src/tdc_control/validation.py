@@ -27,7 +27,8 @@ def controller_specs() -> tuple[ParamSpec, ...]:
 
 
 def validate_params(params: Mapping[str, Any], n_joints: int,
-                    specs: Iterable[ParamSpec] | None = None) -> Params:
+                    specs: Iterable[ParamSpec] | None = None, *,
+                    build_active_law: bool = True) -> Params:
     """Check a complete controller parameter set; return it checked (ints as floats for
     doubles, arrays as lists), defaults filled in for names it lacks.
 
@@ -52,7 +53,10 @@ def validate_params(params: Mapping[str, Any], n_joints: int,
     # Another law's cross-field rules are checked when it is chosen: a switch that breaks
     # them is refused then, and SetParameters, which sets one name at a time, can still
     # change ipid.k, ipid.t_d, ipid.t_i in turn while another law runs.
-    LAWS[LAW_SPEC.check(checked.get(LAW_SPEC.name, LAW_SPEC.default))].from_params(
-        checked, n_joints)
+    # ``build_active_law=False``: the caller builds it next (the controller node's
+    # build_config); an LQR design for 6 joints costs a quarter of a second, once is enough.
+    law = LAWS[LAW_SPEC.check(checked.get(LAW_SPEC.name, LAW_SPEC.default))]
+    if build_active_law:
+        law.from_params(checked, n_joints)
     Reference.from_params(checked, n_joints)
     return checked
