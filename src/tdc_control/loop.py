@@ -38,35 +38,13 @@ import numpy as np
 
 from tdc_control.health import EventLog, Health, Level, silent
 from tdc_control.laws import Law, build_law, law_specs
+from tdc_control.node_specs import LOOP_SPECS as LOOP_SPECS
+from tdc_control.node_specs import REFERENCE_MODES as REFERENCE_MODES
 from tdc_control.params import Params, ParamSpec, check_choice, finite_float, positive_float
 from tdc_control.realtime import LatencyHistogram, RunningMoments
 from tdc_control.reference import REFERENCE_SPECS, Reference, ReferenceSample, tick_time_s
 from tdc_control.reference_stream import Knot, ReferenceStream, TrajectorySampler
-
-REFERENCE_MODES = ('generator', 'topic', 'trajectory')
-
-LOOP_SPECS: tuple[ParamSpec, ...] = (
-    ParamSpec('reference.mode', 'generator', 'string',
-              'Where θ_d comes from: generator (reference.generator at the tick time), topic '
-              '(~/reference JointState stream, interpolated at the tick stamp) or trajectory '
-              '(~/joint_trajectory, sampled like joint_trajectory_controller).',
-              choices=REFERENCE_MODES),
-    ParamSpec('reference.timeout', 0.5, 'double',
-              'topic mode: hold the last reference sample for at most this long (s); beyond '
-              'it the reference is stale (still held, reported).', min_value=1e-6),
-    ParamSpec('state_timeout', 0.5, 'double',
-              'No joint_states for this long (s, wall time): fault state, diagnostics ERROR.',
-              min_value=1e-3, max_value=3600.0),
-    ParamSpec('max_stamp_gap', -1.0, 'double',
-              'A stamp step above this (s) is a gap in the samples: fault, history '
-              're-initialised from the resumed sample. A shorter step above 1.5·sample_period '
-              '(a skipped sample) re-initialises the history too — the difference quotients '
-              'of the time-delay estimate assume steps of L — but is only counted. '
-              'Negative (default): 10·sample_period; 0 disables.'),
-    ParamSpec('use_measured_effort', True, 'bool',
-              'Use joint_states.effort (when present and finite) as the applied τ(k−1) of '
-              "the time-delay estimate; otherwise the law's own clamped output."),
-)
+from tdc_control.validation import validate_params
 
 # (now_ns, present reference) → the sampler of a received trajectory; ValueError if invalid
 TrajectoryBuilder = Callable[[int, ReferenceSample], TrajectorySampler]
@@ -155,10 +133,16 @@ def default_params(**overrides: Any) -> Params:
 
 
 def build_config(params: Params, n_joints: int) -> Config:
-    """Build and check everything a configuration implies; ValueError names what is wrong.
+    """Build and check everything a configuration implies; ValueError (a
+    :class:`~tdc_control.params.ConfigError`) names what is wrong.
 
-    ``max_stamp_gap`` < 0 means 10·L, 0 disables the gap check.
+    The whole set is checked first (:func:`~tdc_control.validation.validate_params`): every
+    parameter's rule, those of the laws not in use too, so that a value stored unchecked
+    cannot break a later law switch. ``max_stamp_gap`` < 0 means 10·L, 0 disables the gap
+    check.
     """
+    # build_active_law=False: it is built just below (one LQR design per change, not two)
+    validate_params(params, n_joints, build_active_law=False)
     law = build_law(params, n_joints)
     generator = Reference.from_params(params, n_joints)
     mode = check_choice('reference.mode', params['reference.mode'], REFERENCE_MODES)

@@ -30,9 +30,10 @@ import numpy as np
 
 from tdc_control.latency import DelayLine, LatencyModel
 from tdc_control.laws import Law, build_law, law_specs
-from tdc_control.params import ConfigError, parse_override, positive_float
+from tdc_control.params import ConfigError, parse_override, period_count, positive_float
 from tdc_control.reference import REFERENCE_SPECS, Reference
 from tdc_control.run_metrics import DEFAULT_CUTOFF_HZ, DEFAULT_SETTLE_S, RunMetrics, run_metrics
+from tdc_control.validation import validate_params
 from tdc_plant_sim import build_plant
 from tdc_plant_sim.plant import Measurement, Plant
 
@@ -152,8 +153,8 @@ class EventSchedule:
                     self.plant.setdefault(k, {})[event.name] = event.value
                 elif event.name in CONTROLLER_RUNTIME:
                     probe[event.name] = event.value
-                    build_law(probe, plant.n_joints)
-                    Reference.from_params(probe, plant.n_joints)
+                    # the whole set, as the node checks a change: every rule, the law built
+                    validate_params(probe, plant.n_joints)
                     self.law.setdefault(k, {})[event.name] = event.value
                 else:
                     raise ValueError(
@@ -193,7 +194,7 @@ def run_closed_loop(law: Law, plant: Plant, reference: Reference, duration_s: fl
                          f'plant {plant.n_joints} ({", ".join(plant.joint_names)}); '
                          'they must agree')
     period = law.sample_period
-    ticks = int(round(duration_s / period))
+    ticks = period_count(duration_s, period)      # >= 1, capped before allocating
     times = np.arange(ticks) * period
     ref_pos, ref_vel, ref_acc = reference.sample_many(times)
     if not use_reference_derivatives:
@@ -293,8 +294,7 @@ def simulate(controller: Mapping[str, Any], plant_params: Mapping[str, Any],
     controller = plant_effort_limit(controller, plant)
     law = build_law(controller, plant.n_joints)
     reference = Reference.from_params(controller, plant.n_joints)
-    duration_s = positive_float('duration', duration_s)
-    ticks = int(round(duration_s / law.sample_period))
+    ticks = period_count(duration_s, law.sample_period)
     schedule = EventSchedule(events, controller, plant, law.sample_period, ticks)
     result = run_closed_loop(law, plant, reference, duration_s, start='plant',
                              events=schedule, latency=latency,

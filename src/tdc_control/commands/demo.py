@@ -15,7 +15,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from tdc_control.commands.common import format_joint_values, load_configs
+from tdc_control.commands.common import check_duration, format_joint_values, load_configs
 
 # run_live and its pieces moved to tdc_control.live; these names stay importable from here
 from tdc_control.live import DEMO_TOPICS as DEMO_TOPICS
@@ -72,6 +72,7 @@ def default_plant(config: str) -> str:
 def run(args: argparse.Namespace) -> int:
     plant_file = args.plant or default_plant(args.config)
     controller, plant = load_configs(args.config, plant_file)
+    check_duration(controller, args.duration)
     print(f'tdc demo: {args.config} on {plant_file}, {args.duration:g} s in lockstep over '
           'DDS (tdc_plant_sim + tdc_controller) ...', flush=True)
     bag = Path(args.bag) if args.bag else default_bag(args.config)

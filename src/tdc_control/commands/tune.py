@@ -18,6 +18,8 @@ from tdc_control.commands.common import (
     CONTROLLER_NODE,
     PLANT_NODE,
     add_config_arguments,
+    check_controller,
+    check_plant,
     format_joint_values,
     print_json,
 )
@@ -108,6 +110,10 @@ def tune_command(args: argparse.Namespace) -> tuple[LoopTuneResult, dict[str, An
         name, value = parse_override(text)
         (controller if name in controller and name not in plant_params
          else plant_params)[name] = value
+    # checked as the nodes check them: unknown names refused, every value by its rule
+    plant_params = check_plant(plant_params, args.plant)
+    if args.controller:
+        controller = check_controller(controller)
     plant = build_plant(plant_params)
     law = args.law or controller.get('law', 'tdcim')
     k_d = args.k_d if args.k_d is not None else controller.get('k_d', [20.0])

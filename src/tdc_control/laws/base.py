@@ -8,8 +8,12 @@ the caller may pass ``applied_effort`` (the effort the drive reports), otherwise
 clamped output is used.
 
 Switching laws or gains at run time keeps the loop bumpless: ``history()`` exports the
-common state (last two positions and references, the last applied effort, the accumulated
-Σe* that TDCIM and iPID share) and ``restore()`` starts another law from it.
+common state (last two positions and references, the last applied effort and the last step
+of it, the accumulated Σe* that TDCIM and iPID share) and ``restore()`` starts another law
+from it. A law of another family (not TDCIM ↔ iPID, which compute the same τ) starts under a
+slew limit: its first steps are no larger than the step the loop was making, doubling per
+tick, so its first commands start from the applied effort instead of jumping (issue 16,
+item 5: filtered_tdc → tdcim went 5.1 → −100 N·m in one tick).
 
 Speed without a second copy of any equation: each law writes its sample update once, as a
 *kernel* — a function of per-joint values that is pure arithmetic, so it runs on floats (one
@@ -31,7 +35,7 @@ from typing import Any, ClassVar, overload
 
 import numpy as np
 
-from tdc_control.params import ParamSpec, joint_array, positive_float
+from tdc_control.params import ConfigError, ParamSpec, spec_array
 
 Array = np.ndarray
 # A per-joint vector on the hot path: a list (or tuple) of floats, or an array.
@@ -42,13 +46,16 @@ SCALAR_MAX_JOINTS = 8
 
 COMMON_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec('sample_period', 0.001, 'double',
-              'Control period L in seconds; also the time delay of the estimate.',
-              min_value=1e-6, max_value=1.0),
+              'Control period L in seconds; also the time delay of the estimate. Fixed while the '
+              'loop runs (every stamp check and difference quotient is built on it).',
+              ge=1e-6, le=1.0, read_only=True),
     ParamSpec('effort_limit', [float('inf')], 'double_array',
               'Per-joint effort saturation |τ| ≤ limit (N·m, or V for the azimuth stage); '
               'length 1 broadcasts. The time-delay estimate uses the clamped effort.',
-              min_value=0.0),
+              gt=0.0, finite=False, per_joint=1),
 )
+
+SAMPLE_PERIOD_SPEC, EFFORT_LIMIT_SPEC = COMMON_SPECS
 
 
 @dataclass
@@ -67,6 +74,10 @@ class LawHistory:
     effort_prev: Array
     error_star_sum: Array | None = None
     extra: dict[str, Array] = field(default_factory=dict)
+    # |τ(k−1) − τ(k−2)| per joint: how fast the effort was moving when the law handed over
+    # (the start of a successor's slew limit, see Law.restore); None: not known.
+    effort_step: Array | None = None
+    family: str = ''                  # Law.family of the law that exported it
 
 
 @dataclass(frozen=True)
@@ -138,12 +149,22 @@ class Law(abc.ABC):
 
     name: ClassVar[str]
     SPECS: ClassVar[tuple[ParamSpec, ...]]
+    # Laws of one family compute the same τ from the same history (TDCIM and iPID, 000-eq.
+    # 32 with Table 1): a switch within it needs no slew limit. '' : a family of its own.
+    family: ClassVar[str] = ''
+    # After a switch to another law the effort step per tick is limited, starting at the
+    # step the predecessor was making and doubling each tick, for at most this many ticks
+    # (or until the limit exceeds the effort range). Bumpless: the first commands start
+    # from the applied effort and move no faster than the loop was moving; the new law's
+    # incremental form reads the limited effort as applied, so nothing winds up.
+    SLEW_TICKS: ClassVar[int] = 64
 
     _theta1 = JointVector()
     _theta2 = JointVector()
     _ref1 = JointVector()
     _ref2 = JointVector()
     _effort_prev = JointVector()
+    _effort_before = JointVector()     # τ(k−2): the law's output before _effort_prev
     _error_star_sum = JointVector()
     # their storage, as the hot path reads and writes it
     _theta1_v: Values
@@ -151,16 +172,16 @@ class Law(abc.ABC):
     _ref1_v: Values
     _ref2_v: Values
     _effort_prev_v: Values
+    _effort_before_v: Values
     _error_star_sum_v: Values
 
     def __init__(self, n_joints: int, sample_period: float,
                  effort_limit: Any = float('inf')) -> None:
         if isinstance(n_joints, bool) or not isinstance(n_joints, int) or n_joints < 1:
-            raise ValueError(f'n_joints: {n_joints!r} must be an integer >= 1')
+            raise ConfigError(f'n_joints: {n_joints!r} must be an integer >= 1')
         self.n_joints = n_joints
-        self.sample_period = positive_float('sample_period', sample_period)
-        self.effort_limit = joint_array('effort_limit', effort_limit, n_joints,
-                                        positive=True, allow_inf=True)
+        self.sample_period = float(SAMPLE_PERIOD_SPEC.check(sample_period))
+        self.effort_limit = spec_array(EFFORT_LIMIT_SPEC, effort_limit, n_joints)
         self._limited = bool(np.isfinite(self.effort_limit).any())
         self._nan = np.full(n_joints, np.nan)
         self._scalar = n_joints <= SCALAR_MAX_JOINTS
@@ -168,6 +189,17 @@ class Law(abc.ABC):
         self.reset(np.zeros(n_joints), np.zeros(n_joints))
 
     # ----------------------------------------------------------------- construction
+    @staticmethod
+    def _check_coefficients(fields: str, **coefficients: Array) -> None:
+        """Constants derived from the gains must be finite: a combination each rule accepts
+        can still overflow double precision (``ipid.k = 1e300`` with ``ipid.t_i = 1e-12``
+        gives L²·K/T_I = inf); refused naming the fields instead of a non-finite τ later."""
+        for name, value in coefficients.items():
+            if not np.all(np.isfinite(value)):
+                raise ConfigError(f'{fields}: gives {name} = {np.asarray(value).tolist()!r}; '
+                                  'expected finite (values too small or large for double '
+                                  'precision)')
+
     @classmethod
     def from_params(cls, params: Mapping[str, Any], n_joints: int) -> Law:
         """Build the law from flat parameters (params-file names), defaults filled in."""
@@ -193,6 +225,9 @@ class Law(abc.ABC):
         self._ref1 = ref.copy()
         self._ref2 = ref.copy()
         self._effort_prev = self._vector('effort', effort).copy()
+        self._effort_before_v = self._effort_prev_v
+        self._slew: Array | None = None
+        self._slew_ticks = 0
         self._error_star_sum = np.zeros(self.n_joints)
         self._reset_law_state(None)
         effort = self._effort_prev_v
@@ -203,7 +238,8 @@ class Law(abc.ABC):
         """Export the state a successor needs (see :class:`LawHistory`)."""
         return LawHistory(self.name, self._theta1.copy(), self._theta2.copy(),
                           self._ref1.copy(), self._ref2.copy(), self._effort_prev.copy(),
-                          self._error_star_sum.copy(), self._law_state())
+                          self._error_star_sum.copy(), self._law_state(),
+                          np.abs(self._effort_prev - self._effort_before), self.family)
 
     def restore(self, history: LawHistory) -> None:
         """Continue from another law's (or an older configuration's) state."""
@@ -214,6 +250,15 @@ class Law(abc.ABC):
         self._effort_prev = self._vector('effort_prev', history.effort_prev).copy()
         self._error_star_sum = (np.zeros(self.n_joints) if history.error_star_sum is None
                                 else self._vector('error_star_sum', history.error_star_sum))
+        self._effort_before_v = self._effort_prev_v
+        self._slew, self._slew_ticks = None, 0
+        other = history.family or history.law
+        if (history.effort_step is not None and self.SLEW_TICKS > 0
+                and other != (self.family or self.name)):
+            step = self._vector('effort_step', history.effort_step)
+            # never a zero limit: a loop at rest still gets moving (doubling from a floor)
+            floor = 1e-6 * np.maximum(1.0, np.abs(self._effort_prev))
+            self._slew, self._slew_ticks = np.maximum(step, floor), self.SLEW_TICKS
         self._reset_law_state(history)
 
     def _reset_law_state(self, history: LawHistory | None) -> None:
@@ -256,6 +301,8 @@ class Law(abc.ABC):
                 effort = tuple(map(min, map(max, raw, self._floor_v), self._limit_v))
         else:
             effort = np.minimum(np.maximum(raw, -self.effort_limit), self.effort_limit)
+        if self._slew is not None:
+            effort = self._limit_slew(effort)
         self._commit(law_state, effort_prev)
         last = self._last
         last.reference, last.position, last.position_prev = theta_d, theta, self._theta1_v
@@ -264,8 +311,24 @@ class Law(abc.ABC):
         self._ref1_v = theta_d
         self._theta2_v = self._theta1_v
         self._theta1_v = theta
+        self._effort_before_v = self._effort_prev_v
         self._effort_prev_v = effort
         return np.array(effort) if self._scalar else effort
+
+    def _limit_slew(self, effort: Values) -> Values:
+        """The first ticks after a switch: |τ(k) − τ(k−1)| ≤ limit, the limit doubling each
+        tick from the predecessor's last step (see ``SLEW_TICKS``). On arrays on both paths
+        (a few ticks per switch), so float and array paths give the same bits."""
+        limit = self._slew
+        assert limit is not None
+        base = self._effort_prev
+        limited = np.minimum(np.maximum(np.asarray(effort, dtype=float), base - limit),
+                             base + limit)
+        self._slew_ticks -= 1
+        wider = 2.0 * limit
+        done = self._slew_ticks <= 0 or bool(np.all(wider > 2.0 * self.effort_limit))
+        self._slew = None if done else wider
+        return tuple(limited.tolist()) if self._scalar else limited
 
     def _run(self, kernel: Callable[..., tuple[Values, ...]], *values: Values
              ) -> tuple[Values, ...]:

@@ -45,6 +45,7 @@ class Tdcim(Law):
     """
 
     name = 'tdcim'
+    family = 'imc'
     SPECS = COMMON_SPECS + TDC_GAIN_SPECS
     _theta_delta = JointVector()
     _theta_delta_v: Values

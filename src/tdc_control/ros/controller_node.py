@@ -11,14 +11,18 @@ What this node maps (the loop decides everything else):
   ``~/controller_state`` (layout in :mod:`tdc_control.state_layout`); no effort, no message;
 - ``~/reference`` (JointState) → reference knots, ``~/joint_trajectory`` (JointTrajectory) →
   a trajectory activated at the next tick;
-- parameters: declared from the specs; the on-set callback checks the whole new
-  configuration (``ControlLoop.stage``) and rejects it with the field, value and rule, or
-  stages it; the parameters of one request are committed together for the next tick;
+- parameters: declared from the specs (an override naming none of them is refused at
+  start-up); a SetParameters value of an unknown name, a wrong type or against its spec's
+  rule is refused naming the field (:class:`~tdc_control.ros_params.CheckedParameters`);
+  the on-set callback checks the whole new configuration (``ControlLoop.stage``, every
+  parameter's rule by :func:`~tdc_control.validation.validate_params`) and rejects it with
+  the field, value and rule, or stages it; the parameters of one request are committed
+  together for the next tick;
 - ``ControlLoop.health()`` → ``/diagnostics`` at 1 Hz, and at once when the watchdog finds
   ``state_timeout`` exceeded.
 
 Timing: ``joint_states`` is taken by a thread of its own
-(:class:`~tdc_control.ros_params.DedicatedSubscription`), not by the executor, whose
+(:class:`~tdc_control.ros.input.DedicatedSubscription`), not by the executor, whose
 per-wake-up overhead is most of a millisecond here; the executor serves parameters,
 references and diagnostics. Everything that touches the loop holds one lock; nothing is
 published under it but the tick's own messages.
@@ -35,18 +39,17 @@ from typing import Any
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension, MultiArrayLayout
 from trajectory_msgs.msg import JointTrajectory
 
 from tdc_control import interface, state_layout
-from tdc_control.laws import law_specs
-from tdc_control.loop import LOOP_SPECS, ControlLoop, JointMap, Outcome, Rejected, Sample
-from tdc_control.params import ParamSpec, check_choice
-from tdc_control.realtime import REALTIME_SPECS, apply_process_settings
-from tdc_control.reference import REFERENCE_SPECS, ReferenceSample
+from tdc_control.loop import ControlLoop, JointMap, Outcome, Rejected, Sample
+from tdc_control.node_specs import CONTROLLER_NODE_SPECS
+from tdc_control.params import ConfigError, check_choice
+from tdc_control.realtime import apply_process_settings
+from tdc_control.reference import ReferenceSample
 from tdc_control.reference_stream import Knot, TrajectorySampler, make_knot
 from tdc_control.ros import qos
 from tdc_control.ros.diagnostics import diagnostic_array
@@ -54,38 +57,30 @@ from tdc_control.ros.events import NodeEventLog
 from tdc_control.ros.input import DedicatedSubscription
 from tdc_control.ros.stamps import set_stamp, stamp_to_ns
 from tdc_control.ros_params import (
+    CheckedParameters,
     check_types,
     declare_specs,
     parameters_to_dict,
     run_node,
 )
+from tdc_control.validation import controller_specs
 
 NODE_NAME = interface.CONTROLLER_NODE
 COMMAND_TYPES = interface.COMMAND_TYPES
 
-NODE_SPECS: tuple[ParamSpec, ...] = (
-    ParamSpec('joints', ['joint1'], 'string_array',
-              'Controlled joints, in the order of float64_multi_array commands; matched by '
-              'name in joint_states.', read_only=True),
-    ParamSpec('command_type', interface.JOINT_STATE_COMMAND, 'string',
-              'effort_commands type: joint_state (name + effort, stamp of the state it '
-              'answers) or float64_multi_array (joints order, e.g. JointGroupEffortController).',
-              read_only=True, choices=COMMAND_TYPES),
-    *LOOP_SPECS,
-    *REALTIME_SPECS,
-)
+NODE_SPECS = CONTROLLER_NODE_SPECS
 
 
-class ControllerNode(Node):
+class ControllerNode(CheckedParameters):
     """The ROS side of one :class:`~tdc_control.loop.ControlLoop`; see the module docstring."""
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(NODE_NAME, **kwargs)
-        self._specs = {spec.name: spec for spec in (NODE_SPECS + law_specs() + REFERENCE_SPECS)}
+        self._specs = {spec.name: spec for spec in controller_specs()}
         params = declare_specs(self, self._specs.values())
         self.joints = tuple(params['joints'])
         if not self.joints or len(set(self.joints)) != len(self.joints):
-            raise ValueError(f'joints: {list(self.joints)!r} must be distinct joint names')
+            raise ConfigError(f'joints: {list(self.joints)!r} must be distinct joint names')
         self.n = len(self.joints)
         self.command_type = check_choice('command_type', params['command_type'], COMMAND_TYPES)
         self.loop = ControlLoop(params, self.n, log=NodeEventLog(self.get_logger()))
