@@ -3,6 +3,8 @@ the same operations in the same order, so the two paths agree bit for bit."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -37,8 +39,13 @@ def run(law: base.Law, seed: int) -> list[bytes]:
         if k == 150:                                   # a non-finite sample changes nothing
             with pytest.raises(ValueError, match='position'):
                 law.step(reference, np.full(n, np.nan))
+        if k == 100:        # a switch from another family, slow before: slew-limited ticks
+            law.restore(dataclasses.replace(law.history(), law='other', family='',
+                                            effort_step=np.full(n, 1e-3)))
+            assert law._slew is not None
         if k == 200:                                   # bumpless restore of its own history
             law.restore(law.history())
+            assert law._slew is None
         i = law.internals
         out.append(np.concatenate([effort, i.effort_unsaturated, i.time_delay_estimate,
                                    i.error_star, i.error]).tobytes())
@@ -53,6 +60,9 @@ def test_scalar_and_array_paths_agree_bit_for_bit(key: str, n: int,
     array = run(build(key, n, False, monkeypatch), n)
     assert scalar == array
     assert any(np.frombuffer(row)[:n].max() == 3.0 for row in scalar)   # it saturated
+    rows = [np.frombuffer(row).reshape(5, n) for row in scalar[101:130]]
+    # the slew limit held the effort back from the clamped law output on some ticks
+    assert any(not np.array_equal(r[0], np.clip(r[1], -3.0, 3.0)) for r in rows)
 
 
 def test_state_reads_as_arrays_on_both_paths(monkeypatch: pytest.MonkeyPatch) -> None:
