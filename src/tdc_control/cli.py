@@ -49,11 +49,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (UserError, OSError) as exc:
         print(f'tdc {args.command}: error: {one_line(exc)}', file=sys.stderr)
         return 2
-    except ValueError as exc:
-        # Modules not yet on the UserError family (bags, plots) still raise ValueError for
-        # bad input; a ValueError that is a bug looks the same. Kept until they migrate.
-        print(f'tdc {args.command}: error: {one_line(exc)}', file=sys.stderr)
-        return 2
     except KeyboardInterrupt:
         return 130
 

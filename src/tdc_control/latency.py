@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from tdc_control.params import check_choice, finite_float
+from tdc_control.params import ConfigError, check_choice, finite_float
 
 Array = np.ndarray
 DISTRIBUTIONS = ('constant', 'uniform', 'normal', 'bag')
@@ -47,8 +47,8 @@ class LatencyModel:
         check_choice('latency distribution', self.distribution, DISTRIBUTIONS)
         low, high = finite_float('latency', self.low_s), finite_float('latency', self.high_s)
         if low < 0 or (self.distribution == 'uniform' and high < low) or high < 0:
-            raise ValueError(f'latency: {self.describe()!r}: values must be >= 0 s (uniform: '
-                             'LOW <= HIGH)')
+            raise ConfigError(f'latency: {self.describe()!r}: values must be >= 0 s (uniform: '
+                              'LOW <= HIGH)')
 
     @classmethod
     def parse(cls, text: str, seed: int = 0) -> LatencyModel:
@@ -66,8 +66,8 @@ class LatencyModel:
                 return cls(parts[0], float(parts[1]), float(parts[2]), seed)
         except ValueError:
             pass
-        raise ValueError(f'latency: {text!r}: expected seconds (e.g. 0.0003), '
-                         'uniform:LOW:HIGH, normal:MEAN:STD or bag:DIR')
+        raise ConfigError(f'latency: {text!r}: expected seconds (e.g. 0.0003), '
+                          'uniform:LOW:HIGH, normal:MEAN:STD or bag:DIR')
 
     @property
     def mean_s(self) -> float:
@@ -172,7 +172,7 @@ def check_latency(value: Any) -> float:
         return model.low_s if model.distribution == 'bag' else model.mean_s
     latency = finite_float('latency', value)
     if latency < 0 or not math.isfinite(latency):
-        raise ValueError(f'latency: {value!r} must be >= 0 (s)')
+        raise ConfigError(f'latency: {value!r} must be >= 0 (s)')
     return latency
 
 
@@ -210,7 +210,7 @@ def bag_round_trips(directory: str) -> Array:
             trips.append((message.log_time_ns - states.pop(stamp)) * 1e-9)
     values = np.asarray([t for t in trips if t >= 0], dtype=float)
     if not values.size:
-        raise ValueError(f'latency: bag:{directory}: no /effort_commands answering a '
-                         '/joint_states stamp (needs both topics, commands stamped with the '
-                         'state they answer)')
+        raise ConfigError(f'latency: bag:{directory}: no /effort_commands answering a '
+                          '/joint_states stamp (needs both topics, commands stamped with the '
+                          'state they answer)')
     return values

@@ -61,7 +61,7 @@ from typing import Any
 import numpy as np
 
 from tdc_control.laws import FilteredTdc, IPid, Law, Tdc, Tdcim
-from tdc_control.params import positive_float
+from tdc_control.params import ConfigError, positive_float
 from tdc_control.stability import STABILITY_TOLERANCE, stable_intervals
 
 Array = np.ndarray
@@ -110,7 +110,7 @@ def set_payload(plant: Any, payload: float) -> None:
     point mass); a plant without one is a ValueError."""
     name = PAYLOAD_PARAMS.get(plant.model)
     if name is None or name not in plant.RUNTIME_PARAMS:
-        raise ValueError(f'--payload: model {plant.model!r} has no payload parameter')
+        raise ConfigError(f'--payload: model {plant.model!r} has no payload parameter')
     plant.set_runtime_params({name: float(payload)})
 
 
@@ -125,7 +125,7 @@ def joint_damping(plant: Any) -> Array:
         return np.array([[plant.params.damping / plant.params.torque_gain]])
     if model == 'mujoco':
         return np.diag(plant.joint_damping())
-    raise ValueError(f'model: {model!r} has no linear model for tdc analyze')
+    raise ConfigError(f'model: {model!r} has no linear model for tdc analyze')
 
 
 def mass_matrix_of(plant: Any, position: Array) -> Array:
@@ -137,7 +137,7 @@ def mass_matrix_of(plant: Any, position: Array) -> Array:
         return np.array([[1.0 / plant.params.b]])
     mass_matrix = getattr(plant, 'mass_matrix', None)
     if mass_matrix is None:
-        raise ValueError(f'model: {model!r} has no mass matrix M(θ)')
+        raise ConfigError(f'model: {model!r} has no mass matrix M(θ)')
     return np.asarray(mass_matrix(position), dtype=float)
 
 
@@ -146,8 +146,8 @@ def linearise(plant: Any, position: Any, step_rad: float = 1e-6) -> LinearPlant:
     theta = np.asarray(position, dtype=float).reshape(-1)
     n = plant.n_joints
     if theta.shape != (n,) or not np.isfinite(theta).all():
-        raise ValueError(f'pose: {theta.tolist()!r} must be {n} finite joint angles (joints '
-                         f'{", ".join(plant.joint_names)})')
+        raise ConfigError(f'pose: {theta.tolist()!r} must be {n} finite joint angles (joints '
+                          f'{", ".join(plant.joint_names)})')
     mass = mass_matrix_of(plant, theta)
     if plant.model == 'azimuth_stage':
         stiffness = np.array([[plant.params.stiffness / plant.params.torque_gain]])
@@ -185,7 +185,7 @@ def delayed_zoh(a: Array, b: Array, period: float, latency: float
     """(Φ, Γ₀, Γ₁, m, d') of the module docstring: ZOH with the input split at the delay."""
     period = positive_float('sample_period', period)
     if not math.isfinite(latency) or latency < 0:
-        raise ValueError(f'latency: {latency!r} must be finite and >= 0 (s)')
+        raise ConfigError(f'latency: {latency!r} must be finite and >= 0 (s)')
     whole = int(math.floor(latency / period + 1e-12))
     frac = max(latency - whole * period, 0.0)
     if frac < 1e-12 * period:
@@ -299,8 +299,8 @@ def law_model(law: Law) -> LawModel:
                 effort.append(np.array([1.0 + a_f0, -a_f0]))
             den.append(_ONE)
     else:
-        raise ValueError(f'law: {law.name!r}: the loop analysis handles tdc, tdcim, ipid and '
-                         'filtered_tdc')
+        raise ConfigError(f'law: {law.name!r}: the loop analysis handles tdc, tdcim, ipid and '
+                          'filtered_tdc')
     return LawModel(law.name, period, np.asarray(m_bar, dtype=float).copy(), _stack(effort),
                     _stack(fixed), _stack(scaled), _stack(den))
 
@@ -417,8 +417,8 @@ class ClosedLoop:
 
     def __init__(self, plant: LinearPlant, spec: LoopSpec) -> None:
         if spec.law.n_joints != plant.n_joints:
-            raise ValueError(f'joints: the law has {spec.law.n_joints}, the plant '
-                             f'{plant.n_joints}')
+            raise ConfigError(f'joints: the law has {spec.law.n_joints}, the plant '
+                              f'{plant.n_joints}')
         self.plant = plant
         self.spec = spec
         a, b = plant.state_space()
@@ -722,7 +722,7 @@ def loop_spec_from_params(law: Law, params: Mapping[str, Any], latency: float | 
     """The LoopSpec of a built law, ``use_measured_effort`` from the controller params."""
     use = params.get('use_measured_effort', True)
     if not isinstance(use, bool):
-        raise ValueError(f'use_measured_effort: {use!r} must be true or false')
+        raise ConfigError(f'use_measured_effort: {use!r} must be true or false')
     return LoopSpec(law_model(law), 0.0 if latency is None else float(latency), use)
 
 

@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 from scipy.stats import qmc
 
-from tdc_control.params import positive_int, yaml_load
+from tdc_control.params import ConfigError, positive_int, yaml_load
 from tdc_control.reference import Reference
 
 Array = np.ndarray
@@ -39,11 +39,11 @@ def box_samples(lower: Any, upper: Any, count: int) -> Array:
     lo = np.asarray(lower, dtype=float).reshape(-1)
     hi = np.asarray(upper, dtype=float).reshape(-1)
     if lo.shape != hi.shape or not (np.isfinite(lo).all() and np.isfinite(hi).all()):
-        raise ValueError(f'joint ranges: lower {lo.tolist()!r}, upper {hi.tolist()!r} must be '
-                         'finite and one per joint')
+        raise ConfigError(f'joint ranges: lower {lo.tolist()!r}, upper {hi.tolist()!r} must be '
+                          'finite and one per joint')
     if (hi < lo).any():
-        raise ValueError(f'joint ranges: lower {lo.tolist()!r} must be <= upper '
-                         f'{hi.tolist()!r}')
+        raise ConfigError(f'joint ranges: lower {lo.tolist()!r} must be <= upper '
+                          f'{hi.tolist()!r}')
     unit = qmc.Halton(d=lo.size, scramble=False).random(max(count - 1, 1))[:count - 1]
     centre = np.full((1, lo.size), 0.5)
     return lo + np.vstack([unit, centre]) * (hi - lo)
@@ -62,7 +62,7 @@ def _joint_list(text: str, name: str, n: int) -> Array:
     if numbers.size == 1:
         numbers = np.full(n, numbers[0])
     if numbers.shape != (n,) or not np.isfinite(numbers).all():
-        raise ValueError(f'--region: {name} {text!r} must be {n} numbers (rad) or one')
+        raise ConfigError(f'--region: {name} {text!r} must be {n} numbers (rad) or one')
     return numbers
 
 
@@ -74,7 +74,7 @@ def parse_box(text: str, n: int) -> tuple[Array, Array] | None:
             centre = _joint_list(pose.strip(), 'pose', n)
             half = _joint_list(span.strip(), 'range', n)
             if (half < 0).any():
-                raise ValueError(f'--region: range {span!r} must be >= 0')
+                raise ConfigError(f'--region: range {span!r} must be >= 0')
             return centre, half
     return None
 
@@ -94,7 +94,7 @@ def bag_poses(directory: str, joints: Sequence[str]) -> Array:
     reader = BagReader(directory)
     series = joint_series(reader, JOINT_STATES, list(joints))
     if series.position is None or not len(series.position):
-        raise ValueError(f'--region: {directory!r}: its {JOINT_STATES} has no positions')
+        raise ConfigError(f'--region: {directory!r}: its {JOINT_STATES} has no positions')
     return np.asarray(series.position, dtype=float)
 
 
@@ -122,8 +122,8 @@ def region_poses(text: str | None, controller: Mapping[str, Any], joints: Sequen
         return thin(positions, samples), f'the reference over {duration_s:g} s'
     if Path(text).is_dir():
         return thin(bag_poses(text, joints), samples), f'the joint_states of {text}'
-    raise ValueError(f'--region: {text!r}: expected POSE±RANGE (e.g. [0,0.5]±[0.2]), '
-                     '"reference", or a bag directory')
+    raise ConfigError(f'--region: {text!r}: expected POSE±RANGE (e.g. [0,0.5]±[0.2]), '
+                      '"reference", or a bag directory')
 
 
 def parse_payload(text: str | None, count: int = 3) -> list[float | None]:
@@ -136,9 +136,9 @@ def parse_payload(text: str | None, count: int = 3) -> list[float | None]:
     except ValueError:
         values = []
     if len(values) not in (1, 2) or not all(math.isfinite(v) and v >= 0 for v in values):
-        raise ValueError(f'--payload: {text!r}: expected MIN:MAX (kg, >= 0) or one value')
+        raise ConfigError(f'--payload: {text!r}: expected MIN:MAX (kg, >= 0) or one value')
     if len(values) == 1 or values[0] == values[1]:
         return [values[0]]
     if values[1] < values[0]:
-        raise ValueError(f'--payload: {text!r}: MIN must be <= MAX')
+        raise ConfigError(f'--payload: {text!r}: MIN must be <= MAX')
     return [float(v) for v in np.linspace(values[0], values[1], max(count, 2))]

@@ -35,6 +35,8 @@ from typing import Any
 import numpy as np
 from scipy import signal
 
+from tdc_control.params import ConfigError
+
 Array = np.ndarray
 
 DEFAULT_CUTOFF_HZ = 5.0
@@ -127,11 +129,11 @@ def run_metrics(time_s: Array, error: Array, effort: Array, joints: Sequence[str
     error = np.asarray(error, dtype=float).reshape(effort.shape)
     n = effort.shape[1]
     if len(joints) != n:
-        raise ValueError(f'joints: {list(joints)!r} does not match {n} effort columns')
+        raise ConfigError(f'joints: {list(joints)!r} does not match {n} effort columns')
     if not (math.isfinite(settle_s) and settle_s >= 0):
-        raise ValueError(f'settle: {settle_s!r} must be a time >= 0 s')
+        raise ConfigError(f'settle: {settle_s!r} must be a time >= 0 s')
     if not (math.isfinite(cutoff_hz) and cutoff_hz > 0):
-        raise ValueError(f'cutoff: {cutoff_hz!r} must be a frequency > 0 Hz')
+        raise ConfigError(f'cutoff: {cutoff_hz!r} must be a frequency > 0 Hz')
     period = float(np.median(np.diff(time_s))) if len(time_s) > 1 else math.nan
     limit = np.broadcast_to(np.asarray(np.inf if effort_limit is None else effort_limit,
                                        dtype=float), (n,))

@@ -145,8 +145,8 @@ class EventSchedule:
             k = math.ceil(event.time_s / period - 1e-9)
             where = f'--event {event.time_s:g}:{event.name}'
             if k >= ticks:
-                raise ValueError(f'{where}: at {event.time_s:g} s, after the run '
-                                 f'({ticks * period:g} s)')
+                raise ConfigError(f'{where}: at {event.time_s:g} s, after the run '
+                                  f'({ticks * period:g} s)')
             try:
                 if event.name in plant.RUNTIME_PARAMS:
                     plant_probe.set_runtime_params({event.name: event.value})
@@ -157,11 +157,11 @@ class EventSchedule:
                     validate_params(probe, plant.n_joints)
                     self.law.setdefault(k, {})[event.name] = event.value
                 else:
-                    raise ValueError(
+                    raise ConfigError(
                         f'not a controller parameter nor changeable at run time for model '
                         f'{plant.model} (run-time: {", ".join(plant.RUNTIME_PARAMS)})')
             except ValueError as exc:
-                raise ValueError(f'{where}: {exc}') from None
+                raise ConfigError(f'{where}: {exc}') from None
 
     def change_controller(self, k: int, law: Law, n_joints: int) -> tuple[Law, Reference]:
         """The law and reference after tick ``k``'s controller changes (bumpless)."""
@@ -190,9 +190,9 @@ def run_closed_loop(law: Law, plant: Plant, reference: Reference, duration_s: fl
     """
     duration_s = positive_float('duration', duration_s)
     if law.n_joints != plant.n_joints or reference.n_joints != plant.n_joints:
-        raise ValueError(f'joints: law has {law.n_joints}, reference {reference.n_joints}, '
-                         f'plant {plant.n_joints} ({", ".join(plant.joint_names)}); '
-                         'they must agree')
+        raise ConfigError(f'joints: law has {law.n_joints}, reference {reference.n_joints}, '
+                          f'plant {plant.n_joints} ({", ".join(plant.joint_names)}); '
+                          'they must agree')
     period = law.sample_period
     ticks = period_count(duration_s, period)      # >= 1, capped before allocating
     times = np.arange(ticks) * period
@@ -265,8 +265,8 @@ def check_joints(controller: Mapping[str, Any], plant: Plant) -> None:
     """The controller's ``joints`` (if given) must be the plant's, in the same order."""
     joints = controller.get('joints')
     if joints is not None and tuple(joints) != plant.joint_names:
-        raise ValueError(f'joints: controller config names {list(joints)!r}, the plant has '
-                         f'{list(plant.joint_names)!r}')
+        raise ConfigError(f'joints: controller config names {list(joints)!r}, the plant has '
+                          f'{list(plant.joint_names)!r}')
 
 
 def plant_effort_limit(controller: Mapping[str, Any], plant: Plant) -> dict[str, Any]:
@@ -289,8 +289,8 @@ def simulate(controller: Mapping[str, Any], plant_params: Mapping[str, Any],
     period = controller.get('sample_period', 0.001)
     plant_period = plant_params.get('sample_period')
     if plant_period is not None and float(plant_period) != float(period):
-        raise ValueError(f'sample_period: controller {period!r} s, plant {plant_period!r} s; '
-                         'they must agree')
+        raise ConfigError(f'sample_period: controller {period!r} s, plant {plant_period!r} s; '
+                          'they must agree')
     controller = plant_effort_limit(controller, plant)
     law = build_law(controller, plant.n_joints)
     reference = Reference.from_params(controller, plant.n_joints)

@@ -46,7 +46,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from tdc_control.laws.filtered_tdc import FILTER_PLACEMENTS, filter_coefficients
-from tdc_control.params import check_choice, positive_float
+from tdc_control.params import ConfigError, check_choice, positive_float
 
 Array = np.ndarray
 
@@ -157,7 +157,7 @@ def inertia_controller_q(law: str, m_bar: float, k_d: float, k_p: float,
     # iPID, eq. (32) incremental: D·τ = L·K·(T_D·D·e*/L + e* + L·Σe*/T_I), Σe* = e*/D,
     # gains by Table 1 (K = M̄K_D/L², T_D = 1/K_D, T_I = K_D/K_P; needs K_D, K_P > 0).
     if k_d <= 0 or k_p <= 0:
-        raise ValueError(f'k_d, k_p: {k_d!r}, {k_p!r}: iPID (Table 1) needs both > 0')
+        raise ConfigError(f'k_d, k_p: {k_d!r}, {k_p!r}: iPID (Table 1) needs both > 0')
     gain, t_d, t_i = m_bar * k_d / period**2, 1.0 / k_d, k_d / k_p
     bracket = _q_sum(t_d * _q_poly(_D, _D), period * _D, period**2 / t_i * _ONE)
     return gain * _q_poly(_q_sum(_ONE, _D), bracket), _q_poly(_D, _D)
@@ -234,9 +234,9 @@ def _non_negative(name: str, value: Any) -> float:
     try:
         number = float(value)
     except (TypeError, ValueError):
-        raise ValueError(f'{name}: {value!r} is not a number') from None
+        raise ConfigError(f'{name}: {value!r} is not a number') from None
     if not math.isfinite(number) or number < 0:
-        raise ValueError(f'{name}: {value!r} must be finite and >= 0')
+        raise ConfigError(f'{name}: {value!r} must be finite and >= 0')
     return number
 
 
@@ -291,10 +291,10 @@ class FilteredTdcLoop:
         for name in ('k_p', 'k_d'):
             value = getattr(self, name)
             if isinstance(value, bool) or not math.isfinite(float(value)):
-                raise ValueError(f'{name}: {value!r} must be finite')
+                raise ConfigError(f'{name}: {value!r} must be finite')
         if not (isinstance(self.omega_c, (int, float)) and self.omega_c > 0
                 and not math.isnan(self.omega_c)):
-            raise ValueError(f'omega_c: {self.omega_c!r} must be > 0 (inf: no filter)')
+            raise ConfigError(f'omega_c: {self.omega_c!r} must be > 0 (inf: no filter)')
         check_choice('filter_placement', self.filter_placement, FILTER_PLACEMENTS)
 
     @property
@@ -342,11 +342,11 @@ def paper_open_loop(loop: FilteredTdcLoop) -> Any:
     with c = b/ω_n², eq. (14) with the filter factor (z − 1)/a_f1. Needs 0 < ζ_n < 1.
     """
     if loop.filter_placement != 'tde_loop':
-        raise ValueError(f'filter_placement: {loop.filter_placement!r}: the closed form of '
-                         'eq. (14) is for tde_loop')
+        raise ConfigError(f'filter_placement: {loop.filter_placement!r}: the closed form of '
+                          'eq. (14) is for tde_loop')
     if loop.omega_n <= 0 or not 0 <= loop.zeta_n < 1:
-        raise ValueError(f'omega_n, zeta_n: {loop.omega_n!r}, {loop.zeta_n!r}: eq. (12) needs '
-                         'ω_n > 0 and 0 ≤ ζ_n < 1')
+        raise ConfigError(f'omega_n, zeta_n: {loop.omega_n!r}, {loop.zeta_n!r}: eq. (12) needs '
+                          'ω_n > 0 and 0 ≤ ζ_n < 1')
     period = loop.sample_period
     alpha = loop.zeta_n * loop.omega_n * period
     beta = loop.omega_n * period * math.sqrt(1.0 - loop.zeta_n**2)

@@ -61,7 +61,7 @@ from tdc_control.loop_analysis import (
     pose_loops,
     set_payload,
 )
-from tdc_control.params import joint_array, positive_float
+from tdc_control.params import ConfigError, joint_array, positive_float
 from tdc_control.region import box_samples as workspace_samples
 from tdc_control.stability import (
     INERTIA_LAWS,
@@ -83,8 +83,8 @@ def mass_matrices(mass_matrix: MassMatrixFn, samples: Array) -> Array:
     matrices = np.array([np.asarray(mass_matrix(theta), dtype=float) for theta in samples])
     for theta, m in zip(samples, matrices):
         if not np.allclose(m, m.T, rtol=1e-9, atol=0.0) or np.linalg.eigvalsh(m)[0] <= 0:
-            raise ValueError(f'mass matrix at θ = {theta.tolist()!r} is not symmetric '
-                             'positive definite')
+            raise ConfigError(f'mass matrix at θ = {theta.tolist()!r} is not symmetric '
+                              'positive definite')
     return matrices
 
 
@@ -174,11 +174,11 @@ def tune_m_bar(mass_matrix: MassMatrixFn, lower: Any, upper: Any, joint_names: t
     """Choose M̄ per joint for ``law`` over the sampled workspace (module docstring)."""
     n = len(joint_names)
     if law not in INERTIA_LAWS:
-        raise ValueError(f'law: {law!r} is not one of {", ".join(INERTIA_LAWS)} (the laws '
-                         'with an inertia estimate M̄)')
+        raise ConfigError(f'law: {law!r} is not one of {", ".join(INERTIA_LAWS)} (the laws '
+                          'with an inertia estimate M̄)')
     safety = positive_float('safety', safety)
     if safety > 1.0:
-        raise ValueError(f'safety: {safety!r} must be in (0, 1] (M̄ = safety·bound)')
+        raise ConfigError(f'safety: {safety!r} must be in (0, 1] (M̄ = safety·bound)')
     period = positive_float('sample_period', sample_period)
     gains_d = joint_array('k_d', k_d, n, positive=True)
     gains_p = joint_array('k_p', k_p, n, positive=True)
@@ -189,9 +189,9 @@ def tune_m_bar(mass_matrix: MassMatrixFn, lower: Any, upper: Any, joint_names: t
     ratio = np.array([critical_inertia_ratio(law, float(kd), float(kp), period)
                       for kd, kp in zip(gains_d, gains_p)])
     if not np.isfinite(ratio).all() or (ratio <= 0).any():
-        raise ValueError(f'k_d, k_p: {gains_d.tolist()!r}, {gains_p.tolist()!r} at L = '
-                         f'{period!r} s give critical ratios {ratio.tolist()!r}; no finite '
-                         'stable M̄')
+        raise ConfigError(f'k_d, k_p: {gains_d.tolist()!r}, {gains_p.tolist()!r} at L = '
+                          f'{period!r} s give critical ratios {ratio.tolist()!r}; no finite '
+                          'stable M̄')
     effective = np.array([1.0 / np.diag(np.linalg.inv(m)) for m in matrices]).min(axis=0)
     kappa, worst = coupling_factor(matrices, effective)
     bound = ratio * effective / kappa
@@ -402,11 +402,11 @@ def tune_loop(plant: Any, law: str, k_d: Any, k_p: Any, sample_period: float, po
     """
     n = plant.n_joints
     if law not in INERTIA_LAWS:
-        raise ValueError(f'law: {law!r} is not one of {", ".join(INERTIA_LAWS)} (the laws '
-                         'with an inertia estimate M̄)')
+        raise ConfigError(f'law: {law!r} is not one of {", ".join(INERTIA_LAWS)} (the laws '
+                          'with an inertia estimate M̄)')
     margin = float(margin)
     if not math.isfinite(margin) or margin < 0:
-        raise ValueError(f'margin: {margin!r} must be >= 0')
+        raise ConfigError(f'margin: {margin!r} must be >= 0')
     period = positive_float('sample_period', sample_period)
     gains_d = joint_array('k_d', k_d, n, positive=True)
     gains_p = joint_array('k_p', k_p, n, positive=True)

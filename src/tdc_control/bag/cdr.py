@@ -12,6 +12,7 @@ import functools
 from typing import Any
 
 from tdc_control.bag import schema
+from tdc_control.bag.metadata import BagError
 
 
 @functools.lru_cache(maxsize=1)
@@ -43,5 +44,5 @@ def deserialize(data: bytes, type_name: str) -> Any:
     try:
         return store.deserialize_cdr(data, schema.full_type_name(type_name))
     except Exception as exc:   # rosbags raises assorted errors on malformed input
-        raise ValueError(f'{type_name}: cannot deserialise {len(data)} bytes '
-                         f'({type(exc).__name__}: {exc})') from None
+        raise BagError(f'{type_name}: cannot deserialise {len(data)} bytes '
+                       f'({type(exc).__name__}: {exc})') from None

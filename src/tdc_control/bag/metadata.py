@@ -51,6 +51,8 @@ from typing import Any
 
 import yaml
 
+from tdc_control.params import UserError
+
 VERSION = 9
 STORAGE = 'mcap'
 STORAGES = ('mcap', 'sqlite3')
@@ -71,8 +73,10 @@ FOXY_INFINITE = ((INFINITE_SEC, INFINITE_NSEC), (0x7FFFFFFF, 0xFFFFFFFF),
                  (0x7FFFFFFF, 0x7FFFFFFF))
 
 
-class BagError(ValueError):
-    """A bag (or its metadata) is missing, damaged or inconsistent; the text says where."""
+class BagError(UserError, ValueError):
+    """A bag (or its metadata) is missing, damaged or inconsistent, or a bag command's
+    argument is wrong; the text says where. A :class:`~tdc_control.params.UserError`: the CLI
+    prints it as one line, exit 2 (a ``ValueError`` for callers that catch those)."""
 
 
 def infinite() -> dict[str, int]:

@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from tdc_control.bag import schema
+from tdc_control.bag.metadata import BagError
 from tdc_control.bag.qos import offer_from_recorded
 from tdc_control.bag.reader import BagReader
 
@@ -29,7 +30,7 @@ def parse_remaps(remaps: Sequence[str]) -> dict[str, str]:
     for text in remaps:
         source, sep, target = text.partition(':=')
         if not sep or not source.startswith('/') or not target.startswith('/'):
-            raise ValueError(f'--remap: {text!r} is not /from:=/to')
+            raise BagError(f'--remap: {text!r} is not /from:=/to')
         out[source] = target
     return out
 
@@ -51,16 +52,16 @@ class PlayOptions:
 
     def __post_init__(self) -> None:
         if not self.rate > 0.0:
-            raise ValueError(f'--rate: {self.rate!r} must be > 0')
+            raise BagError(f'--rate: {self.rate!r} must be > 0')
         if self.start_offset_s < 0.0:
-            raise ValueError(f'--start-offset: {self.start_offset_s!r} must be >= 0')
+            raise BagError(f'--start-offset: {self.start_offset_s!r} must be >= 0')
         if self.clock_hz < 0.0:
-            raise ValueError(f'--clock: {self.clock_hz!r} must be >= 0 (Hz)')
+            raise BagError(f'--clock: {self.clock_hz!r} must be >= 0 (Hz)')
         if self.delay_s < 0.0:
-            raise ValueError(f'--delay: {self.delay_s!r} must be >= 0')
+            raise BagError(f'--delay: {self.delay_s!r} must be >= 0')
         if self.wait_for_subscribers < 0:
-            raise ValueError(f'--wait-for-subscribers: {self.wait_for_subscribers!r} must be '
-                             '>= 0')
+            raise BagError(f'--wait-for-subscribers: {self.wait_for_subscribers!r} must be '
+                           '>= 0')
 
 
 ACK_TIMEOUT_S = 5.0
@@ -76,8 +77,8 @@ def play(directory: str, options: PlayOptions, announce: Any = print) -> int:
     reader.verify()      # a damaged bag fails here, before anything is published
     unknown = [t for t in options.topics if t not in reader.topics]
     if unknown:
-        raise ValueError(f'--topics: {", ".join(unknown)} not in {directory} (it has '
-                         f'{", ".join(reader.topics)})')
+        raise BagError(f'--topics: {", ".join(unknown)} not in {directory} (it has '
+                       f'{", ".join(reader.topics)})')
     selected = [t for t in reader.topics if not options.topics or t in options.topics]
     for topic in selected:
         schema.message_class(reader.topics[topic].type)   # fail early on unknown types
@@ -147,8 +148,8 @@ def _wait_for_subscribers(publishers: dict[str, Any], count: int, timeout_s: flo
         if not missing:
             return
         if time.monotonic() > deadline:
-            raise ValueError(f'--wait-for-subscribers: {", ".join(missing)} did not match '
-                             f'{count} subscription(s) within {timeout_s:g} s')
+            raise BagError(f'--wait-for-subscribers: {", ".join(missing)} did not match '
+                           f'{count} subscription(s) within {timeout_s:g} s')
         time.sleep(0.01)
 
 

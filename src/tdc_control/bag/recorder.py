@@ -27,6 +27,7 @@ from typing import Any
 from rclpy.node import Node
 
 from tdc_control.bag import schema
+from tdc_control.bag.metadata import BagError
 from tdc_control.bag.qos import profile_to_dict, request_for_offers
 from tdc_control.bag.writer import BagWriter
 
@@ -77,10 +78,10 @@ class Selection:
                 try:
                     setattr(self, f'_{name}', re.compile(value))
                 except re.error as exc:
-                    raise ValueError(f'--{name}: {value!r} is not a regular expression '
-                                     f'({exc})') from None
+                    raise BagError(f'--{name}: {value!r} is not a regular expression '
+                                   f'({exc})') from None
         if not (self.topics or self.all or self.regex):
-            raise ValueError('topics: name topics to record, or give --all or --regex')
+            raise BagError('topics: name topics to record, or give --all or --regex')
 
     def resolve(self, resolver: Callable[[str], str]) -> None:
         """Expand and remap the named topics (``resolver``: the node's resolve_topic_name)."""
@@ -89,8 +90,8 @@ class Selection:
             try:
                 resolved.append(resolver(name))
             except Exception as exc:   # rclpy raises its RCLError types on invalid names
-                raise ValueError(f'topics: {name!r} is not a valid topic name '
-                                 f'({type(exc).__name__}: {exc})') from None
+                raise BagError(f'topics: {name!r} is not a valid topic name '
+                               f'({type(exc).__name__}: {exc})') from None
         self.topics = resolved
 
     def selects(self, topic: str) -> bool:

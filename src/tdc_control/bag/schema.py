@@ -24,6 +24,8 @@ import re
 import sys
 from pathlib import Path
 
+from tdc_control.bag.metadata import BagError
+
 SEPARATOR = '=' * 80 + '\n'
 # rosbag2's MSG_FIELD_TYPE_REGEX: a field type at the start of a line ("foo_msgs/Bar" in
 # "foo_msgs/Bar[] bar"); ASCII so that \s means what std::regex's ECMAScript \s means.
@@ -41,7 +43,7 @@ def split_type(type_name: str) -> tuple[str, str, str]:
     """``pkg/msg/Type`` or ``pkg/Type`` → (pkg, 'msg', Type); ValueError otherwise."""
     match = _TYPE.match(type_name)
     if match is None:
-        raise ValueError(f'message type: {type_name!r} is not of the form pkg/msg/Type')
+        raise BagError(f'message type: {type_name!r} is not of the form pkg/msg/Type')
     return match.group(1), match.group(2) or 'msg', match.group(3)
 
 
@@ -65,15 +67,15 @@ def share_dir(package: str) -> Path:
         candidate = prefix / 'share' / package
         if candidate.is_dir():
             return candidate
-    raise ValueError(f'message package {package!r}: no share/{package} directory under '
-                     f'{", ".join(str(p) for p in dict.fromkeys(prefixes))}')
+    raise BagError(f'message package {package!r}: no share/{package} directory under '
+                   f'{", ".join(str(p) for p in dict.fromkeys(prefixes))}')
 
 
 def _interface_file(type_name: str, suffix: str) -> Path:
     package, namespace, name = split_type(type_name)
     path = share_dir(package) / namespace / f'{name}{suffix}'
     if not path.is_file():
-        raise ValueError(f'message type {type_name!r}: no definition file {path}')
+        raise BagError(f'message type {type_name!r}: no definition file {path}')
     return path
 
 
@@ -101,8 +103,8 @@ def message_definition(type_name: str) -> str:
 
     def append(name: str, depth: int) -> str:
         if depth <= 0:
-            raise ValueError(f'message type {type_name!r}: definitions nest deeper than '
-                             f'{_MAX_DEPTH}')
+            raise BagError(f'message type {type_name!r}: definitions nest deeper than '
+                           f'{_MAX_DEPTH}')
         text = _msg_text(name)
         result = text
         for dep in dependencies(text, split_type(name)[0]):
@@ -123,8 +125,8 @@ def type_hash(type_name: str) -> str:
         hashes = json.loads(path.read_text('utf-8'))['type_hashes']
         return next(str(h['hash_string']) for h in hashes if h['type_name'] == full)
     except (KeyError, StopIteration, TypeError, json.JSONDecodeError) as exc:
-        raise ValueError(f'message type {full!r}: {path} holds no type hash for it '
-                         f'({type(exc).__name__})') from None
+        raise BagError(f'message type {full!r}: {path} holds no type hash for it '
+                       f'({type(exc).__name__})') from None
 
 
 def message_class(type_name: str) -> type:
@@ -135,5 +137,5 @@ def message_class(type_name: str) -> type:
         cls: type = getattr(module, name)
         return cls
     except (ImportError, AttributeError):
-        raise ValueError(f'message type {type_name!r}: no Python class {package}.{namespace}.'
-                         f'{name} installed') from None
+        raise BagError(f'message type {type_name!r}: no Python class {package}.{namespace}.'
+                       f'{name} installed') from None

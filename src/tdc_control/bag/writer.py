@@ -76,11 +76,11 @@ class BagWriter:
                  max_duration_s: float = 0.0, flush_interval_s: float = 1.0,
                  chunk_size: int = CHUNK_SIZE, name: str | None = None) -> None:
         if compression not in COMPRESSIONS:
-            raise ValueError(f'compression: {compression!r} is not one of '
-                             f'{", ".join(COMPRESSIONS)}')
+            raise BagError(f'compression: {compression!r} is not one of '
+                           f'{", ".join(COMPRESSIONS)}')
         if max_size < 0 or max_duration_s < 0 or flush_interval_s <= 0:
-            raise ValueError(f'max_size {max_size!r}, max_duration {max_duration_s!r} must be '
-                             f'>= 0 and flush_interval {flush_interval_s!r} > 0')
+            raise BagError(f'max_size {max_size!r}, max_duration {max_duration_s!r} must be '
+                           f'>= 0 and flush_interval {flush_interval_s!r} > 0')
         self.directory = check_new_directory(Path(directory))
         self.directory.mkdir(parents=True, exist_ok=True)
         self.name = name or self.directory.resolve().name
@@ -142,8 +142,8 @@ class BagWriter:
         unless given (``tdc bag recover`` keeps the one a file holds)."""
         if name in self.topics:
             if self.topics[name].type != type_name:
-                raise ValueError(f'topic {name}: already recorded as {self.topics[name].type}, '
-                                 f'not {type_name}')
+                raise BagError(f'topic {name}: already recorded as {self.topics[name].type}, '
+                               f'not {type_name}')
             return
         type_name = schema.full_type_name(type_name)
         topic = TopicInfo(name, type_name, list(offered_qos_profiles or [default_qos()]),

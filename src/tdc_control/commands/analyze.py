@@ -36,7 +36,7 @@ from tdc_control.loop_analysis import (
     loop_spec_from_params,
     plot_region,
 )
-from tdc_control.params import Params, apply_defaults, check_choice, positive_float
+from tdc_control.params import ConfigError, Params, apply_defaults, check_choice, positive_float
 from tdc_control.region import parse_payload, region_poses
 from tdc_control.stability import (
     INERTIA_LAWS,
@@ -103,15 +103,15 @@ def parse_sweep(text: str, names: tuple[str, ...]) -> tuple[str, np.ndarray]:
     name, sep, spec = text.partition('=')
     parts = spec.split(':')
     if not sep or len(parts) != 3:
-        raise ValueError(f'--sweep {text!r}: expected NAME=START:STOP:N, e.g. b_hat=5:26:5')
+        raise ConfigError(f'--sweep {text!r}: expected NAME=START:STOP:N, e.g. b_hat=5:26:5')
     check_choice('--sweep name', name.strip(), names)
     try:
         start, stop, count = float(parts[0]), float(parts[1]), int(parts[2])
     except ValueError:
-        raise ValueError(f'--sweep {text!r}: START and STOP must be numbers, N an integer'
-                         ) from None
+        raise ConfigError(f'--sweep {text!r}: START and STOP must be numbers, N an integer'
+                          ) from None
     if count < 1 or not (math.isfinite(start) and math.isfinite(stop)):
-        raise ValueError(f'--sweep {text!r}: N must be >= 1 and START, STOP finite')
+        raise ConfigError(f'--sweep {text!r}: N must be >= 1 and START, STOP finite')
     return name.strip(), np.linspace(start, stop, count)
 
 
@@ -143,8 +143,8 @@ def analyze_001(args: argparse.Namespace, controller: Params, plant_params: Para
                 ) -> dict[str, Any]:
     plant = build_plant(plant_params)
     if not isinstance(plant, AzimuthStage):
-        raise ValueError(f'model: {plant_params.get("model")!r}: filtered_tdc is analysed on '
-                         'the azimuth_stage plant (b, ω_n, ζ_n)')
+        raise ConfigError(f'model: {plant_params.get("model")!r}: filtered_tdc is analysed on '
+                          'the azimuth_stage plant (b, ω_n, ζ_n)')
     law = build_law({**controller, 'law': 'filtered_tdc'}, plant.n_joints)
     assert isinstance(law, FilteredTdc)
     loop = filtered_tdc_loop(law, plant)
@@ -230,8 +230,8 @@ def _inertia(args: argparse.Namespace, plant_params: Params) -> float:
     plant = build_plant(plant_params)
     if isinstance(plant, Arm1Dof):
         return plant.params.inertia_kg_m2
-    raise ValueError(f'model: {plant_params.get("model")!r}: give the true inertia with '
-                     '--inertia M (the pure-inertia analysis knows M of arm_1dof only)')
+    raise ConfigError(f'model: {plant_params.get("model")!r}: give the true inertia with '
+                      '--inertia M (the pure-inertia analysis knows M of arm_1dof only)')
 
 
 def _tdc_gains(law_name: str, controller: Params) -> tuple[float, float, float, float]:
@@ -300,7 +300,7 @@ def run(args: argparse.Namespace) -> int:
     law_name = args.law or controller.get('law', 'tdcim')
     check_choice('law', law_name, tuple(LAWS))
     if law_name not in ANALYZED_LAWS:
-        raise ValueError(f'law: {law_name!r}: tdc analyze handles {", ".join(ANALYZED_LAWS)}')
+        raise ConfigError(f'law: {law_name!r}: tdc analyze handles {", ".join(ANALYZED_LAWS)}')
     if law_name == 'filtered_tdc' and plant.get('model') == 'azimuth_stage':
         summary = analyze_001(args, controller, plant)
         summary['loop'] = analyze_loop(args, law_name, controller, plant).summary()

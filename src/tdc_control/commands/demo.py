@@ -25,6 +25,7 @@ from tdc_control.live import executable as executable
 from tdc_control.live import private_domain as private_domain
 from tdc_control.live import ros_args as ros_args
 from tdc_control.live import run_live as run_live
+from tdc_control.params import ConfigError
 from tdc_control.sim import SimResult, simulate
 
 
@@ -77,7 +78,7 @@ def run(args: argparse.Namespace) -> int:
           'DDS (tdc_plant_sim + tdc_controller) ...', flush=True)
     bag = Path(args.bag) if args.bag else default_bag(args.config)
     if bag.exists():
-        raise ValueError(f'--bag: {str(bag)!r} exists; a bag is never overwritten')
+        raise ConfigError(f'--bag: {str(bag)!r} exists; a bag is never overwritten')
     bag.parent.mkdir(parents=True, exist_ok=True)
     live = run_live(args.config, plant_file, args.duration, log_dir=args.logs, bag=bag)
     offline = simulate(controller, plant, args.duration)

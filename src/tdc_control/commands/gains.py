@@ -9,7 +9,7 @@ import yaml
 
 from tdc_control.commands.common import print_json
 from tdc_control.laws import ipid_gains_from_tdcim, tdcim_gains_from_ipid
-from tdc_control.params import dump_params_yaml, yaml_load
+from tdc_control.params import ConfigError, dump_params_yaml, yaml_load
 
 
 def _floats(text: str) -> list[float]:
@@ -51,7 +51,7 @@ def run(args: argparse.Namespace) -> int:
         missing = [f for f in ('k', 't_d', 't_i') if getattr(args, f) is None]
         if missing:
             flags = ', '.join('--' + name.replace('_', '-') for name in missing)
-            raise ValueError(f'--from-ipid needs {flags}')
+            raise ConfigError(f'--from-ipid needs {flags}')
         k, t_d, t_i = args.k, args.t_d, args.t_i
         m_bar, k_d, k_p = tdcim_gains_from_ipid(k, t_d, t_i, period)
     else:

@@ -16,6 +16,8 @@ from typing import Any
 
 import numpy as np
 
+from tdc_control.params import ConfigError
+
 
 def register(subparsers: Any) -> None:
     parser = subparsers.add_parser(
@@ -130,7 +132,7 @@ def plot(traces: list[Trace], output: str, degrees: bool = False) -> None:
 def run(args: argparse.Namespace) -> int:
     suffix = Path(args.output).suffix.lower()
     if suffix not in ('.png', '.pdf', '.svg'):
-        raise ValueError(f'--output: {args.output!r} must end in .png, .pdf or .svg')
+        raise ConfigError(f'--output: {args.output!r} must end in .png, .pdf or .svg')
     traces = [load_trace(bag, args.joint_states, args.commands) for bag in args.bags]
     from tdc_control.commands.bag_stats import bag_marks
     for trace, bag in zip(traces, args.bags):

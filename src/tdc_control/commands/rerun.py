@@ -22,6 +22,7 @@ import numpy as np
 
 from tdc_control.commands.common import load_controller, print_json
 from tdc_control.commands.plot import add_topic_arguments
+from tdc_control.params import ConfigError
 from tdc_control.run_metrics import run_metrics
 
 
@@ -69,10 +70,14 @@ def rerun_bag(bag: str, params: dict[str, Any], joint_states: str | None = None,
               applied[0] if applied is not None else np.zeros(n))
     efforts = np.empty((len(states.stamp_ns), n))
     for k in range(len(states.stamp_ns)):
-        efforts[k] = law.step(ref_pos[k], states.position[k],
-                              None if ref_vel is None else ref_vel[k],
-                              None if ref_acc is None else ref_acc[k],
-                              None if applied is None else applied[k])
+        try:
+            efforts[k] = law.step(ref_pos[k], states.position[k],
+                                  None if ref_vel is None else ref_vel[k],
+                                  None if ref_acc is None else ref_acc[k],
+                                  None if applied is None else applied[k])
+        except ValueError as exc:     # the recording, not the code: a non-finite sample
+            raise BagError(f'{bag}: {topics.joint_states} sample {k} (t = '
+                           f'{states.time_s[k]:.9g} s): {exc}') from None
     recorded = np.full_like(efforts, np.nan)
     sent = command_series(reader, topics, states)
     if sent is not None:
@@ -101,7 +106,7 @@ def _write_csv(directory: str, result: dict[str, Any]) -> Path:
     out.mkdir(parents=True, exist_ok=True)
     path = out / 'rerun.csv'
     if path.exists():
-        raise ValueError(f'--output: {path} exists; not overwritten')
+        raise ConfigError(f'--output: {path} exists; not overwritten')
     with open(path, 'x', newline='') as handle:
         writer = csv.writer(handle)
         header = ['time_s']

@@ -25,7 +25,13 @@ from tdc_control.commands.common import (
 )
 from tdc_control.commands.gains import _floats
 from tdc_control.latency import check_latency
-from tdc_control.params import dump_params_yaml, load_params_file, parse_override, positive_float
+from tdc_control.params import (
+    ConfigError,
+    dump_params_yaml,
+    load_params_file,
+    parse_override,
+    positive_float,
+)
 from tdc_control.region import parse_box, parse_payload, region_poses
 from tdc_control.stability import INERTIA_LAWS
 from tdc_control.tune import LoopTuneResult, TuneResult, tune_loop, tune_m_bar, workspace_samples
@@ -42,7 +48,7 @@ def plant_inertia_model(plant: Plant) -> tuple[Callable[[Array], Array], Array, 
         inertia = plant.params.inertia_kg_m2            # m·l², constant
         return (lambda theta: np.array([[inertia]]), np.array([-np.pi]), np.array([np.pi]))
     if not isinstance(plant, InertiaModel):
-        raise ValueError(f'model: {plant.model!r} has no mass matrix M(θ) to tune M̄ from')
+        raise ConfigError(f'model: {plant.model!r} has no mass matrix M(θ) to tune M̄ from')
     lower, upper = plant.joint_limits()
     return plant.mass_matrix, np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
 
