@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from tdc_control.params import check_choice, finite_float
+from tdc_control.params import ConfigError, check_choice, finite_float
 
 Array = np.ndarray
 DISTRIBUTIONS = ('constant', 'uniform', 'normal', 'bag', 'bag_sequence')
@@ -62,8 +62,8 @@ class LatencyModel:
         check_choice('latency distribution', self.distribution, DISTRIBUTIONS)
         low, high = finite_float('latency', self.low_s), finite_float('latency', self.high_s)
         if low < 0 or (self.distribution == 'uniform' and high < low) or high < 0:
-            raise ValueError(f'latency: {self.describe()!r}: values must be >= 0 s (uniform: '
-                             'LOW <= HIGH)')
+            raise ConfigError(f'latency: {self.describe()!r}: values must be >= 0 s (uniform: '
+                              'LOW <= HIGH)')
 
     @classmethod
     def parse(cls, text: str, seed: int = 0) -> LatencyModel:
@@ -85,8 +85,8 @@ class LatencyModel:
                 return cls(parts[0], float(parts[1]), float(parts[2]), seed)
         except ValueError:
             pass
-        raise ValueError(f'latency: {text!r}: expected seconds (e.g. 0.0003), '
-                         'uniform:LOW:HIGH, normal:MEAN:STD, bag:DIR or bag-sequence:DIR')
+        raise ConfigError(f'latency: {text!r}: expected seconds (e.g. 0.0003), '
+                          'uniform:LOW:HIGH, normal:MEAN:STD, bag:DIR or bag-sequence:DIR')
 
     @property
     def mean_s(self) -> float:
@@ -207,7 +207,7 @@ def check_latency(value: Any) -> float:
         return LatencyModel.parse(value).mean_s
     latency = finite_float('latency', value)
     if latency < 0 or not math.isfinite(latency):
-        raise ValueError(f'latency: {value!r} must be >= 0 (s)')
+        raise ConfigError(f'latency: {value!r} must be >= 0 (s)')
     return latency
 
 
@@ -283,9 +283,9 @@ def bag_delays(directory: str) -> tuple[Array, Array, float]:
     send_trips = {s: (commands[s][0] - states[s][0]) * 1e-9 for s in sorted(commands)
                   if s in states and commands[s][0] >= states[s][0]}
     if not send_trips:
-        raise ValueError(f'latency: bag:{directory}: no /effort_commands answering a '
-                         '/joint_states stamp (needs both topics, commands stamped with the '
-                         'state they answer)')
+        raise ConfigError(f'latency: bag:{directory}: no /effort_commands answering a '
+                          '/joint_states stamp (needs both topics, commands stamped with the '
+                          'state they answer)')
     stamps = np.asarray(list(send_trips), dtype=np.int64)
     applied = applied_delays(states, commands)
     if applied is None:

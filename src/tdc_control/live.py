@@ -30,7 +30,7 @@ import numpy as np
 
 from tdc_control import interface
 from tdc_control.commands.common import load_configs
-from tdc_control.params import to_param_value, yaml_load
+from tdc_control.params import period_count, to_param_value, yaml_load
 from tdc_control.sim import SimResult
 
 STATE_TOPIC = interface.CONTROLLER_STATE_TOPIC
@@ -278,7 +278,7 @@ def run_live(controller_file: str | Path, plant_file: str | Path, duration: floa
     (and record ``DEMO_TOPICS`` to the new bag directory ``bag``, if given)."""
     controller, plant = load_configs(str(controller_file), str(plant_file))
     period = float(controller.get('sample_period', 0.001))
-    ticks = int(round(duration / period))
+    ticks = period_count(duration, period)
     # The plant's first state waits for its joint_states subscribers: the controller, the
     # collector and, when recording, the recorder (so the bag starts at tick 0).
     plant_params = {'mode': 'lockstep', 'duration': duration,

@@ -40,7 +40,6 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.duration import Duration
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
@@ -50,68 +49,38 @@ from std_msgs.msg import Float64MultiArray
 from tdc_control import interface
 from tdc_control.health import Health
 from tdc_control.latency import DelayLine, LatencyModel
-from tdc_control.params import ConfigError, ParamSpec, check_choice, positive_float
-from tdc_control.realtime import REALTIME_SPECS, apply_process_settings, set_thread_priority
+from tdc_control.node_specs import PLANT_MODES, PLANT_NODE_SPECS
+from tdc_control.params import ConfigError, check_choice, period_count, positive_float
+from tdc_control.realtime import apply_process_settings, set_thread_priority
 from tdc_control.ros import qos
 from tdc_control.ros.diagnostics import diagnostic_array
 from tdc_control.ros.events import NodeEventLog
 from tdc_control.ros.input import DedicatedSubscription
 from tdc_control.ros.stamps import set_stamp, stamp_to_ns
-from tdc_control.ros_params import check_types, declare_specs, parameters_to_dict, run_node
+from tdc_control.ros_params import (
+    CheckedParameters,
+    check_types,
+    declare_specs,
+    parameters_to_dict,
+    run_node,
+)
 from tdc_plant_sim import build_plant, plant_specs
 from tdc_plant_sim.drivers import DRIVERS, Action, LockstepDriver, RealtimeDriver
 from tdc_plant_sim.registry import MODEL_SPEC
 
 NODE_NAME = interface.PLANT_NODE
-MODES = tuple(DRIVERS)
+MODES = PLANT_MODES
 COMMAND_TYPES = interface.COMMAND_TYPES
+NODE_SPECS = PLANT_NODE_SPECS
 ACK_TIMEOUT_S = 1.0
 
-NODE_SPECS: tuple[ParamSpec, ...] = (
-    ParamSpec('sample_period', 0.001, 'double',
-              'Simulation period L (s): one joint_states message per period.',
-              min_value=1e-6, max_value=1.0, read_only=True),
-    ParamSpec('mode', 'lockstep', 'string',
-              'lockstep (wait for the command answering each state; deterministic) or '
-              'realtime (wall-clock timer, zero-order hold of the latest command).',
-              read_only=True, choices=MODES),
-    ParamSpec('command_type', 'joint_state', 'string',
-              'effort_commands type: joint_state or float64_multi_array (joints order).',
-              read_only=True, choices=COMMAND_TYPES),
-    ParamSpec('command_timeout', 0.1, 'double',
-              'realtime: with no command for this long (s) apply zero effort (watchdog).',
-              min_value=1e-3),
-    ParamSpec('duration', 0.0, 'double',
-              'Stop after this much simulated time (s); 0: run until shut down.',
-              min_value=0.0),
-    ParamSpec('lockstep_timeout', 0.05, 'double',
-              'lockstep: re-send an unanswered state after this long (s), doubling to 1 s.',
-              min_value=1e-4),
-    ParamSpec('wait_for_subscribers', 1, 'integer',
-              'Send the first state once joint_states has this many subscribers (and '
-              'effort_commands a publisher); 0: at once.',
-              min_value=0),
-    ParamSpec('latency', '0', 'string',
-              'lockstep mode: a transport delay between each state and its command, as '
-              'tdc sim --latency: seconds (e.g. 0.0003), uniform:LOW:HIGH, normal:MEAN:STD, '
-              'bag:DIR or bag-sequence:DIR (seeded by latency_seed); the previous command is '
-              'held until the new one arrives and joint_states.effort reports the period mean '
-              'of the applied effort. realtime mode: 0 (the transport has its own delay).',
-              read_only=True),
-    ParamSpec('latency_seed', 0, 'integer', 'Seed of the latency distribution.',
-              read_only=True),
-    ParamSpec('publish_clock', True, 'bool', 'Publish /clock with the simulation time.',
-              read_only=True),
-    *REALTIME_SPECS,
-)
 
-
-class PlantNode(Node):
+class PlantNode(CheckedParameters):
     """See the module docstring."""
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(NODE_NAME, **kwargs)
-        model = declare_specs(self, (MODEL_SPEC,))['model']
+        model = declare_specs(self, (MODEL_SPEC,), complete=False)['model']
         specs = {s.name: s for s in NODE_SPECS + plant_specs(model)}
         self._specs = specs
         self.params = declare_specs(self, specs.values())
@@ -123,7 +92,8 @@ class PlantNode(Node):
         self.command_type = check_choice('command_type', self.params['command_type'],
                                          COMMAND_TYPES)
         duration = float(self.params['duration'])
-        total_steps = int(round(duration / self.period)) if duration > 0 else 0
+        # duration 0: run until shut down; else a whole number of periods, at least one
+        total_steps = period_count(duration, self.period) if duration > 0 else 0
         self.finished: Future | None = Future() if total_steps else None
         self.driver = DRIVERS[mode](self.plant, self.period, total_steps,
                                     float(self.params['lockstep_timeout']),

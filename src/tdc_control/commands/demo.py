@@ -15,7 +15,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from tdc_control.commands.common import format_joint_values, load_configs
+from tdc_control.commands.common import check_duration, format_joint_values, load_configs
 from tdc_control.commands.demo_realtime import add_arguments as add_realtime_arguments
 from tdc_control.commands.demo_realtime import run_realtime
 from tdc_control.commands.view import add_demo_arguments, view_beside
@@ -28,6 +28,7 @@ from tdc_control.live import executable as executable
 from tdc_control.live import private_domain as private_domain
 from tdc_control.live import ros_args as ros_args
 from tdc_control.live import run_live as run_live
+from tdc_control.params import ConfigError
 from tdc_control.progress import Progress
 from tdc_control.sim import SimResult, simulate
 
@@ -78,11 +79,12 @@ def default_plant(config: str) -> str:
 def run(args: argparse.Namespace) -> int:
     plant_file = args.plant or default_plant(args.config)
     controller, plant = load_configs(args.config, plant_file)
+    check_duration(controller, args.duration)
     print(f'tdc demo: {args.config} on {plant_file}, {args.duration:g} s in lockstep over '
           'DDS (tdc_plant_sim + tdc_controller) ...', flush=True)
     bag = Path(args.bag) if args.bag else default_bag(args.config)
     if bag.exists():
-        raise ValueError(f'--bag: {str(bag)!r} exists; a bag is never overwritten')
+        raise ConfigError(f'--bag: {str(bag)!r} exists; a bag is never overwritten')
     bag.parent.mkdir(parents=True, exist_ok=True)
     ticks = round(args.duration / float(controller.get('sample_period', 0.001)))
     with view_beside(args.view, args.view_host, args.view_port) as env, \

@@ -23,6 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from tdc_control.commands.common import format_joint_values
+from tdc_control.params import ConfigError
 from tdc_control.progress import Progress
 from tdc_control.sim import SimResult
 
@@ -88,7 +89,7 @@ def run_realtime(args: argparse.Namespace, plant_file: str, lockstep: Any, offli
     from tdc_control.live import run_live
     bag = lockstep_bag.with_name(lockstep_bag.name + '_realtime')
     if bag.exists():
-        raise ValueError(f'--bag: {str(bag)!r} exists; a bag is never overwritten')
+        raise ConfigError(f'--bag: {str(bag)!r} exists; a bag is never overwritten')
     controller_settings, plant_settings = realtime_overrides()
     print(f'tdc demo --realtime: {args.duration:g} s on the wall clock at 1 kHz '
           '(SCHED_FIFO, cpu_dma_latency 0, own cores, where permitted) ...', flush=True)

@@ -18,12 +18,20 @@ from tdc_control.commands.common import (
     CONTROLLER_NODE,
     PLANT_NODE,
     add_config_arguments,
+    check_controller,
+    check_plant,
     format_joint_values,
     print_json,
 )
 from tdc_control.commands.gains import _floats
 from tdc_control.latency import check_latency
-from tdc_control.params import dump_params_yaml, load_params_file, parse_override, positive_float
+from tdc_control.params import (
+    ConfigError,
+    dump_params_yaml,
+    load_params_file,
+    parse_override,
+    positive_float,
+)
 from tdc_control.progress import Progress
 from tdc_control.region import add_region_arguments, parse_box, parse_payload, region_poses
 from tdc_control.stability import INERTIA_LAWS
@@ -41,7 +49,7 @@ def plant_inertia_model(plant: Plant) -> tuple[Callable[[Array], Array], Array, 
         inertia = plant.params.inertia_kg_m2            # m·l², constant
         return (lambda theta: np.array([[inertia]]), np.array([-np.pi]), np.array([np.pi]))
     if not isinstance(plant, InertiaModel):
-        raise ValueError(f'model: {plant.model!r} has no mass matrix M(θ) to tune M̄ from')
+        raise ConfigError(f'model: {plant.model!r} has no mass matrix M(θ) to tune M̄ from')
     lower, upper = plant.joint_limits()
     return plant.mass_matrix, np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
 
@@ -100,6 +108,10 @@ def tune_command(args: argparse.Namespace) -> tuple[LoopTuneResult, dict[str, An
         name, value = parse_override(text)
         (controller if name in controller and name not in plant_params
          else plant_params)[name] = value
+    # checked as the nodes check them: unknown names refused, every value by its rule
+    plant_params = check_plant(plant_params, args.plant)
+    if args.controller:
+        controller = check_controller(controller)
     plant = build_plant(plant_params)
     law = args.law or controller.get('law', 'tdcim')
     k_d = args.k_d if args.k_d is not None else controller.get('k_d', [20.0])

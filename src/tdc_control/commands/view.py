@@ -20,6 +20,8 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
+from tdc_control.params import ConfigError
+
 DEFAULT_PORT = 8765
 DEFAULT_HOST = '127.0.0.1'
 READY = 'tdc view: Foxglove WebSocket server on '
@@ -54,7 +56,7 @@ def register(subparsers: Any) -> None:
 
 def check_port(port: int, name: str = '--port') -> int:
     if not 0 <= port <= 65535:
-        raise ValueError(f'{name}: {port} is not a TCP port (expected 0..65535)')
+        raise ConfigError(f'{name}: {port} is not a TCP port (expected 0..65535)')
     return port
 
 

@@ -7,18 +7,22 @@ from typing import Any
 import numpy as np
 
 from tdc_control.laws.base import COMMON_SPECS, Law, Values, error_star
-from tdc_control.laws.gains import TDC_GAIN_SPECS, ipid_gains_from_tdcim
-from tdc_control.params import ParamSpec, joint_array
+from tdc_control.laws.gains import TDC_GAIN_SPECS, TdcGains, ipid_gains_from_tdcim
+from tdc_control.params import ConfigError, ParamSpec, spec_array
 
 IPID_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec('ipid.k', [], 'double_array',
               'iPID gain K (N·m/(rad·s); Table 1: M̄·K_D/L²); empty: derived from '
-              'm_bar, k_d, k_p by Table 1.', min_value=0.0),
+              'm_bar, k_d, k_p by Table 1.', gt=0.0, per_joint=1, allow_empty=True),
     ParamSpec('ipid.t_d', [], 'double_array',
-              'iPID derivative time T_D (s); empty: 1/K_D (Table 1).', min_value=0.0),
+              'iPID derivative time T_D (s); empty: 1/K_D (Table 1).', ge=0.0, per_joint=1,
+              allow_empty=True),
     ParamSpec('ipid.t_i', [], 'double_array',
-              'iPID integral time T_I (s); empty: K_D/K_P (Table 1).', min_value=0.0),
+              'iPID integral time T_I (s); empty: K_D/K_P (Table 1). At least 1e-12 (1/T_I '
+              'is used).', ge=1e-12, per_joint=1,
+              allow_empty=True),
 )
+IPID_K_SPEC, IPID_T_D_SPEC, IPID_T_I_SPEC = IPID_SPECS
 
 
 def ipid_effort(theta_d: Values, theta: Values, theta1: Values, theta2: Values, ref1: Values,
@@ -48,30 +52,47 @@ class IPid(Law):
     """
 
     name = 'ipid'
+    family = 'imc'
     SPECS = COMMON_SPECS + TDC_GAIN_SPECS + IPID_SPECS
 
     def __init__(self, n_joints: int, sample_period: float, m_bar: Any = 0.5,
                  k_d: Any = 20.0, k_p: Any = 100.0, ipid_k: Any = (), ipid_t_d: Any = (),
                  ipid_t_i: Any = (), effort_limit: Any = float('inf')) -> None:
-        given = [np.size(v) > 0 for v in (ipid_k, ipid_t_d, ipid_t_i)]
+        ipid_k = spec_array(IPID_K_SPEC, ipid_k, n_joints)
+        ipid_t_d = spec_array(IPID_T_D_SPEC, ipid_t_d, n_joints)
+        ipid_t_i = spec_array(IPID_T_I_SPEC, ipid_t_i, n_joints)
+        given = [v.size > 0 for v in (ipid_k, ipid_t_d, ipid_t_i)]
         if any(given) and not all(given):
-            raise ValueError('ipid.k, ipid.t_d, ipid.t_i: give all three or none (none: '
-                             f'derived from m_bar, k_d, k_p by Table 1); got {ipid_k!r}, '
-                             f'{ipid_t_d!r}, {ipid_t_i!r}')
+            raise ConfigError('ipid.k, ipid.t_d, ipid.t_i: give all three or none (none: '
+                              f'derived from m_bar, k_d, k_p by Table 1); got '
+                              f'{ipid_k.tolist()!r}, {ipid_t_d.tolist()!r}, '
+                              f'{ipid_t_i.tolist()!r}')
         if not all(given):
-            ipid_k, ipid_t_d, ipid_t_i = ipid_gains_from_tdcim(
-                joint_array('m_bar', m_bar, n_joints, positive=True),
-                joint_array('k_d', k_d, n_joints, positive=True),
-                joint_array('k_p', k_p, n_joints, positive=True), sample_period)
-        self.k = joint_array('ipid.k', ipid_k, n_joints, positive=True)
-        self.t_d = joint_array('ipid.t_d', ipid_t_d, n_joints, non_negative=True)
-        self.t_i = joint_array('ipid.t_i', ipid_t_i, n_joints, positive=True)
+            gains = TdcGains(n_joints, m_bar, k_d, k_p)
+            for name, values in (('k_d', gains.k_d), ('k_p', gains.k_p)):
+                if (values <= 0).any():
+                    raise ConfigError(f'{name}: {values.tolist()!r} must be > 0 for law ipid '
+                                      'with ipid.k, ipid.t_d, ipid.t_i empty (Table 1 derives '
+                                      'T_D = 1/K_D, T_I = K_D/K_P)')
+            with np.errstate(over='ignore', divide='ignore', invalid='ignore'):
+                ipid_k, ipid_t_d, ipid_t_i = ipid_gains_from_tdcim(
+                    gains.m_bar, gains.k_d, gains.k_p, sample_period)
+            derived = np.concatenate([ipid_k, ipid_t_d, ipid_t_i])
+            if not np.all(np.isfinite(derived)) or not np.all(ipid_k > 0):
+                raise ConfigError(f'k_d: {gains.k_d.tolist()!r} with k_p {gains.k_p.tolist()!r}'
+                                  f', m_bar {gains.m_bar.tolist()!r}: Table 1 gives iPID gains '
+                                  f'K, T_D, T_I = {ipid_k.tolist()!r}, {ipid_t_d.tolist()!r}, '
+                                  f'{ipid_t_i.tolist()!r}; expected finite, K > 0')
+        self.k, self.t_d, self.t_i = ipid_k, ipid_t_d, ipid_t_i
         super().__init__(n_joints, sample_period, effort_limit)
         # Constant factors of τ(k) − τ(k−1) = L·K·(T_D·Δe*/L + e* + L·Σe*/T_I).
         period = self.sample_period
-        self._c_derivative = self.k * self.t_d
-        self._c_proportional = self.k * period
-        self._c_integral = self.k * period * period / self.t_i
+        with np.errstate(over='ignore', divide='ignore', invalid='ignore', under='ignore'):
+            self._c_derivative = self.k * self.t_d
+            self._c_proportional = self.k * period
+            self._c_integral = self.k * period * period / self.t_i
+        self._check_coefficients('ipid.k, ipid.t_d, ipid.t_i', K_T_D=self._c_derivative,
+                                 L_K=self._c_proportional, L2_K_over_T_I=self._c_integral)
 
     def _constants(self) -> tuple[Any, ...]:
         return self._c_derivative, self._c_proportional, self._c_integral

@@ -16,6 +16,7 @@ import re
 from collections.abc import Iterator, Sequence
 from typing import Any
 
+from tdc_control.params import ConfigError
 from tdc_control.view.channels import STATE_TOPIC
 
 DIAGNOSTICS_TOPIC = '/diagnostics'
@@ -56,7 +57,7 @@ def _split(nodes: Sequence[Any], direction: str) -> Any:
 def layout(joints: Sequence[str]) -> dict[str, Any]:
     """The live view's layout for these joints (one column of three plots per joint)."""
     if not joints:
-        raise ValueError('layout: joints: no joint names given (expected at least one)')
+        raise ConfigError('layout: joints: no joint names given (expected at least one)')
     panels: dict[str, Any] = {}
     columns = []
     for joint in joints:
@@ -64,8 +65,8 @@ def layout(joints: Sequence[str]) -> dict[str, Any]:
         for suffix, title, series in JOINT_PLOTS:
             panel = f'Plot!{_SAFE.sub("_", joint)}_{suffix}'
             if panel in panels:
-                raise ValueError(f'layout: joints: {joint!r} gives the panel id {panel!r} '
-                                 'twice (joint names must differ in letters or digits)')
+                raise ConfigError(f'layout: joints: {joint!r} gives the panel id {panel!r} '
+                                  'twice (joint names must differ in letters or digits)')
             panels[panel] = _plot(f'{joint}: {title}',
                                   [(state_path(joint, field), label) for field, label in series])
             ids.append(panel)
