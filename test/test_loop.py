@@ -280,15 +280,21 @@ def test_non_finite_effort_is_a_fault_and_the_law_restarts(monkeypatch: pytest.M
     assert loop.state is LoopState.RUNNING
 
 
-@pytest.mark.filterwarnings('ignore:overflow encountered:RuntimeWarning')
-def test_law_error_is_counted_and_gives_no_effort() -> None:
+def test_law_error_is_counted_and_gives_no_effort(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A law that refuses a step (ValueError) is counted in error.law_error (issue 16: the
+    1e308 sample this test used is now rejected by the envelope before the law sees it)."""
     loop, clock, events = make_loop()
     run(loop, clock, range(2))
-    result = loop.tick(sample(2, 1e308, 0.0, 1e308))    # finite input, the law overflows
+
+    def refuse(*args: Any) -> np.ndarray:
+        raise ValueError('theta: array([1e+308]) gives a non-finite step')
+    monkeypatch.setattr(loop.law, 'step', refuse)
+    result = loop.tick(sample(2))
+    monkeypatch.undo()
     assert result.effort is None and result.outcome is Outcome.LAW_ERROR
     assert 'non-finite' in result.detail
-    assert loop.stats.rejected == {'law_error': 1}
-    assert events.texts(logging.ERROR) == [f'law step failed: {result.detail}']
+    assert loop.stats.errors == {'law_error': 1} and loop.stats.rejected == {}
+    assert events.texts(logging.ERROR) == [f'tick failed (law_error): {result.detail}']
     assert loop.tick(sample(3)).effort is not None
 
 

@@ -8,8 +8,8 @@ One :meth:`ControlLoop.tick` per joint_states sample:
 
 - a repeated stamp (a lockstep plant re-sending an unanswered state) is answered with the
   same effort, without a second law step;
-- a rejected sample (:class:`Rejected`: non-finite, missing joint, …) gives no effort and is
-  counted by kind;
+- a rejected sample (:class:`Rejected`: non-finite, missing joint, …, or outside the
+  :class:`Envelope`) gives no effort, is counted by kind and never reaches the law;
 - a pending configuration (:meth:`ControlLoop.propose`) is swapped in, the new law
   continuing from the old law's ``history()`` (bumpless);
 - the :class:`Supervisor` classifies the stamp step (:class:`Transition`): the first sample
@@ -18,17 +18,21 @@ One :meth:`ControlLoop.tick` per joint_states sample:
   is re-initialised from the resumed sample; a shorter step above 1.5·L (skipped samples) also
   re-initialises the history, counted but no fault; samples resuming after a
   ``state_timeout`` fault without a stamp gap continue with the history as it is;
-- a non-finite effort from the law is a fault: no effort, the law restarted from the sample.
+- a non-finite effort from the law is a fault: no effort, the law restarted from the sample;
+- an exception anywhere in a tick is caught in one place (:meth:`ControlLoop.tick`),
+  counted by kind (``error.<kind>``), the law restarted from the sample; a non-finite effort
+  or an exception :data:`MAX_TICK_FAILURES` ticks in a row is the ``tick_failures`` fault.
 
-No sample for ``state_timeout`` of wall time (:meth:`ControlLoop.check_timeout`, called by a
-watchdog) is the fault state. :meth:`ControlLoop.health` is what ``/diagnostics`` reports.
+No ACCEPTED sample for ``state_timeout`` of wall time (:meth:`ControlLoop.check_timeout`,
+called by a watchdog) is the fault state (``state_timeout``; ``no_valid_samples`` when
+samples came but were all rejected or failed): a stream of bad samples faults in time.
+:meth:`ControlLoop.health` is what ``/diagnostics`` reports.
 """
 
 from __future__ import annotations
 
 import enum
 import logging
-import math
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -38,12 +42,27 @@ import numpy as np
 
 from tdc_control.health import EventLog, Health, Level, silent
 from tdc_control.laws import Law, build_law, law_specs
-from tdc_control.params import Params, ParamSpec, check_choice, finite_float, positive_float
+from tdc_control.params import (
+    Params,
+    ParamSpec,
+    check_choice,
+    finite_float,
+    joint_array,
+    positive_float,
+)
 from tdc_control.realtime import LatencyHistogram, RunningMoments
 from tdc_control.reference import REFERENCE_SPECS, Reference, ReferenceSample, tick_time_s
 from tdc_control.reference_stream import Knot, ReferenceStream, TrajectorySampler
 
 REFERENCE_MODES = ('generator', 'topic', 'trajectory')
+
+# The largest magnitude of a position (rad), velocity (rad/s) or effort accepted even with
+# infinite envelope limits: the laws square differences and divide by L², so a finite but
+# absurd 1e300 would overflow (or poison TDCIM's integral for thousands of samples).
+MAX_SAMPLE_MAGNITUDE = 1e150
+# A non-finite effort or an exception in this many ticks in a row is a fault.
+MAX_TICK_FAILURES = 10
+INF = float('inf')
 
 LOOP_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec('reference.mode', 'generator', 'string',
@@ -63,6 +82,17 @@ LOOP_SPECS: tuple[ParamSpec, ...] = (
               '(a skipped sample) re-initialises the history too — the difference quotients '
               'of the time-delay estimate assume steps of L — but is only counted. '
               'Negative (default): 10·sample_period; 0 disables.'),
+    ParamSpec('envelope.position_limits', [-INF, INF], 'double_array',
+              'Sample envelope (rad): [low, high] for every joint, or low1, high1, low2, '
+              'high2, … per joint. A joint_states position outside is rejected '
+              '(rejected.out_of_envelope), never fed to the law. Infinite by default; any '
+              f'|value| > {MAX_SAMPLE_MAGNITUDE:g} is rejected regardless.'),
+    ParamSpec('envelope.velocity_limit', [INF], 'double_array',
+              'Sample envelope (rad/s): a reported |velocity| above this (one value, or one '
+              'per joint) is rejected (rejected.out_of_envelope). Infinite by default.'),
+    ParamSpec('envelope.effort_limit', [INF], 'double_array',
+              'Sample envelope (N·m or N): a reported |effort| above this (one value, or one '
+              'per joint) is rejected (rejected.out_of_envelope). Infinite by default.'),
     ParamSpec('use_measured_effort', True, 'bool',
               'Use joint_states.effort (when present and finite) as the applied τ(k−1) of '
               "the time-delay estimate; otherwise the law's own clamped output."),
@@ -122,6 +152,57 @@ class Rejected:
 
 
 @dataclass(frozen=True)
+class Envelope:
+    """The range of a plausible sample per joint: position (rad) in [low, high], |velocity|
+    (rad/s) and |effort| at most their limits, every value within
+    :data:`MAX_SAMPLE_MAGNITUDE`. A sample outside is rejected, never fed to the law."""
+
+    position_low: np.ndarray
+    position_high: np.ndarray
+    velocity_limit: np.ndarray
+    effort_limit: np.ndarray
+
+    @classmethod
+    def from_params(cls, params: Params, n_joints: int) -> Envelope:
+        """From the ``envelope.*`` parameters; ValueError names the field, value and rule."""
+        name = 'envelope.position_limits'
+        pairs = params.get(name, [-INF, INF])
+        try:
+            flat = np.array(pairs, dtype=float).reshape(-1)
+        except (TypeError, ValueError):
+            raise ValueError(f'{name}: {pairs!r} is not a list of numbers') from None
+        if flat.size == 2:
+            flat = np.tile(flat, n_joints)
+        if flat.size != 2 * n_joints:
+            raise ValueError(f'{name}: {pairs!r} has {flat.size} values; expected 2 (low, high '
+                             f'for every joint) or {2 * n_joints} (low, high per joint)')
+        low, high = flat[0::2], flat[1::2]
+        if np.isnan(flat).any() or not (low < high).all():
+            raise ValueError(f'{name}: {pairs!r} must be pairs of numbers with low < high')
+        velocity = joint_array('envelope.velocity_limit',
+                               params.get('envelope.velocity_limit', INF), n_joints,
+                               positive=True, allow_inf=True)
+        effort = joint_array('envelope.effort_limit', params.get('envelope.effort_limit', INF),
+                             n_joints, positive=True, allow_inf=True)
+        cap = MAX_SAMPLE_MAGNITUDE
+        return cls(np.maximum(low, -cap), np.minimum(high, cap), np.minimum(velocity, cap),
+                   np.minimum(effort, cap))
+
+    def violation(self, sample: Sample) -> str:
+        """'' if ``sample`` is inside, else the reason: ``non_finite`` or
+        ``out_of_envelope``. (NaN fails every comparison: the fast test catches it too.)"""
+        position, velocity, effort = sample.position, sample.velocity, sample.effort
+        if (((position >= self.position_low) & (position <= self.position_high)).all()
+                and (velocity is None or (np.abs(velocity) <= self.velocity_limit).all())
+                and (effort is None or (np.abs(effort) <= self.effort_limit).all())):
+            return ''
+        values = [position] + [v for v in (velocity, effort) if v is not None]
+        if not all(np.isfinite(v).all() for v in values):
+            return 'non_finite'
+        return 'out_of_envelope'
+
+
+@dataclass(frozen=True)
 class TickResult:
     """The answer to one sample: the effort to command (None: command nothing)."""
 
@@ -142,6 +223,7 @@ class Config:
     state_timeout: float
     max_stamp_gap_ns: int
     use_measured_effort: bool
+    envelope: Envelope
 
 
 def loop_specs() -> tuple[ParamSpec, ...]:
@@ -168,7 +250,8 @@ def build_config(params: Params, n_joints: int) -> Config:
     return Config(params, law, generator, mode,
                   positive_float('reference.timeout', params['reference.timeout']),
                   positive_float('state_timeout', params['state_timeout']),
-                  int(round(gap * 1e9)), bool(params['use_measured_effort']))
+                  int(round(gap * 1e9)), bool(params['use_measured_effort']),
+                  Envelope.from_params(params, n_joints))
 
 
 class JointMap:
@@ -240,7 +323,9 @@ class Stats:
     resets: int = 0
     skipped: int = 0
     configs_applied: int = 0
+    samples: int = 0                 # every tick() call
     rejected: dict[str, int] = field(default_factory=dict)
+    errors: dict[str, int] = field(default_factory=dict)   # exceptions in a tick, by kind
     faults: dict[str, int] = field(default_factory=dict)
     reference: dict[str, int] = field(default_factory=dict)
     # timing of the ticks since the last report: O(1) per tick, nothing to copy and sort
@@ -260,7 +345,9 @@ class Supervisor:
     def __init__(self) -> None:
         self.state = LoopState.WAITING
         self.last_ns: int | None = None       # the last answered stamp
-        self.last_wall: float | None = None   # wall time (s) of the last sample
+        self.last_wall: float | None = None   # wall time (s) of the last accepted sample
+        self.unaccepted = 0                   # samples since then: rejected or failed
+        self.failures = 0                     # failed ticks in a row
         self.fault_reason = ''
         self.fault_latched = False            # a fault not yet reported by health()
 
@@ -452,25 +539,73 @@ class ControlLoop:
 
     # ------------------------------------------------------------------ one tick
     def tick(self, sample: Sample | Rejected) -> TickResult:
-        """The answer to one joint_states sample; see the module docstring."""
+        """The answer to one joint_states sample; see the module docstring.
+
+        Only an accepted sample (one law step, or a repeat of a good one) refreshes the
+        ``state_timeout`` clock. Every exception of the tick is caught here, counted in
+        ``error.<kind>`` (``law_error`` for a ValueError), and the law restarted from the
+        sample; :data:`MAX_TICK_FAILURES` in a row is a fault."""
         started = self._clock()
         stats, supervisor = self.stats, self.supervisor
-        if supervisor.last_wall is not None:
-            stats.periods.add(started - supervisor.last_wall)
-        supervisor.last_wall = started
-        if sample.stamp_ns == supervisor.last_ns and self._last_effort is not None:
-            stats.repeats += 1            # a re-sent state: the same answer, no second step
-            return TickResult(self._last_effort, Outcome.REPEAT)
-        if isinstance(sample, Rejected):
-            stats.bump(stats.rejected, sample.reason)
-            self._log(logging.WARNING, f'joint_states rejected ({sample.reason}); no command',
+        stats.samples += 1
+        reason = (sample.reason if isinstance(sample, Rejected)
+                  else self.config.envelope.violation(sample))
+        if reason:
+            stats.bump(stats.rejected, reason)
+            supervisor.unaccepted += 1
+            self._log(logging.WARNING, f'joint_states rejected ({reason}); no command',
                       'rejected')
-            return TickResult(None, Outcome.REJECTED, sample.reason)
-        if self._pending is not None:
-            self._apply_pending(sample.stamp_ns)
-        self._enter(supervisor.classify(sample.stamp_ns, self.period_ns,
-                                        self.config.max_stamp_gap_ns), sample)
-        return self._step(sample, started)
+        if sample.stamp_ns == supervisor.last_ns and self._last_effort is not None:
+            # A re-sent state: the same answer, no second step, saturated under the newest
+            # effort_limit (it may have been lowered since the answer was computed).
+            if not reason:
+                stats.repeats += 1
+                self._accepted(started)
+            limit = (self._pending or self.config).law.effort_limit
+            return TickResult(np.minimum(np.maximum(self._last_effort, -limit), limit),
+                              Outcome.REPEAT)
+        if reason:
+            return TickResult(None, Outcome.REJECTED, reason)
+        assert isinstance(sample, Sample)
+        try:
+            if self._pending is not None:
+                self._apply_pending(sample.stamp_ns)
+            self._enter(supervisor.classify(sample.stamp_ns, self.period_ns,
+                                            self.config.max_stamp_gap_ns), sample)
+            result = self._step(sample, started)
+        except Exception as exc:            # never die on a sample: count, restart, go on
+            return self._tick_failed(sample, exc)
+        if result.outcome is Outcome.COMMAND:
+            supervisor.failures = 0
+        return result
+
+    def _accepted(self, started: float) -> None:
+        """An accepted sample at wall time ``started``: the timeout clock restarts."""
+        supervisor = self.supervisor
+        if supervisor.last_wall is not None:
+            self.stats.periods.add(started - supervisor.last_wall)
+        supervisor.last_wall = started
+        supervisor.unaccepted = 0
+
+    def _tick_failed(self, sample: Sample, exc: Exception) -> TickResult:
+        kind = 'law_error' if isinstance(exc, ValueError) else type(exc).__name__
+        self.stats.bump(self.stats.errors, kind)
+        self._log(logging.ERROR, f'tick failed ({kind}): {exc}', kind)
+        try:
+            self.law.reset(sample.position, self._initial_effort(sample))
+        except Exception as reset_exc:      # an inconsistent law: the next good sample starts
+            self.stats.bump(self.stats.errors, 'reset_error')
+            self._log(logging.ERROR, f'law reset failed: {reset_exc}', 'reset_error')
+        self._failed()
+        return TickResult(None, Outcome.LAW_ERROR, str(exc))
+
+    def _failed(self) -> None:
+        """A tick that gave no effort for a sample that was not rejected."""
+        supervisor = self.supervisor
+        supervisor.unaccepted += 1
+        supervisor.failures += 1
+        if supervisor.failures == MAX_TICK_FAILURES:
+            self._fault('tick_failures', f'{MAX_TICK_FAILURES} failed ticks in a row')
 
     def _enter(self, transition: Transition, sample: Sample) -> None:
         """Act on a sample's transition before the law steps."""
@@ -540,22 +675,19 @@ class ControlLoop:
         self.reference.activate_pending(sample)
         reference = self.reference.sample(config, sample.stamp_ns, sample)
         applied = sample.effort if config.use_measured_effort else None
-        try:
-            effort = self.law.step(reference.position, sample.position, reference.velocity,
-                                   reference.acceleration, applied)
-        except ValueError as exc:           # cannot happen for checked samples; never die
-            self.stats.bump(self.stats.rejected, 'law_error')
-            self._log(logging.ERROR, f'law step failed: {exc}', 'law_error')
-            return TickResult(None, Outcome.LAW_ERROR, str(exc))
-        if not math.isfinite(float(effort.sum())):
+        effort = self.law.step(reference.position, sample.position, reference.velocity,
+                               reference.acceleration, applied)
+        if not np.isfinite(effort).all():
             self._fault('non_finite_effort', 'the law produced a non-finite effort')
             self.law.reset(sample.position, self._initial_effort(sample))
+            self._failed()
             return TickResult(None, Outcome.FAULT, 'non_finite_effort')
         self.reference.last = reference
         self.supervisor.last_ns = sample.stamp_ns
         self._last_effort = effort
         stats = self.stats
         stats.ticks += 1
+        self._accepted(started)
         if (effort != self.law.effort_unsaturated).any():
             stats.saturated += 1
         stats.run.add(reference.position - sample.position, effort)
@@ -580,8 +712,12 @@ class ControlLoop:
     def check_timeout(self) -> bool:
         """The watchdog: no sample for ``state_timeout`` (wall clock) while running is the
         fault state. True if it entered it now (report it at once)."""
-        timeout = self.config.state_timeout
-        if self.supervisor.timed_out(self._clock(), timeout):
+        timeout, supervisor = self.config.state_timeout, self.supervisor
+        if supervisor.timed_out(self._clock(), timeout):
+            if supervisor.unaccepted:
+                return self._fault('no_valid_samples',
+                                   f'no valid joint_states for {timeout:g} s '
+                                   f'({supervisor.unaccepted} rejected or failed)')
             return self._fault('state_timeout', f'no joint_states for {timeout:g} s')
         return False
 
@@ -593,10 +729,13 @@ class ControlLoop:
                   'repeated_states': str(stats.repeats), 'saturated_ticks': str(stats.saturated),
                   'resets': str(stats.resets), 'skipped_samples': str(stats.skipped),
                   'configs_applied': str(stats.configs_applied),
+                  'samples': str(stats.samples),
                   'rejected_samples': str(sum(stats.rejected.values())),
+                  'tick_errors': str(sum(stats.errors.values())),
                   'faults': str(sum(stats.faults.values()))}
         values.update(stats.run.values())
-        for prefix, table in (('rejected.', stats.rejected), ('fault.', stats.faults),
+        for prefix, table in (('rejected.', stats.rejected), ('error.', stats.errors),
+                              ('fault.', stats.faults),
                               ('reference.', stats.reference)):
             values.update({prefix + key: str(count) for key, count in sorted(table.items())})
         if stats.periods.count > 1:
@@ -622,7 +761,8 @@ class ControlLoop:
             level, message = Level.WARN, 'waiting for joint_states'
         else:
             level, message = Level.OK, 'running'
-        warned = (sum(stats.rejected.values()), stats.reference.get('stale', 0))
+        warned = (sum(stats.rejected.values()) + sum(stats.errors.values()),
+                  stats.reference.get('stale', 0))
         if level is Level.OK and warned != self._warned_at:
             level = Level.WARN
             message = 'samples rejected' if warned[0] != self._warned_at[0] else 'reference stale'

@@ -4,8 +4,9 @@ What this node maps (the loop decides everything else):
 
 - ``joint_states`` (sensor_msgs/JointState) → :class:`~tdc_control.loop.Sample` in the
   ``joints`` order, matched by name (any order, extra joints ignored), or
-  :class:`~tdc_control.loop.Rejected` (non-finite value, missing joint, duplicate names,
-  mismatched array lengths); one message is one tick;
+  :class:`~tdc_control.loop.Rejected` (missing joint, duplicate names, mismatched array
+  lengths); one message is one tick, and the loop checks the values (finite, each one, and
+  inside ``envelope.*``);
 - the tick's effort → one ``effort_commands`` message (``command_type``: JointState stamped
   with the state it answers, or Float64MultiArray in ``joints`` order) and one
   ``~/controller_state`` (layout in :mod:`tdc_control.state_layout`); no effort, no message;
@@ -26,7 +27,6 @@ published under it but the tick's own messages.
 
 from __future__ import annotations
 
-import math
 import sys
 import threading
 from collections.abc import Sequence
@@ -162,8 +162,8 @@ class ControllerNode(Node):
             result = self.loop.tick(sample)
             if result.effort is None:
                 return
-            if result.outcome is Outcome.REPEAT:
-                self._command_pub.publish(self._command_msg)
+            if result.outcome is Outcome.REPEAT:   # re-saturated: the limit may be lower now
+                self._publish_command(sample.stamp_ns, result.effort)
                 return
             self._publish(sample.stamp_ns, result.effort)
 
@@ -180,13 +180,6 @@ class ControllerNode(Node):
         position = np.asarray(msg.position, dtype=float)[index]
         velocity = np.asarray(msg.velocity, dtype=float)[index] if len(msg.velocity) else None
         effort = np.asarray(msg.effort, dtype=float)[index] if len(msg.effort) else None
-        total = position.sum()
-        if velocity is not None:
-            total += velocity.sum()
-        if effort is not None:
-            total += effort.sum()
-        if not math.isfinite(total):
-            return Rejected(stamp_ns, 'non_finite')
         return Sample(stamp_ns, position, velocity, effort)
 
     def _on_reference(self, msg: JointState) -> None:
@@ -252,7 +245,7 @@ class ControllerNode(Node):
         return TrajectorySampler(start, points)
 
     # ------------------------------------------------------------------ outputs
-    def _publish(self, stamp_ns: int, effort: np.ndarray) -> None:
+    def _publish_command(self, stamp_ns: int, effort: np.ndarray) -> None:
         command = self._command_msg
         if self.command_type == interface.JOINT_STATE_COMMAND:
             command.effort = effort.tolist()
@@ -260,6 +253,9 @@ class ControllerNode(Node):
         else:
             command.data = effort.tolist()
         self._command_pub.publish(command)
+
+    def _publish(self, stamp_ns: int, effort: np.ndarray) -> None:
+        self._publish_command(stamp_ns, effort)
         self._state_msg.data = state_layout.pack(stamp_ns * 1e-9,
                                                  self.loop.law.internals).tolist()
         self._state_pub.publish(self._state_msg)
