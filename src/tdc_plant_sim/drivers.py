@@ -11,25 +11,126 @@ what the returned :class:`Action` says: publish the state, re-send it, finish.
   is re-sent after ``lockstep_timeout``, doubling up to :data:`MAX_BACKOFF_S`.
 - :class:`RealtimeDriver`: a wall-clock tick at L steps the model, each command applied
   from the moment it arrived (piecewise zero-order hold) and the period's mean reported; a
-  brake until the first command; with no command for ``command_timeout`` zero effort (a
-  drive's watchdog). It times itself: tick lateness, state → answer round trip.
+  brake until the first command; with no command for ``command_timeout`` the drive's
+  watchdog acts (``on_command_timeout``, :data:`ON_COMMAND_TIMEOUT`): ``brake`` (default, as
+  a drive does: the arm stopped where it is and held by the brake, the model not stepped,
+  as before the first command), ``hold`` (the static holding effort at the position where
+  commands stopped) or ``zero`` (no effort: a gravity-loaded arm falls). It times itself:
+  tick lateness, state → answer round trip.
+
+:class:`StateFaults` (test only) loses, delays, duplicates and reorders the outgoing states,
+seeded, so a test can run the controller through a bad network deterministically.
 """
 
 from __future__ import annotations
 
 import copy
+import heapq
+import itertools
 import logging
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Generic, TypeVar
 
 import numpy as np
 
 from tdc_control.health import EventLog, Health, Level, silent
+from tdc_control.params import ParamSpec, check_choice
 from tdc_control.realtime import LatencyHistogram
 from tdc_plant_sim.plant import Plant
 
 MAX_BACKOFF_S = 1.0
+ON_COMMAND_TIMEOUT = ('brake', 'hold', 'zero')
+
+FAULT_SPECS: tuple[ParamSpec, ...] = (
+    ParamSpec('faults.drop', 0.0, 'double',
+              'TEST ONLY: probability that a joint_states message is lost.',
+              min_value=0.0, max_value=1.0),
+    ParamSpec('faults.delay', 0.0, 'double',
+              'TEST ONLY: every joint_states message is published this much later (s).',
+              min_value=0.0, max_value=10.0),
+    ParamSpec('faults.duplicate', 0.0, 'double',
+              'TEST ONLY: probability that a joint_states message is published twice.',
+              min_value=0.0, max_value=1.0),
+    ParamSpec('faults.reorder', 0.0, 'double',
+              'TEST ONLY: probability that a joint_states message is held back and published '
+              'after the next one.', min_value=0.0, max_value=1.0),
+    ParamSpec('faults.seed', 0, 'integer',
+              'TEST ONLY: seed of the fault draws (the same run loses the same states).',
+              read_only=True),
+)
+
+State = TypeVar('State')
+
+
+class StateFaults(Generic[State]):
+    """Test-only faults on the outgoing states, drawn from a seeded generator; all off by
+    default. Per state, in order: lost (``faults.drop``), else published twice
+    (``faults.duplicate``); held back until the next state (``faults.reorder``); every
+    published state ``faults.delay`` seconds late. :meth:`send` says what to publish now,
+    :meth:`due` what a delay released since."""
+
+    def __init__(self, drop: float = 0.0, delay_s: float = 0.0, duplicate: float = 0.0,
+                 reorder: float = 0.0, seed: int = 0) -> None:
+        self._rng = np.random.default_rng(seed)
+        self.drop = self.duplicate = self.reorder = self.delay_s = 0.0
+        self.update({'faults.drop': drop, 'faults.delay': delay_s,
+                     'faults.duplicate': duplicate, 'faults.reorder': reorder})
+        self._held: list[State] = []
+        self._delayed: list[tuple[float, int, State]] = []
+        self._order = itertools.count()
+        self.counts = {'dropped': 0, 'duplicated': 0, 'reordered': 0, 'delayed': 0}
+
+    @classmethod
+    def from_params(cls, params: Mapping[str, Any]) -> StateFaults[State]:
+        return cls(float(params.get('faults.drop', 0.0)), float(params.get('faults.delay', 0.0)),
+                   float(params.get('faults.duplicate', 0.0)),
+                   float(params.get('faults.reorder', 0.0)), int(params.get('faults.seed', 0)))
+
+    def update(self, params: Mapping[str, Any]) -> None:
+        """Take the ``faults.*`` among ``params`` (run-time changes: a burst of losses);
+        ValueError names a value out of its range."""
+        for name, attr, high in (('faults.drop', 'drop', 1.0), ('faults.delay', 'delay_s', 10.0),
+                                 ('faults.duplicate', 'duplicate', 1.0),
+                                 ('faults.reorder', 'reorder', 1.0)):
+            if name in params:
+                value = float(params[name])
+                if not 0.0 <= value <= high:
+                    raise ValueError(f'{name}: {params[name]!r} must be in [0, {high:g}]')
+                setattr(self, attr, value)
+
+    @property
+    def active(self) -> bool:
+        return bool(self.drop or self.duplicate or self.reorder or self.delay_s
+                    or self._held or self._delayed)
+
+    def send(self, now_s: float, state: State) -> list[State]:
+        """The states to publish now, ``state`` just produced at wall time ``now_s``."""
+        lost, twice, held = self._rng.random(3)
+        out: list[State] = []
+        if lost < self.drop:
+            self.counts['dropped'] += 1
+        else:
+            out = [state, state] if twice < self.duplicate else [state]
+            self.counts['duplicated'] += len(out) - 1
+        if self._held:                      # the one held back goes after this one
+            out, self._held = out + self._held, []
+        elif out and held < self.reorder:
+            self.counts['reordered'] += 1
+            out, self._held = [], out
+        if not self.delay_s:
+            return out
+        for item in out:
+            self.counts['delayed'] += 1
+            heapq.heappush(self._delayed, (now_s + self.delay_s, next(self._order), item))
+        return self.due(now_s)
+
+    def due(self, now_s: float) -> list[State]:
+        """Delayed states whose time has come, in the order they were sent."""
+        out = []
+        while self._delayed and self._delayed[0][0] <= now_s:
+            out.append(heapq.heappop(self._delayed)[2])
+        return out
 
 
 @dataclass(frozen=True)
@@ -55,8 +156,10 @@ class Driver:
 
     def __init__(self, plant: Plant, period_s: float, total_steps: int,
                  resend_timeout_s: float, command_timeout_s: float,
-                 log: EventLog = silent) -> None:
+                 log: EventLog = silent, on_command_timeout: str = 'brake') -> None:
         self.plant = plant
+        self.on_command_timeout = check_choice('on_command_timeout', on_command_timeout,
+                                               ON_COMMAND_TIMEOUT)
         self.resend_timeout_s = resend_timeout_s      # lockstep_timeout: first re-send
         self.command_timeout_s = command_timeout_s    # realtime: the drive's watchdog
         self.period = period_s
@@ -73,6 +176,7 @@ class Driver:
         self._answered = True
         self._sent_at = 0.0
         self._backoff = 0.0
+        self.faults: StateFaults[Any] = StateFaults()   # test only; the node sets it
         self._log = log
         self._init_mode()
 
@@ -127,7 +231,9 @@ class Driver:
                 'periods': str(self.step_index), 'states_sent': str(self.states_sent),
                 'answered_in_time': str(self.answered_in_time),
                 'republished': str(self.republished),
-                'stale_commands': str(self.stale_commands)}
+                'stale_commands': str(self.stale_commands),
+                'on_command_timeout': self.on_command_timeout,
+                **{f'faults.{k}': str(v) for k, v in self.faults.counts.items() if v}}
 
     def health(self, rejected: Mapping[str, int]) -> Health:
         values = self.values()
@@ -233,19 +339,35 @@ class RealtimeDriver(Driver):
             if (self._last_command_wall is not None
                     and now_s - self._last_command_wall > self.command_timeout_s):
                 if not self.watchdog_active:
-                    self.watchdog_active = True
-                    self.watchdog_trips += 1
-                    self._log(logging.ERROR, f'no command for {self.command_timeout_s:g} s: '
-                              'applying zero effort', None)
                     report = True
-                self.effort = np.zeros(self.plant.n_joints)
+                    self._trip()
                 self._segments.clear()
-            self._hold_period()
+            if self.watchdog_active and self.on_command_timeout == 'brake':
+                pass                  # braked: the model is not stepped, as at start-up
+            else:
+                self._hold_period()
         self.step_index += 1
         self._period_start = now_s
         if self.done:
             return Action(finish=True, report=report)
         return Action(publish=True, report=report)
+
+    def _trip(self) -> None:
+        """The drive's watchdog: no command for command_timeout (see the module docstring)."""
+        self.watchdog_active = True
+        self.watchdog_trips += 1
+        action = self.on_command_timeout
+        position = self.plant.measure().position
+        if action == 'brake':
+            self.plant.reset(position)        # stopped where it is, held by the brake
+            self.effort = self.plant.measure().effort.copy()
+            self.reported_effort = self.effort.copy()
+        elif action == 'hold':
+            self.effort = np.asarray(self.plant.holding_effort(position), dtype=float)
+        else:
+            self.effort = np.zeros(self.plant.n_joints)
+        self._log(logging.ERROR, f'no command for {self.command_timeout_s:g} s: {action} '
+                  f'({WATCHDOG_TEXT[action]})', None)
 
     def _hold_period(self) -> None:
         """Piecewise zero-order hold: each command from its arrival within the period."""
@@ -280,7 +402,9 @@ class RealtimeDriver(Driver):
     def health(self, rejected: Mapping[str, int]) -> Health:
         health = super().health(rejected)
         if self.watchdog_active:
-            return Health(Level.ERROR, 'command timeout: zero effort', health.values)
+            return Health(Level.ERROR,
+                          f'command timeout: {WATCHDOG_TEXT[self.on_command_timeout]}',
+                          health.values)
         if health.level is Level.OK and self.braked:
             return Health(Level.OK, 'braked', health.values)
         return health
@@ -289,6 +413,8 @@ class RealtimeDriver(Driver):
         """p50/p99/max (µs) of tick lateness and state-to-answer round trip."""
         return {**self.tick_late.summary_us('tick_late'), **self.answer.summary_us('answer')}
 
+
+WATCHDOG_TEXT = {'brake': 'brake engaged', 'hold': 'holding effort', 'zero': 'zero effort'}
 
 DRIVERS: dict[str, type[Driver]] = {LockstepDriver.mode: LockstepDriver,
                                     RealtimeDriver.mode: RealtimeDriver}

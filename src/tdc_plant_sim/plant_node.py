@@ -17,18 +17,26 @@ joint_state or float64_multi_array, as the controller sends them).
 - ``realtime``: a wall-clock timer at ``sample_period`` steps the model, each command applied
   from the moment it arrives (zero-order hold, piecewise within the period); the effort
   reported is the period's mean. A brake holds the arm until the first command arrives.
-  With no command for ``command_timeout`` the plant applies zero effort and says so (a
-  drive's watchdog). The plant times itself: how late each tick woke, and how long each
-  state took to be answered (p50/p99/max in µs, in ``/diagnostics`` and the final log line).
+  With no command for ``command_timeout`` the drive's watchdog acts and says so:
+  ``on_command_timeout`` ``brake`` (default: stopped and held where it is), ``hold`` (the
+  holding effort there) or ``zero``. The plant times itself: how late each tick woke, and
+  how long each state took to be answered (p50/p99/max in µs, in ``/diagnostics`` and the
+  final log line).
 
 Both stop after ``duration`` seconds of simulated time (0: run forever). Payload parameters
 (``Plant.RUNTIME_PARAMS``: ``added_mass``, ``mass``, …) change at run time through the
 parameter services, applied before the next step. Bad commands (non-finite, wrong length,
 unknown or missing names) are rejected and counted; a non-finite input is never integrated.
+
+Test only: ``faults.drop``, ``faults.delay``, ``faults.duplicate``, ``faults.reorder``
+(probabilities, seconds; seeded by ``faults.seed``; all off by default, changeable at run
+time) lose, delay, duplicate and reorder the published joint_states
+(:class:`~tdc_plant_sim.drivers.StateFaults`). Never set them on hardware-facing setups.
 """
 
 from __future__ import annotations
 
+import copy
 import math
 import sys
 import threading
@@ -58,7 +66,15 @@ from tdc_control.ros.input import DedicatedSubscription
 from tdc_control.ros.stamps import set_stamp, stamp_to_ns
 from tdc_control.ros_params import check_types, declare_specs, parameters_to_dict, run_node
 from tdc_plant_sim import build_plant, plant_specs
-from tdc_plant_sim.drivers import DRIVERS, Action, LockstepDriver, RealtimeDriver
+from tdc_plant_sim.drivers import (
+    DRIVERS,
+    FAULT_SPECS,
+    ON_COMMAND_TIMEOUT,
+    Action,
+    LockstepDriver,
+    RealtimeDriver,
+    StateFaults,
+)
 from tdc_plant_sim.registry import MODEL_SPEC
 
 NODE_NAME = interface.PLANT_NODE
@@ -80,6 +96,11 @@ NODE_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec('command_timeout', 0.1, 'double',
               'realtime: with no command for this long (s) apply zero effort (watchdog).',
               min_value=1e-3),
+    ParamSpec('on_command_timeout', 'brake', 'string',
+              'realtime: what the drive does with no command for command_timeout: brake '
+              '(stop and hold where it is, as before the first command), hold (the holding '
+              'effort at that position) or zero (no effort: a loaded arm falls).',
+              choices=ON_COMMAND_TIMEOUT),
     ParamSpec('duration', 0.0, 'double',
               'Stop after this much simulated time (s); 0: run until shut down.',
               min_value=0.0),
@@ -93,6 +114,7 @@ NODE_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec('publish_clock', True, 'bool', 'Publish /clock with the simulation time.',
               read_only=True),
     *REALTIME_SPECS,
+    *FAULT_SPECS,
 )
 
 
@@ -118,7 +140,12 @@ class PlantNode(Node):
         self.driver = DRIVERS[mode](self.plant, self.period, total_steps,
                                     float(self.params['lockstep_timeout']),
                                     float(self.params['command_timeout']),
-                                    NodeEventLog(self.get_logger()))
+                                    NodeEventLog(self.get_logger()),
+                                    str(self.params['on_command_timeout']))
+        self.driver.faults = StateFaults.from_params(self.params)
+        if self.driver.faults.active:
+            self.get_logger().warning('TEST ONLY fault injection on joint_states: ' + ', '.join(
+                f'{s.name} = {self.params[s.name]}' for s in FAULT_SPECS))
         self.rejected: dict[str, int] = {}
         self._stopping = False
         self._index = {name: i for i, name in enumerate(self.joints)}
@@ -169,11 +196,17 @@ class PlantNode(Node):
             changes = parameters_to_dict(parameters)
             runtime = {k: v for k, v in changes.items() if k not in node_names}
             with self._lock:
+                on_timeout = check_choice(
+                    'on_command_timeout',
+                    changes.get('on_command_timeout', self.params['on_command_timeout']),
+                    ON_COMMAND_TIMEOUT)
                 if runtime:
                     self.driver.propose_runtime(runtime)
+                self.driver.faults.update(changes)
                 self.params.update(changes)
                 self.driver.resend_timeout_s = float(self.params['lockstep_timeout'])
                 self.driver.command_timeout_s = float(self.params['command_timeout'])
+                self.driver.on_command_timeout = on_timeout
         except ValueError as exc:
             return SetParametersResult(successful=False, reason=str(exc))
         return SetParametersResult(successful=True)
@@ -226,6 +259,7 @@ class PlantNode(Node):
     # ------------------------------------------------------------------ timing
     def _lockstep_watch(self, driver: LockstepDriver) -> None:
         with self._lock:
+            self._release_delayed()
             self._act(driver.watch(time.perf_counter(), driver.started or self._ready()))
 
     def _realtime_loop(self, driver: RealtimeDriver) -> None:
@@ -248,6 +282,7 @@ class PlantNode(Node):
             with self._lock:
                 if self.finished is not None and self.finished.done():
                     return
+                self._release_delayed()
                 self._act(driver.tick(time.perf_counter()))
 
     # ------------------------------------------------------------------ output
@@ -267,10 +302,22 @@ class PlantNode(Node):
         msg.position = measurement.position.tolist()
         msg.velocity = [] if measurement.velocity is None else measurement.velocity.tolist()
         msg.effort = self.driver.reported_effort.tolist()
-        self._state_pub.publish(msg)
+        faults = self.driver.faults
+        if not faults.active:
+            self._state_pub.publish(msg)
+        else:                                   # test only: each state its own message
+            for state in faults.send(time.perf_counter(), copy.deepcopy(msg)):
+                self._state_pub.publish(state)
         if self._clock_pub is not None and not resend:
             self._clock_pub.publish(Clock(clock=msg.header.stamp))
         self.driver.sent(time.perf_counter(), resend)
+
+    def _release_delayed(self) -> None:
+        """Publish the (test-only) delayed states whose time has come."""
+        faults = self.driver.faults
+        if faults.active:
+            for state in faults.due(time.perf_counter()):
+                self._state_pub.publish(state)
 
     def _finish(self) -> None:
         driver = self.driver
