@@ -1,0 +1,87 @@
+"""Issue 16: the controller against the plant's test-only fault injection over DDS
+(``faults.drop``, ``faults.duplicate``, ``faults.reorder``, ``faults.delay``, seeded).
+
+- lockstep through 5 % lost, 5 % duplicated, 5 % reordered states: every lost state is
+  re-sent, every duplicate answered with the same command and not stepped twice, so the run
+  is still ``tdc sim`` bit for bit;
+- a burst (every state lost for a second, at run time): the controller faults
+  (``state_timeout``), and recovers when the states come back; the answers to one stamp are
+  never different.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from support.ros import CONFIG, Client, Processes, module_ros_env, stamp_ns, values
+
+from tdc_control.commands.common import load_configs
+from tdc_control.live import compare, run_live
+from tdc_control.sim import simulate
+
+__all__ = ['module_ros_env']
+pytestmark = pytest.mark.ros
+
+FAULTS = {'faults.drop': 0.05, 'faults.duplicate': 0.05, 'faults.reorder': 0.05,
+          'faults.delay': 0.0002, 'faults.seed': 16, 'lockstep_timeout': 0.005}
+
+
+def test_lockstep_through_lost_duplicated_reordered_states_is_still_tdc_sim(
+        module_ros_env: dict[str, str], tmp_path: Path) -> None:
+    live = run_live(CONFIG / 'tdcim.yaml', CONFIG / 'arm_1dof.yaml', 1.5, env=module_ros_env,
+                    plant_overrides=FAULTS, log_dir=tmp_path)
+    c, p = load_configs(str(CONFIG / 'tdcim.yaml'), str(CONFIG / 'arm_1dof.yaml'))
+    reference = simulate(c, p, 1.5)
+    assert len(live.result.time_s) == len(reference.time_s) == 1500
+    assert compare(live.result, reference) <= 1e-9
+    plant_log = (tmp_path / 'plant.log').read_text()
+    assert 'TEST ONLY fault injection' in plant_log
+    # the faults happened: at 5 % of ~1500 states, each kind dozens of times
+    republished = int(plant_log.split('republished ')[1].split(',')[0])
+    assert republished >= 30, plant_log[-500:]                # the lost ones were re-sent
+
+
+def test_a_burst_of_lost_states_faults_and_recovers(module_ros_env: dict[str, str],
+                                                    tmp_path: Path) -> None:
+    procs = Processes(module_ros_env, tmp_path)
+    client = Client(module_ros_env, controller='/tdc_plant_sim', record=('commands',))
+    try:
+        procs.start('controller', 'tdc_controller', [CONFIG / 'tdcim.yaml'],
+                    {'state_timeout': 0.3})
+        assert client.spin_until(lambda: client.command_sub.get_publisher_count() > 0, 30.0)
+        procs.start('plant', 'tdc_plant_sim', [CONFIG / 'arm_1dof.yaml'],
+                    {'mode': 'lockstep', 'duration': 0.0, 'wait_for_subscribers': 1,
+                     **FAULTS, 'faults.drop': 0.05})
+        assert client.spin_until(lambda: len(client.commands) > 500, 60.0), procs.log('plant')
+        result = client.set_parameters({'faults.drop': 1.0})       # the burst
+        assert all(r.successful for r in result), [r.reason for r in result]
+        client.spin_for(1.0)
+        during = len(client.commands)
+        client.spin_for(0.3)
+        assert len(client.commands) - during <= 1          # nothing reaches the controller
+        status = client.latest_diagnostic('tdc_controller')
+        assert values(status)['state'] == 'fault', values(status)
+        assert int(values(status)['fault.state_timeout']) >= 1
+        result = client.set_parameters({'faults.drop': 0.05})      # back
+        assert all(r.successful for r in result)
+        after = len(client.commands)
+        assert client.spin_until(lambda: len(client.commands) > after + 300, 30.0)
+        client.spin_for(1.2)
+        status = client.latest_diagnostic('tdc_controller')
+        assert values(status)['state'] == 'running', values(status)
+        assert 'samples resumed after fault' in procs.log('controller')
+        rejected = client.set_parameters({'faults.drop': 2.0})[0]
+        assert not rejected.successful and 'faults.drop' in rejected.reason
+    finally:
+        client.close()
+        procs.kill_all()
+    efforts = np.array([c.effort for c in client.commands])
+    assert np.isfinite(efforts).all()
+    # the answers to one stamp (a duplicate, a re-send) are never different
+    answers: dict[int, list[float]] = {}
+    for command in client.commands:
+        first = answers.setdefault(stamp_ns(command), list(command.effort))
+        assert first == list(command.effort), stamp_ns(command)
+    assert len(answers) < len(client.commands)            # there were duplicates
