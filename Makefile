@@ -7,7 +7,7 @@ STAMP := $(VENV)/.tdc-installed
 DEMO_ARGS ?=
 PYTEST_ARGS ?=
 
-.PHONY: demo test lint typecheck bench venv clean
+.PHONY: demo test lint typecheck bench fuzz venv clean
 
 venv: $(STAMP)
 
@@ -32,6 +32,10 @@ test: lint typecheck
 
 bench: $(STAMP)
 	for script in bench/bench_*.py; do echo "== $$script"; $(BIN)/python $$script || exit 1; done
+
+# The long DDS fuzz of the controller (the short one runs in `make test`).
+fuzz: $(STAMP)
+	$(BIN)/python bench/fuzz_controller.py $(FUZZ_ARGS)
 
 clean:
 	rm -rf $(VENV) build install log

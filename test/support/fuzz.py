@@ -1,4 +1,5 @@
-"""Hostile joint_states for the controller fuzz (test/test_ros_fuzz.py, bench/fuzz_controller.py).
+"""Hostile joint_states for the controller fuzz (test/test_ros_fuzz.py, bench/fuzz_controller.py)
+and the judgement of a run (:func:`problems`).
 
 :func:`fuzz_messages` draws messages from a seeded generator: random values and hand-picked
 hostile ones (NaN, ±inf, 1e300, 1e308, values just inside and outside
@@ -11,8 +12,10 @@ expects: '' for a message that must be accepted.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator, Sequence
+import time
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from sensor_msgs.msg import JointState
@@ -105,3 +108,86 @@ def fuzz_messages(seed: int, count: int, joints: Sequence[str], base_ns: int,
         msg = JointState(name=names, position=position, velocity=velocity, effort=effort)
         msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp, 1_000_000_000)
         yield FuzzMessage(msg, expected_rejection(names, position, velocity, effort, joints))
+
+
+@dataclass
+class FuzzSent:
+    """What :func:`publish_fuzz` sent: counts, the oracle's rejections, the newest stamp."""
+
+    count: int
+    expected: dict[str, int]
+    last_stamp_ns: int
+
+
+def _stamp_ns(msg: JointState) -> int:
+    return int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
+
+
+def publish_fuzz(publisher: Any, seed: int, count: int, joints: Sequence[str], base_ns: int,
+                 pace_s: float) -> FuzzSent:
+    """Publish the fuzz, one message every ``pace_s`` (busy-waited: the controller's input
+    is depth 1, so a faster stream is partly overwritten — the node counts what it took)."""
+    sent = FuzzSent(count, {}, base_ns)
+    started = time.monotonic()
+    for k, item in enumerate(fuzz_messages(seed, count, joints, base_ns)):
+        publisher.publish(item.msg)
+        if item.rejection:
+            sent.expected[item.rejection] = sent.expected.get(item.rejection, 0) + 1
+        sent.last_stamp_ns = max(sent.last_stamp_ns, _stamp_ns(item.msg))
+        while time.monotonic() < started + (k + 1) * pace_s:
+            pass
+    return sent
+
+
+def problems(diag: Mapping[str, str], sent: FuzzSent, commands: Sequence[JointState],
+             effort_limit: float, before: Mapping[str, str] | None = None) -> list[str]:
+    """What is wrong with a fuzz run, judged from the controller's /diagnostics after it
+    (less those of ``before`` it: the counters are cumulative) and every command it
+    published: [] for a run that held."""
+    def counted(key: str) -> int:
+        return int(diag.get(key, '0')) - int((before or {}).get(key, '0'))
+    found = []
+    samples = counted('samples')
+    lost = sent.count - samples
+    if lost < 0:
+        found.append(f'the node counts {samples} samples of {sent.count} sent')
+    outcomes = (counted('ticks') + counted('repeated_states') + counted('rejected_samples')
+                + counted('tick_errors') + counted('fault.non_finite_effort'))
+    if samples != outcomes:
+        found.append(f'{samples} samples but {outcomes} counted outcomes: {dict(diag)}')
+    for reason, count in sent.expected.items():
+        got = counted(f'rejected.{reason}')
+        if not count - lost <= got <= count:
+            found.append(f'rejected.{reason} = {got}, expected {count} ({lost} lost)')
+    kinds = sum(counted(f'rejected.{r}') for r in sent.expected)
+    if counted('rejected_samples') != kinds:
+        found.append(f'rejections of a kind the oracle never expected: {dict(diag)}')
+    if not commands:
+        found.append('no command at all')
+    efforts = [list(c.effort) for c in commands]
+    flat = [v for effort in efforts for v in effort]
+    if not all(math.isfinite(v) for v in flat):
+        found.append('a non-finite command was published')
+    elif flat and max(abs(v) for v in flat) > effort_limit:
+        found.append(f'a command beyond effort_limit {effort_limit}: {max(map(abs, flat))}')
+    for before, after in zip(commands, commands[1:]):       # a repeat: the same answer
+        if _stamp_ns(before) == _stamp_ns(after) and list(before.effort) != list(after.effort):
+            found.append(f'stamp {_stamp_ns(after)} answered twice differently')
+    return found
+
+
+def diagnostics_after(client: Any, since: float, timeout: float = 5.0) -> dict[str, str]:
+    """The controller's first /diagnostics values that a support.ros Client received after
+    wall time ``since`` (time.monotonic)."""
+    found: list[dict[str, str]] = []
+
+    def done() -> bool:
+        for stamp, array in client.diagnostics:
+            for status in array.status:
+                if stamp > since and 'tdc_controller' in status.name:
+                    found.append({kv.key: kv.value for kv in status.values})
+                    return True
+        return False
+    if not client.spin_until(done, timeout):
+        raise AssertionError(f'no /diagnostics from tdc_controller in {timeout:g} s')
+    return found[0]
