@@ -148,17 +148,21 @@ def test_killed_plant_faults_the_controller_and_a_restart_recovers(
     assert np.abs(effort - fresh.effort).max() <= 1e-9  # as from a fresh start: no spike
 
 
-def test_killed_controller_makes_the_plant_apply_zero_effort(
-        module_ros_env: dict[str, str], tmp_path: Path) -> None:
+@pytest.mark.parametrize('action', ['brake', 'zero'])
+def test_killed_controller_trips_the_plant_watchdog(module_ros_env: dict[str, str],
+                                                    tmp_path: Path, action: str) -> None:
+    """brake (the default since issue 16: the arm stopped and held where it is) or zero
+    (no effort: it falls, the behaviour before)."""
     procs = Processes(module_ros_env, tmp_path)
-    client = Client(module_ros_env, record=())
+    client = Client(module_ros_env, record=('joint_states',) if action == 'brake' else ())
+    chosen = {} if action == 'brake' else {'on_command_timeout': action}
     try:
         procs.start('controller', 'tdc_controller', [CONFIG / 'tdcim.yaml'],
                     {'m_bar': M_BAR, **CONTROLLER_RT})
         assert client.spin_until(lambda: client.node.count_publishers('effort_commands') > 0,
                                  30.0)
         procs.start('plant', 'tdc_plant_sim', [CONFIG / 'arm_1dof.yaml'],
-                    {**REALTIME, **PLANT_RT})
+                    {**REALTIME, **PLANT_RT, **chosen})
 
         def plant(key: str) -> str | None:
             status = client.latest_diagnostic('tdc_plant_sim')
@@ -172,10 +176,17 @@ def test_killed_controller_makes_the_plant_apply_zero_effort(
         assert client.spin_until(lambda: plant('watchdog_active') == 'True', 5.0)
         assert time.monotonic() - killed <= COMMAND_TIMEOUT + 0.5
         status = client.latest_diagnostic('tdc_plant_sim')
-        assert status.level == DiagnosticStatus.ERROR and 'zero effort' in status.message
+        text = {'brake': 'brake engaged', 'zero': 'zero effort'}[action]
+        assert status.level == DiagnosticStatus.ERROR and text in status.message
         client.spin_for(1.1)                            # the next periodic report
-        assert plant('applied_effort') == '0'
+        assert plant('on_command_timeout') == action
+        if action == 'zero':
+            assert plant('applied_effort') == '0'
+        else:                                           # held: not one state moves
+            positions = [m.position[0] for m in client.joint_states[-300:]]
+            assert len(positions) == 300 and max(positions) == min(positions), positions[:3]
+            assert plant('applied_effort') != '0'       # the brake holds the load
     finally:
         client.close()
         procs.kill_all()
-    assert 'applying zero effort' in procs.log('plant')
+    assert f'no command for {COMMAND_TIMEOUT:g} s: {action} ({text})' in procs.log('plant')
