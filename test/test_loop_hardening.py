@@ -13,6 +13,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from test_loop import PERIOD_NS, make_loop, run, sample
 
+from tdc_control.health import Level
 from tdc_control.loop import (
     MAX_SAMPLE_MAGNITUDE,
     MAX_TICK_FAILURES,
@@ -272,3 +273,32 @@ def test_item4_an_exception_in_the_tick_is_counted_never_uncounted(
     assert values['tick_errors'] == '25' and values[f'error.{kind}'] == '25'
     clock.now += 1e-3
     assert loop.tick(sample(stamp + 1)).outcome is Outcome.COMMAND
+
+
+@pytest.mark.filterwarnings('ignore:overflow encountered:RuntimeWarning')
+def test_item2_a_law_that_fails_every_tick_stays_in_the_fault() -> None:
+    """m_bar = [1e308]: every step overflows (law_error), each tick restarting the law; the
+    tick_failures fault holds (not cleared by the restarts) until a tick succeeds."""
+    loop, clock, _ = make_loop(m_bar=[1e308])
+    states = []
+    for k in range(30):
+        clock.now += 1e-3
+        assert loop.tick(sample(k, 0.01 * k)).outcome is Outcome.LAW_ERROR
+        states.append(loop.state)
+    assert states[MAX_TICK_FAILURES - 1:] == [LoopState.FAULT] * (31 - MAX_TICK_FAILURES)
+    assert loop.stats.faults == {'tick_failures': 1}
+    assert loop.stats.errors == {'law_error': 30}
+    assert loop.health().level is Level.ERROR
+
+
+def test_item4_the_reported_extreme_velocity_after_a_skip_is_rejected_not_raised() -> None:
+    """The issue's case: a skipped stamp, then |velocity| so large that θ(k−2) = θ − 2·v·L
+    overflowed to −inf inside the tick. Now rejected by the envelope (counted); at the
+    largest accepted magnitude the re-initialised history stays finite."""
+    loop, clock, _ = make_loop(max_stamp_gap=0.0)
+    run(loop, clock, range(5))
+    assert loop.tick(sample(8, 0.0, 1e308, 0.0)).detail == 'out_of_envelope'
+    result = loop.tick(sample(11, 0.0, -MAX_SAMPLE_MAGNITUDE, 0.0))
+    assert result.outcome is Outcome.COMMAND and loop.stats.errors == {}
+    assert np.isfinite(loop.law.history().position_prev2).all()
+    assert loop.stats.rejected == {'out_of_envelope': 1}

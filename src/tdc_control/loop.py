@@ -575,8 +575,11 @@ class ControlLoop:
             result = self._step(sample, started)
         except Exception as exc:            # never die on a sample: count, restart, go on
             return self._tick_failed(sample, exc)
-        if result.outcome is Outcome.COMMAND:
+        if result.outcome is Outcome.COMMAND and supervisor.failures:
+            failed_out = supervisor.failures >= MAX_TICK_FAILURES
             supervisor.failures = 0
+            if failed_out:              # the first good tick ends a tick_failures fault
+                self._clear_fault()
         return result
 
     def _accepted(self, started: float) -> None:
@@ -705,6 +708,8 @@ class ControlLoop:
         return entered
 
     def _clear_fault(self) -> None:
+        if self.supervisor.failures >= MAX_TICK_FAILURES:
+            return                      # only a tick that succeeds ends tick_failures
         if self.supervisor.run():
             self._log(logging.INFO,
                       f'samples resumed after fault ({self.supervisor.fault_reason})', 'resumed')
