@@ -4,6 +4,8 @@
 - lockstep through 5 % lost, 5 % duplicated, 5 % reordered states: every lost state is
   re-sent, every duplicate answered with the same command and not stepped twice, so the run
   is still ``tdc sim`` bit for bit;
+- real time through 5 % lost states: skipped samples, no fault, the tracking of a run
+  without losses (a ratio within the same test);
 - a burst (every state lost for a second, at run time): the controller faults
   (``state_timeout``), and recovers when the states come back; the answers to one stamp are
   never different.
@@ -85,3 +87,45 @@ def test_a_burst_of_lost_states_faults_and_recovers(module_ros_env: dict[str, st
         first = answers.setdefault(stamp_ns(command), list(command.effort))
         assert first == list(command.effort), stamp_ns(command)
     assert len(answers) < len(client.commands)            # there were duplicates
+
+
+def realtime_run(env: dict[str, str], log_dir: Path, faults: dict[str, float]
+                 ) -> dict[str, str]:
+    """3 s at 1 kHz wall clock (settings of test_ros_realtime); the controller's last
+    /diagnostics values."""
+    from test_ros_realtime import CONTROLLER_RT, M_BAR, PLANT_RT, REALTIME
+    log_dir.mkdir()
+    procs = Processes(env, log_dir)
+    client = Client(env, record=())
+    try:
+        procs.start('controller', 'tdc_controller', [CONFIG / 'tdcim.yaml'],
+                    {'m_bar': M_BAR, **CONTROLLER_RT})
+        assert client.spin_until(lambda: client.node.count_publishers('effort_commands') > 0,
+                                 30.0)
+        procs.start('plant', 'tdc_plant_sim', [CONFIG / 'arm_1dof.yaml'],
+                    {**REALTIME, **PLANT_RT, 'duration': 3.0, **faults})
+        assert procs.wait('plant', 60.0) == 0, procs.log('plant')
+        client.spin_for(1.2)
+        status = client.latest_diagnostic('tdc_controller')
+    finally:
+        client.close()
+        procs.kill_all()
+    return values(status)
+
+
+def test_realtime_tracks_through_5_percent_lost_states(module_ros_env: dict[str, str],
+                                                       tmp_path: Path) -> None:
+    """Real time, 5 % of the states lost: each loss is a skipped sample (history
+    re-initialised, counted, no fault) and the tracking stays that of the run without
+    losses in the same test (a bounded ratio: this host's load moves both)."""
+    clean = realtime_run(module_ros_env, tmp_path / 'clean', {})
+    lossy = realtime_run(module_ros_env, tmp_path / 'lossy',
+                         {'faults.drop': 0.05, 'faults.seed': 16})
+    ticks = int(lossy['run_ticks'])
+    assert ticks > 2000, lossy
+    assert int(lossy['skipped_samples']) >= 0.02 * ticks, lossy     # the losses were seen
+    assert 'fault.stamp_gap' not in lossy, lossy                    # a loss is no gap
+    rms_clean, rms_lossy = float(clean['run_rms_error_rad']), float(lossy['run_rms_error_rad'])
+    print(f'realtime: RMS {rms_lossy:.3g} rad with 5 % lost states, {rms_clean:.3g} without '
+          f'({rms_lossy / rms_clean:.2f}×); skipped {lossy["skipped_samples"]} of {ticks}')
+    assert rms_lossy <= 3.0 * rms_clean + 1e-3, (lossy, clean)
