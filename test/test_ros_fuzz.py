@@ -86,3 +86,31 @@ def test_fuzz_never_publishes_an_unsafe_command_and_counts_every_rejection(
     assert faults[0][0] - answered_at < STATE_TIMEOUT_S + 0.5
     assert int(faults[0][1]['fault.no_valid_samples']) >= 1
     assert len(client.commands) == seen
+
+
+def test_item3_a_resent_state_is_answered_under_the_lowered_effort_limit(
+        controller: tuple[Client, Processes]) -> None:
+    """Issue 16 item 3 over DDS: 20 N·m stored, effort_limit set to 5, the same stamp
+    re-sent: answered with 5 (the stored command re-saturated), not 20."""
+    client, _ = controller
+    publisher = client.publisher('joint_states', JointState)
+    stamp = 7 * 1_000_000_000
+
+    def answer(k: int, position: float) -> list[float]:
+        seen = len(client.commands)
+        for _ in range(10):     # a message can be lost while the publisher is being matched
+            publisher.publish(joint_state(JOINTS, [position, position], [0.0, 0.0],
+                                          [0.0, 0.0], stamp + k * PERIOD_NS))
+            if client.spin_until(lambda: any(stamp_ns(c) == stamp + k * PERIOD_NS
+                                             for c in client.commands[seen:]), 0.5):
+                break
+        return [list(c.effort) for c in client.commands[seen:]
+                if stamp_ns(c) == stamp + k * PERIOD_NS][0]
+    answer(0, 0.0)
+    far = answer(1, -3.0)                          # far below θ_d: saturated
+    assert [abs(v) for v in far] == [EFFORT_LIMIT, EFFORT_LIMIT]
+    results = client.set_parameters({'effort_limit': [5.0]})
+    assert all(r.successful for r in results), [r.reason for r in results]
+    client.spin_for(0.2)                           # the commit guard condition has fired
+    again = answer(1, -3.0)
+    assert again == [math.copysign(5.0, v) for v in far]
