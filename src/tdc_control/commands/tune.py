@@ -24,7 +24,8 @@ from tdc_control.commands.common import (
 from tdc_control.commands.gains import _floats
 from tdc_control.latency import check_latency
 from tdc_control.params import dump_params_yaml, load_params_file, parse_override, positive_float
-from tdc_control.region import parse_box, parse_payload, region_poses
+from tdc_control.progress import Progress
+from tdc_control.region import add_region_arguments, parse_box, parse_payload, region_poses
 from tdc_control.stability import INERTIA_LAWS
 from tdc_control.tune import LoopTuneResult, TuneResult, tune_loop, tune_m_bar, workspace_samples
 from tdc_plant_sim import build_plant
@@ -47,14 +48,16 @@ def plant_inertia_model(plant: Plant) -> tuple[Callable[[Array], Array], Array, 
 
 def tune_plant(plant_params: dict[str, Any], law: str = 'tdcim', k_d: Any = 20.0,
                k_p: Any = 100.0, sample_period: float | None = None, samples: int = 256,
-               safety: float = 0.5) -> TuneResult:
-    """Build the plant from flat params and choose M̄ over its workspace."""
+               safety: float = 0.5, quiet: bool = True) -> TuneResult:
+    """Build the plant from flat params and choose M̄ over its workspace (a progress bar
+    over the configurations unless ``quiet``)."""
     plant = build_plant(plant_params)
     if sample_period is None:
         sample_period = float(plant_params.get('sample_period', 0.001))
     mass_matrix, lower, upper = plant_inertia_model(plant)
-    return tune_m_bar(mass_matrix, lower, upper, plant.joint_names, law, k_d, k_p,
-                      sample_period, samples, safety)
+    with Progress(samples, 'tdc tune: M(θ)', unit='configuration', quiet=quiet) as progress:
+        return tune_m_bar(progress.counting(mass_matrix), lower, upper, plant.joint_names,
+                          law, k_d, k_p, sample_period, samples, safety)
 
 
 def register(subparsers: Any) -> None:
@@ -66,22 +69,11 @@ def register(subparsers: Any) -> None:
                         help='controller params file: law, k_d, k_p, sample_period, '
                         'use_measured_effort and the reference (for --region reference) as '
                         'defaults')
-    parser.add_argument('--region', metavar='REGION',
-                        help="POSE±RANGE (YAML lists, rad), 'reference' or a bag directory "
-                        "(see tdc analyze); default: the model's joint ranges (±π where none)")
-    parser.add_argument('--workspace', '--samples', type=int, default=64, dest='samples',
-                        metavar='SAMPLES', help='poses sampled from the region (default 64)')
-    parser.add_argument('--duration', type=float, default=10.0,
-                        help='seconds of the reference for --region reference (default 10)')
-    parser.add_argument('--payload', metavar='MIN:MAX',
-                        help="payload range (the plant's payload parameter, kg), 3 values")
-    parser.add_argument('--latency', default='0', metavar='SPEC',
-                        help='transport latency state → command: seconds (default 0), or '
-                        'uniform:LOW:HIGH / normal:MEAN:STD (their mean), bag:DIR (the median '
-                        'round trip the bag recorded)')
-    parser.add_argument('--effort', choices=('reported', 'commanded'),
-                        help="τ(k−1) of the estimate (default: the controller's "
-                        'use_measured_effort, else reported)')
+    add_region_arguments(
+        parser, "POSE±RANGE (YAML lists, rad), 'reference' or a bag directory (see tdc "
+        "analyze); default: the model's joint ranges (±π where none)", 64,
+        "τ(k−1) of the estimate (default: the controller's use_measured_effort, else "
+        'reported)')
     parser.add_argument('--margin', type=float, default=0.3,
                         help='stable for every M̄ × c, 1/(1+g) ≤ c ≤ 1+g, on every sample '
                         '(default g = 0.3)')
@@ -126,9 +118,14 @@ def tune_command(args: argparse.Namespace) -> tuple[LoopTuneResult, dict[str, An
         poses, where = region_poses(args.region, controller, plant.joint_names, args.samples,
                                     positive_float('--duration', args.duration))
         box = parse_box(args.region, plant.n_joints)
-    result = tune_loop(plant, law, k_d, k_p, float(period), poses, parse_payload(args.payload),
-                       check_latency(args.latency), use_measured, args.margin, args.gains,
-                       True, box)
+    payloads = parse_payload(args.payload)
+    # one step per pose analysed for a set of gains (7 sets with --gains; the remedies, if
+    # any, come after the bar's end)
+    total = len(poses) * (7 if args.gains else 1)
+    with Progress(total, 'tdc tune: loops', unit='pose', quiet=args.json) as progress:
+        result = tune_loop(plant, law, k_d, k_p, float(period), poses, payloads,
+                           check_latency(args.latency), use_measured, args.margin, args.gains,
+                           True, box, progress=lambda: progress.update_to(progress.done + 1))
     return result, {'region': where}
 
 

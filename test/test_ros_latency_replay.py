@@ -1,0 +1,278 @@
+"""The live loop's latency, recorded and replayed (issue 11): real-time runs over DDS.
+
+tdc_plant_sim in ``mode: realtime`` at 1 kHz with tdc_controller (config/tdcim.yaml on
+config/arm_1dof.yaml, the real-time settings of test_ros_realtime), recorded by ``tdc bag
+record``, once at the paper's M̄ = 0.5 and once at M̄ = 0.3. Offline, ``simulate`` with
+``latency`` = ``bag-sequence:<bag>`` (the sample → application latency the plant applied,
+tick by tick, :func:`tdc_control.latency.bag_delays`) must give the live run's RMS error, and
+``tdc analyze --latency bag:<bag>`` (the mean of the same latencies) must predict which M̄
+chatters.
+
+Why the bag's latency comes from the plant's reported efforts and not from the recorder's log
+times: the plant samples at its tick, then steps its model and publishes (~0.15 ms here), and
+the recorder sees both topics through its own wake-ups. Measured here (M̄ = 0.3, 4 s): the
+log times gave a median 0.19 ms, the plant's own state → command timer 0.33 ms, the latency it
+applied from its tick 0.47 ms; a replay with the log times at M̄ = 0.5 ran like lockstep
+(0.27× the live RMS) where the live loop chattered.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import isolated_ros_env
+from support.ros import CONFIG, Processes
+
+from tdc_control.bag.reader import BagReader
+from tdc_control.bag.series import controller_state_series
+from tdc_control.commands import analyze
+from tdc_control.commands.common import load_configs
+from tdc_control.latency import LatencyModel, bag_round_trips
+from tdc_control.live_load import kill, start_recorder, stop, wait_recording
+from tdc_control.sim import SimResult, simulate
+
+pytestmark = pytest.mark.ros
+
+DURATION_S = 4.0
+PERIOD_S = 0.001
+STATE_TOPIC = '/tdc_controller/controller_state'
+TOPICS = ('/joint_states', '/effort_commands', STATE_TOPIC, '/diagnostics')
+NO_IDLE = {'cpu_dma_latency': 0}
+PLANT = {'mode': 'realtime', 'command_timeout': 0.1, 'duration': DURATION_S,
+         'wait_for_subscribers': 2,                      # the controller and the recorder
+         'thread_priority': 50, 'cpu_affinity': [0], **NO_IDLE}
+CONTROLLER = {'thread_priority': 50, 'cpu_affinity': [1], **NO_IDLE}
+PAPER_M_BAR, SAFE_M_BAR = 0.5, 0.3
+RMS_TOLERANCE = 0.25
+ANSWERED_IN_TIME = 0.8
+EDGE_BAND = 0.05        # |latency / critical latency − 1| within which a run is at the edge
+# A loop that chatters: RMS error this many times the lockstep run's or more (measured live
+# at M̄ = 0.5: 2.7–6.5×; at 0.3: 1.00× in three runs, 1.26–1.52× in three on a loaded host)
+CHATTER_RMS_RATIO = 1.25
+
+RECORD_ATTEMPTS = 3
+
+
+@dataclass
+class LiveRun:
+    m_bar: float
+    bag: Path
+    plant_log: str
+    rms_rad: float
+    ticks: int
+    effort: np.ndarray
+
+    def answered(self) -> tuple[int, int]:
+        """(states answered before the next one, states sent), from the plant's log."""
+        done = re.search(r'answered (\d+)/(\d+)', self.plant_log)
+        assert done is not None, self.plant_log
+        return int(done.group(1)), int(done.group(2))
+
+    def real_time(self) -> bool:
+        answered, sent = self.answered()
+        return answered >= ANSWERED_IN_TIME * sent
+
+    def check_real_time(self) -> None:
+        """test_ros_realtime's criterion of a real-time run on this host: at least 80 % of
+        the states answered before the next one. Below it the run is the host's stalls (a
+        loaded 2-core host has given 62 % and a mean latency of 6 ms), not the loop's
+        latency, and no figure of it is a measurement of the loop."""
+        answered, sent = self.answered()
+        assert answered >= ANSWERED_IN_TIME * sent, (
+            f'M̄ = {self.m_bar}: host stalls dominated the run, {answered}/{sent} states '
+            'answered in time')
+
+    def chatter_hz(self) -> float:
+        """The effort's spectral peak above 5 Hz (the 0.2 s moving mean removed)."""
+        window = int(0.2 / PERIOD_S)
+        fast = self.effort - np.convolve(self.effort, np.ones(window) / window, 'same')
+        spectrum = np.abs(np.fft.rfft(fast * np.hanning(fast.size)))
+        frequency = np.fft.rfftfreq(fast.size, PERIOD_S)
+        above = frequency > 5.0
+        return float(frequency[above][np.argmax(spectrum[above])])
+
+
+def record_realtime_run(env: dict[str, str], directory: Path, m_bar: float) -> LiveRun:
+    directory.mkdir()
+    bag = directory / 'bag'
+    procs = Processes(env, directory)
+    recorder = start_recorder(env, bag, *TOPICS)
+    try:
+        procs.start('controller', 'tdc_controller', [CONFIG / 'tdcim.yaml'],
+                    {'m_bar': [m_bar], **CONTROLLER})
+        wait_recording(recorder, ['/effort_commands', STATE_TOPIC], 60.0)
+        procs.start('plant', 'tdc_plant_sim', [CONFIG / 'arm_1dof.yaml'], PLANT)
+        assert procs.wait('plant', 60.0 + DURATION_S) == 0, procs.log('plant')
+        time.sleep(0.5)                               # the recorder's last messages
+        stop(recorder)
+        assert recorder.returncode == 0
+    finally:
+        kill(recorder)
+        procs.kill_all()
+    _, fields = controller_state_series(BagReader(str(bag)))
+    error = fields['reference'][:, 0] - fields['position'][:, 0]
+    return LiveRun(m_bar, bag, procs.log('plant'), float(np.sqrt(np.mean(error**2))),
+                   len(error), fields['effort'][:, 0])
+
+
+@pytest.fixture(scope='module')
+def live_runs(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[float, LiveRun]]:
+    root = tmp_path_factory.mktemp('latency_replay')
+    runs: dict[float, LiveRun] = {}
+    with isolated_ros_env() as env:
+        for m in (SAFE_M_BAR, PAPER_M_BAR):
+            # A run the host stalled is no measurement of the loop (check_real_time): it is
+            # recorded again, at most RECORD_ATTEMPTS times; every verdict below is on the
+            # first run that was real time, and none is retried.
+            for attempt in range(RECORD_ATTEMPTS):
+                runs[m] = record_realtime_run(env, root / f'm_bar_{m}_{attempt}', m)
+                if runs[m].real_time():
+                    break
+                print(f'M̄ = {m}: run {attempt + 1} stalled by the host '
+                      f'({"/".join(map(str, runs[m].answered()))} answered in time)')
+    for run in runs.values():
+        run.check_real_time()
+    yield runs
+
+
+def offline(m_bar: float, latency: LatencyModel | None) -> SimResult:
+    controller, plant = load_configs(str(CONFIG / 'tdcim.yaml'), str(CONFIG / 'arm_1dof.yaml'),
+                                     [f'm_bar=[{m_bar}]'])
+    return simulate(controller, plant, DURATION_S, latency=latency)
+
+
+def rms(result: SimResult) -> float:
+    return float(np.sqrt(np.mean(result.error**2)))
+
+
+def plant_timing_us(log: str) -> dict[str, float]:
+    return {k: float(v) for k, v in re.findall(r'(\w+_us) ([0-9.e+]+)', log)}
+
+
+def test_the_bags_latency_is_the_plants(live_runs: dict[float, LiveRun]) -> None:
+    """The latency taken from the bag includes the plant's own state → command time (its
+    timer runs from the state's publication to the command's arrival) plus what the plant
+    spends between its tick and that publication (less than a period)."""
+    run = live_runs[SAFE_M_BAR]
+    delays = bag_round_trips(str(run.bag))
+    timing = plant_timing_us(run.plant_log)
+    median_us = float(np.median(delays)) * 1e6
+    print(f'M̄ = {run.m_bar}: bag latency p10/p50/p90/p99 '
+          f'{"/".join(f"{v * 1e6:.0f}" for v in np.percentile(delays, [10, 50, 90, 99]))} µs; '
+          f"plant's state → command p50/p99 {timing['answer_p50_us']:.0f}/"
+          f"{timing['answer_p99_us']:.0f} µs")
+    assert delays.size >= 0.9 * run.ticks
+    assert timing['answer_p50_us'] - 1.0 <= median_us <= timing['answer_p50_us'] + 1000.0
+
+
+def test_replay_with_the_bags_latency_gives_the_live_rms(
+        live_runs: dict[float, LiveRun], capsys: pytest.CaptureFixture[str]) -> None:
+    """Where the analysis calls the run's M̄ stable at the run's latency (spectral radius < 1
+    at its mean latency), the replay (``bag-sequence``) gives the live RMS within 25 %
+    (measured at M̄ = 0.3: 1.00, 1.00, 1.00×).
+
+    Beyond the edge it does not, every time. At the paper's M̄ = 0.5 (far beyond: radius
+    1.01–1.05) the replay chatters as the live loop does, but over ten live runs it gave
+    0.58–1.07× the live RMS (median 0.78×), while the live RMS itself varied 2.4× from run
+    to run (3.5–8.5e-4 rad, 2.7–6.5× lockstep); so this test holds that the replay chatters
+    (RMS ≥ 1.25× lockstep) and prints the ratio. M̄ = 0.3 runs that a loaded host pushed
+    just past the edge (radius 1.001–1.007; live 1.26, 1.33, 1.52, 1.76, 1.76, 5.97 and 60×
+    lockstep) replayed at 0.80, 0.80, 0.81, 0.66, 0.79, 0.18 and 0.03× live: the replay
+    barely chatters there (1.0–1.4× lockstep), and for those the test asserts nothing. (One
+    run had its controller answer its last 111 states 0.15–0.4 s late; replaying that gave
+    29× the live RMS.) What the replay does not carry is the rest of what the host did to
+    the run: states the controller skipped (its history is re-initialised then; the offline
+    law never skips), the plant's late ticks; and a loop beyond its edge amplifies each of
+    them. Resampling the latencies (``bag:``, printed) breaks up the bursts of late commands
+    and under-predicts more (0.17–0.79× live).
+    """
+    lines = []
+    checks = []
+    for m_bar, run in live_runs.items():
+        lockstep = rms(offline(m_bar, None))
+        replay = rms(offline(m_bar, LatencyModel.parse(f'bag-sequence:{run.bag}')))
+        resampled = rms(offline(m_bar, LatencyModel.parse(f'bag:{run.bag}', seed=1)))
+        radius = analysed(m_bar, run, capsys)['spectral_radius']
+        lines.append(f'M̄ = {m_bar}: live RMS {run.rms_rad:.3g} rad ({run.rms_rad / lockstep:.2f}× '
+                     f'lockstep), replay {replay / run.rms_rad:.2f}× live, resampled '
+                     f'{resampled / run.rms_rad:.2f}× live; spectral radius {radius:.5f} at '
+                     "the run's mean latency")
+        checks.append((m_bar, radius, replay / run.rms_rad, replay / lockstep))
+    with capsys.disabled():
+        print('\n' + '\n'.join(lines))
+    for m_bar, radius, of_live, of_lockstep in checks:
+        if radius < 1.0:
+            assert abs(of_live - 1.0) <= RMS_TOLERANCE, lines
+        elif m_bar == PAPER_M_BAR:
+            assert of_lockstep >= CHATTER_RMS_RATIO, lines       # the replay chatters too
+
+
+def analysed(m_bar: float, run: LiveRun, capsys: pytest.CaptureFixture[str]) -> dict:
+    """``tdc analyze --json`` of the configuration at ``m_bar``, latency ``bag:<run>``."""
+    out = run_analyze(['--controller', str(CONFIG / 'tdcim.yaml'), '--plant',
+                       str(CONFIG / 'arm_1dof.yaml'), '--latency', f'bag:{run.bag}',
+                       '--set', f'm_bar=[{m_bar}]'], capsys)
+    assert out['use_measured_effort'] is True
+    return out
+
+
+def run_analyze(argv: list[str], capsys: pytest.CaptureFixture[str]) -> dict:
+    parser = argparse.ArgumentParser()
+    analyze.register(parser.add_subparsers())
+    args = parser.parse_args(['analyze', *argv, '--json'])
+    assert args.func(args) == 0
+    return json.loads(capsys.readouterr().out)
+
+
+def test_analyze_at_the_live_latency_predicts_which_m_bar_chatters(
+        live_runs: dict[float, LiveRun], capsys: pytest.CaptureFixture[str]) -> None:
+    """``tdc analyze --latency bag:<run>``: the mean latency the plant applied in that run
+    (why the mean: :func:`tdc_control.latency.check_latency`), τ(k−1) the reported
+    period-mean effort (use_measured_effort true, as the real-time plant reports it).
+
+    At the latency of the M̄ = 0.3 run, M̄ = 0.5 must be unstable; and for each run the
+    verdict on its own M̄ must be what that run did: stable where it tracked as in lockstep,
+    unstable where it chattered. (On an unloaded enough host the M̄ = 0.3 run tracks, and this
+    is the paper's M̄ = 0.5 unstable, M̄ = 0.3 stable; a host that stalls the loop into a mean
+    latency beyond 0.3's critical one, ~0.65 ms, makes the 0.3 run chatter too, and then the
+    analysis must say so. A run whose mean latency is within 5 % of its M̄'s critical latency
+    is at the edge, where a first-order model cannot call it: measured there, 0.657 ms
+    tracked and 0.663, 0.663 and 0.675 ms chattered mildly against 0.653 ms; it is printed, not
+    asserted.) Where the M̄ = 0.5 run chatters, it does so at the frequency of
+    the analysis' dominant mode (measured 95–103 Hz live, 99–102 Hz predicted)."""
+    def verdict(m_bar: float, run: LiveRun) -> dict:
+        out = analysed(m_bar, run, capsys)
+        lines.append(f"M̄ = {m_bar} at the M̄ = {run.m_bar} run's mean latency "
+              f"{out['latency_s'] * 1e3:.3f} ms: spectral radius {out['spectral_radius']:.5f}"
+              f", critical latency {out['critical_latency_s'] * 1e3:.3f} ms, stable "
+              f"{out['stable']}")
+        return out
+    lines: list[str] = []
+    safe = live_runs[SAFE_M_BAR]
+    paper_there = verdict(PAPER_M_BAR, safe)
+    outcomes = []
+    for m_bar, run in live_runs.items():
+        tracked = run.rms_rad < CHATTER_RMS_RATIO * rms(offline(m_bar, None))
+        out = verdict(m_bar, run)
+        outcomes.append((m_bar, tracked, out))
+        if m_bar == PAPER_M_BAR:
+            predicted_hz, live_hz = out['dominant_mode']['frequency_hz'], run.chatter_hz()
+            lines.append(f'M̄ = {m_bar}: live chatter {live_hz:.0f} Hz, predicted '
+                         f'{predicted_hz:.0f} Hz')
+    with capsys.disabled():
+        print('\n' + '\n'.join(lines))
+    assert paper_there['stable'] is False, lines
+    for m_bar, tracked, out in outcomes:
+        if abs(out['latency_s'] / out['critical_latency_s'] - 1.0) > EDGE_BAND:
+            assert out['stable'] is tracked, (f'M̄ = {m_bar}: live run tracked {tracked}',
+                                              lines)
+        if m_bar == PAPER_M_BAR and not tracked:
+            assert abs(live_hz / predicted_hz - 1.0) <= 0.15, lines
