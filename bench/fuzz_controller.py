@@ -20,6 +20,7 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 EFFORT_LIMIT = 20.0
+MAX_STAMP_GAP_NS = 50_000_000
 JOINT_SETS = (('j1',), tuple(f'j{i}' for i in range(1, 7)))
 
 
@@ -43,7 +44,8 @@ def main() -> int:
             try:
                 procs.start('controller', 'tdc_controller', [CONFIG / 'tdcim.yaml'],
                             {'joints': list(joints), 'effort_limit': [EFFORT_LIMIT],
-                             'state_timeout': 0.3, 'max_stamp_gap': 0.05})
+                             'state_timeout': 0.3,
+                             'max_stamp_gap': MAX_STAMP_GAP_NS * 1e-9})
                 if not client.spin_until(lambda: client.command_sub.get_publisher_count() > 0,
                                          30.0):
                     print(procs.log('controller'))
@@ -54,7 +56,7 @@ def main() -> int:
                     del client.commands[:]
                     before = diagnostics_after(client, time.monotonic())
                     sent = publish_fuzz(publisher, seed, args.messages, joints, base,
-                                        args.pace_ms * 1e-3)
+                                        args.pace_ms * 1e-3, MAX_STAMP_GAP_NS)
                     client.spin_for(0.5)
                     after = diagnostics_after(client, time.monotonic())
                     found = problems(after, sent, client.commands, EFFORT_LIMIT, before)

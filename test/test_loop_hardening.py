@@ -302,3 +302,19 @@ def test_item4_the_reported_extreme_velocity_after_a_skip_is_rejected_not_raised
     assert result.outcome is Outcome.COMMAND and loop.stats.errors == {}
     assert np.isfinite(loop.law.history().position_prev2).all()
     assert loop.stats.rejected == {'out_of_envelope': 1}
+
+
+def test_a_late_reordered_sample_is_rejected_not_a_restart() -> None:
+    """A sample behind the last answered one by at most max_stamp_gap (a reordering
+    network) is rejected as out_of_order — never answered, never a reset; further back it
+    is a simulator restart as before."""
+    loop, clock, _ = make_loop(max_stamp_gap=0.05)
+    clean, clean_clock, _ = make_loop(max_stamp_gap=0.05)
+    efforts = run(loop, clock, range(10))
+    late = loop.tick(sample(8))
+    assert (late.outcome, late.detail) == (Outcome.REJECTED, 'out_of_order')
+    assert loop.stats.resets == 0 and loop.stats.rejected == {'out_of_order': 1}
+    np.testing.assert_array_equal(run(loop, clock, range(10, 20), last=float(efforts[-1][0])),
+                                  run(clean, clean_clock, range(20))[10:])
+    run(loop, clock, range(0, 5), base_ns=-10**9 + 20 * PERIOD_NS)  # 1 s back: a restart
+    assert loop.stats.resets == 1

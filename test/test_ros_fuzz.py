@@ -51,8 +51,9 @@ def test_fuzz_never_publishes_an_unsafe_command_and_counts_every_rejection(
         controller: tuple[Client, Processes]) -> None:
     client, procs = controller
     publisher = client.publisher('joint_states', JointState)
-    sent = publish_fuzz(publisher, SEED, COUNT, JOINTS, 100 * 1_000_000_000, PACE_S)
-    assert sum(sent.expected.values()) > 600 and len(sent.expected) == 5, sent.expected
+    sent = publish_fuzz(publisher, SEED, COUNT, JOINTS, 100 * 1_000_000_000, PACE_S,
+                        int(PARAMS['max_stamp_gap'] * 1e9))
+    assert sum(sent.expected.values()) > 600 and len(sent.expected) == 6, sent.expected
     client.spin_for(0.5)
     diag = diagnostics_after(client, time.monotonic())
     lost = COUNT - int(diag['samples'])

@@ -13,10 +13,12 @@ One :meth:`ControlLoop.tick` per joint_states sample:
 - a pending configuration (:meth:`ControlLoop.propose`) is swapped in, the new law
   continuing from the old law's ``history()`` (bumpless);
 - the :class:`Supervisor` classifies the stamp step (:class:`Transition`): the first sample
-  starts the law as the in-process loop does; a stamp earlier than the last (a simulator
-  restart) restarts it; a step above ``max_stamp_gap`` is a fault (counted) and the history
-  is re-initialised from the resumed sample; a shorter step above 1.5·L (skipped samples) also
-  re-initialises the history, counted but no fault; samples resuming after a
+  starts the law as the in-process loop does; a stamp earlier than the last by more than
+  ``max_stamp_gap`` (a simulator restart) restarts it, by less it is a late, reordered
+  sample: rejected (``out_of_order``), never answered; a step above ``max_stamp_gap`` is a
+  fault (counted) and the history is re-initialised from the resumed sample; a shorter step
+  above 1.5·L (skipped samples) also re-initialises the history, counted but no fault;
+  samples resuming after a
   ``state_timeout`` fault without a stamp gap continue with the history as it is;
 - a non-finite effort from the law is a fault: no effort, the law restarted from the sample;
 - an exception anywhere in a tick is caught in one place (:meth:`ControlLoop.tick`),
@@ -96,7 +98,8 @@ LOOP_SPECS: tuple[ParamSpec, ...] = (
               'A stamp step above this (s) is a gap in the samples: fault, history '
               're-initialised from the resumed sample. A shorter step above 1.5·sample_period '
               '(a skipped sample) re-initialises the history too — the difference quotients '
-              'of the time-delay estimate assume steps of L — but is only counted. '
+              'of the time-delay estimate assume steps of L — but is only counted. A stamp '
+              'behind the last by at most this is a late (reordered) sample: rejected. '
               'Negative (default): 10·sample_period; 0 disables.'),
     ParamSpec('envelope.position_limits', [-INF, INF], 'double_array',
               'Sample envelope (rad): [low, high] for every joint, or low1, high1, low2, '
@@ -365,6 +368,14 @@ class Supervisor:
         self.fault_reason = ''
         self.fault_latched = False            # a fault not yet reported by health()
 
+    def out_of_order(self, stamp_ns: int, max_gap_ns: int) -> bool:
+        """A stamp behind the last answered one by at most ``max_gap_ns``: a late,
+        reordered sample (rejected as ``out_of_order``), not a simulator restart, which
+        goes back further. With the gap check off (0) every step back is a restart."""
+        last = self.last_ns
+        return (bool(max_gap_ns) and last is not None and self.state is not LoopState.WAITING
+                and stamp_ns < last and last - stamp_ns <= max_gap_ns)
+
     def classify(self, stamp_ns: int, period_ns: int, max_gap_ns: int) -> Transition:
         """The transition of a sample stamped ``stamp_ns`` (max_gap_ns 0: no gap check)."""
         last = self.last_ns
@@ -599,6 +610,9 @@ class ControlLoop:
         stats.samples += 1
         reason = (sample.reason if isinstance(sample, Rejected)
                   else self.config.envelope.violation(sample))
+        if not reason and supervisor.out_of_order(sample.stamp_ns,
+                                                  self.config.max_stamp_gap_ns):
+            reason = 'out_of_order'
         if reason:
             stats.bump(stats.rejected, reason)
             supervisor.unaccepted += 1

@@ -62,16 +62,20 @@ def _value(rng: np.random.Generator, scale: float, hostile: float) -> float:
 
 
 def fuzz_messages(seed: int, count: int, joints: Sequence[str], base_ns: int,
-                  hostile: float = 0.04) -> Iterator[FuzzMessage]:
-    """``count`` messages; ``hostile``: probability of a hand-picked value per field."""
+                  max_stamp_gap_ns: int, hostile: float = 0.04) -> Iterator[FuzzMessage]:
+    """``count`` messages; ``hostile``: probability of a hand-picked value per field. A
+    stamp behind the last answered one by at most ``max_stamp_gap_ns`` (the controller's) is
+    expected rejected as ``out_of_order``; further back, a restart."""
     rng = np.random.default_rng(seed)
     stamp = base_ns
+    answered: int | None = None
     for _ in range(count):
         draw = rng.random()
         if draw < 0.05:
             pass                                        # the same stamp again
         elif draw < 0.08:
-            stamp = max(base_ns, stamp - int(rng.integers(1, 50)) * PERIOD_NS)   # back
+            back = int(rng.integers(1, 50) if rng.random() < 0.7 else rng.integers(60, 500))
+            stamp = max(base_ns, stamp - back * PERIOD_NS)                      # back
         elif draw < 0.12:
             stamp += int(rng.integers(2, 6)) * PERIOD_NS                        # skipped
         elif draw < 0.14:
@@ -107,7 +111,12 @@ def fuzz_messages(seed: int, count: int, joints: Sequence[str], base_ns: int,
             effort = effort[1:]
         msg = JointState(name=names, position=position, velocity=velocity, effort=effort)
         msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp, 1_000_000_000)
-        yield FuzzMessage(msg, expected_rejection(names, position, velocity, effort, joints))
+        rejection = expected_rejection(names, position, velocity, effort, joints)
+        if not rejection and answered is not None and 0 < answered - stamp <= max_stamp_gap_ns:
+            rejection = 'out_of_order'
+        if not rejection:
+            answered = stamp
+        yield FuzzMessage(msg, rejection)
 
 
 @dataclass
@@ -124,12 +133,12 @@ def _stamp_ns(msg: JointState) -> int:
 
 
 def publish_fuzz(publisher: Any, seed: int, count: int, joints: Sequence[str], base_ns: int,
-                 pace_s: float) -> FuzzSent:
+                 pace_s: float, max_stamp_gap_ns: int) -> FuzzSent:
     """Publish the fuzz, one message every ``pace_s`` (busy-waited: the controller's input
     is depth 1, so a faster stream is partly overwritten — the node counts what it took)."""
     sent = FuzzSent(count, {}, base_ns)
     started = time.monotonic()
-    for k, item in enumerate(fuzz_messages(seed, count, joints, base_ns)):
+    for k, item in enumerate(fuzz_messages(seed, count, joints, base_ns, max_stamp_gap_ns)):
         publisher.publish(item.msg)
         if item.rejection:
             sent.expected[item.rejection] = sent.expected.get(item.rejection, 0) + 1
