@@ -18,8 +18,8 @@ One :meth:`ControlLoop.tick` per joint_states sample:
   sample: rejected (``out_of_order``), never answered; a step above ``max_stamp_gap`` is a
   fault (counted) and the history is re-initialised from the resumed sample; a shorter step
   above 1.5·L (skipped samples) also re-initialises the history, counted but no fault;
-  samples resuming after a
-  ``state_timeout`` fault without a stamp gap continue with the history as it is;
+  samples resuming after a ``state_timeout`` fault without a stamp gap continue with the
+  history as it is;
 - a non-finite effort from the law is a fault: no effort, the law restarted from the sample;
 - an exception anywhere in a tick is caught in one place (:meth:`ControlLoop.tick`),
   counted by kind (``error.<kind>``), the law restarted from the sample; a non-finite effort
