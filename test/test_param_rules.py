@@ -127,8 +127,22 @@ def _cases() -> Iterator[tuple[str, ParamSpec, Callable[[Any], bool]]]:
 
 
 _NUMERIC = ('double', 'integer', 'double_array', 'integer_array')
+# envelope.position_limits: its one rule beyond each value's is an order within each pair
+# (low < high), which no per-value range expresses; test_position_limits_are_ordered_pairs
+# holds it to what its description says.
 CASES = [(f'{where}:{spec.name}', spec, accepts) for where, spec, accepts in _cases()
-         if spec.type in _NUMERIC and spec.name not in ('initial_position', 'joints')]
+         if spec.type in _NUMERIC and spec.name not in ('initial_position', 'joints',
+                                                         'envelope.position_limits')]
+
+
+def test_position_limits_are_ordered_pairs() -> None:
+    spec = next(s for s in controller_specs() if s.name == 'envelope.position_limits')
+    assert '[low, high]' in spec.description
+    assert _controller_accepts(spec, [-1.0, 1.0]) and _controller_accepts(spec, [-1e9, 1e9])
+    assert _controller_accepts(spec, [float('-inf'), float('inf')])
+    for bad in ([1.0, -1.0], [0.5, 0.5], [float('-inf'), float('-inf')], [0.0, 1.0, 2.0],
+                [float('nan'), 1.0]):
+        assert not _controller_accepts(spec, bad), bad
 
 
 @pytest.mark.parametrize('case', CASES, ids=[c[0] for c in CASES])
@@ -179,7 +193,7 @@ def test_open_bound_is_said_in_the_descriptor() -> None:
 def test_every_node_spec_is_generated() -> None:
     names = {case[0].split(':', 1)[1] for case in CASES}
     for spec in CONTROLLER_NODE_SPECS:
-        if spec.type in _NUMERIC:
+        if spec.type in _NUMERIC and spec.name != 'envelope.position_limits':  # (its own test)
             assert spec.name in names
 
 

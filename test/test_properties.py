@@ -70,7 +70,8 @@ def valid_sets(draw: Any) -> tuple[dict[str, Any], int]:
     n = draw(st.integers(1, 3))
     params: dict[str, Any] = {}
     for spec in DRAWN:
-        if spec.name.startswith('ipid.') or spec.name in ('lqr.q', 'sample_period'):
+        if spec.name.startswith('ipid.') or spec.name in ('lqr.q', 'lqr.omega_n', 'lqr.zeta_n',
+                                                          'sample_period'):
             continue
         if draw(st.booleans()):
             params[spec.name] = draw(valid_value(spec, n))
@@ -86,6 +87,11 @@ def valid_sets(draw: Any) -> tuple[dict[str, Any], int]:
     params['lqr.q'] = [draw(st.floats(1e-2, 1e4)), draw(st.floats(0, 1e2)),
                        draw(st.floats(0, 1e2))]
     params['lqr.b'] = [draw(st.floats(1e-1, 1e3))]
+    # a plant model the Riccati solve can take: ζ_n = 341, ω_n = 999 puts a pole near −1.5
+    # beside one near −6.8e5, and the Hamiltonian pencil is then numerically singular (the
+    # law refuses it, naming lqr.q: right, but not a "valid" configuration to draw here)
+    params['lqr.omega_n'] = [draw(st.floats(1.0, 1e3))]
+    params['lqr.zeta_n'] = [draw(st.floats(0.05, 5.0))]
     params['lqr.r'] = [draw(st.floats(1e-3, 1e3))]
     params['law'] = draw(st.sampled_from(tuple(LAWS)))
     return params, n

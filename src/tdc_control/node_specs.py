@@ -16,6 +16,14 @@ from tdc_control.realtime import REALTIME_SPECS
 COMMAND_TYPES = interface.COMMAND_TYPES
 REFERENCE_MODES = ('generator', 'topic', 'trajectory')
 
+# The largest magnitude of a position (rad), velocity (rad/s) or effort accepted even with
+# infinite envelope limits: the laws square differences and divide by L², so a finite but
+# absurd 1e300 would overflow (or poison TDCIM's integral for thousands of samples).
+MAX_SAMPLE_MAGNITUDE = 1e150
+INF = float('inf')
+# What the real-time plant's drive does when the commands stop (tdc_plant_sim.drivers).
+ON_COMMAND_TIMEOUT = ('brake', 'hold', 'zero')
+
 LOOP_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec('reference.mode', 'generator', 'string',
               'Where θ_d comes from: generator (reference.generator at the tick time), topic '
@@ -41,8 +49,22 @@ LOOP_SPECS: tuple[ParamSpec, ...] = (
               'A stamp step above this (s) is a gap in the samples: fault, history '
               're-initialised from the resumed sample. A shorter step above 1.5·sample_period '
               '(a skipped sample) re-initialises the history too — the difference quotients '
-              'of the time-delay estimate assume steps of L — but is only counted. '
+              'of the time-delay estimate assume steps of L — but is only counted. A stamp '
+              'behind the last by at most this is a late (reordered) sample: rejected. '
               'Negative (default): 10·sample_period; 0 disables.'),
+    ParamSpec('envelope.position_limits', [-INF, INF], 'double_array',
+              'Sample envelope (rad): [low, high] for every joint, or low1, high1, low2, '
+              'high2, … per joint. A joint_states position outside is rejected '
+              '(rejected.out_of_envelope), never fed to the law. Infinite by default; any '
+              f'|value| > {MAX_SAMPLE_MAGNITUDE:g} is rejected regardless.', finite=False),
+    ParamSpec('envelope.velocity_limit', [INF], 'double_array',
+              'Sample envelope (rad/s): a reported |velocity| above this (one value, or one '
+              'per joint) is rejected (rejected.out_of_envelope). Infinite by default.',
+              gt=0.0, finite=False, per_joint=1),
+    ParamSpec('envelope.effort_limit', [INF], 'double_array',
+              'Sample envelope (N·m or N): a reported |effort| above this (one value, or one '
+              'per joint) is rejected (rejected.out_of_envelope). Infinite by default.',
+              gt=0.0, finite=False, per_joint=1),
     ParamSpec('use_measured_effort', True, 'bool',
               'Use joint_states.effort (when present and finite) as the applied τ(k−1) of '
               "the time-delay estimate; otherwise the law's own clamped output."),
@@ -75,8 +97,14 @@ PLANT_NODE_SPECS: tuple[ParamSpec, ...] = (
               'effort_commands type: joint_state or float64_multi_array (joints order).',
               read_only=True, choices=COMMAND_TYPES),
     ParamSpec('command_timeout', 0.1, 'double',
-              'realtime: with no command for this long (s) apply zero effort (watchdog).',
+              "realtime: with no command for this long (s) the drive's watchdog acts "
+              '(on_command_timeout).',
               min_value=1e-3),
+    ParamSpec('on_command_timeout', 'brake', 'string',
+              'realtime: what the drive does with no command for command_timeout: brake '
+              '(stop and hold where it is, as before the first command), hold (the holding '
+              'effort at that position) or zero (no effort: a loaded arm falls).',
+              choices=ON_COMMAND_TIMEOUT),
     ParamSpec('duration', 0.0, 'double',
               'Stop after this much simulated time (s); 0: run until shut down.',
               min_value=0.0),
