@@ -15,7 +15,6 @@ The models have viscous damping but no Coulomb friction, which the linear analys
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 from dataclasses import replace
@@ -23,6 +22,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 import scipy.linalg
+from support.cli import run_analyze
 from support.loop_validation import (
     CONFIG,
     MODELS,
@@ -37,7 +37,6 @@ from support.loop_validation import (
 )
 
 from tdc_control import cli
-from tdc_control.commands import analyze
 from tdc_control.latency import DelayLine, LatencyModel
 from tdc_control.laws import FilteredTdc, build_law
 from tdc_control.loop_analysis import (
@@ -230,14 +229,6 @@ def test_sim_latency_reproduces_the_predicted_window() -> None:
 
 
 # ------------------------------------------------------------------ tdc analyze
-def run_analyze(argv: list[str], capsys: pytest.CaptureFixture[str]) -> dict:
-    parser = argparse.ArgumentParser()
-    analyze.register(parser.add_subparsers())
-    args = parser.parse_args(['analyze', *argv, '--json'])
-    assert args.func(args) == 0
-    return json.loads(capsys.readouterr().out)
-
-
 def test_analyze_arm6_needs_no_inertia_and_names_the_edge(tmp_path, capsys) -> None:
     """arm6 at its configured pose: M(q) from mj_fullM, no --inertia; the config's M̄ is
     below the lower edge of the coupled loop (say so), 2× it is inside."""

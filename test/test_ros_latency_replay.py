@@ -18,8 +18,6 @@ applied from its tick 0.47 ms; a replay with the log times at M̄ = 0.5 ran like
 
 from __future__ import annotations
 
-import argparse
-import json
 import re
 import time
 from collections.abc import Iterator
@@ -29,11 +27,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 from conftest import isolated_ros_env
+from support.cli import run_analyze
 from support.ros import CONFIG, Processes
 
 from tdc_control.bag.reader import BagReader
 from tdc_control.bag.series import controller_state_series
-from tdc_control.commands import analyze
 from tdc_control.commands.common import load_configs
 from tdc_control.latency import LatencyModel, bag_round_trips
 from tdc_control.live_load import kill, start_recorder, stop, wait_recording
@@ -222,14 +220,6 @@ def analysed(m_bar: float, run: LiveRun, capsys: pytest.CaptureFixture[str]) -> 
                        '--set', f'm_bar=[{m_bar}]'], capsys)
     assert out['use_measured_effort'] is True
     return out
-
-
-def run_analyze(argv: list[str], capsys: pytest.CaptureFixture[str]) -> dict:
-    parser = argparse.ArgumentParser()
-    analyze.register(parser.add_subparsers())
-    args = parser.parse_args(['analyze', *argv, '--json'])
-    assert args.func(args) == 0
-    return json.loads(capsys.readouterr().out)
 
 
 def test_analyze_at_the_live_latency_predicts_which_m_bar_chatters(

@@ -2,14 +2,12 @@
 
 from __future__ import annotations
 
-import argparse
-import json
 import math
 
 import numpy as np
 import pytest
+from support.cli import run_analyze
 
-from tdc_control.commands import analyze
 from tdc_control.laws import FilteredTdc
 from tdc_control.laws.filtered_tdc import DEFAULT_K_D, DEFAULT_K_P, NOMINAL_B
 from tdc_control.params import load_params_file
@@ -236,14 +234,6 @@ def test_invalid_inertia_analysis_inputs() -> None:
 
 
 # ------------------------------------------------------------------ tdc analyze
-def run_analyze(argv: list[str], capsys: pytest.CaptureFixture[str]) -> dict:
-    parser = argparse.ArgumentParser()
-    analyze.register(parser.add_subparsers())
-    args = parser.parse_args(['analyze', *argv, '--json'])
-    assert args.func(args) == 0
-    return json.loads(capsys.readouterr().out)
-
-
 def test_analyze_cli_filtered_tdc(tmp_path, capsys: pytest.CaptureFixture[str]) -> None:
     plot = tmp_path / 'fig4.png'
     out = run_analyze(['--controller', 'config/filtered_tdc.yaml', '--plant',
