@@ -50,18 +50,18 @@ def test_every_format_plays_every_message(formats: dict[str, tuple[Path, list[Ms
     assert read_bag(played) == expected          # a subscriber got every message, same bytes
 
 
-# Publishes std_msgs/String on each topic of argv until every one has a subscriber, then
-# COUNT messages on each.
+# Publishes std_msgs/String on each topic of argv: once each of the first WAIT has a
+# subscriber (the others are decoys nobody should record), COUNT messages on each.
 PUBLISHER = r"""
 import sys, time
 import rclpy
 from std_msgs.msg import String
-count, names = int(sys.argv[1]), sys.argv[2:]
+count, wait, names = int(sys.argv[1]), int(sys.argv[2]), sys.argv[3:]
 rclpy.init()
 node = rclpy.create_node('names_publisher')
 pubs = [node.create_publisher(String, name, 100) for name in names]
 deadline = time.monotonic() + 60.0
-while time.monotonic() < deadline and min(p.get_subscription_count() for p in pubs) < 1:
+while time.monotonic() < deadline and min(p.get_subscription_count() for p in pubs[:wait]) < 1:
     time.sleep(0.02)
 for k in range(count):
     for name, pub in zip(names, pubs):
@@ -82,8 +82,8 @@ def test_record_expands_and_remaps_names(ros_env: dict[str, str], tmp_path: Path
                               '__ns:=/robot', '-r', 'remapped:=/elsewhere')
     publisher = None
     try:
-        publisher = start([sys.executable, '-c', PUBLISHER, '50', *resolved,
-                           '/robot/remapped', '/AAA'], ros_env)
+        publisher = start([sys.executable, '-c', PUBLISHER, '50', str(len(resolved)),
+                           *resolved, '/robot/remapped', '/AAA'], ros_env)
         wait_recording(recorder, resolved)
         assert publisher.stdout is not None
         wait_for_line(publisher.stdout, lambda line: line.startswith('published'), 60)
