@@ -188,7 +188,8 @@ def test_analyze_at_the_live_latency_predicts_which_m_bar_chatters(
     period-mean effort (use_measured_effort true, as the real-time plant reports it).
 
     For each run the verdict on its own M̄ must be what that run did: stable where it
-    tracked as in lockstep, unstable where it chattered. (On an unloaded enough host the M̄ = 0.3 run tracks, and this
+    tracked as in lockstep, unstable where it chattered. (On an unloaded enough host the
+    M̄ = 0.3 run tracks, and this
     is the paper's M̄ = 0.5 unstable, M̄ = 0.3 stable; a host that stalls the loop into a mean
     latency beyond 0.3's critical one, ~0.65 ms, makes the 0.3 run chatter too, and then the
     analysis must say so. A run whose mean latency is within 5 % of its M̄'s critical latency
