@@ -26,6 +26,9 @@ pytest_plugins = ['support.bag_format_fixtures']       # fixtures sim_bag, forma
 
 
 @pytest.mark.parametrize('name', list(FORMATS))
+# The same open recorder bug as below (a topic not subscribed within 60 s, seen in one of
+# two fresh-clone CI runs): rerun, as there.
+@pytest.mark.flaky(reruns=2)
 def test_every_format_plays_every_message(formats: dict[str, tuple[Path, list[Msg]]],
                                           name: str, ros_env: dict[str, str],
                                           tmp_path: Path) -> None:
