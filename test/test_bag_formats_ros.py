@@ -26,9 +26,6 @@ pytest_plugins = ['support.bag_format_fixtures']       # fixtures sim_bag, forma
 
 
 @pytest.mark.parametrize('name', list(FORMATS))
-# The same open recorder bug as below (a topic not subscribed within 60 s, seen in one of
-# two fresh-clone CI runs): rerun, as there.
-@pytest.mark.flaky(reruns=2)
 def test_every_format_plays_every_message(formats: dict[str, tuple[Path, list[Msg]]],
                                           name: str, ros_env: dict[str, str],
                                           tmp_path: Path) -> None:
@@ -75,11 +72,6 @@ time.sleep(1.0)
 """
 
 
-# Seen twice in about eight runs on a loaded host (once in a fresh-clone CI run): the
-# recorder subscribed to /robot/AAA and /elsewhere but not to the private ~/own within 60 s.
-# The cause is not found yet (an open bug of the recorder's discovery, not of the names: the
-# resolved name is right whenever it records); rerun so that it cannot hide a wrong name.
-@pytest.mark.flaky(reruns=2)
 def test_record_expands_and_remaps_names(ros_env: dict[str, str], tmp_path: Path) -> None:
     """``AAA`` in namespace /robot is /robot/AAA; ``~/own`` the recorder node's private
     topic; ``remapped`` goes where its remapping rule says."""

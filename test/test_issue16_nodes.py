@@ -113,10 +113,8 @@ def controller(module_ros_env: dict[str, str], tmp_path_factory: Any  # noqa: F8
 def describe(client: Client, names: list[str]) -> list[Any]:
     service = client.node.create_client(DescribeParameters,
                                         '/tdc_controller/describe_parameters')
-    assert service.wait_for_service(timeout_sec=30.0)
-    future = service.call_async(DescribeParameters.Request(names=names))
-    assert client.spin_until(future.done, 10.0)
-    return list(future.result().descriptors)
+    return list(client.call(service, DescribeParameters.Request(names=names), 30.0)
+                .descriptors)
 
 
 SAMPLE = ['m_bar', 'effort_limit', 'ipid.t_i', 'lqr.r', 'omega_c', 'zeta_r', 'state_timeout',
@@ -183,10 +181,7 @@ def test_item10_empty_name_is_not_created(controller: Client) -> None:
     controller.set_parameters({'': 1.0})
     from rcl_interfaces.srv import ListParameters
     service = controller.node.create_client(ListParameters, '/tdc_controller/list_parameters')
-    assert service.wait_for_service(timeout_sec=30.0)
-    future = service.call_async(ListParameters.Request())
-    assert controller.spin_until(future.done, 10.0)
-    names = list(future.result().result.names)
+    names = list(controller.call(service, ListParameters.Request(), 30.0).result.names)
     assert 'm_bar' in names and '' not in names
     assert rclpy.ok(context=controller.context)
 

@@ -148,7 +148,6 @@ class Client:
 
     def set_parameters(self, values: Mapping[str, Any], timeout: float = 10.0) -> list[Any]:
         """Call ``<controller>/set_parameters``; returns the SetParametersResult list."""
-        assert self._set_client.wait_for_service(timeout_sec=timeout), 'no parameter service'
         request = SetParameters.Request()
         for name, value in values.items():
             if isinstance(value, list) and not value:
@@ -157,9 +156,12 @@ class Client:
                 parameter = Parameter(name, value=value)
             msg: ParameterMsg = parameter.to_parameter_msg()
             request.parameters.append(msg)
-        future = self._set_client.call_async(request)
-        assert self.spin_until(future.done, timeout), 'set_parameters timed out'
-        return list(future.result().results)
+        response = self.call(self._set_client, request, timeout)
+        return list(response.results)
+
+    def call(self, service: Any, request: Any, timeout: float = 10.0) -> Any:
+        """:func:`call_service` through this client's executor."""
+        return call_service(service, request, self.spin_until, timeout)
 
     def latest_diagnostic(self, name_contains: str) -> Any:
         for _, array in reversed(self.diagnostics):
@@ -174,6 +176,29 @@ class Client:
         self.executor.shutdown()
         self.node.destroy_node()
         self.context.try_shutdown()
+
+
+def call_service(service: Any, request: Any, spin_until: Callable[..., bool],
+                 timeout: float = 10.0, resend_s: float = 2.0) -> Any:
+    """Call ``service`` and return its response; the request is sent again every
+    ``resend_s`` until ``timeout``. Only for requests that may be repeated.
+
+    Why: rmw_fastrtps drops a response when the client's response reader is not matched
+    yet on the server side (it waits ~100 ms, then logs 'client will not receive
+    response'); ``wait_for_service`` only sees the client side of that match. On a loaded
+    machine discovery takes longer, and a single request then waits for ever.
+    """
+    assert service.wait_for_service(timeout_sec=timeout), \
+        f'{service.srv_name}: no service within {timeout} s'
+    deadline = time.monotonic() + timeout
+    while True:
+        remaining = deadline - time.monotonic()
+        if remaining <= 0:
+            raise AssertionError(f'{service.srv_name}: no response within {timeout} s')
+        future = service.call_async(request)
+        if spin_until(future.done, min(resend_s, remaining)):
+            return future.result()
+        service.remove_pending_request(future)
 
 
 def joint_state(names: Sequence[str], position: Sequence[float],

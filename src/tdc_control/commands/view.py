@@ -14,7 +14,6 @@ import argparse
 import signal
 import subprocess
 import threading
-import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -125,6 +124,7 @@ def view_beside(enabled: bool, host: str = DEFAULT_HOST, port: int = DEFAULT_POR
         yield None
         return
     from tdc_control.live import executable, private_domain
+    from tdc_control.live_load import wait_for_line
     check_port(port, '--view-port')
     with private_domain() as env:
         process = subprocess.Popen([executable('tdc'), 'view', '--host', host,
@@ -132,19 +132,16 @@ def view_beside(enabled: bool, host: str = DEFAULT_HOST, port: int = DEFAULT_POR
                                    stderr=subprocess.STDOUT, text=True)
         try:
             assert process.stdout is not None
-            deadline = time.monotonic() + timeout_s
-            said = ''
-            while time.monotonic() < deadline:
-                line = process.stdout.readline()
-                if not line:
-                    raise OSError(f'--view: tdc view exited ({process.wait()}) before serving: '
-                                  + said.strip())
-                said = line
-                if line.startswith(READY):
-                    print(line.rstrip(), flush=True)
-                    break
-            else:
-                raise OSError(f'--view: tdc view not serving within {timeout_s:g} s')
+            seen: list[str] = []
+            try:
+                line = wait_for_line(process.stdout, lambda text: text.startswith(READY),
+                                     timeout_s, seen)
+            except RuntimeError:
+                raise OSError(f'--view: tdc view exited ({process.wait()}) before serving: '
+                              + ' / '.join(seen[-3:])) from None
+            except TimeoutError:
+                raise OSError(f'--view: tdc view not serving within {timeout_s:g} s') from None
+            print(line.rstrip(), flush=True)
             # Keep reading its output so that a full pipe never stalls it.
             threading.Thread(target=process.stdout.read, daemon=True).start()
             yield env
