@@ -26,7 +26,10 @@ joint_state or float64_multi_array, as the controller sends them).
 Both stop after ``duration`` seconds of simulated time (0: run forever). Payload parameters
 (``Plant.RUNTIME_PARAMS``: ``added_mass``, ``mass``, …) change at run time through the
 parameter services, applied before the next step. Bad commands (non-finite, wrong length,
-unknown or missing names) are rejected and counted; a non-finite input is never integrated.
+unknown or missing names, bytes that are not a well-formed message) are rejected and
+counted; a non-finite input is never integrated. The tick path is raw CDR
+(:mod:`tdc_control.raw_cdr`): commands are decoded from the serialized bytes, states written
+into one preallocated message, ``/clock`` packed directly.
 
 Test only: ``faults.drop``, ``faults.delay``, ``faults.duplicate``, ``faults.reorder``
 (probabilities, seconds; seeded by ``faults.seed``; all off by default, changeable at run
@@ -37,14 +40,12 @@ time) lose, delay, duplicate and reorder the published joint_states
 from __future__ import annotations
 
 import copy
-import math
 import sys
 import threading
 import time
 from collections.abc import Sequence
 from typing import Any
 
-import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.duration import Duration
@@ -59,12 +60,13 @@ from tdc_control.health import Health
 from tdc_control.latency import DelayLine, LatencyModel
 from tdc_control.node_specs import PLANT_MODES, PLANT_NODE_SPECS
 from tdc_control.params import ConfigError, check_choice, period_count, positive_float
+from tdc_control.raw_cdr import EffortCommandDecoder, JointStateEncoder, encode_clock
 from tdc_control.realtime import apply_process_settings, set_thread_priority
 from tdc_control.ros import qos
 from tdc_control.ros.diagnostics import diagnostic_array
 from tdc_control.ros.events import NodeEventLog
 from tdc_control.ros.input import DedicatedSubscription
-from tdc_control.ros.stamps import set_stamp, stamp_to_ns
+from tdc_control.ros.stamps import set_stamp
 from tdc_control.ros_params import (
     CheckedParameters,
     check_types,
@@ -145,11 +147,15 @@ class PlantNode(CheckedParameters):
         joint_state_commands = self.command_type == interface.JOINT_STATE_COMMAND
         # The input thread and the executor's callbacks share the driver: one lock.
         self._lock = threading.Lock()
+        # The tick path in raw CDR (tdc_control.raw_cdr): commands taken as bytes and
+        # decoded straight into the joint order, states written into one preallocated
+        # message; no message object is built per tick.
+        self._decoder = EffortCommandDecoder(self.joints, self.command_type)
         self._input = DedicatedSubscription(
             self, JointState if joint_state_commands else Float64MultiArray,
             interface.EFFORT_COMMANDS, self._on_command, qos.SENSOR,
-            int(self.params['thread_priority']))
-        self._parse = self._joint_state_command if joint_state_commands else self._array_command
+            int(self.params['thread_priority']), raw=True)
+        self._encoders: dict[bool, JointStateEncoder] = {}
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.create_timer(1.0, self._report)
         self._msg = JointState(name=list(self.joints))
@@ -201,36 +207,17 @@ class PlantNode(CheckedParameters):
         self.get_logger().warning(f'effort command rejected ({kind})',
                                   throttle_duration_sec=1.0)
 
-    def _joint_state_command(self, msg: JointState) -> tuple[np.ndarray, int | None] | str:
-        """(effort in joint order, the stamp it answers) or why it must not be applied."""
-        names, values = msg.name, msg.effort
-        if len(names) != len(values):
-            return 'length_mismatch'
-        if len(set(names)) != len(names):
-            return 'duplicate_names'
-        if any(name not in self._index for name in names):
-            return 'unknown_joint'
-        if len(names) != self.n:
-            return 'missing_joint'
-        effort = np.empty(self.n)
-        effort[[self._index[name] for name in names]] = values
-        return effort, stamp_to_ns(msg.header.stamp)
-
-    def _array_command(self, msg: Float64MultiArray) -> tuple[np.ndarray, int | None] | str:
-        """(effort in joint order, None: no stamp) or why it must not be applied."""
-        if len(msg.data) != self.n:
-            return 'length_mismatch'
-        return np.asarray(msg.data, dtype=float), None
-
-    def _on_command(self, msg: Any) -> None:
-        parsed = self._parse(msg)
-        if not isinstance(parsed, str) and not math.isfinite(float(parsed[0].sum())):
-            parsed = 'non_finite'
+    def _on_command(self, data: bytes) -> None:
+        """One effort command (serialized): applied, or rejected with the decoder's reason
+        (length_mismatch, duplicate_names, unknown_joint, missing_joint, non_finite,
+        malformed, unsupported_encoding)."""
+        decoded = self._decoder.decode(data)
         with self._lock:
-            if isinstance(parsed, str):
-                self._reject(parsed)
+            if isinstance(decoded, str):
+                self._reject(decoded)
                 return
-            self._act(self.driver.command(*parsed, time.perf_counter()))
+            self._act(self.driver.command(decoded, self._decoder.stamp_ns,
+                                          time.perf_counter()))
 
     def _ready(self) -> bool:
         """``wait_for_subscribers`` joint_states subscribers and a command publisher, both
@@ -281,19 +268,28 @@ class PlantNode(CheckedParameters):
 
     def _publish_state(self, resend: bool = False) -> None:
         measurement = self.plant.measure()
-        msg = self._msg
-        set_stamp(msg.header.stamp, self.driver.state_ns)
-        msg.position = measurement.position.tolist()
-        msg.velocity = [] if measurement.velocity is None else measurement.velocity.tolist()
-        msg.effort = self.driver.reported_effort.tolist()
+        stamp_ns = self.driver.state_ns
         faults = self.driver.faults
         if not faults.active:
-            self._state_pub.publish(msg)
+            with_velocity = measurement.velocity is not None
+            encoder = self._encoders.get(with_velocity)
+            if encoder is None:
+                encoder = self._encoders[with_velocity] = JointStateEncoder(self.joints,
+                                                                            with_velocity)
+            self._state_pub.publish(encoder.encode(stamp_ns, measurement.position,
+                                                   measurement.velocity,
+                                                   self.driver.reported_effort))
         else:                                   # test only: each state its own message
+            msg = self._msg
+            set_stamp(msg.header.stamp, stamp_ns)
+            msg.position = measurement.position.tolist()
+            msg.velocity = ([] if measurement.velocity is None
+                            else measurement.velocity.tolist())
+            msg.effort = self.driver.reported_effort.tolist()
             for state in faults.send(time.perf_counter(), copy.deepcopy(msg)):
                 self._state_pub.publish(state)
         if self._clock_pub is not None and not resend:
-            self._clock_pub.publish(Clock(clock=msg.header.stamp))
+            self._clock_pub.publish(encode_clock(stamp_ns))
         self.driver.sent(time.perf_counter(), resend)
 
     def _release_delayed(self) -> None:

@@ -29,13 +29,17 @@ class DedicatedSubscription:
     ``watchdog = (period_s, check)`` runs ``check`` in this thread at least every period
     (also when no message comes): a timeout check that needs no executor timer, whose
     wake-ups would hold the GIL for a good part of a millisecond, 20 times a second.
+
+    ``raw``: ``callback`` gets the serialized CDR bytes (decoded by the node itself,
+    :mod:`tdc_control.raw_cdr`), not a message object.
     """
 
     _count: dict[str, int] = {}
 
     def __init__(self, node: Node, msg_type: Any, topic: str,
                  callback: Callable[[Any], None], qos: Any, priority: int = 0,
-                 watchdog: tuple[float, Callable[[], None]] | None = None) -> None:
+                 watchdog: tuple[float, Callable[[], None]] | None = None,
+                 raw: bool = False) -> None:
         name = f'{node.get_name()}_io'
         index = DedicatedSubscription._count.get(name, 0)
         DedicatedSubscription._count[name] = index + 1
@@ -46,7 +50,9 @@ class DedicatedSubscription:
         self._logger = node.get_logger()
         self._callback = callback
         self._msg_type = msg_type
-        self.subscription = self._io.create_subscription(msg_type, topic, lambda _: None, qos)
+        self._raw = raw
+        self.subscription = self._io.create_subscription(msg_type, topic, lambda _: None, qos,
+                                                         raw=raw)
         self._wake = self._io.create_guard_condition(lambda: None)
         self._running = True
         self._priority = priority
@@ -74,7 +80,7 @@ class DedicatedSubscription:
             if handle.pointer not in wait_set.get_ready_entities('subscription'):
                 continue
             while self._running:
-                taken = handle.take_message(self._msg_type, False)
+                taken = handle.take_message(self._msg_type, self._raw)
                 if taken is None:
                     break
                 try:

@@ -1,0 +1,81 @@
+"""The plant node's raw command path over DDS: every bad command is rejected and counted by
+reason, never applied, and the node keeps publishing finite states.
+
+The plant takes ``effort_commands`` as serialized CDR and decodes it itself
+(:class:`tdc_control.raw_cdr.EffortCommandDecoder`), so bytes that are not a well-formed
+JointState (published here raw: truncated, a count that lies) must be refused as
+``malformed`` just as rclpy would never have handed them over as a message.
+"""
+
+from __future__ import annotations
+
+import struct
+from pathlib import Path
+
+import numpy as np
+import pytest
+from sensor_msgs.msg import JointState
+from support.ros import CONFIG, Client, Processes, joint_state, values
+
+from tdc_control.raw_cdr import EffortCommandEncoder
+
+pytestmark = pytest.mark.ros
+
+JOINT = 'joint1'
+
+
+def _lying_count(data: bytes) -> bytes:
+    """The JointState's name count (after the 4-byte header, the stamp and the empty
+    frame_id: offset 16) raised to 1000."""
+    return data[:16] + struct.pack('<I', 1000) + data[20:]
+
+
+def test_bad_commands_are_rejected_by_reason_and_never_applied(ros_env: dict[str, str],
+                                                                tmp_path: Path) -> None:
+    procs = Processes(ros_env, tmp_path)
+    client = Client(ros_env, name='bad_commands', controller='/tdc_plant_sim',
+                    record=('joint_states',))
+    try:
+        procs.start('plant', 'tdc_plant_sim', [CONFIG / 'arm_1dof.yaml'],
+                    {'mode': 'realtime', 'duration': 0.0, 'wait_for_subscribers': 0})
+        assert client.spin_until(lambda: len(client.joint_states) > 50, 60.0), \
+            procs.log('plant')
+        names = client.joint_states[-1].name
+        assert list(names) == [JOINT], names
+        # Exactly a message's bytes (serialize_message would leave slack after it).
+        good = EffortCommandEncoder([JOINT]).encode(0, [1.0])
+        bad = {
+            'non_finite': joint_state([JOINT], [], effort=[float('nan')]),
+            'unknown_joint': joint_state(['elbow'], [], effort=[1.0]),
+            'length_mismatch': joint_state([JOINT], [], effort=[1.0, 2.0]),
+            'duplicate_names': joint_state([JOINT, JOINT], [], effort=[1.0, 1.0]),
+            'malformed': [good[:len(good) // 2], _lying_count(good)],
+        }
+        publisher = client.publisher('effort_commands', JointState)
+        for messages in bad.values():
+            for message in (messages if isinstance(messages, list) else [messages] * 2):
+                publisher.publish(message)
+                client.spin_for(0.05)          # the plant keeps the newest command only
+
+        def counted() -> dict[str, str] | None:
+            status = client.latest_diagnostic('plant')
+            return None if status is None else values(status)
+        expected = {f'rejected.{reason}': '2' for reason in bad}
+        assert client.spin_until(
+            lambda: (counted() or {}).items() >= expected.items(), 30.0), (counted(),
+                                                                         procs.log('plant'))
+        assert procs.procs['plant'].poll() is None, procs.log('plant')
+        states = client.joint_states[-200:]
+        assert all(np.isfinite(s.position).all() and np.isfinite(s.effort).all()
+                   for s in states)
+        # No bad command was applied: the brake still holds the arm (no command yet).
+        assert {tuple(s.effort) for s in states} == {tuple(states[-1].effort)}
+        assert states[-1].effort[0] != 1.0
+        # and the good bytes the bad ones were made from are applied (the period's mean)
+        count = len(client.joint_states)
+        publisher.publish(good)
+        assert client.spin_until(lambda: any(
+            s.effort[0] == 1.0 for s in client.joint_states[count:]), 30.0), procs.log('plant')
+    finally:
+        client.close()
+        procs.kill_all()
