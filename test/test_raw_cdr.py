@@ -32,6 +32,7 @@ from tdc_control.raw_cdr import (
     encode_clock,
     parse_float64_multi_array,
     parse_joint_state,
+    peek_stamp_ns,
 )
 
 JOINT_STATE = 'sensor_msgs/msg/JointState'
@@ -395,3 +396,12 @@ def test_plant_side_command_decoding():
         parse_float64_multi_array(serialize_message(Float64MultiArray(data=[])))
     with pytest.raises(ValueError, match='command_type'):
         EffortCommandDecoder(joints, 'twist')
+
+
+def test_peek_stamp_reads_the_header_of_any_bytes_long_enough():
+    msg = JointState(name=['a'], position=[float('nan')])
+    msg.header.stamp = Time(sec=12, nanosec=345)
+    data = serialize_message(msg)
+    assert peek_stamp_ns(data) == 12 * 10**9 + 345
+    assert peek_stamp_ns(data[:11]) is None
+    assert peek_stamp_ns(b'\x00\x00' + data[2:]) is None        # big endian: not ours

@@ -410,6 +410,19 @@ class JointStateDecoder:
         return layout
 
 
+def peek_stamp_ns(data: bytes) -> int | None:
+    """``header.stamp`` (ns) of a message that starts with a std_msgs/Header, read without
+    parsing the rest: the stamp a rejected joint_states sample is counted under. None when
+    the bytes are too short or not little-endian XCDR1."""
+    if len(data) < HEADER_SIZE + 8 or data[:2] != CDR_LE:
+        return None
+    sec, nanosec = _STAMP_LE.unpack_from(data, HEADER_SIZE)
+    return sec * NS_PER_S + nanosec
+
+
+_STAMP_LE = struct.Struct('<iI')
+
+
 class EffortCommandDecoder:
     """effort_commands bytes → effort in ``joints`` order (float array), or a reason.
 
