@@ -90,6 +90,9 @@ class Transition(enum.Enum):
     SKIP = 'skip'            # a few samples missed: history re-initialised, counted
     RECOVER = 'recover'      # samples back after a state_timeout, no stamp gap: continue
     CONTINUE = 'continue'    # the next sample
+    # the first sample after ControlLoop.activate, stamps gone on meanwhile (the plant kept
+    # running): history re-initialised from it, slew-limited from its effort, not a fault
+    ACTIVATE = 'activate'
 
 
 class Outcome(enum.Enum):
@@ -301,6 +304,7 @@ class Stats:
     resets: int = 0
     skipped: int = 0
     configs_applied: int = 0
+    activations: int = 0             # resumes after ControlLoop.activate (a pause)
     samples: int = 0                 # every tick() call
     rejected: dict[str, int] = field(default_factory=dict)
     errors: dict[str, int] = field(default_factory=dict)   # exceptions in a tick, by kind
@@ -492,6 +496,7 @@ class ControlLoop:
         self.reference = ReferenceSource(joint_names, self.config, self.period_ns, self.stats,
                                          log)
         self._last_effort: np.ndarray | None = None
+        self._activating = False           # activate() called, its first sample not yet taken
         self._warned_at = (0, 0)           # rejected samples, stale references at last report
         self._clock = clock
         self._log = log
@@ -594,8 +599,13 @@ class ControlLoop:
         try:
             if self._pending is not None:
                 self._apply_pending(sample.stamp_ns)
-            self._enter(supervisor.classify(sample.stamp_ns, self.period_ns,
-                                            self.config.max_stamp_gap_ns), sample)
+            transition = supervisor.classify(sample.stamp_ns, self.period_ns,
+                                             self.config.max_stamp_gap_ns)
+            if self._activating:
+                self._activating = False
+                if transition in (Transition.GAP, Transition.SKIP):
+                    transition = Transition.ACTIVATE
+            self._enter(transition, sample)
             result = self._step(sample, started)
         except Exception as exc:            # never die on a sample: count, restart, go on
             return self._tick_failed(sample, exc)
@@ -655,6 +665,8 @@ class ControlLoop:
             self._resume(sample)
         elif transition is Transition.RECOVER:
             self._clear_fault()               # no stamp gap: the history is still valid
+        elif transition is Transition.ACTIVATE:
+            self._activated(sample)
 
     def _start(self, sample: Sample) -> None:
         """Start as the in-process loop does: θ(k−1) = θ(k−2) = θ, τ(k−1) = applied."""
@@ -693,6 +705,24 @@ class ControlLoop:
             history.effort_prev = sample.effort.copy()
         self.law.restore(history)
         self._clear_fault()
+
+    def _activated(self, sample: Sample) -> None:
+        """The first sample after a pause in which the plant went on (its drive holding,
+        braking or letting go, :meth:`deactivate`): the history is re-initialised from the
+        sample as after a gap (:meth:`_resume`), and the first commands are slew-limited
+        from its (the applied) effort, by the step the loop was making when it paused —
+        the machinery of a bumpless law switch (``Law.limit_slew``). In trajectory mode θ_d
+        holds the measured position until a new trajectory comes, as
+        joint_trajectory_controller does on activation."""
+        self.stats.activations += 1
+        step = self.law.history().effort_step
+        if self.config.mode == 'trajectory':
+            self.reference.trajectory.hold(sample.position, sample.stamp_ns)
+        self._resume(sample)
+        if step is not None:
+            self.law.limit_slew(step)
+        self._log(logging.INFO, f'resumed at stamp {sample.stamp_ns * 1e-9:.9f} s after a pause '
+                  'of the stamps: history from this sample, effort slew-limited', None)
 
     def _initial_effort(self, sample: Sample) -> np.ndarray:
         return sample.effort.copy() if sample.effort is not None else np.zeros(self.n)
@@ -750,6 +780,27 @@ class ControlLoop:
             return self._fault('state_timeout', f'no joint_states for {timeout:g} s')
         return False
 
+    # ------------------------------------------------------------------ pause (lifecycle)
+    def deactivate(self) -> np.ndarray | None:
+        """The node stops commanding (its lifecycle's deactivate): the last effort it
+        commanded (None before the first), for the one command that hands the arm over to
+        the drive. Nothing else changes: the law keeps its state for :meth:`activate`."""
+        self._activating = False
+        return None if self._last_effort is None else self._last_effort.copy()
+
+    def activate(self) -> None:
+        """The node commands again. The first accepted sample resumes the law: if its stamp
+        follows the last answered one (a lockstep plant waited) the history is valid and
+        the run goes on as if never paused; if the stamps went on (the plant kept running)
+        it is :attr:`Transition.ACTIVATE`, bumpless (:meth:`_activated`). Before any sample
+        it starts as at start-up. The ``state_timeout`` clock starts now, not at the last
+        sample before the pause."""
+        supervisor = self.supervisor
+        self._activating = supervisor.state is not LoopState.WAITING
+        if supervisor.last_wall is not None:
+            supervisor.last_wall = self._clock()
+        supervisor.unaccepted = 0
+
     # ------------------------------------------------------------------ diagnostics
     def diagnostics_values(self) -> dict[str, str]:
         stats = self.stats
@@ -758,6 +809,7 @@ class ControlLoop:
                   'repeated_states': str(stats.repeats), 'saturated_ticks': str(stats.saturated),
                   'resets': str(stats.resets), 'skipped_samples': str(stats.skipped),
                   'configs_applied': str(stats.configs_applied),
+                  'activations': str(stats.activations),
                   'samples': str(stats.samples),
                   'rejected_samples': str(sum(stats.rejected.values())),
                   'tick_errors': str(sum(stats.errors.values())),

@@ -253,13 +253,21 @@ class Law(abc.ABC):
         self._effort_before_v = self._effort_prev_v
         self._slew, self._slew_ticks = None, 0
         other = history.family or history.law
-        if (history.effort_step is not None and self.SLEW_TICKS > 0
-                and other != (self.family or self.name)):
-            step = self._vector('effort_step', history.effort_step)
-            # never a zero limit: a loop at rest still gets moving (doubling from a floor)
-            floor = 1e-6 * np.maximum(1.0, np.abs(self._effort_prev))
-            self._slew, self._slew_ticks = np.maximum(step, floor), self.SLEW_TICKS
+        if history.effort_step is not None and other != (self.family or self.name):
+            self.limit_slew(history.effort_step)
         self._reset_law_state(history)
+
+    def limit_slew(self, effort_step: Any) -> None:
+        """Start the slew limit from τ(k−1): the next command moves from it by at most
+        ``effort_step`` per joint, the limit doubling per tick (``SLEW_TICKS``). How a law of
+        another family takes over (:meth:`restore`), and how a controller re-activated after
+        a pause resumes from the applied effort (``ControlLoop.activate``)."""
+        if self.SLEW_TICKS <= 0:
+            return
+        step = self._vector('effort_step', effort_step)
+        # never a zero limit: a loop at rest still gets moving (doubling from a floor)
+        floor = 1e-6 * np.maximum(1.0, np.abs(self._effort_prev))
+        self._slew, self._slew_ticks = np.maximum(step, floor), self.SLEW_TICKS
 
     def _reset_law_state(self, history: LawHistory | None) -> None:
         """Initialise law-specific state; from ``history.extra`` if it came from this law."""
