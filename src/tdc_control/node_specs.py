@@ -70,7 +70,21 @@ LOOP_SPECS: tuple[ParamSpec, ...] = (
               "the time-delay estimate; otherwise the law's own clamped output."),
 )
 
+# The one command a managed controller publishes on deactivate (tdc_control.ros.lifecycle).
+ON_DEACTIVATE = ('hold', 'zero')
+
+AUTOSTART_SPEC = ParamSpec(
+    'autostart', True, 'bool',
+    'Managed (lifecycle) node: configure and activate at start-up, so it runs as an '
+    'unmanaged node would; false: start unconfigured and wait for ~/change_state '
+    '(ros2 lifecycle set NODE configure, activate).', read_only=True)
+
 CONTROLLER_NODE_SPECS: tuple[ParamSpec, ...] = (
+    AUTOSTART_SPEC,
+    ParamSpec('on_deactivate', 'hold', 'string',
+              'The one effort_commands message published on deactivate, after which none '
+              "comes until activate (the drive's watchdog takes over): hold (the last effort "
+              'commanded) or zero (no effort).', choices=ON_DEACTIVATE),
     ParamSpec('joints', ['joint1'], 'string_array',
               'Controlled joints, in the order of float64_multi_array commands; matched by '
               'name in joint_states.', read_only=True),

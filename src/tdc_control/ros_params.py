@@ -119,13 +119,20 @@ def check_overrides(node: Node, specs: Iterable[ParamSpec]) -> None:
 
 def declare_specs(node: Node, specs: Iterable[ParamSpec],
                   defaults: Mapping[str, Any] | None = None, *,
-                  complete: bool = True) -> Params:
+                  complete: bool = True,
+                  refused: dict[str, ConfigError] | None = None) -> Params:
     """Declare every spec on ``node`` and return the resulting flat parameters.
 
     The value is, in this order: the node's override (params file, ``-p``), ``defaults``
     (node-specific defaults), the spec's default; each is checked by its spec's rule, so a
     bad override is a :class:`ConfigError` naming it. With ``complete`` (the last call of a
     node's declarations) an override that names no parameter declared is refused too.
+
+    With ``refused`` (a managed node that starts unconfigured and checks at configure) a
+    value that breaks its rule is not raised: the spec's default is declared instead and
+    the error kept in ``refused`` under the name, for the node to report until the
+    parameter is set. (rcl cannot hold the bad value: the descriptor's type and range
+    refuse it.)
     """
     specs = tuple(specs)
     overrides: Mapping[str, Parameter] = getattr(node, '_parameter_overrides', {})
@@ -140,7 +147,13 @@ def declare_specs(node: Node, specs: Iterable[ParamSpec],
             value = defaults[spec.name]
         else:
             value = spec.default
-        parameter = to_parameter(spec, value)
+        try:
+            parameter = to_parameter(spec, value)
+        except ConfigError as exc:
+            if refused is None:
+                raise
+            refused[spec.name] = exc
+            parameter = to_parameter(spec, spec.default)
         if isinstance(parameter.value, list) and not parameter.value:
             # declare_parameter() re-infers the type from the value and calls an empty list
             # BYTE_ARRAY; declare the typed Parameter the way declare_parameters() does.

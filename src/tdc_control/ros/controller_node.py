@@ -21,7 +21,16 @@ What this node maps (the loop decides everything else):
   the field, value and rule, or stages it; the parameters of one request are committed
   together for the next tick;
 - ``ControlLoop.health()`` → ``/diagnostics`` at 1 Hz, and at once when the watchdog finds
-  ``state_timeout`` exceeded.
+  ``state_timeout`` exceeded, with ``lifecycle_state``.
+
+A managed node (issue 15, :class:`~tdc_control.ros.lifecycle.ManagedNode`): parameters are
+declared at construction; configure checks them (``ControlLoop`` builds and validates the
+whole set) and creates the loop, the publishers and the subscriptions; activate lets
+commands flow (the loop resumes bumplessly, ``ControlLoop.activate``); deactivate publishes
+one last command (``on_deactivate``: the last effort, or zero) and none after it, joint
+states are ignored while inactive (``/diagnostics`` goes on); cleanup releases what
+configure built. With ``autostart`` (the default) it configures and activates itself at
+start-up: the unmanaged node it was.
 
 Timing: ``joint_states`` is taken by a thread of its own
 (:class:`~tdc_control.ros.input.DedicatedSubscription`), not by the executor, whose
@@ -34,7 +43,7 @@ from __future__ import annotations
 
 import sys
 import threading
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -46,24 +55,21 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension, MultiArrayLayou
 from trajectory_msgs.msg import JointTrajectory
 
 from tdc_control import interface, state_layout
+from tdc_control.health import Health, Level
+from tdc_control.laws.base import LawInternals
 from tdc_control.loop import ControlLoop, JointMap, Outcome, Rejected, Sample
-from tdc_control.node_specs import CONTROLLER_NODE_SPECS
+from tdc_control.node_specs import CONTROLLER_NODE_SPECS, ON_DEACTIVATE
 from tdc_control.params import ConfigError, check_choice
-from tdc_control.realtime import apply_process_settings
+from tdc_control.realtime import CpuLatencyRequest, apply_process_settings
 from tdc_control.reference_stream import make_knot
 from tdc_control.ros import qos
 from tdc_control.ros.diagnostics import diagnostic_array
 from tdc_control.ros.events import NodeEventLog
 from tdc_control.ros.input import DedicatedSubscription
+from tdc_control.ros.lifecycle import ManagedNode
 from tdc_control.ros.stamps import set_stamp, stamp_to_ns
 from tdc_control.ros.trajectory_msg import from_msg
-from tdc_control.ros_params import (
-    CheckedParameters,
-    check_types,
-    declare_specs,
-    parameters_to_dict,
-    run_node,
-)
+from tdc_control.ros_params import check_types, node_params, parameters_to_dict, run_node
 from tdc_control.validation import controller_specs
 
 NODE_NAME = interface.CONTROLLER_NODE
@@ -72,61 +78,123 @@ COMMAND_TYPES = interface.COMMAND_TYPES
 NODE_SPECS = CONTROLLER_NODE_SPECS
 
 
-class ControllerNode(CheckedParameters):
+class ControllerNode(ManagedNode):
     """The ROS side of one :class:`~tdc_control.loop.ControlLoop`; see the module docstring."""
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(NODE_NAME, **kwargs)
         self._specs = {spec.name: spec for spec in controller_specs()}
-        params = declare_specs(self, self._specs.values())
-        self.joints = tuple(params['joints'])
-        if not self.joints or len(set(self.joints)) != len(self.joints):
-            raise ConfigError(f'joints: {list(self.joints)!r} must be distinct joint names')
-        self.n = len(self.joints)
+        self.declare_managed(self._specs.values())
+        # The input thread and the executor's callbacks share the loop: one lock. Under it,
+        # _active gates the tick path: nothing is answered or published while inactive.
+        self._lock = threading.Lock()
+        self._active = False
+        self.loop: ControlLoop | None = None
+        self._input: DedicatedSubscription | None = None
+        # what configure created, each with its destroy method, for cleanup
+        self._entities: list[tuple[Callable[[Any], Any], Any]] = []
+        self._cpu_latency: CpuLatencyRequest | None = None
+        self._commit = self.create_guard_condition(self._on_commit)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.start()
+
+    # ------------------------------------------------------------------ lifecycle
+    def _configure(self) -> None:
+        params = node_params(self, self._specs)
+        joints = tuple(params['joints'])
+        if not joints or len(set(joints)) != len(joints):
+            raise ConfigError(f'joints: {list(joints)!r} must be distinct joint names')
+        self.joints, self.n = joints, len(joints)
         self.command_type = check_choice('command_type', params['command_type'], COMMAND_TYPES)
-        self.loop = ControlLoop(params, self.n, log=NodeEventLog(self.get_logger()),
-                                joint_names=self.joints)
+        loop = ControlLoop(params, self.n, log=NodeEventLog(self.get_logger()),
+                           joint_names=self.joints)
         self._map = JointMap(self.joints)
         self._reference_map = JointMap(self.joints)
-        # The input thread and the executor's callbacks share the loop: one lock.
-        self._lock = threading.Lock()
-
         command_msg = (JointState if self.command_type == interface.JOINT_STATE_COMMAND
                        else Float64MultiArray)
-        self._command_pub = self.create_publisher(command_msg, interface.EFFORT_COMMANDS,
-                                                  qos.STREAM)
+        # Lifecycle publishers: nothing goes out while inactive, even if a path forgot.
+        self._command_pub = self.create_lifecycle_publisher(
+            command_msg, interface.EFFORT_COMMANDS, qos.STREAM)
         # One command message, refilled each tick (building a JointState costs more than
         # publishing it); it is also what a repeated state is answered with.
         self._command_msg = (JointState(name=list(self.joints)) if command_msg is JointState
                              else Float64MultiArray())
-        self._state_pub = self.create_publisher(Float64MultiArray, interface.CONTROLLER_STATE,
-                                                qos.STREAM)
+        self._state_pub = self.create_lifecycle_publisher(
+            Float64MultiArray, interface.CONTROLLER_STATE, qos.STREAM)
         self._state_msg = _state_message(self.joints)
+        # a plain publisher: /diagnostics goes on while inactive
         self._diag_pub = self.create_publisher(DiagnosticArray, interface.DIAGNOSTICS,
                                                qos.RELIABLE)
+        self._entities = [
+            (self.destroy_lifecycle_publisher, self._command_pub),
+            (self.destroy_lifecycle_publisher, self._state_pub),
+            (self.destroy_publisher, self._diag_pub),
+            (self.destroy_subscription,
+             self.create_subscription(JointState, interface.REFERENCE, self._on_reference,
+                                      qos.STREAM)),
+            (self.destroy_subscription,
+             self.create_subscription(JointTrajectory, interface.JOINT_TRAJECTORY,
+                                      self._on_trajectory, qos.RELIABLE)),
+            (self.destroy_timer, self.create_timer(1.0, self._publish_diagnostics))]
+        with self._lock:
+            self.loop = loop
+        # Created here, closed at cleanup: its thread takes joint_states only while the
+        # node is configured (and answers them only while active).
         self._input = DedicatedSubscription(self, JointState, interface.JOINT_STATES,
                                             self._on_joint_states, qos.SENSOR,
                                             int(params['thread_priority']),
-                                            (self._watchdog_period(), self._watchdog))
-        self.create_subscription(JointState, interface.REFERENCE, self._on_reference,
-                                 qos.STREAM)
-        self.create_subscription(JointTrajectory, interface.JOINT_TRAJECTORY,
-                                 self._on_trajectory, qos.RELIABLE)
-        self._commit = self.create_guard_condition(self._on_commit)
-        self.add_on_set_parameters_callback(self._on_set_parameters)
-        self.create_timer(1.0, self._publish_diagnostics)
+                                            (self._watchdog_period(loop), self._watchdog))
         # every thread exists now
         self._cpu_latency = apply_process_settings(params, self.get_logger())
-        config = self.loop.config
+        config = loop.config
         self.get_logger().info(
-            f'law {self.loop.law.name} on {", ".join(self.joints)}, L = '
-            f'{self.loop.law.sample_period * 1e3:g} ms, reference {config.mode}, commands '
+            f'law {loop.law.name} on {", ".join(self.joints)}, L = '
+            f'{loop.law.sample_period * 1e3:g} ms, reference {config.mode}, commands '
             f'{self.command_type}')
+
+    def _activate(self) -> None:
+        with self._lock:
+            assert self.loop is not None
+            self.loop.activate()
+            self._active = True
+        self.get_logger().info('active: commanding')
+
+    def _deactivate(self) -> None:
+        """No command after this one: ``on_deactivate`` hold (the last effort, if there was
+        one) or zero, stamped with the last answered state; the drive's watchdog (e.g.
+        tdc_plant_sim's ``on_command_timeout``) does the rest."""
+        mode = check_choice('on_deactivate', self.get_parameter('on_deactivate').value,
+                            ON_DEACTIVATE)
+        with self._lock:
+            self._active = False
+            assert self.loop is not None
+            effort = self.loop.deactivate()
+            if mode == 'zero':
+                effort = np.zeros(self.n)
+            if effort is not None:
+                self._publish_command(self.loop.supervisor.last_ns or 0, effort)
+        said = 'no command yet' if effort is None else f'{mode} {effort.tolist()}'
+        self.get_logger().info(f'inactive: last command {said}; joint_states ignored')
+
+    def _release(self) -> None:
+        """Undo :meth:`_configure` (cleanup, shutdown, error processing, the end)."""
+        with self._lock:
+            self._active = False
+        if self._input is not None:     # its thread stopped and joined before the rest goes
+            self._input.close()
+            self._input = None
+        if self._cpu_latency is not None:
+            self._cpu_latency.close()
+            self._cpu_latency = None
+        for destroy, entity in self._entities:
+            destroy(entity)
+        self._entities = []
+        with self._lock:
+            self.loop = None
 
     def close(self) -> None:
         """Stop the input thread, withdraw the CPU latency request (before destroy_node)."""
-        self._input.close()
-        self._cpu_latency.close()
+        self._release()
 
     # ------------------------------------------------------------------ parameters
     def _on_set_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
@@ -134,7 +202,9 @@ class ControllerNode(CheckedParameters):
             check_types(self._specs, parameters)
             changes = parameters_to_dict(parameters)
             with self._lock:
-                self.loop.stage(changes)
+                # unconfigured: each value checked by its rule; the whole set at configure
+                if self.loop is not None:
+                    self.loop.stage(changes)
         except ValueError as exc:
             return SetParametersResult(successful=False, reason=str(exc))
         # rclpy's SetParameters service calls this once per parameter of a request; the
@@ -145,24 +215,28 @@ class ControllerNode(CheckedParameters):
 
     def _on_commit(self) -> None:
         with self._lock:
-            self.loop.commit()
+            if self.loop is not None:
+                self.loop.commit()
 
-    def _watchdog_period(self) -> float:
-        # Fixed at start-up (timers are not re-created from the input thread): a later,
+    @staticmethod
+    def _watchdog_period(loop: ControlLoop) -> float:
+        # Fixed at configure (timers are not re-created from the input thread): a later,
         # shorter state_timeout is detected to within this period.
-        return max(0.005, min(0.05, self.loop.config.state_timeout / 10.0))
+        return max(0.005, min(0.05, loop.config.state_timeout / 10.0))
 
     # ------------------------------------------------------------------ inputs
     def _on_joint_states(self, msg: JointState) -> None:
         sample = self._sample(msg)
         with self._lock:
+            if not self._active or self.loop is None:    # an inactive node answers nothing
+                return
             result = self.loop.tick(sample)
             if result.effort is None:
                 return
             if result.outcome is Outcome.REPEAT:   # re-saturated: the limit may be lower now
                 self._publish_command(sample.stamp_ns, result.effort)
                 return
-            self._publish(sample.stamp_ns, result.effort)
+            self._publish(sample.stamp_ns, result.effort, self.loop.law.internals)
 
     def _sample(self, msg: JointState) -> Sample | Rejected:
         """The message in ``joints`` order, or the reason it is rejected."""
@@ -192,17 +266,21 @@ class ControllerNode(CheckedParameters):
                              np.asarray(msg.position)[index], velocity)
         except ValueError as exc:
             with self._lock:
-                self.loop.count_reference('rejected')
+                if self.loop is not None:
+                    self.loop.count_reference('rejected')
             self.get_logger().warning(f'~/reference sample rejected: {exc}',
                                       throttle_duration_sec=1.0)
             return
         with self._lock:
-            self.loop.add_reference(knot)
+            # kept while inactive too: topic mode interpolates knots around the activation
+            if self.loop is not None:
+                self.loop.add_reference(knot)
 
     def _on_trajectory(self, msg: JointTrajectory) -> None:
         trajectory = from_msg(msg)
         with self._lock:   # checked now (the last tick's stamp), started at the next tick
-            self.loop.receive_trajectory(trajectory)
+            if self._active and self.loop is not None:   # as JTC: ignored while inactive
+                self.loop.receive_trajectory(trajectory)
 
     # ------------------------------------------------------------------ outputs
     def _publish_command(self, stamp_ns: int, effort: np.ndarray) -> None:
@@ -214,15 +292,14 @@ class ControllerNode(CheckedParameters):
             command.data = effort.tolist()
         self._command_pub.publish(command)
 
-    def _publish(self, stamp_ns: int, effort: np.ndarray) -> None:
+    def _publish(self, stamp_ns: int, effort: np.ndarray, internals: LawInternals) -> None:
         self._publish_command(stamp_ns, effort)
-        self._state_msg.data = state_layout.pack(stamp_ns * 1e-9,
-                                                 self.loop.law.internals).tolist()
+        self._state_msg.data = state_layout.pack(stamp_ns * 1e-9, internals).tolist()
         self._state_pub.publish(self._state_msg)
 
     def _watchdog(self) -> None:
-        with self._lock:
-            faulted = self.loop.check_timeout()
+        with self._lock:   # inactive: no samples are taken, so none are missed
+            faulted = self._active and self.loop is not None and self.loop.check_timeout()
         if faulted:                 # off the tick path: report the fault at once
             self._publish_diagnostics()
 
@@ -230,7 +307,15 @@ class ControllerNode(CheckedParameters):
         """Take the report under the lock; build and publish the message outside it, so
         the report holds the tick path for microseconds only."""
         with self._lock:
+            if self.loop is None:
+                return
             health = self.loop.health()
+            active = self._active
+        values = {**health.values, 'lifecycle_state': 'active' if active else 'inactive'}
+        if active or health.level is Level.ERROR:
+            health = Health(health.level, health.message, values)
+        else:              # paused on purpose: not a warning (a fault still is an error)
+            health = Health(Level.OK, 'inactive: no commands', values)
         self._diag_pub.publish(diagnostic_array(self, 'control loop', health,
                                                 self.get_name()))
 
