@@ -18,6 +18,8 @@ import pytest
 import rclpy
 from conftest import isolated_ros_env
 from diagnostic_msgs.msg import DiagnosticArray
+from lifecycle_msgs.msg import Transition
+from lifecycle_msgs.srv import ChangeState, GetState
 from rcl_interfaces.msg import Parameter as ParameterMsg
 from rcl_interfaces.srv import SetParameters
 from rclpy.context import Context
@@ -191,3 +193,64 @@ def stamp_ns(msg: JointState) -> int:
 
 def values(status: Any) -> dict[str, str]:
     return {kv.key: kv.value for kv in status.values}
+
+
+# ---------------------------------------------------------------------- service calls
+def call_service(rig: Client, client: Any, request: Any, timeout: float = 20.0,
+                 resend_s: float = 2.0, settled: Callable[[], Any] | None = None) -> Any:
+    """Call a service through ``client`` (an rclpy client of ``rig.node``), spinning
+    ``rig``; the response.
+
+    Fast DDS may drop a response when the client's response reader is not matched yet when
+    the server answers (rmw_fastrtps waits only ~100 ms for the match), which a loaded host
+    makes likely on a client's first call: with no answer within ``resend_s`` the request
+    is sent again. That is safe for an idempotent request; for another one ``settled``
+    (called before each re-send) says whether the first request already took effect: it
+    returns the response to stand for the lost one, or None to re-send.
+    """
+    assert client.wait_for_service(timeout_sec=timeout), f'no service {client.srv_name}'
+    deadline = time.monotonic() + timeout
+    futures = [client.call_async(request)]
+    while True:
+        left = deadline - time.monotonic()
+        assert left > 0, f'{client.srv_name}: no answer within {timeout:g} s'
+        if rig.spin_until(lambda: any(f.done() for f in futures), min(resend_s, left)):
+            return next(f for f in futures if f.done()).result()
+        if settled is not None:
+            response = settled()
+            if response is not None:
+                return response
+        futures.append(client.call_async(request))
+
+
+class Lifecycle:
+    """The standard lifecycle services of a managed node (``ros2 lifecycle get/set``), with
+    :func:`call_service`'s re-sends: get_state always; change_state only after get_state
+    says the transition did not happen."""
+
+    # transition label → the primary state it ends in when it succeeds
+    GOALS = {'configure': 'inactive', 'activate': 'active', 'deactivate': 'inactive',
+             'cleanup': 'unconfigured', 'shutdown': 'finalized'}
+
+    def __init__(self, rig: Client, node: str = '/tdc_controller') -> None:
+        self.rig = rig
+        self._change = rig.node.create_client(ChangeState, f'{node}/change_state')
+        self._get = rig.node.create_client(GetState, f'{node}/get_state')
+
+    def state(self, timeout: float = 20.0) -> str:
+        return str(call_service(self.rig, self._get, GetState.Request(),
+                                timeout).current_state.label)
+
+    def change(self, transition: str, timeout: float = 30.0) -> bool:
+        """Trigger ``transition`` by label; whether it succeeded (ChangeState's answer)."""
+        before = self.state(timeout)
+        request = ChangeState.Request(transition=Transition(label=transition))
+
+        def settled() -> Any:
+            now = self.state(timeout)
+            if now == before:
+                return None                  # not done (or failed and undone): re-send
+            return ChangeState.Response(success=now == self.GOALS[transition])
+
+        return bool(call_service(self.rig, self._change, request, timeout,
+                                 settled=settled).success)
