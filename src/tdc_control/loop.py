@@ -20,6 +20,10 @@ One :meth:`ControlLoop.tick` per joint_states sample:
   above 1.5·L (skipped samples) also re-initialises the history, counted but no fault;
   samples resuming after a ``state_timeout`` fault without a stamp gap continue with the
   history as it is;
+- after a pause (:meth:`ControlLoop.deactivate`, :meth:`ControlLoop.activate`: the managed
+  node's lifecycle) the first sample resumes the law: stamps that continue go on as if
+  never paused, stamps that went on are :attr:`Transition.ACTIVATE` (history from the
+  sample, commands slew-limited from its effort; not a fault);
 - a non-finite effort from the law is a fault: no effort, the law restarted from the sample;
 - an exception anywhere in a tick is caught in one place (:meth:`ControlLoop.tick`),
   counted by kind (``error.<kind>``), the law restarted from the sample; a non-finite effort
@@ -786,7 +790,10 @@ class ControlLoop:
         commanded (None before the first), for the one command that hands the arm over to
         the drive. Nothing else changes: the law keeps its state for :meth:`activate`."""
         self._activating = False
-        return None if self._last_effort is None else self._last_effort.copy()
+        if self._last_effort is None:
+            return None
+        limit = (self._pending or self.config).law.effort_limit   # as a repeat's answer
+        return np.minimum(np.maximum(self._last_effort, -limit), limit)
 
     def activate(self) -> None:
         """The node commands again. The first accepted sample resumes the law: if its stamp
