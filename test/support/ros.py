@@ -162,8 +162,9 @@ class Client:
         return list(response.results)
 
     def call(self, service: Any, request: Any, timeout: float = 10.0) -> Any:
-        """:func:`call_service` through this client's executor."""
-        return call_service(service, request, self.spin_until, timeout)
+        """:func:`call_service` through this client's executor (the request is re-sent
+        when its answer is lost: only for requests that may be repeated)."""
+        return call_service(self, service, request, timeout)
 
     def latest_diagnostic(self, name_contains: str) -> Any:
         for _, array in reversed(self.diagnostics):
@@ -178,29 +179,6 @@ class Client:
         self.executor.shutdown()
         self.node.destroy_node()
         self.context.try_shutdown()
-
-
-def call_service(service: Any, request: Any, spin_until: Callable[..., bool],
-                 timeout: float = 10.0, resend_s: float = 2.0) -> Any:
-    """Call ``service`` and return its response; the request is sent again every
-    ``resend_s`` until ``timeout``. Only for requests that may be repeated.
-
-    Why: rmw_fastrtps drops a response when the client's response reader is not matched
-    yet on the server side (it waits ~100 ms, then logs 'client will not receive
-    response'); ``wait_for_service`` only sees the client side of that match. On a loaded
-    machine discovery takes longer, and a single request then waits for ever.
-    """
-    assert service.wait_for_service(timeout_sec=timeout), \
-        f'{service.srv_name}: no service within {timeout} s'
-    deadline = time.monotonic() + timeout
-    while True:
-        remaining = deadline - time.monotonic()
-        if remaining <= 0:
-            raise AssertionError(f'{service.srv_name}: no response within {timeout} s')
-        future = service.call_async(request)
-        if spin_until(future.done, min(resend_s, remaining)):
-            return future.result()
-        service.remove_pending_request(future)
 
 
 def joint_state(names: Sequence[str], position: Sequence[float],
