@@ -5,8 +5,11 @@ What this node maps (the loop decides everything else):
 - ``joint_states`` (sensor_msgs/JointState) → :class:`~tdc_control.loop.Sample` in the
   ``joints`` order, matched by name (any order, extra joints ignored), or
   :class:`~tdc_control.loop.Rejected` (missing joint, duplicate names, mismatched array
-  lengths); one message is one tick, and the loop checks the values (finite, each one, and
-  inside ``envelope.*``);
+  lengths, non-finite, bytes that are not a well-formed message); one message is one tick,
+  and the loop checks the values (inside ``envelope.*``). Taken as serialized CDR and
+  decoded by :class:`~tdc_control.raw_cdr.JointStateDecoder` (a layout cached per name
+  list; anything new or malformed parsed and validated in full), the command written by
+  :class:`~tdc_control.raw_cdr.EffortCommandEncoder` into one preallocated message;
 - the tick's effort → one ``effort_commands`` message (``command_type``: JointState stamped
   with the state it answers, or Float64MultiArray in ``joints`` order) and one
   ``~/controller_state`` (layout in :mod:`tdc_control.state_layout`); no effort, no message;
@@ -60,6 +63,7 @@ from tdc_control.laws.base import LawInternals
 from tdc_control.loop import ControlLoop, JointMap, Outcome, Rejected, Sample
 from tdc_control.node_specs import CONTROLLER_NODE_SPECS, ON_DEACTIVATE
 from tdc_control.params import ConfigError, check_choice
+from tdc_control.raw_cdr import EffortCommandEncoder, JointStateDecoder, peek_stamp_ns
 from tdc_control.realtime import CpuLatencyRequest, apply_process_settings
 from tdc_control.reference_stream import make_knot
 from tdc_control.ros import qos
@@ -67,13 +71,16 @@ from tdc_control.ros.diagnostics import diagnostic_array
 from tdc_control.ros.events import NodeEventLog
 from tdc_control.ros.input import DedicatedSubscription
 from tdc_control.ros.lifecycle import ManagedNode
-from tdc_control.ros.stamps import set_stamp, stamp_to_ns
+from tdc_control.ros.stamps import stamp_to_ns
 from tdc_control.ros.trajectory_msg import from_msg
 from tdc_control.ros_params import check_types, node_params, parameters_to_dict, run_node
 from tdc_control.validation import controller_specs
 
 NODE_NAME = interface.CONTROLLER_NODE
 COMMAND_TYPES = interface.COMMAND_TYPES
+# The stamp a rejected sample whose bytes carry none is counted under: equal to no state's
+# (so it is never answered as a repeat of the last one).
+NO_STAMP = -(1 << 63)
 
 NODE_SPECS = CONTROLLER_NODE_SPECS
 
@@ -108,17 +115,17 @@ class ControllerNode(ManagedNode):
         self.command_type = check_choice('command_type', params['command_type'], COMMAND_TYPES)
         loop = ControlLoop(params, self.n, log=NodeEventLog(self.get_logger()),
                            joint_names=self.joints)
-        self._map = JointMap(self.joints)
         self._reference_map = JointMap(self.joints)
         command_msg = (JointState if self.command_type == interface.JOINT_STATE_COMMAND
                        else Float64MultiArray)
         # Lifecycle publishers: nothing goes out while inactive, even if a path forgot.
         self._command_pub = self.create_lifecycle_publisher(
             command_msg, interface.EFFORT_COMMANDS, qos.STREAM)
-        # One command message, refilled each tick (building a JointState costs more than
-        # publishing it); it is also what a repeated state is answered with.
-        self._command_msg = (JointState(name=list(self.joints)) if command_msg is JointState
-                             else Float64MultiArray())
+        # The tick path in raw CDR (tdc_control.raw_cdr): joint_states decoded from the
+        # serialized bytes straight into the joint order (a layout cached per name list),
+        # the command written into one preallocated message; no message object per tick.
+        self._decoder = JointStateDecoder(self.joints)
+        self._encoder = EffortCommandEncoder(self.joints, self.command_type)
         self._state_pub = self.create_lifecycle_publisher(
             Float64MultiArray, interface.CONTROLLER_STATE, qos.STREAM)
         self._state_msg = _state_message(self.joints)
@@ -143,7 +150,8 @@ class ControllerNode(ManagedNode):
         self._input = DedicatedSubscription(self, JointState, interface.JOINT_STATES,
                                             self._on_joint_states, qos.SENSOR,
                                             int(params['thread_priority']),
-                                            (self._watchdog_period(loop), self._watchdog))
+                                            (self._watchdog_period(loop), self._watchdog),
+                                            raw=True)
         # every thread exists now
         self._cpu_latency = apply_process_settings(params, self.get_logger())
         config = loop.config
@@ -225,8 +233,8 @@ class ControllerNode(ManagedNode):
         return max(0.005, min(0.05, loop.config.state_timeout / 10.0))
 
     # ------------------------------------------------------------------ inputs
-    def _on_joint_states(self, msg: JointState) -> None:
-        sample = self._sample(msg)
+    def _on_joint_states(self, data: bytes) -> None:
+        sample = self._sample(data)
         with self._lock:
             if not self._active or self.loop is None:    # an inactive node answers nothing
                 return
@@ -238,20 +246,15 @@ class ControllerNode(ManagedNode):
                 return
             self._publish(sample.stamp_ns, result.effort, self.loop.law.internals)
 
-    def _sample(self, msg: JointState) -> Sample | Rejected:
-        """The message in ``joints`` order, or the reason it is rejected."""
-        stamp_ns = stamp_to_ns(msg.header.stamp)
-        index, error = self._map.lookup(msg.name)
-        if index is None:
-            return Rejected(stamp_ns, error)
-        count = len(msg.name)
-        if len(msg.position) != count or len(msg.velocity) not in (0, count) or len(
-                msg.effort) not in (0, count):
-            return Rejected(stamp_ns, 'length_mismatch')
-        position = np.asarray(msg.position, dtype=float)[index]
-        velocity = np.asarray(msg.velocity, dtype=float)[index] if len(msg.velocity) else None
-        effort = np.asarray(msg.effort, dtype=float)[index] if len(msg.effort) else None
-        return Sample(stamp_ns, position, velocity, effort)
+    def _sample(self, data: bytes) -> Sample | Rejected:
+        """The serialized message in ``joints`` order, or the reason it is rejected (the
+        decoder's: missing_joint, duplicate_names, length_mismatch, non_finite, malformed,
+        unsupported_encoding), under its stamp where the bytes have one."""
+        decoded = self._decoder.decode(data)
+        if isinstance(decoded, str):
+            stamp_ns = peek_stamp_ns(data)
+            return Rejected(NO_STAMP if stamp_ns is None else stamp_ns, decoded)
+        return Sample(*decoded)
 
     def _on_reference(self, msg: JointState) -> None:
         index, error = self._reference_map.lookup(msg.name)
@@ -284,13 +287,7 @@ class ControllerNode(ManagedNode):
 
     # ------------------------------------------------------------------ outputs
     def _publish_command(self, stamp_ns: int, effort: np.ndarray) -> None:
-        command = self._command_msg
-        if self.command_type == interface.JOINT_STATE_COMMAND:
-            command.effort = effort.tolist()
-            set_stamp(command.header.stamp, stamp_ns)
-        else:
-            command.data = effort.tolist()
-        self._command_pub.publish(command)
+        self._command_pub.publish(self._encoder.encode(stamp_ns, effort))
 
     def _publish(self, stamp_ns: int, effort: np.ndarray, internals: LawInternals) -> None:
         self._publish_command(stamp_ns, effort)
