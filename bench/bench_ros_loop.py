@@ -9,7 +9,12 @@
    publishes ready CDR bytes (``tdc_control.raw_cdr``) and waits for each answer on a
    one-entity wait set in its own main thread (no helper thread, no polling), so it adds the
    same small cost to every row. Medians and p99s, and the controller's ratios to the floor
-   (targets, issue 12: median ≤ 1.15×, p99 ≤ 1.3×).
+   (targets, issue 12: median ≤ 1.15×, p99 ≤ 1.3×). The table is run twice: with the
+   host's defaults, and with every responder holding ``cpu_dma_latency`` 0 (no CPU idle
+   states). Why both: on this VM a responder that does Python work pays for the idle CPU
+   it wakes on — the controller's tick, 73 µs back to back in one process, takes 270 µs
+   after 300 µs of sleep and 104 µs with the request held — while the echo, which does
+   none, hardly does.
 2. Lockstep periods per second of ``tdc_plant_sim`` + ``tdc_controller`` (target ≥ 2500),
    from the plant's own log of its first and last period: with the defaults, without
    /clock, with ``cpu_dma_latency`` 0 (no CPU idle states; see ``tdc_control.realtime``)
@@ -241,17 +246,24 @@ class Probe:
         self.context.try_shutdown()
 
 
-def round_trip_table(env: dict[str, str], samples: int, blocks: int, logs: Path) -> None:
+def round_trip_table(env: dict[str, str], samples: int, blocks: int, logs: Path,
+                     cpu_dma_latency: int = -1) -> None:
+    """``cpu_dma_latency`` ≥ 0: every responder holds that PM QoS request (one request
+    holds every CPU, so all rows run under it)."""
     from tdc_control.live import executable, ros_args
     print(f'round trip joint_states → effort_commands: {samples} samples per responder in '
-          f'{blocks} alternating blocks, one outstanding, after {WARMUP} warm-up samples')
+          f'{blocks} alternating blocks, one outstanding, after {WARMUP} warm-up samples, '
+          + ('CPU idle states allowed (defaults)' if cpu_dma_latency < 0
+             else f'cpu_dma_latency {cpu_dma_latency}'))
+    latency = ['--cpu-dma-latency', str(cpu_dma_latency)]
     for n_joints, config in ((1, 'tdcim.yaml'), (6, 'tdcim_arm6.yaml')):
         joints = [f'joint{i + 1}' for i in range(n_joints)]
         responders = {
-            'raw_echo': echo_command('raw'),
-            'executor_echo': echo_command('executor'),
+            'raw_echo': echo_command('raw', *latency),
+            'executor_echo': echo_command('executor', *latency),
             'tdc_controller': [executable('tdc_controller')] + ros_args(
-                [CONFIG / config], {'state_timeout': 3600.0, 'max_stamp_gap': 0.0}),
+                [CONFIG / config], {'state_timeout': 3600.0, 'max_stamp_gap': 0.0,
+                                    'cpu_dma_latency': cpu_dma_latency}),
         }
         with started(responders, env, logs):
             probe = Probe(env, list(responders), joints)
@@ -436,6 +448,9 @@ def main() -> int:
     parser.add_argument('--realtime-seconds', type=float, default=5.0)
     parser.add_argument('--only', choices=('round_trip', 'lockstep', 'realtime'),
                         help='run one part only')
+    parser.add_argument('--round-trip-cpu-dma-latency', type=int, default=0,
+                        help='the round trip table again with every responder holding this '
+                        'cpu_dma_latency request (default 0: no CPU idle states; -1: not)')
     args = parser.parse_args()
     from tdc_control.live import private_domain
 
@@ -445,6 +460,9 @@ def main() -> int:
         logs = Path(tmp)
         if 'round_trip' in parts:
             round_trip_table(env, args.samples, args.blocks, logs)
+            if args.round_trip_cpu_dma_latency >= 0:
+                round_trip_table(env, args.samples, args.blocks, logs,
+                                 args.round_trip_cpu_dma_latency)
         if 'lockstep' in parts:
             lockstep_table(env, args.lockstep_rounds, args.lockstep_seconds, logs)
         if 'realtime' in parts:
