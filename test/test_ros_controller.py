@@ -270,3 +270,54 @@ def test_joint_trajectory_gives_jtc_theta_d_and_rejections_are_counted(rig: tupl
             'reference.trajectory_rejected.time_not_increasing', 0)) == rejected_before + 1)
     finally:
         assert client.set_parameters({'reference.mode': 'generator'})[0].successful
+
+
+def test_malformed_bytes_give_no_command_and_are_counted(rig: tuple) -> None:
+    """The controller decodes joint_states from the serialized bytes itself: bytes that are
+    not a well-formed JointState (published raw: truncated, a name count that lies) are
+    rejected as ``malformed`` and never reach the law; the next good sample is answered."""
+    from sensor_msgs.msg import JointState
+
+    from tdc_control.raw_cdr import JointStateEncoder
+    client, _ = rig
+    base = fresh_base()
+    run(client, base, 5)
+    stamp = base + 5 * PERIOD_NS
+    good = JointStateEncoder(JOINTS).encode(stamp, [0.0, 0.0], [0.0, 0.0], [0.0, 0.0])
+    lying = good[:16] + (1000).to_bytes(4, 'little') + good[20:]
+    before = client.latest_diagnostic('tdc_controller')
+    count_before = int(values(before).get('rejected.malformed', 0)) if before else 0
+    publisher = client.publisher('joint_states', JointState)
+    seen = len(client.commands)
+    for data in (good[:len(good) // 2], lying):
+        publisher.publish(data)
+        client.spin_for(0.1)             # the controller keeps the newest sample only
+    assert all(stamp_ns(c) != stamp for c in client.commands[seen:])
+    counted = wait_diag(client, lambda v, s: int(v.get('rejected.malformed', 0))
+                        >= count_before + 2)
+    assert int(counted['rejected.malformed']) == count_before + 2
+    assert tick(client, joint_state(JOINTS, [0.0, 0.0], [0.0, 0.0], [0.0, 0.0],
+                                    stamp + PERIOD_NS)) is not None
+
+
+def test_state_publish_every_thins_controller_state_only(rig: tuple) -> None:
+    """``state_publish_every`` 3 (set at run time): every command still goes out, one
+    ~/controller_state per three of them; back to 1, one per command."""
+    client, _ = rig
+    try:
+        assert client.set_parameters({'state_publish_every': 3})[0].successful
+        rejected = client.set_parameters({'state_publish_every': 0})[0]
+        assert not rejected.successful and 'state_publish_every' in rejected.reason
+        base = fresh_base()
+        states_before = len(client.states)
+        run(client, base, 12)
+        assert client.spin_until(lambda: len(client.states) - states_before >= 4, 5.0)
+        client.spin_for(0.2)
+        stamps = [float(s['stamp'][0]) for s in client.states[states_before:]]
+        assert len(stamps) == 4, stamps
+        assert np.allclose(np.diff(stamps), 3 * PERIOD_NS * 1e-9, rtol=0, atol=1e-7), stamps
+    finally:
+        assert client.set_parameters({'state_publish_every': 1})[0].successful
+    states_before = len(client.states)
+    run(client, fresh_base(), 6)
+    assert client.spin_until(lambda: len(client.states) - states_before >= 6, 5.0)

@@ -92,6 +92,10 @@ CONTROLLER_NODE_SPECS: tuple[ParamSpec, ...] = (
               'effort_commands type: joint_state (name + effort, stamp of the state it '
               'answers) or float64_multi_array (joints order, e.g. JointGroupEffortController).',
               read_only=True, choices=COMMAND_TYPES),
+    ParamSpec('state_publish_every', 1, 'integer',
+              '~/controller_state is published for every this many commands (1: each tick). '
+              'It goes out after the command; a larger value spares the tick path and the '
+              'network, at the cost of a coarser record.', ge=1, le=1_000_000),
     *LOOP_SPECS,
     *REALTIME_SPECS,
 )

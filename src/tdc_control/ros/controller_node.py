@@ -59,7 +59,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from tdc_control import interface, state_layout
 from tdc_control.health import Health, Level
-from tdc_control.laws.base import LawInternals
+from tdc_control.laws.base import Law
 from tdc_control.loop import ControlLoop, JointMap, Outcome, Rejected, Sample
 from tdc_control.node_specs import CONTROLLER_NODE_SPECS, ON_DEACTIVATE
 from tdc_control.params import ConfigError, check_choice
@@ -129,6 +129,8 @@ class ControllerNode(ManagedNode):
         self._state_pub = self.create_lifecycle_publisher(
             Float64MultiArray, interface.CONTROLLER_STATE, qos.STREAM)
         self._state_msg = _state_message(self.joints)
+        self._state_every = int(params['state_publish_every'])
+        self._since_state = self._state_every - 1       # the first command's state goes out
         # a plain publisher: /diagnostics goes on while inactive
         self._diag_pub = self.create_publisher(DiagnosticArray, interface.DIAGNOSTICS,
                                                qos.RELIABLE)
@@ -222,6 +224,7 @@ class ControllerNode(ManagedNode):
         return SetParametersResult(successful=True)
 
     def _on_commit(self) -> None:
+        self._state_every = int(self.get_parameter('state_publish_every').value)
         with self._lock:
             if self.loop is not None:
                 self.loop.commit()
@@ -244,7 +247,7 @@ class ControllerNode(ManagedNode):
             if result.outcome is Outcome.REPEAT:   # re-saturated: the limit may be lower now
                 self._publish_command(sample.stamp_ns, result.effort)
                 return
-            self._publish(sample.stamp_ns, result.effort, self.loop.law.internals)
+            self._publish(sample.stamp_ns, result.effort, self.loop.law)
 
     def _sample(self, data: bytes) -> Sample | Rejected:
         """The serialized message in ``joints`` order, or the reason it is rejected (the
@@ -289,9 +292,15 @@ class ControllerNode(ManagedNode):
     def _publish_command(self, stamp_ns: int, effort: np.ndarray) -> None:
         self._command_pub.publish(self._encoder.encode(stamp_ns, effort))
 
-    def _publish(self, stamp_ns: int, effort: np.ndarray, internals: LawInternals) -> None:
+    def _publish(self, stamp_ns: int, effort: np.ndarray, law: Law) -> None:
+        """The command, then (every ``state_publish_every`` commands) the law's internals
+        of this tick on ~/controller_state."""
         self._publish_command(stamp_ns, effort)
-        self._state_msg.data = state_layout.pack(stamp_ns * 1e-9, internals).tolist()
+        self._since_state += 1
+        if self._since_state < self._state_every:
+            return
+        self._since_state = 0
+        self._state_msg.data = state_layout.pack(stamp_ns * 1e-9, law.internals).tolist()
         self._state_pub.publish(self._state_msg)
 
     def _watchdog(self) -> None:
