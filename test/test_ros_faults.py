@@ -89,17 +89,17 @@ def test_a_burst_of_lost_states_faults_and_recovers(module_ros_env: dict[str, st
     assert len(answers) < len(client.commands)            # there were duplicates
 
 
-def realtime_run(env: dict[str, str], log_dir: Path, faults: dict[str, float]
-                 ) -> dict[str, str]:
-    """3 s at 1 kHz wall clock (settings of test_ros_realtime); the controller's last
-    /diagnostics values."""
+def realtime_run(env: dict[str, str], log_dir: Path, faults: dict[str, float],
+                 controller: dict[str, float] | None = None) -> dict[str, str]:
+    """3 s at 1 kHz wall clock (settings of test_ros_realtime, and ``controller``'s); the
+    controller's last /diagnostics values."""
     from test_ros_realtime import CONTROLLER_RT, M_BAR, PLANT_RT, REALTIME
     log_dir.mkdir()
     procs = Processes(env, log_dir)
     client = Client(env, record=())
     try:
         procs.start('controller', 'tdc_controller', [CONFIG / 'tdcim.yaml'],
-                    {'m_bar': M_BAR, **CONTROLLER_RT})
+                    {'m_bar': M_BAR, **CONTROLLER_RT, **(controller or {})})
         assert client.spin_until(lambda: client.node.count_publishers('effort_commands') > 0,
                                  30.0)
         procs.start('plant', 'tdc_plant_sim', [CONFIG / 'arm_1dof.yaml'],
@@ -118,9 +118,14 @@ def test_realtime_tracks_through_5_percent_lost_states(module_ros_env: dict[str,
     """Real time, 5 % of the states lost: each loss is a skipped sample (history
     re-initialised, counted, no fault) and the tracking stays that of the run without
     losses in the same test (a bounded ratio: this host's load moves both)."""
-    clean = realtime_run(module_ros_env, tmp_path / 'clean', {})
+    # What a loss is, is the question here; not this host's stalls: a controller that loses
+    # the CPU for 10 ms (the default max_stamp_gap, 10·L) finds its depth-1 input ten states
+    # on, which is a gap (seen once in a fresh-clone CI run). 0.1 s keeps a lost state (a
+    # step of 2–3 L) a skipped sample and takes a stall of the host for a gap only beyond it.
+    gap = {'max_stamp_gap': 0.1}
+    clean = realtime_run(module_ros_env, tmp_path / 'clean', {}, gap)
     lossy = realtime_run(module_ros_env, tmp_path / 'lossy',
-                         {'faults.drop': 0.05, 'faults.seed': 16})
+                         {'faults.drop': 0.05, 'faults.seed': 16}, gap)
     ticks = int(lossy['run_ticks'])
     assert ticks > 2000, lossy
     assert int(lossy['skipped_samples']) >= 0.02 * ticks, lossy     # the losses were seen
