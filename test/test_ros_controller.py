@@ -300,6 +300,33 @@ def test_malformed_bytes_give_no_command_and_are_counted(rig: tuple) -> None:
                                     stamp + PERIOD_NS)) is not None
 
 
+def test_serialize_message_bytes_are_answered_as_the_message(rig: tuple) -> None:
+    """A bag written by a script through rclpy's serialize_message holds buffers with slack
+    bytes after the message; played raw, each is answered exactly as the message itself."""
+    from rclpy.serialization import serialize_message
+    from sensor_msgs.msg import JointState
+
+    from tdc_control.raw_cdr import JointStateEncoder
+    client, _ = rig
+    base = fresh_base()
+    run(client, base, 5)
+    stamp = base + 5 * PERIOD_NS
+    # no velocity: serialize_message aligns the empty sequence as if it held values, 8
+    # bytes that the message does not have
+    msg = joint_state(JOINTS, [0.01, -0.02], [], [0.5, 0.5], stamp)
+    data = serialize_message(msg)
+    exact = JointStateEncoder(JOINTS, with_velocity=False).encode(stamp, [0.01, -0.02], None,
+                                                                  [0.5, 0.5])
+    assert len(data) == len(exact) + 8
+    seen = len(client.commands)
+    client.publisher('joint_states', JointState).publish(data)
+    assert client.spin_until(lambda: any(stamp_ns(c) == stamp
+                                         for c in client.commands[seen:]), 5.0)
+    by_bytes = next(c for c in client.commands[seen:] if stamp_ns(c) == stamp)
+    # the same state again as a message: a repeat, answered with the same command
+    assert np.array_equal(tick(client, msg), np.array(by_bytes.effort))
+
+
 def test_state_publish_every_thins_controller_state_only(rig: tuple) -> None:
     """``state_publish_every`` 3 (set at run time): every command still goes out, one
     ~/controller_state per three of them; back to 1, one per command."""

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 from support.ros import CONFIG, Client, Processes, joint_state, values
 
@@ -76,6 +77,11 @@ def test_bad_commands_are_rejected_by_reason_and_never_applied(ros_env: dict[str
         publisher.publish(good)
         assert client.spin_until(lambda: any(
             s.effort[0] == 1.0 for s in client.joint_states[count:]), 30.0), procs.log('plant')
+        # and so is what a bag written through serialize_message plays (its slack bytes)
+        count = len(client.joint_states)
+        publisher.publish(serialize_message(joint_state([JOINT], [], effort=[2.0])))
+        assert client.spin_until(lambda: any(
+            s.effort[0] == 2.0 for s in client.joint_states[count:]), 30.0), procs.log('plant')
     finally:
         client.close()
         procs.kill_all()

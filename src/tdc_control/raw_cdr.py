@@ -29,7 +29,11 @@ over. rclpy's ``serialize_message`` instead sizes its buffer as if every float64
 empty or not, were aligned to 8, and leaves the unused bytes after the message; with
 ``from_serialize_message=True`` exactly that slack (computed as it does) is accepted too.
 (Slack bytes can hold a valid tail, so a lie inside such a buffer may read as another valid
-message: bytes from DDS are the ones to decode strictly.)
+message: bytes from DDS are the ones to decode strictly.) The nodes nevertheless decode with
+``from_serialize_message=True``: a bag written by a script through ``serialize_message``
+(the usual rosbag2_py recipe) holds such buffers, ``ros2 bag play`` publishes them as they
+are, and rclpy's own deserialiser, which the nodes replaced, accepts them; a lie must then
+also land exactly on that slack, and the counts are still checked against each other.
 
 Decoding is fast for a name list seen before: the first message of a given ``header.frame_id``
 + ``name`` block is parsed and validated in full, and its layout (where the counts and the

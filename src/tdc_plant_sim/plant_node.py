@@ -150,7 +150,9 @@ class PlantNode(CheckedParameters):
         # The tick path in raw CDR (tdc_control.raw_cdr): commands taken as bytes and
         # decoded straight into the joint order, states written into one preallocated
         # message; no message object is built per tick.
-        self._decoder = EffortCommandDecoder(self.joints, self.command_type)
+        # (serialize_message's slack accepted too, as in the controller)
+        self._decoder = EffortCommandDecoder(self.joints, self.command_type,
+                                             from_serialize_message=True)
         self._input = DedicatedSubscription(
             self, JointState if joint_state_commands else Float64MultiArray,
             interface.EFFORT_COMMANDS, self._on_command, qos.SENSOR,

@@ -124,7 +124,9 @@ class ControllerNode(ManagedNode):
         # The tick path in raw CDR (tdc_control.raw_cdr): joint_states decoded from the
         # serialized bytes straight into the joint order (a layout cached per name list),
         # the command written into one preallocated message; no message object per tick.
-        self._decoder = JointStateDecoder(self.joints)
+        # serialize_message's slack accepted too: what ros2 bag play publishes from a bag
+        # that a rosbag2_py script wrote with it (as rclpy's deserialiser accepts it)
+        self._decoder = JointStateDecoder(self.joints, from_serialize_message=True)
         self._encoder = EffortCommandEncoder(self.joints, self.command_type)
         self._state_pub = self.create_lifecycle_publisher(
             Float64MultiArray, interface.CONTROLLER_STATE, qos.STREAM)
