@@ -246,6 +246,7 @@ def test_stamp_going_back_resets_as_at_start_up() -> None:
     restarted = run(loop, clock, range(20))              # a simulator restart at t = 0
     assert loop.stats.resets == 1 and loop.stats.faults == {}
     np.testing.assert_array_equal(restarted, run(fresh, fresh_clock, range(20)))
+    loop.record_tick()                    # the last command's statistics (the node's call)
     assert loop.stats.run.ticks == 20                    # run statistics restart too
     assert any('stamp went back 10.049 s' in text for text in events.texts(logging.WARNING))
 

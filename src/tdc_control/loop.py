@@ -496,6 +496,9 @@ class ControlLoop:
         self._pending: Config | None = None     # applied at the next tick
         self._staged: Config | None = None      # checked, waiting for commit()
         self.stats = Stats()
+        # The last command's statistics, taken by record_tick() once it is out (θ_d, θ, τ,
+        # compute time): not on the path from sample to command.
+        self._unrecorded: tuple[np.ndarray, np.ndarray, np.ndarray, float] | None = None
         self.supervisor = Supervisor()
         self.reference = ReferenceSource(joint_names, self.config, self.period_ns, self.stats,
                                          log)
@@ -576,6 +579,8 @@ class ControlLoop:
         ``error.<kind>`` (``law_error`` for a ValueError), and the law restarted from the
         sample; :data:`MAX_TICK_FAILURES` in a row is a fault."""
         started = self._clock()
+        if self._unrecorded is not None:
+            self.record_tick()
         stats, supervisor = self.stats, self.supervisor
         stats.samples += 1
         reason = (sample.reason if isinstance(sample, Rejected)
@@ -746,14 +751,26 @@ class ControlLoop:
         self.reference.last = reference
         self.supervisor.last_ns = sample.stamp_ns
         self._last_effort = effort
-        stats = self.stats
-        stats.ticks += 1
+        self.stats.ticks += 1
         self._accepted(started)
+        self._unrecorded = (reference.position, sample.position, effort,
+                            self._clock() - started)
+        return TickResult(effort, Outcome.COMMAND)
+
+    def record_tick(self) -> None:
+        """Count the last command in the run statistics (saturated ticks, RMS and max error,
+        effort steps, compute time). The node calls it once the command is out; the next
+        tick and every report call it too, so nothing is ever left uncounted. O(1)."""
+        if self._unrecorded is None:
+            return
+        reference, position, effort, elapsed_s = self._unrecorded
+        self._unrecorded = None
+        stats = self.stats
+        # the law is still the one that computed it: a swap or reset comes after this
         if (effort != self.law.effort_unsaturated).any():
             stats.saturated += 1
-        stats.run.add(reference.position - sample.position, effort)
-        stats.compute.add(self._clock() - started)
-        return TickResult(effort, Outcome.COMMAND)
+        stats.run.add(reference - position, effort)
+        stats.compute.add(elapsed_s)
 
     # ------------------------------------------------------------------ faults
     def _fault(self, kind: str, text: str) -> bool:
@@ -810,6 +827,7 @@ class ControlLoop:
 
     # ------------------------------------------------------------------ diagnostics
     def diagnostics_values(self) -> dict[str, str]:
+        self.record_tick()
         stats = self.stats
         values = {'law': self.law.name, 'state': self.state.value,
                   'reference_mode': self.config.mode, 'ticks': str(stats.ticks),

@@ -250,6 +250,7 @@ class ControllerNode(ManagedNode):
                 self._publish_command(sample.stamp_ns, result.effort)
                 return
             self._publish(sample.stamp_ns, result.effort, self.loop.law)
+            self.loop.record_tick()
 
     def _sample(self, data: bytes) -> Sample | Rejected:
         """The serialized message in ``joints`` order, or the reason it is rejected (the
