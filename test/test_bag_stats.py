@@ -104,3 +104,39 @@ def test_plot_and_rerun_mark_the_chattering_joints(chattering: SimResult, tmp_pa
     assert summary['max_abs_difference'] == [0.0, 0.0]
     assert summary['metrics']['chatter'] == [True, True]
     assert summary['warnings'][0].startswith('joint1: CHATTER at')
+
+
+def test_a_bag_written_through_serialize_message_reads_the_same(chattering: SimResult,
+                                                                tmp_path: Path) -> None:
+    """A bag a script wrote with rosbag2_py and rclpy's ``serialize_message`` (the usual
+    recipe) holds slack bytes after each message that has an empty float64 sequence; rclpy
+    and rosbag2 read it, and so must every analysis here."""
+    from rclpy.serialization import deserialize_message, serialize_message
+
+    from tdc_control.bag import BagReader, schema
+    from tdc_control.bag.series import joint_series
+    original, copied = tmp_path / 'run', tmp_path / 'serialize_message'
+    write_sim_bag(chattering, original)
+    reader = BagReader(original)
+    writer = BagWriter(copied, 'none')
+    grown = 0
+    try:
+        for name, topic in reader.topics.items():
+            writer.add_topic(name, topic.type, topic.offered_qos_profiles)
+        for message in reader.messages():
+            cls = schema.message_class(message.type)
+            data = serialize_message(deserialize_message(message.data, cls))
+            grown += len(data) > len(message.data)
+            writer.write(message.topic, data, message.log_time_ns)
+    finally:
+        writer.close()
+    assert grown > 0                                   # the slack is there
+    assert bag_metrics(str(copied)) == bag_metrics(str(original))
+    for topic in ('/joint_states', '/effort_commands'):
+        a, b = joint_series(BagReader(original), topic), joint_series(BagReader(copied), topic)
+        np.testing.assert_array_equal(a.stamp_ns, b.stamp_ns)
+        for field in ('position', 'velocity', 'effort'):
+            x, y = getattr(a, field), getattr(b, field)
+            assert (x is None) == (y is None)
+            if x is not None:
+                np.testing.assert_array_equal(x, y)

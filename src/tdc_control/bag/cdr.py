@@ -39,10 +39,28 @@ def serialize(message: Any) -> bytes:
 
 
 def deserialize(data: bytes, type_name: str) -> Any:
-    """A rosbags message object from CDR bytes (ValueError if they do not parse)."""
+    """A rosbags message object from CDR bytes (BagError, a ValueError, if they do not
+    parse).
+
+    Bytes after the message are accepted, as rclpy's and rosbag2's deserialisers (Fast CDR)
+    accept them: rclpy's ``serialize_message`` leaves such slack (8 bytes for each empty
+    float64 sequence of a JointState, for one), and a bag written by a script through it —
+    the usual rosbag2_py recipe — holds those buffers. rosbags alone allows 3 bytes of
+    padding and refuses the rest, so such a message is read again without that check.
+    """
     store = typestore(type_name)
+    full = schema.full_type_name(type_name)
     try:
-        return store.deserialize_cdr(data, schema.full_type_name(type_name))
+        return store.deserialize_cdr(data, full)
     except Exception as exc:   # rosbags raises assorted errors on malformed input
-        raise BagError(f'{type_name}: cannot deserialise {len(data)} bytes '
-                       f'({type(exc).__name__}: {exc})') from None
+        error = exc
+    if len(data) >= 4 and bytes(data[:2]) in (b'\x00\x00', b'\x00\x01'):
+        msgdef = store.get_msgdef(full)
+        read = msgdef.deserialize_cdr_le if data[1] else msgdef.deserialize_cdr_be
+        try:
+            message, _ = read(data[4:], 0, msgdef.cls, store)
+            return message
+        except Exception:  # noqa: BLE001 - malformed: the first error says why
+            pass
+    raise BagError(f'{type_name}: cannot deserialise {len(data)} bytes '
+                   f'({type(error).__name__}: {error})') from None
