@@ -284,7 +284,8 @@ def test_malformed_bytes_give_no_command_and_are_counted(rig: tuple) -> None:
     run(client, base, 5)
     stamp = base + 5 * PERIOD_NS
     good = JointStateEncoder(JOINTS).encode(stamp, [0.0, 0.0], [0.0, 0.0], [0.0, 0.0])
-    lying = good[:16] + (1000).to_bytes(4, 'little') + good[20:]
+    # the name count (offset 20: header, stamp, empty frame_id) raised to 1000
+    lying = good[:20] + (1000).to_bytes(4, 'little') + good[24:]
     before = client.latest_diagnostic('tdc_controller')
     count_before = int(values(before).get('rejected.malformed', 0)) if before else 0
     publisher = client.publisher('joint_states', JointState)

@@ -26,9 +26,9 @@ JOINT = 'joint1'
 
 
 def _lying_count(data: bytes) -> bytes:
-    """The JointState's name count (after the 4-byte header, the stamp and the empty
-    frame_id: offset 16) raised to 1000."""
-    return data[:16] + struct.pack('<I', 1000) + data[20:]
+    """The JointState's name count (after the 4-byte header, the 8-byte stamp and the empty
+    frame_id, its length, NUL and padding: offset 20) raised to 1000."""
+    return data[:20] + struct.pack('<I', 1000) + data[24:]
 
 
 def test_bad_commands_are_rejected_by_reason_and_never_applied(ros_env: dict[str, str],

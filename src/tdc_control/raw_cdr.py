@@ -66,6 +66,7 @@ MAX_STRING_BYTES = 1 << 16
 LAYOUT_CACHE_SIZE = 4
 NS_PER_S = 1_000_000_000
 INT32_MIN, INT32_MAX = -(1 << 31), (1 << 31) - 1
+_STAMP = struct.Struct('<iI')    # builtin_interfaces/Time, little endian
 
 
 class CdrError(ValueError):
@@ -420,11 +421,8 @@ def peek_stamp_ns(data: bytes) -> int | None:
     the bytes are too short or not little-endian XCDR1."""
     if len(data) < HEADER_SIZE + 8 or data[:2] != CDR_LE:
         return None
-    sec, nanosec = _STAMP_LE.unpack_from(data, HEADER_SIZE)
+    sec, nanosec = _STAMP.unpack_from(data, HEADER_SIZE)
     return sec * NS_PER_S + nanosec
-
-
-_STAMP_LE = struct.Struct('<iI')
 
 
 class EffortCommandDecoder:
@@ -530,8 +528,6 @@ def _stamp_parts(stamp_ns: int) -> tuple[int, int]:
                          'seconds)')
     return sec, nanosec
 
-
-_STAMP = struct.Struct('<iI')
 
 
 class _Encoder:

@@ -134,7 +134,6 @@ class PlantNode(CheckedParameters):
             self.get_logger().info(f'lockstep with latency {latency.describe()} s')
         self.rejected: dict[str, int] = {}
         self._stopping = False
-        self._index = {name: i for i, name in enumerate(self.joints)}
 
         # joint_states reliable like joint_state_broadcaster (matches both kinds of
         # subscriber), deep (a stalled recorder catches up); commands taken best effort,
@@ -157,7 +156,9 @@ class PlantNode(CheckedParameters):
             self, JointState if joint_state_commands else Float64MultiArray,
             interface.EFFORT_COMMANDS, self._on_command, qos.SENSOR,
             int(self.params['thread_priority']), raw=True)
-        self._encoders: dict[bool, JointStateEncoder] = {}
+        # built at the first state: velocity where the model measures it, the same for
+        # every state of a model (an extra measure() now would draw a noise sample)
+        self._encoder: JointStateEncoder | None = None
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.create_timer(1.0, self._report)
         self._msg = JointState(name=list(self.joints))
@@ -273,14 +274,11 @@ class PlantNode(CheckedParameters):
         stamp_ns = self.driver.state_ns
         faults = self.driver.faults
         if not faults.active:
-            with_velocity = measurement.velocity is not None
-            encoder = self._encoders.get(with_velocity)
-            if encoder is None:
-                encoder = self._encoders[with_velocity] = JointStateEncoder(self.joints,
-                                                                            with_velocity)
-            self._state_pub.publish(encoder.encode(stamp_ns, measurement.position,
-                                                   measurement.velocity,
-                                                   self.driver.reported_effort))
+            if self._encoder is None:
+                self._encoder = JointStateEncoder(self.joints, measurement.velocity is not None)
+            self._state_pub.publish(self._encoder.encode(stamp_ns, measurement.position,
+                                                         measurement.velocity,
+                                                         self.driver.reported_effort))
         else:                                   # test only: each state its own message
             msg = self._msg
             set_stamp(msg.header.stamp, stamp_ns)
