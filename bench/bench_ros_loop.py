@@ -12,9 +12,8 @@
    (targets, issue 12: median ≤ 1.15×, p99 ≤ 1.3×). The table is run twice: with the
    host's defaults, and with every responder holding ``cpu_dma_latency`` 0 (no CPU idle
    states). Why both: on this VM a responder that does Python work pays for the idle CPU
-   it wakes on — the controller's tick, 73 µs back to back in one process, takes 270 µs
-   after 300 µs of sleep and 104 µs with the request held — while the echo, which does
-   none, hardly does.
+   it wakes on, several times its tick measured back to back (``bench_tick.py``), while
+   the echo, which does almost none, hardly does.
 2. Lockstep periods per second of ``tdc_plant_sim`` + ``tdc_controller`` (target ≥ 2500),
    from the plant's own log of its first and last period: with the defaults, without
    /clock, with ``cpu_dma_latency`` 0 (no CPU idle states; see ``tdc_control.realtime``)
