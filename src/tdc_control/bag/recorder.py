@@ -30,6 +30,7 @@ from tdc_control.bag import schema
 from tdc_control.bag.metadata import BagError
 from tdc_control.bag.qos import profile_to_dict, request_for_offers
 from tdc_control.bag.writer import BagWriter
+from tdc_control.ros.input import RawTaker, take_all
 
 BATCH_S = 0.002
 
@@ -111,7 +112,7 @@ class Recorder:
         self.selection = selection
         self.stats: dict[str, TopicStats] = {}
         self._subscriptions: dict[str, Any] = {}
-        self._takers: list[tuple[Any, type, Any]] = []
+        self._takers: list[RawTaker] = []
         self._announce = announce
         selection.resolve(node.resolve_topic_name)
         self._poll_timer = node.create_timer(poll_s, self.discover)
@@ -165,7 +166,7 @@ class Recorder:
 
         def callback(data: bytes, info: dict[str, Any]) -> None:
             store(data, info)
-            self._drain()
+            take_all(self._takers)
 
         sub = self.node.create_subscription(
             cls, name, callback, request_for_offers(offers), raw=True)  # type: ignore[arg-type]
@@ -174,18 +175,6 @@ class Recorder:
         if self._announce is not None:
             self._announce(f'recording {name} ({type_name})')
 
-    def _drain(self) -> None:
-        """Take every message queued on any subscription. The executor hands over one
-        message per wake-up (and rebuilds its wait set each time); taking the rest here, from
-        all topics, costs far less than a round trip through it per message."""
-        for sub, cls, store in self._takers:
-            with sub.handle:
-                take = sub.handle.take_message
-                while True:
-                    taken = take(cls, True)
-                    if taken is None:
-                        break
-                    store(taken[0], taken[1])
 
     def report(self) -> dict[str, dict[str, Any]]:
         return {name: {'received': s.received, 'lost': s.lost}

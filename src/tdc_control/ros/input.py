@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from typing import Any
 
 import rclpy
@@ -12,6 +12,25 @@ from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 
 from tdc_control.realtime import set_thread_priority
+
+# A raw subscription, its message type and what takes each message: (bytes, message info).
+RawTaker = tuple[Any, type, Callable[[bytes, dict[str, Any]], None]]
+
+
+def take_all(takers: Iterable[RawTaker]) -> None:
+    """Take every message queued on each raw subscription and hand it to its taker.
+
+    For a node that follows many busy topics through an executor (``tdc bag record``,
+    ``tdc view``): the executor hands over one message per wake-up and rebuilds its wait
+    set each time (most of a millisecond here), which a 1 kHz loop's few topics outrun;
+    called from any one subscription's callback, this takes the rest, from all topics, in
+    one go. The reception time the middleware stamps is in each message's info.
+    """
+    for subscription, msg_type, taker in takers:
+        with subscription.handle:
+            take = subscription.handle.take_message
+            while (taken := take(msg_type, True)) is not None:
+                taker(taken[0], taken[1])
 
 
 class DedicatedSubscription:

@@ -21,6 +21,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.serialization import deserialize_message
 
 from tdc_control.bag import schema
+from tdc_control.ros.input import RawTaker, take_all
 from tdc_control.view.channels import STATE_TOPIC, VIEW_TOPICS, named_state, state_schema
 
 DEPTH = 100
@@ -40,6 +41,7 @@ class ViewBridge:
         self.channels: dict[str, Any] = {}
         self.received: dict[str, int] = {topic: 0 for topic in self.topics}
         self._subscriptions: dict[str, Any] = {}
+        self._takers: list[RawTaker] = []
         self._announce = announce
         self._qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=DEPTH,
                                reliability=ReliabilityPolicy.BEST_EFFORT,
@@ -83,8 +85,14 @@ class ViewBridge:
             def callback(data: bytes, info: dict[str, Any]) -> None:
                 channel.log(data, log_time=int(info['received_timestamp']))
                 self.received[name] += 1
-        self._subscriptions[name] = self.node.create_subscription(
-            cls, name, callback, self._qos, raw=True)  # type: ignore[arg-type]
+
+        def taken(data: bytes, info: dict[str, Any]) -> None:
+            callback(data, info)
+            take_all(self._takers)      # the rest queued, from every topic (recorder's way)
+        subscription = self.node.create_subscription(
+            cls, name, taken, self._qos, raw=True)  # type: ignore[arg-type]
+        self._subscriptions[name] = subscription
+        self._takers.append((subscription, cls, callback))
         if self._announce is not None:
             self._announce(f'viewing {name} ({type_name})')
 
