@@ -5,6 +5,7 @@ the present limit, every tick exception counted. Test names carry the item numbe
 from __future__ import annotations
 
 import logging
+import math
 from typing import Any
 
 import numpy as np
@@ -21,6 +22,7 @@ from tdc_control.loop import (
     Envelope,
     LoopState,
     Outcome,
+    ReferenceSource,
     Rejected,
     Sample,
     default_params,
@@ -318,3 +320,86 @@ def test_a_late_reordered_sample_is_rejected_not_a_restart() -> None:
                                   run(clean, clean_clock, range(20))[10:])
     run(loop, clock, range(0, 5), base_ns=-10**9 + 20 * PERIOD_NS)  # 1 s back: a restart
     assert loop.stats.resets == 1
+
+
+# ---------------------------------------------------------------------- the fast paths
+@pytest.mark.parametrize('n', [1, 6, 8, 9])
+def test_envelope_float_path_gives_the_array_path_verdict(n: int) -> None:
+    """Up to SCALAR_MAX_JOINTS joints the envelope compares Python floats (numpy's call cost
+    on tiny arrays was most of the check): on limits, just outside, NaN, ±inf and missing
+    velocity or effort it gives the array test's verdict, for every sample."""
+    rng = np.random.default_rng(n)
+    low = rng.uniform(-2.0, -0.5, n)
+    high = rng.uniform(0.5, 2.0, n)
+    params = default_params(**{
+        'envelope.position_limits': np.column_stack((low, high)).reshape(-1).tolist(),
+        'envelope.velocity_limit': rng.uniform(1.0, 3.0, n).tolist(),
+        'envelope.effort_limit': rng.uniform(5.0, 20.0, n).tolist()})
+    envelope = ControlLoop(params, n).config.envelope
+    assert (envelope._scalar_bounds is not None) is (n <= 8)
+    arrays = Envelope(envelope.position_low, envelope.position_high, envelope.velocity_limit,
+                      envelope.effort_limit)
+    object.__setattr__(arrays, '_scalar_bounds', None)          # the array test alone
+    limits = [(envelope.position_low, envelope.position_high),
+              (-envelope.velocity_limit, envelope.velocity_limit),
+              (-envelope.effort_limit, envelope.effort_limit)]
+    specials = [np.nan, np.inf, -np.inf, 0.0, -0.0]
+    verdicts = set()
+    for trial in range(3000):
+        values = []
+        for lo, hi in limits:
+            v = rng.uniform(lo * 1.2, hi * 1.2)
+            pick = rng.integers(0, 4, n)
+            v = np.where(pick == 0, lo, np.where(pick == 1, hi, v))   # exactly on a limit
+            if trial % 7 == 0:
+                v[rng.integers(n)] = specials[trial % len(specials)]
+            if trial % 11 == 0:                                       # just outside
+                j = rng.integers(n)
+                v[j] = np.nextafter(hi[j], np.inf)
+            values.append(v)
+        velocity = None if trial % 13 == 0 else values[1]
+        effort = None if trial % 17 == 0 else values[2]
+        s = Sample(trial, values[0], velocity, effort)
+        verdict = envelope.violation(s)
+        assert verdict == arrays.violation(s), s
+        verdicts.add(verdict)
+    assert verdicts == {'', 'out_of_envelope', 'non_finite'}      # every branch was taken
+
+
+def test_the_prepared_reference_gives_the_same_commands_through_swaps_and_restarts(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """The generator's θ_d for the next stamp is made after the command (record_tick); a
+    tick finds it ready only for that stamp, configuration and run origin. Through a
+    reference change, a law swap, a skipped sample and a restart (stamps going back) the
+    commands equal those of a loop that never prepares, and the prepared value served."""
+    def drive(loop: ControlLoop) -> list[float]:
+        efforts, last = [], 0.0
+        stamps = list(range(0, 300)) + list(range(302, 400)) + list(range(50, 200))
+        for i, k in enumerate(stamps):
+            if i == 120:
+                loop.propose({'reference.amplitude': [0.3]})
+            if i == 250:
+                loop.propose({'law': 'ipid'})
+            result = loop.tick(Sample(k * PERIOD_NS, np.array([1e-4 * math.sin(k / 30)]),
+                                      np.zeros(1), np.array([last])))
+            assert result.effort is not None
+            last = float(result.effort[0])
+            efforts.append(last)
+            loop.record_tick()
+        return efforts
+
+    served = []
+    real_sample = ReferenceSource.sample
+
+    def counting_sample(self: ReferenceSource, config: Any, stamp_ns: int, sample: Sample
+                        ) -> Any:
+        served.append(self._ready(config, stamp_ns) is not None)
+        return real_sample(self, config, stamp_ns, sample)
+    monkeypatch.setattr(ReferenceSource, 'sample', counting_sample)
+    prepared = drive(ControlLoop(default_params(**{'reference.generator': 'eq33'}), 1))
+    monkeypatch.setattr(ReferenceSource, 'prepare', lambda *args: None)
+    fresh = drive(ControlLoop(default_params(**{'reference.generator': 'eq33'}), 1))
+    assert prepared == fresh and max(map(abs, fresh)) > 0.0
+    taken = served[:len(prepared)]
+    # every tick but the first of each run, the swaps and the skip found it ready
+    assert taken.count(False) <= 6 and taken.count(True) >= len(prepared) - 6

@@ -39,6 +39,7 @@ from __future__ import annotations
 
 import enum
 import logging
+import operator
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -48,6 +49,7 @@ import numpy as np
 
 from tdc_control.health import EventLog, Health, Level, silent
 from tdc_control.laws import Law, build_law, law_specs
+from tdc_control.laws.base import SCALAR_MAX_JOINTS
 from tdc_control.node_specs import LOOP_SPECS as LOOP_SPECS
 from tdc_control.node_specs import MAX_SAMPLE_MAGNITUDE as MAX_SAMPLE_MAGNITUDE
 from tdc_control.node_specs import REFERENCE_MODES as REFERENCE_MODES
@@ -55,6 +57,7 @@ from tdc_control.params import (
     ConfigError,
     Params,
     ParamSpec,
+    all_finite,
     check_choice,
     finite_float,
     joint_array,
@@ -166,15 +169,40 @@ class Envelope:
         return cls(np.maximum(low, -cap), np.minimum(high, cap), np.minimum(velocity, cap),
                    np.minimum(effort, cap))
 
+    # Few joints: (low, high) of θ, θ̇, τ concatenated, as Python floats (numpy's per-call
+    # cost on tiny arrays was 5 µs of the path from sample to command); None above.
+    _scalar_bounds: tuple[tuple[float, ...], tuple[float, ...]] | None = field(
+        init=False, repr=False, compare=False, default=None)
+
+    def __post_init__(self) -> None:
+        if self.position_low.size <= SCALAR_MAX_JOINTS:
+            low = np.concatenate((self.position_low, -self.velocity_limit, -self.effort_limit))
+            high = np.concatenate((self.position_high, self.velocity_limit, self.effort_limit))
+            object.__setattr__(self, '_scalar_bounds',
+                               (tuple(low.tolist()), tuple(high.tolist())))
+
     def violation(self, sample: Sample) -> str:
         """'' if ``sample`` is inside, else the reason: ``non_finite`` or
         ``out_of_envelope``. (NaN fails every comparison: the fast test catches it too.)"""
+        bounds = self._scalar_bounds
+        if bounds is not None and sample.velocity is not None and sample.effort is not None:
+            # −limit ≤ x ≤ limit ⇔ |x| ≤ limit: the array test's comparisons, on floats
+            values = (sample.position.tolist() + sample.velocity.tolist()
+                      + sample.effort.tolist())
+            if all(map(operator.le, bounds[0], values)) and all(
+                    map(operator.le, values, bounds[1])):
+                return ''
+            return self._outside_reason(sample)
         position, velocity, effort = sample.position, sample.velocity, sample.effort
         if (((position >= self.position_low) & (position <= self.position_high)).all()
                 and (velocity is None or (np.abs(velocity) <= self.velocity_limit).all())
                 and (effort is None or (np.abs(effort) <= self.effort_limit).all())):
             return ''
-        values = [position] + [v for v in (velocity, effort) if v is not None]
+        return self._outside_reason(sample)
+
+    @staticmethod
+    def _outside_reason(sample: Sample) -> str:
+        values = [v for v in (sample.position, sample.velocity, sample.effort) if v is not None]
         if not all(np.isfinite(v).all() for v in values):
             return 'non_finite'
         return 'out_of_envelope'
@@ -397,6 +425,8 @@ class ReferenceSource:
         self.trajectory = JointTrajectoryReference(joints, config.trajectory, period_ns)
         self.origin_ns: int | None = None
         self.last: ReferenceSample | None = None     # θ_d of the last answered tick
+        # (stamp, config, origin, θ_d) made by prepare() for the tick of that stamp
+        self._prepared: tuple[int, Config, int, ReferenceSample] | None = None
         self._stats = stats
         self._log = log
 
@@ -445,13 +475,33 @@ class ReferenceSource:
         self._log(logging.WARNING, f'~/joint_trajectory rejected ({rejection.reason}): '
                   f'{rejection.message}; the previous trajectory goes on', None)
 
+    def prepare(self, config: Config, stamp_ns: int) -> None:
+        """After a command is out: the generator's θ_d at ``stamp_ns`` (the next stamp on
+        the grid), so that the tick of that stamp finds it ready. Only the generator is a
+        function of the stamp alone; the stream and the trajectory wait for the sample."""
+        if config.mode != 'generator' or self.origin_ns is None or self._ready(config,
+                                                                              stamp_ns):
+            return
+        self._prepared = (stamp_ns, config, self.origin_ns, self._generate(config, stamp_ns))
+
+    def _ready(self, config: Config, stamp_ns: int) -> ReferenceSample | None:
+        prepared = self._prepared
+        if (prepared is not None and prepared[0] == stamp_ns and prepared[1] is config
+                and prepared[2] == self.origin_ns):
+            return prepared[3]
+        return None
+
+    def _generate(self, config: Config, stamp_ns: int) -> ReferenceSample:
+        assert self.origin_ns is not None
+        return config.generator.sample(
+            tick_time_s(stamp_ns - self.origin_ns, config.law.sample_period))
+
     def sample(self, config: Config, stamp_ns: int, sample: Sample) -> ReferenceSample:
         """θ_d (and derivatives where known) at a tick's stamp."""
         mode = config.mode
         if mode == 'generator':
-            assert self.origin_ns is not None
-            return config.generator.sample(
-                tick_time_s(stamp_ns - self.origin_ns, config.law.sample_period))
+            # the same call as the prepared one: the same bits, ready or not
+            return self._ready(config, stamp_ns) or self._generate(config, stamp_ns)
         status = 'none'
         found: ReferenceSample | None = None
         if mode == 'topic':
@@ -743,7 +793,7 @@ class ControlLoop:
         applied = sample.effort if config.use_measured_effort else None
         effort = self.law.step(reference.position, sample.position, reference.velocity,
                                reference.acceleration, applied)
-        if not np.isfinite(effort).all():
+        if not all_finite(effort):
             self._fault('non_finite_effort', 'the law produced a non-finite effort')
             self.law.reset(sample.position, self._initial_effort(sample))
             self._failed()
@@ -771,6 +821,9 @@ class ControlLoop:
             stats.saturated += 1
         stats.run.add(reference - position, effort)
         stats.compute.add(elapsed_s)
+        last_ns = self.supervisor.last_ns
+        if last_ns is not None:                 # the next tick's θ_d, off its path
+            self.reference.prepare(self._pending or self.config, last_ns + self.period_ns)
 
     # ------------------------------------------------------------------ faults
     def _fault(self, kind: str, text: str) -> bool:

@@ -392,6 +392,14 @@ def positive_float(name: str, value: Any) -> float:
     return number
 
 
+def all_finite(values: np.ndarray) -> bool:
+    """No NaN or ±inf among ``values``: a finite sum proves it (in Python floats: no numpy
+    error-state machinery on the hot path); a sum that overflowed is not proof of the
+    contrary, so only then is every value checked."""
+    floats = values.tolist()
+    return math.isfinite(sum(floats)) or all(map(math.isfinite, floats))
+
+
 def finite_float(name: str, value: Any) -> float:
     """A finite float, or a ValueError naming the parameter and the value."""
     if isinstance(value, bool):

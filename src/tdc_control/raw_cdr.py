@@ -47,7 +47,6 @@ a known layout never maps a value to the wrong joint.
 
 from __future__ import annotations
 
-import math
 import struct
 from collections import Counter
 from collections.abc import Sequence
@@ -55,6 +54,8 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
+
+from tdc_control.params import all_finite
 
 Array = np.ndarray
 
@@ -334,14 +335,6 @@ def _make_layout(data: bytes, parsed: _Parsed, wanted: tuple[Array | None, ...],
         parts=parts, swap=order == '>')  # type: ignore[arg-type]
 
 
-def _all_finite(values: Array) -> bool:
-    """No NaN or ±inf among ``values``: a finite sum proves it (in Python floats: no numpy
-    error-state machinery on the hot path); a sum that overflowed is not proof of the
-    contrary, so only then is every value checked."""
-    floats = values.tolist()
-    return math.isfinite(sum(floats)) or all(map(math.isfinite, floats))
-
-
 def _gather(data: bytes, layout: _Layout) -> Array:
     """The wanted float64 values of ``data`` (laid out as ``layout``), native floats."""
     values = np.frombuffer(data, layout.dtype, layout.length, layout.first)[layout.take]
@@ -384,7 +377,7 @@ class JointStateDecoder:
                 return learnt
             layout = learnt
         values = _gather(data, layout)
-        if not _all_finite(values):
+        if not all_finite(values):
             self.rejected['non_finite'] += 1
             return 'non_finite'
         n = self.n
@@ -459,7 +452,7 @@ class EffortCommandDecoder:
                 result = exc.reason
             else:
                 result = values if values.size == self.n else 'length_mismatch'
-        if not isinstance(result, str) and not _all_finite(result):
+        if not isinstance(result, str) and not all_finite(result):
             result = 'non_finite'
         if isinstance(result, str):
             self.rejected[result] += 1
