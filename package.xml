@@ -36,6 +36,9 @@
   <!-- the live view (tdc view): Foxglove's SDK from PyPI (foxglove-sdk); no upstream rosdep
        key yet, the project's rosdep file maps this one to pip -->
   <exec_depend>python3-foxglove-sdk-pip</exec_depend>
+  <!-- the compiled sub-step loop of the 1-DOF arm plant (numba from PyPI: upstream's
+       python3-numba has no Ubuntu noble rule) -->
+  <exec_depend>python3-numba-pip</exec_depend>
   <!-- progress bars of the long commands on a terminal -->
   <exec_depend>python3-tqdm</exec_depend>
 

@@ -33,6 +33,17 @@ python3-mcap-ros2-support-pip:
   ubuntu:
     pip:
       packages: [mcap-ros2-support]
+# upstream's python3-numba has Debian and Ubuntu bionic/focal rules only (none for noble)
+python3-numba-pip:
+  debian:
+    pip:
+      packages: [numba]
+  fedora:
+    pip:
+      packages: [numba]
+  ubuntu:
+    pip:
+      packages: [numba]
 # Debian (bookworm) and Ubuntu (noble) package the zstd bindings; elsewhere pip.
 python3-zstandard:
   debian: [python3-zstandard]

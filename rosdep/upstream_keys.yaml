@@ -24,6 +24,7 @@ absent:
   - python3-foxglove-sdk-pip
   - python3-mcap-pip
   - python3-mcap-ros2-support-pip
+  - python3-numba-pip
   - python3-zstandard
   - python3-zstandard-pip
 ros_packages:

@@ -9,7 +9,15 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from tdc_plant_sim import build_plant
-from tdc_plant_sim.arm_1dof import Arm1Dof, Arm1DofParams, Arm1DofState, arm_1dof_step
+from tdc_plant_sim.arm_1dof import (
+    Arm1Dof,
+    Arm1DofParams,
+    Arm1DofState,
+    arm_1dof_step,
+    compiled_substeps,
+    substep_constants,
+    substeps,
+)
 
 G = 9.80665
 PERIOD = 0.001
@@ -139,3 +147,27 @@ def test_runtime_payload_change_keeps_the_state():
     assert arm.measure().position[0] == 0.1
     with pytest.raises(ValueError, match='length: not changeable at run time'):
         arm.set_runtime_params({'length': 2.0})
+
+
+def test_the_compiled_substeps_give_the_python_function_s_bits() -> None:
+    """numba compiles ``substeps`` as written (no fast-math, libm's cos): on stuck, breaking
+    away, moving, reversing and stopping arms, any sub-step count, the compiled loop and
+    the Python function (``py_func``) return the same floats, bit for bit; the plant steps
+    through the compiled one."""
+    compiled = compiled_substeps()
+    assert compiled.py_func is substeps and Arm1Dof()._substeps is compiled
+    rng = np.random.default_rng(11)
+    regimes = {'stuck': 0, 'moving': 0}
+    for trial in range(4000):
+        params = Arm1DofParams(
+            mass_kg=rng.uniform(0.2, 3.0), length_m=rng.uniform(0.2, 2.0),
+            viscous_nm_s_rad=float(rng.choice([0.0, rng.uniform(0.0, 10.0)])),
+            coulomb_nm=float(rng.choice([0.0, rng.uniform(0.0, 10.0)])),
+            substeps=int(rng.choice([1, 3, 100])))
+        omega = float(rng.choice([0.0, rng.uniform(-5.0, 5.0), 1e-12]))
+        args = (float(rng.uniform(-3.0, 3.0)), omega, float(rng.uniform(-40.0, 40.0)),
+                *substep_constants(params, 0.001))
+        expected = substeps(*args)
+        assert compiled(*args) == expected, args
+        regimes['stuck' if expected[1] == 0.0 else 'moving'] += 1
+    assert min(regimes.values()) > 100, regimes                 # both were exercised

@@ -4,8 +4,7 @@ from __future__ import annotations
 
 import abc
 from collections.abc import Mapping
-from dataclasses import dataclass
-from typing import Any, ClassVar, Protocol, runtime_checkable
+from typing import Any, ClassVar, NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -14,10 +13,11 @@ from tdc_control.params import ParamSpec
 Array = np.ndarray
 
 
-@dataclass(frozen=True)
-class Measurement:
+class Measurement(NamedTuple):
     """What the sensors report at a sample: position (rad), velocity (rad/s, None where the
-    plant has no velocity sensor) and the effort applied over the last period."""
+    plant has no velocity sensor) and the effort applied over the last period. (Immutable;
+    a NamedTuple, made once per period by every plant: a third of a frozen dataclass's
+    construction cost.)"""
 
     position: Array
     velocity: Array | None
