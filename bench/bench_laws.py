@@ -76,6 +76,15 @@ def plain_python_tdcim(n: int) -> Callable[[list[float], list[float]], list[floa
     return step
 
 
+def interface_floor(n: int) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
+    """What the laws' interface costs with no arithmetic at all: the two input arrays read
+    as floats, one array of n floats returned (a law's step does at least this). Not a
+    baseline to beat: it tells how much of the ratio to plain Python is the interface."""
+    def step(ref: np.ndarray, theta: np.ndarray) -> np.ndarray:
+        return np.array(tuple(map(float.__sub__, ref.tolist(), theta.tolist())))
+    return step
+
+
 def step_benchmark(repeats: int, ticks: int) -> list[str]:
     rng = np.random.default_rng(0)
     counts = (1, 6, 24)
@@ -108,6 +117,14 @@ def step_benchmark(repeats: int, ticks: int) -> list[str]:
                 for r, t in pairs:
                     step(r, t)
             runs[label] = run_base
+        floor = interface_floor(n)
+        rows_floor = list(zip(refs, thetas))
+
+        def run_floor(step: Callable[[np.ndarray, np.ndarray], np.ndarray] = floor,
+                      rows_in: list[tuple[np.ndarray, np.ndarray]] = rows_floor) -> None:
+            for r, t in rows_in:
+                step(r, t)
+        runs['interface only (arrays)'] = run_floor
         # Alternating rounds: every law and baseline once per round, best of the rounds.
         for label, seconds in zip(runs, best_of_each(list(runs.values()), repeats)):
             rows.setdefault(label, []).append(seconds / ticks * 1e6)
@@ -117,6 +134,9 @@ def step_benchmark(repeats: int, ticks: int) -> list[str]:
     naive = rows['baseline: naive numpy eq13']
     lines.append('ratio tdcim / plain Python: ' + ', '.join(
         f'n={n}: {a / b:.2f}×' for n, a, b in zip(counts, tdcim, plain)))
+    interface = rows['interface only (arrays)']
+    lines.append('ratio interface only / plain Python: ' + ', '.join(
+        f'n={n}: {a / b:.2f}×' for n, a, b in zip(counts, interface, plain)))
     lines.append('ratio tdcim / naive numpy:  ' + ', '.join(
         f'n={n}: {a / b:.2f}×' for n, a, b in zip(counts, tdcim, naive)))
     return lines
@@ -164,6 +184,9 @@ def sim_benchmark(repeats: int, duration: float) -> list[str]:
     controller = load_params_file(ROOT / 'config/tdcim.yaml')
     controller['effort_limit'] = [float('inf')]
     plant = load_params_file(ROOT / 'config/arm_1dof.yaml')
+    # Once per process, not per run: numba's import and the compiled plant kernel's load
+    # from its cache (about 0.3 s) come with the first step of a 1-DOF arm.
+    simulate(controller, plant, 0.01)
     ours, base = best_of_each([lambda: simulate(controller, plant, duration),
                                lambda: scalar_paper_run(duration)], repeats)
     # The two must compute the same run: compare the max tracking error.
