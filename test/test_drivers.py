@@ -134,3 +134,20 @@ def test_rejected_commands_warn() -> None:
     assert (health.level, health.message) == (Level.WARN, 'commands rejected')
     assert health.values['rejected_commands'] == '2'
     assert health.values['rejected.non_finite'] == '2'
+
+
+def test_a_mujoco_payload_change_is_checked_and_applied_like_any_other() -> None:
+    """`ros2 param set /tdc_plant_sim mujoco.payload_mass 4.0` on arm6: tried on a copy of
+    the MuJoCo plant (which failed to copy before: it held the mujoco module), then applied
+    at the next step; a refused value (NaN) leaves nothing queued."""
+    plant = build_plant(load_params_file(CONFIG / 'arm6.yaml'))
+    driver = LockstepDriver(plant, L, 0, 0.05, 0.1)
+    with pytest.raises(ValueError, match='payload_mass'):
+        driver.propose_runtime({'mujoco.payload_mass': float('nan')})
+    assert driver.pending_runtime == {}
+    driver.propose_runtime({'mujoco.payload_mass': 4.0})
+    assert plant.payload_mass == 1.0                      # not before the next step
+    driver.watch(0.0, ready=True)
+    driver.sent(0.0, resend=False)
+    driver.command(np.zeros(plant.n_joints), 0, 0.0)
+    assert plant.payload_mass == 4.0 and driver.pending_runtime == {}

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from tdc_control import cli
-from tdc_control.params import load_params_file
+from tdc_control.params import ConfigError, load_params_file
 from tdc_control.sim import simulate
 from tdc_plant_sim import build_plant
 from tdc_plant_sim.arm_2link import Arm2LinkParams, gravity_vector, mass_matrix
@@ -194,3 +194,109 @@ def test_without_the_mujoco_package(monkeypatch) -> None:
     assert build_plant({'model': 'arm_2link'}).n_joints == 2
     with pytest.raises(ValueError, match='needs the mujoco package'):
         build_plant(TWIN)
+
+
+def test_run_time_events_on_a_mujoco_plant(config_dir) -> None:
+    """``tdc sim --event`` tries each change on a copy of the plant first: a MuJoCo plant
+    copies (its model and data, the module shared), the copy's payload change leaves the
+    plant alone, and the run takes the gain and payload events at their ticks."""
+    import copy
+    plant = build_plant(load_params_file(config_dir / 'arm6.yaml'))
+    assert isinstance(plant, MujocoPlant)
+    twin = copy.deepcopy(plant)
+    twin.set_runtime_params({'mujoco.payload_mass': 4.0})
+    assert (twin.payload_mass, plant.payload_mass) == (4.0, 1.0)
+    q = np.zeros(plant.n_joints)
+    assert not np.allclose(twin.holding_effort(q), plant.holding_effort(q))
+    controller = load_params_file(config_dir / 'tdcim_arm6.yaml')
+    plant_params = load_params_file(config_dir / 'arm6.yaml')
+    from tdc_control.sim import Event
+    plain = simulate(controller, plant_params, 0.3)
+    changed = simulate(controller, plant_params, 0.3,
+                       events=[Event(0.1, 'mujoco.payload_mass', 3.0),
+                               Event(0.2, 'k_d', [30.0])])
+    np.testing.assert_array_equal(changed.effort[:100], plain.effort[:100])
+    assert np.abs(changed.effort[101:] - plain.effort[101:]).max() > 0.1
+
+
+ZOO_FLANGE = """<mujoco><option timestep="0.001"/>
+<worldbody><body name="link1"><joint name="j1" axis="0 1 0" armature="0.1"/>
+<inertial pos="0.3 0 0" mass="2" diaginertia="0.02 0.02 0.02"/>
+<body name="flange_link" pos="0.6 0 0"><joint name="j2" axis="0 1 0" armature="0.05"/>
+<inertial pos="0.1 0 0" mass="0.5" diaginertia="0.004 0.005 0.006"/></body></body>
+</worldbody></mujoco>"""
+
+
+def test_a_payload_on_a_moving_link_is_added_to_it(tmp_path: Path) -> None:
+    """Zoo models have no payload body: the flange link carries the payload on top of its
+    own mass (its inertia kept), so payload 0 is the model as shipped and M(θ) stays
+    regular; the plant says so in a note. Without a payload body the error names the last
+    link to use, and ``tdc analyze --payload`` says which option failed."""
+    model = tmp_path / 'zoo.xml'
+    model.write_text(ZOO_FLANGE)
+    base = {'model': 'mujoco', 'mujoco.model': str(model)}
+    bare = build_plant(base)
+    plant = build_plant({**base, 'mujoco.payload_body': 'flange_link',
+                         'mujoco.payload_mass': 0.0})
+    assert isinstance(plant, MujocoPlant) and isinstance(bare, MujocoPlant)
+    assert any('moving link' in note for note in plant.notes), plant.notes
+    q = np.array([0.4, -0.7])
+    np.testing.assert_array_equal(plant.mass_matrix(q), bare.mass_matrix(q))
+    assert plant.payload_mass == 0.0
+    plant.set_runtime_params({'mujoco.payload_mass': 2.0})
+    assert plant.payload_mass == 2.0
+    # 2 kg at the flange link's centre of mass (0.1 m out): gravity at the horizontal grows
+    # by 2·g·0.1 at j2 and by 2·g·0.7 at j1
+    extra = plant.holding_effort(np.zeros(2)) - bare.holding_effort(np.zeros(2))
+    np.testing.assert_allclose(np.abs(extra), [2 * 9.81 * 0.7, 2 * 9.81 * 0.1], rtol=1e-9)
+    assert np.linalg.cond(plant.mass_matrix(q)) < 1e3
+    plant.set_runtime_params({'mujoco.payload_mass': -1.0})     # as in the model
+    assert plant.payload_mass == 0.0
+    with pytest.raises(ConfigError, match="payload_body.*e.g. the last link 'flange_link'"):
+        bare.set_runtime_params({'mujoco.payload_mass': 1.0})
+    from tdc_control.loop_analysis import set_payload
+    with pytest.raises(ConfigError, match='^--payload 1: mujoco.payload_mass'):
+        set_payload(bare, 1.0)
+
+
+def test_a_controller_limit_above_the_drive_s_is_reported(tmp_path: Path) -> None:
+    """The URDF's drive delivers 10 N·m: a controller effort_limit of 25 is run (the drive
+    clamps) but said in the run's notes, naming the joint and both limits; 10 or the
+    default (the drive's own) says nothing."""
+    path = tmp_path / 'pend.urdf'
+    path.write_text(URDF)
+    plant = {'model': 'mujoco', 'mujoco.model': str(path)}
+    controller = {'joints': ['hinge'], 'm_bar': [0.3]}
+    notes = simulate({**controller, 'effort_limit': [25.0]}, plant, 0.05).meta['plant_notes']
+    said = [note for note in notes if note.startswith('effort_limit:')]
+    assert len(said) == 1 and 'hinge (25 > 10)' in said[0], notes
+    for within in ({'effort_limit': [10.0]}, {}):
+        notes = simulate({**controller, **within}, plant, 0.05).meta['plant_notes']
+        assert not any(note.startswith('effort_limit:') for note in notes), notes
+
+
+LIMITED = """<mujoco><compiler angle="radian"/><option timestep="0.001"/>
+<worldbody><body name="l1"><joint name="a" axis="0 1 0" range="-1 1"/>
+<inertial pos="0.3 0 0" mass="1" diaginertia="0.01 0.01 0.01"/>
+<body name="l2" pos="0.6 0 0"><joint name="b" axis="0 1 0" range="-3 -0.1"/>
+<inertial pos="0.2 0 0" mass="0.5" diaginertia="0.01 0.01 0.01"/></body></body>
+</worldbody></mujoco>"""
+
+
+def test_a_start_outside_a_joint_range(tmp_path: Path) -> None:
+    """qpos0 outside a limited joint's range (as some zoo models ship): a note naming the
+    joint, its value and range; an initial_position outside is refused, a wrong count
+    names initial_position."""
+    path = tmp_path / 'limited.xml'
+    path.write_text(LIMITED)
+    base = {'model': 'mujoco', 'mujoco.model': str(path)}
+    plant = build_plant(base)
+    assert isinstance(plant, MujocoPlant)
+    said = [note for note in plant.notes if note.startswith('initial position')]
+    assert len(said) == 1 and 'b = 0 outside [-3, -0.1]' in said[0] and 'a =' not in said[0]
+    inside = build_plant({**base, 'initial_position': [0.5, -1.0]})
+    assert not any(note.startswith('initial position') for note in inside.notes)
+    with pytest.raises(ConfigError, match=r'initial_position: \[0.5, 0.2\] has b = 0.2 '):
+        build_plant({**base, 'initial_position': [0.5, 0.2]})
+    with pytest.raises(ValueError, match=r'^initial_position: \[0.0, 0.0, 0.0\] must be 2'):
+        build_plant({**base, 'initial_position': [0.0, 0.0, 0.0]})

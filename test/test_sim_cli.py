@@ -111,3 +111,15 @@ def test_tdc_gains_prints_a_usable_params_yaml(tmp_path):
     assert back['m_bar'] == pytest.approx([0.5]) and back['k_p'] == pytest.approx([100.0])
     bad = tdc('gains', '--m-bar', '0.5', '--k-d', '0', '--k-p', '100')
     assert bad.returncode == 2 and 'k_d: [0.0] must be > 0' in bad.stderr
+
+
+def test_a_run_shorter_than_the_settling_window_says_n_a():
+    """No tick after --settle: the 'after' line says so instead of printing NaN maxima."""
+    short = tdc('sim', '--controller', 'config/tdcim.yaml', '--plant', 'config/arm_1dof.yaml',
+                '--duration', '0.1')
+    line = next(x for x in short.stdout.splitlines() if x.strip().startswith('after 0.2 s'))
+    assert 'n/a' in line and 'nan' not in line
+    longer = tdc('sim', '--controller', 'config/tdcim.yaml', '--plant', 'config/arm_1dof.yaml',
+                 '--duration', '0.3')
+    line = next(x for x in longer.stdout.splitlines() if x.strip().startswith('after 0.2 s'))
+    assert 'max error' in line and 'nan' not in line

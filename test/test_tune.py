@@ -174,3 +174,27 @@ def test_tune_prints_a_loadable_params_yaml(tmp_path, capsys) -> None:
     other.write_text('/**:\n  ros__parameters:\n    model: azimuth_stage\n')
     assert cli.main(['tune', '--plant', str(other)]) == 2
     assert 'no mass matrix' in capsys.readouterr().err
+
+
+TWO_LINKS_NO_ARMATURE = """<mujoco><option timestep="0.001"/>
+<worldbody><body name="link1"><joint name="j1" axis="0 1 0" range="-1 1"/>
+<inertial pos="0.3 0 0" mass="2" diaginertia="0.02 0.02 0.02"/>
+<body name="link2" pos="0.6 0 0"><joint name="j2" axis="0 1 0" range="-1 1" armature="0.01"/>
+<inertial pos="0.02 0 0" mass="0.3" diaginertia="0.0004 0.0005 0.0006"/></body></body>
+</worldbody></mujoco>"""
+
+
+def test_no_diagonal_m_bar_on_a_model_without_armature_says_so(tmp_path: Path,
+                                                                capsys) -> None:
+    """A zoo model that leaves the drives' rotor inertia out: when no M̄ is found, tdc tune
+    names the joints without armature (j1 here, not j2) besides the remedies."""
+    model = tmp_path / 'zoo.xml'
+    model.write_text(TWO_LINKS_NO_ARMATURE)
+    plant_file = tmp_path / 'plant.yaml'
+    plant_file.write_text(f'/**:\n  ros__parameters:\n    model: mujoco\n'
+                          f'    mujoco.model: {model}\n')
+    assert cli.main(['tune', '--plant', str(plant_file), '--margin', '4']) == 1
+    err = capsys.readouterr().err
+    assert '# NO diagonal M̄' in err
+    note = next(line for line in err.splitlines() if line.startswith('# note:'))
+    assert 'joints j1 have no armature' in note and 'j2' not in note

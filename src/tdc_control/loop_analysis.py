@@ -111,7 +111,10 @@ def set_payload(plant: Any, payload: float) -> None:
     name = PAYLOAD_PARAMS.get(plant.model)
     if name is None or name not in plant.RUNTIME_PARAMS:
         raise ConfigError(f'--payload: model {plant.model!r} has no payload parameter')
-    plant.set_runtime_params({name: float(payload)})
+    try:
+        plant.set_runtime_params({name: float(payload)})
+    except ValueError as exc:
+        raise ConfigError(f'--payload {payload:g}: {exc}') from None
 
 
 def joint_damping(plant: Any) -> Array:

@@ -284,6 +284,23 @@ def plant_effort_limit(controller: Mapping[str, Any], plant: Plant) -> dict[str,
     return {**controller, 'effort_limit': [float(v) for v in limit]}
 
 
+def effort_limit_notes(controller: Mapping[str, Any], plant: Plant) -> list[str]:
+    """What a controller ``effort_limit`` above the plant's drive limits means: the drive
+    clamps first, and the law (and its saturation counts) do not know it."""
+    drive = getattr(plant, 'effort_limit', None)
+    if 'effort_limit' not in controller or drive is None:
+        return []
+    limit = np.broadcast_to(np.asarray(controller['effort_limit'], dtype=float).reshape(-1),
+                            (plant.n_joints,))
+    above = [f'{name} ({limit[j]:g} > {drive[j]:g})'
+             for j, name in enumerate(plant.joint_names) if limit[j] > drive[j]]
+    if not above:
+        return []
+    return [f"effort_limit: the controller's is above the drive's on {', '.join(above)}: the "
+            'drive clamps there, and the law and its saturation counts do not see it; set '
+            "effort_limit to the drive's"]
+
+
 def simulate(controller: Mapping[str, Any], plant_params: Mapping[str, Any],
              duration_s: float, events: Sequence[Event] = (),
              latency: LatencyModel | None = None,
@@ -299,6 +316,7 @@ def simulate(controller: Mapping[str, Any], plant_params: Mapping[str, Any],
     if plant_period is not None and float(plant_period) != float(period):
         raise ConfigError(f'sample_period: controller {period!r} s, plant {plant_period!r} s; '
                           'they must agree')
+    notes = effort_limit_notes(controller, plant)
     controller = plant_effort_limit(controller, plant)
     law = build_law(controller, plant.n_joints)
     reference = Reference.from_params(controller, plant.n_joints)
@@ -311,5 +329,5 @@ def simulate(controller: Mapping[str, Any], plant_params: Mapping[str, Any],
                              progress=progress)
     result.meta['events'] = [{'time_s': e.time_s, 'name': e.name, 'value': e.value}
                              for e in events]
-    result.meta['plant_notes'] = list(getattr(plant, 'notes', ()))
+    result.meta['plant_notes'] = list(getattr(plant, 'notes', ())) + notes
     return result

@@ -12,10 +12,18 @@ the file, the element and what to do.
   ``meshdir``). ``all`` (default): a missing mesh is an error naming it. ``collision_only``:
   visual-only mesh geoms (contype = conaffinity = 0) are dropped. ``skip``: every mesh geom is
   dropped, for a dynamics-only model; each body must then carry an explicit ``<inertial>``.
-- **Joints**: ``joints`` if given (in that order); else every named hinge and slide joint in
-  model order, except those tied to another by a joint equality constraint (a URDF
-  ``<mimic>`` becomes one: both fingers of such a gripper) and those matching a
+- **Joints**: ``joints`` if given (in that order, taken as given); else every named hinge and
+  slide joint in model order, except those tied to another by a joint equality constraint (a
+  URDF ``<mimic>`` becomes one: both fingers of such a gripper), those in a closed kinematic
+  loop (every joint on the path between the two bodies of an active ``<connect>`` or
+  ``<weld>`` equality, from each body up to their common ancestor, or up to the world for one
+  tied to the world: a gripper's four-bar linkage) and those matching a
   ``mujoco.exclude_joints`` pattern (fnmatch, e.g. ``finger_*``).
+- **Free and ball joints** (``mujoco.free_joints``) on a body that carries controlled joints
+  (a floating base: the robot would fall): ``error`` (default) refuses them, naming the joint
+  and the body; ``fix`` removes them, welding the body to its parent at its initial pose
+  (its ``pos``/``quat`` in the model). One on a body that carries no controlled joint (a
+  loose object in the scene) is left as it is.
 - **Actuators** on controlled joints (joint transmission), ``mujoco.actuators``:
   ``torque`` (default): they are deleted — a position servo left in the model would fight the
   controller — and the effort goes in as joint torque (``qfrc_applied``), clamped to the
@@ -42,8 +50,11 @@ from typing import Any
 
 import numpy as np
 
+from tdc_control.params import ConfigError
+
 ACTUATOR_MODES = ('torque', 'motor', 'error')
 MESH_MODES = ('all', 'collision_only', 'skip')
+FREE_JOINT_MODES = ('error', 'fix')
 # How close (relative) L must be to a whole number of timesteps to count as one.
 PERIOD_TOLERANCE = 1e-9
 
@@ -69,6 +80,7 @@ class LoadOptions:
     exclude_joints: tuple[str, ...] = ()
     actuators: str = 'torque'
     meshes: str = 'all'
+    free_joints: str = 'error'
     package_paths: Mapping[str, str] = field(default_factory=dict)
     sample_period: float | None = None
     substeps: int = 0
@@ -150,6 +162,27 @@ def drive_range(model: Any, actuator: int, is_motor: bool) -> tuple[float, float
     else:
         return -math.inf, math.inf
     return float(lo), float(hi)
+
+
+def ancestors(body: Any) -> list[Any]:
+    """``body`` of an ``MjSpec`` and its parents, up to and including the world body."""
+    chain = [body]
+    while chain[-1].parent is not None:
+        chain.append(chain[-1].parent)
+    return chain
+
+
+def loop_path(first: Any, second: Any) -> list[Any]:
+    """The bodies of an ``MjSpec`` whose joints move ``first`` relative to ``second``: each
+    and its parents below their common ancestor (the world, if nothing else)."""
+    up, other = ancestors(first), ancestors(second)
+    common = next(i for i, body in enumerate(up) if any(body is b for b in other))
+    rest = next(i for i, body in enumerate(other) if body is up[common])
+    return up[:common] + other[:rest]
+
+
+def body_label(body: Any) -> str:
+    return repr(body.name) if body.name else '(unnamed)'
 
 
 class ModelLoader:
@@ -251,12 +284,15 @@ class ModelLoader:
             tied = {name for e in spec.equalities
                     if int(e.type) == int(mj.mjtEq.mjEQ_JOINT) and e.active
                     for name in (e.name1, e.name2) if name}
+            loops = self.closed_loops(spec)
             reasons = {}
             for name in available:
-                if name in tied:
-                    reasons[name] = 'tied by a joint equality, e.g. a mimic'
-                elif any(fnmatch.fnmatchcase(name, p) for p in self.options.exclude_joints):
-                    reasons[name] = 'mujoco.exclude_joints'
+                why = ['tied by a joint equality, e.g. a mimic'] if name in tied else []
+                why += loops.get(name, [])
+                if any(fnmatch.fnmatchcase(name, p) for p in self.options.exclude_joints):
+                    why.append('mujoco.exclude_joints')
+                if why:
+                    reasons[name] = '; '.join(why)
             chosen = tuple(n for n in available if n not in reasons)
             if not chosen:
                 raise ValueError(f'{self.where}: no joint to control (hinge/slide joints: '
@@ -267,6 +303,78 @@ class ModelLoader:
         self.notes.append('joints left alone: ' + (', '.join(
             f'{n} ({r})' for n, r in reasons.items()) or 'none'))
         return chosen
+
+    def closed_loops(self, spec: Any) -> dict[str, list[str]]:
+        """Joint name → why it is in a closed kinematic loop: it is on the path between the
+        two bodies of an active connect or weld equality (from each up to their common
+        ancestor; a body tied to the world: from it up to the world)."""
+        mj = self.mj
+        kinds = {int(mj.mjtEq.mjEQ_CONNECT): 'connect', int(mj.mjtEq.mjEQ_WELD): 'weld'}
+        loops: dict[str, list[str]] = {}
+        for eq in spec.equalities:
+            kind = kinds.get(int(eq.type))
+            if kind is None or not eq.active:
+                continue
+            ends = [self.equality_body(spec, eq, name) for name in (eq.name1, eq.name2)]
+            if ends[0] is None or ends[1] is None:
+                continue                  # a name the compiler refuses, with its message
+            why = (f'in a closed linkage (equality {kind} '
+                   f'{eq.name1 or "world"}–{eq.name2 or "world"})')
+            for body in loop_path(ends[0], ends[1]):
+                for joint in body.joints:
+                    if joint.name and why not in loops.get(joint.name, []):
+                        loops.setdefault(joint.name, []).append(why)
+        return loops
+
+    def equality_body(self, spec: Any, eq: Any, name: str) -> Any:
+        """The body an equality's end ``name`` is on (a site's body; '' is the world)."""
+        if not name:
+            return spec.worldbody
+        if int(eq.objtype) == int(self.mj.mjtObj.mjOBJ_SITE):
+            site = spec.site(name)
+            return None if site is None else site.parent
+        return spec.body(name)
+
+    # ------------------------------------------------------------------ free joints
+    def choose_free_joints(self, spec: Any, joints: tuple[str, ...]) -> None:
+        """Refuse (``error``) or remove (``fix``) the free and ball joints on bodies that
+        carry controlled joints; leave the others, with a note. ``spec`` must have been
+        compiled once: MuJoCo then keeps each keyframe per joint, so deleting a joint
+        deletes its keyframe entries too."""
+        mj = self.mj
+        kinds = {int(mj.mjtJoint.mjJNT_FREE): 'free', int(mj.mjtJoint.mjJNT_BALL): 'ball'}
+        controlled = [(name, spec.joint(name).parent) for name in joints]
+        carrying: list[tuple[Any, str]] = []
+        loose: list[str] = []
+        for index, joint in enumerate(spec.joints):
+            kind = kinds.get(int(joint.type))
+            if kind is None:
+                continue
+            body = joint.parent
+            shown = repr(joint.name) if joint.name else f'#{index} (unnamed)'
+            label = f'{kind} joint {shown} on body {body_label(body)}'
+            below = [name for name, child in controlled
+                     if any(b is body for b in ancestors(child))]
+            if below:
+                carrying.append((joint, f'{label} (carries {", ".join(below)})'))
+            else:
+                loose.append(label)
+        if loose:
+            self.notes.append(f'free/ball joints left as they are: {", ".join(loose)} '
+                              '(they carry no controlled joint, e.g. loose objects)')
+        if not carrying:
+            return
+        described = '; '.join(text for _, text in carrying)
+        if self.options.free_joints == 'error':
+            raise ConfigError(
+                f"mujoco.free_joints: 'error' (the default), and {self.where} has {described}: "
+                'a floating base, which would fall under the controller; set '
+                'mujoco.free_joints: fix to weld each such body to its parent at its initial '
+                'pose, or use a model whose base is fixed')
+        for joint, _ in carrying:
+            spec.delete(joint)
+        self.notes.append(f'free joints (fix): removed {described}; each body welded to its '
+                          'parent at its initial pose')
 
     # ------------------------------------------------------------------ actuators
     def describe_actuator(self, model: Any, a: int) -> tuple[str, bool]:
@@ -369,7 +477,9 @@ class ModelLoader:
         spec = self.parse()
         self.prepare_meshes(spec)
         joints = self.choose_joints(spec)
-        motor, scale, lower, upper = self.choose_actuators(spec, self.compile(spec), joints)
+        compiled = self.compile(spec)
+        self.choose_free_joints(spec, joints)
+        motor, scale, lower, upper = self.choose_actuators(spec, compiled, joints)
         self.choose_timestep(spec)
         model = self.compile(spec)
         return LoadedModel(model, joints, motor, scale, lower, upper, self.notes)
@@ -379,7 +489,8 @@ def load_model(path: Path, options: LoadOptions | None = None) -> LoadedModel:
     """Load an MJCF/URDF file as the module docstring says."""
     options = options or LoadOptions()
     for name, value, modes in (('mujoco.actuators', options.actuators, ACTUATOR_MODES),
-                               ('mujoco.meshes', options.meshes, MESH_MODES)):
+                               ('mujoco.meshes', options.meshes, MESH_MODES),
+                               ('mujoco.free_joints', options.free_joints, FREE_JOINT_MODES)):
         if value not in modes:
             raise ValueError(f'{name}: {value!r} must be one of {", ".join(modes)}')
     return ModelLoader(Path(path), options).load()

@@ -19,7 +19,9 @@ them).
   ``damping`` (viscous); ``armature`` adds the reflected rotor inertia to M(θ).
 - The payload is a body's mass (``mujoco.payload_body``, ``mujoco.payload_mass``); it can
   change at run time; the body's inertia scales with it (same radius of gyration; a body
-  of zero mass in the model stays a point mass).
+  of zero mass in the model stays a point mass). A body with a joint of its own (a moving
+  link, e.g. a zoo model's flange link) keeps its mass and inertia and carries the payload
+  on top, a point mass at its centre of mass.
 - Deterministic: the same inputs from ``reset`` on give the same outputs, bit for bit.
 
 ``mujoco`` is imported when a plant is built, so the rest of ``tdc_plant_sim`` works without it.
@@ -27,6 +29,7 @@ them).
 
 from __future__ import annotations
 
+import copy
 import math
 import sys
 from collections.abc import Mapping
@@ -36,9 +39,16 @@ from typing import Any
 
 import numpy as np
 
-from tdc_control.params import ParamSpec, check_choice, finite_float, positive_float
+from tdc_control.params import (
+    ConfigError,
+    ParamSpec,
+    check_choice,
+    finite_float,
+    positive_float,
+)
 from tdc_plant_sim.mujoco_model import (
     ACTUATOR_MODES,
+    FREE_JOINT_MODES,
     MESH_MODES,
     PERIOD_TOLERANCE,
     LoadOptions,
@@ -99,14 +109,22 @@ class MujocoPlant(Plant):
                   'all (a missing mesh is an error), collision_only (drop visual meshes) or '
                   "skip (dynamics only, from each body's <inertial>).", read_only=True,
                   choices=MESH_MODES),
+        ParamSpec('mujoco.free_joints', 'error', 'string',
+                  'Free and ball joints on a body that carries controlled joints (a floating '
+                  'base): error (refuse them) or fix (weld the body to its parent at its '
+                  'initial pose); the others (loose objects) are left as they are.',
+                  read_only=True, choices=FREE_JOINT_MODES),
         ParamSpec('mujoco.package_paths', [], 'string_array',
                   'NAME=DIR entries for package://NAME/ (before the ament index and '
                   'ROS_PACKAGE_PATH).', read_only=True),
         ParamSpec('mujoco.payload_body', '', 'string',
-                  'Body whose mass is the payload (empty: none).', read_only=True),
+                  'Body whose mass is the payload (empty: none); a moving link (a body with '
+                  'a joint, e.g. the flange link of a zoo model) carries it instead.',
+                  read_only=True),
         ParamSpec('mujoco.payload_mass', -1.0, 'double',
-                  'Mass of the payload body (kg); negative: as in the model. Changeable at '
-                  "run time; the body's inertia scales with it."),
+                  "Mass of the payload body (kg; the body's inertia scales with it), or on a "
+                  "moving link the payload added to the link's own mass at its centre of "
+                  'mass; negative: as in the model. Changeable at run time.'),
         ParamSpec('initial_position', [], 'double_array',
                   "θ(0) per controlled joint (rad); empty: the model's qpos0."),
     )
@@ -139,17 +157,55 @@ class MujocoPlant(Plant):
         self._payload_body = self._body_id(payload_body) if payload_body else -1
         self._payload_mass0 = 0.0
         self._payload_inertia0 = np.zeros(3)
+        # A body with a joint of its own is a link the arm moves (a zoo model's flange
+        # link): the payload is carried by it, added to its mass. A body without one (a
+        # tool or payload body fixed to the flange) is the payload: its mass is replaced.
+        self._payload_on_link = bool(self._payload_body >= 0
+                                     and m.body_jntnum[self._payload_body] > 0)
         if self._payload_body >= 0:
             self._payload_mass0 = float(m.body_mass[self._payload_body])
             self._payload_inertia0 = m.body_inertia[self._payload_body].copy()
+            if self._payload_on_link:
+                self.notes += (f'payload: body {payload_body!r} is a moving link (mass '
+                               f'{self._payload_mass0:g} kg): mujoco.payload_mass is added to '
+                               'it, at its centre of mass',)
         self._data = mujoco.MjData(m)
         self._scratch = mujoco.MjData(m)
         if payload_mass is not None:
             self._set_payload_mass(payload_mass)
         self._effort = np.zeros(self.n_joints)
-        if initial_position is None or np.size(initial_position) == 0:
-            initial_position = m.qpos0[self._qpos]
-        self.reset(initial_position)
+        given = not (initial_position is None or np.size(initial_position) == 0)
+        start = (self._position('initial_position', initial_position) if given
+                 else m.qpos0[self._qpos])
+        self._check_start(start, given)
+        self.reset(start)
+
+    def _check_start(self, start: Array, given: bool) -> None:
+        """A start outside a limited joint's range: refused when given, a note when it is
+        the model's qpos0 (zoo models ship some: the limit then pushes the joint in)."""
+        m = self._model
+        lower, upper = m.jnt_range[self._joint_ids].T
+        outside = [f'{name} = {q:g} outside [{lo:g}, {hi:g}]' for name, q, lo, hi, limited
+                   in zip(self.joint_names, start, lower, upper, m.jnt_limited[self._joint_ids])
+                   if limited and not lo <= q <= hi]
+        if not outside:
+            return
+        if given:
+            raise ConfigError(f'initial_position: {start.tolist()!r} has {"; ".join(outside)}; '
+                              "expected within each joint's range")
+        self.notes += (f"initial position: the model's qpos0 has {'; '.join(outside)} (its "
+                       'range): the joint limit pushes it in at the start; set '
+                       'initial_position',)
+
+    def __deepcopy__(self, memo: dict[int, Any]) -> MujocoPlant:
+        """A copy with its own model and data (how a run-time change is tried before it is
+        applied: ``tdc sim --event``, the plant node's parameter check); the ``mujoco``
+        module it holds is shared (a module cannot be copied)."""
+        twin = type(self).__new__(type(self))
+        memo[id(self)] = twin
+        for name, value in self.__dict__.items():
+            twin.__dict__[name] = value if name == '_mj' else copy.deepcopy(value, memo)
+        return twin
 
     # ------------------------------------------------------------------ construction
     def _describe(self) -> str:
@@ -160,7 +216,7 @@ class MujocoPlant(Plant):
         body = mj.mj_name2id(m, mj.mjtObj.mjOBJ_BODY, name)
         if body < 0:
             bodies = [mj.mj_id2name(m, mj.mjtObj.mjOBJ_BODY, b) for b in range(1, m.nbody)]
-            raise ValueError(f'mujoco.payload_body: {self._describe()} has no body named '
+            raise ConfigError(f'mujoco.payload_body: {self._describe()} has no body named '
                              f'{name!r} (bodies: {", ".join(map(repr, bodies))})')
         return body
 
@@ -170,7 +226,7 @@ class MujocoPlant(Plant):
         joints = joint_names_from(params, ()) if params.get('joints') else ()
         body = params.get('mujoco.payload_body', '') or ''
         if not isinstance(body, str):
-            raise ValueError(f'mujoco.payload_body: {body!r} must be a body name')
+            raise ConfigError(f'mujoco.payload_body: {body!r} must be a body name')
         mass = finite_float('mujoco.payload_mass', params.get('mujoco.payload_mass', -1.0))
         period = params.get('sample_period')
         substeps = params.get('mujoco.substeps', 0)
@@ -185,6 +241,9 @@ class MujocoPlant(Plant):
                                    ACTUATOR_MODES),
             meshes=check_choice('mujoco.meshes', params.get('mujoco.meshes', 'all'),
                                 MESH_MODES),
+            free_joints=check_choice('mujoco.free_joints',
+                                     params.get('mujoco.free_joints', 'error'),
+                                     FREE_JOINT_MODES),
             package_paths=parse_package_paths(params.get('mujoco.package_paths', []) or []),
             sample_period=None if period is None else finite_float('sample_period', period),
             substeps=substeps)
@@ -194,15 +253,25 @@ class MujocoPlant(Plant):
     # ------------------------------------------------------------------ run-time params
     def _set_payload_mass(self, mass: float) -> None:
         if self._payload_body < 0:
-            raise ValueError('mujoco.payload_mass: set mujoco.payload_body to the body that '
-                             f'carries the payload ({self._describe()})')
+            mj, m = self._mj, self._model
+            last = mj.mj_id2name(m, mj.mjtObj.mjOBJ_BODY,
+                                 int(m.jnt_bodyid[self._joint_ids[-1]]))
+            raise ConfigError('mujoco.payload_mass: set mujoco.payload_body to the body that '
+                              f'carries the payload, e.g. the last link {last!r} '
+                              f'({self._describe()})')
         mass = finite_float('mujoco.payload_mass', mass)
         if mass < 0:
-            raise ValueError(f'mujoco.payload_mass: {mass!r} must be >= 0')
+            raise ConfigError(f'mujoco.payload_mass: {mass!r} must be >= 0')
         m, b = self._model, self._payload_body
-        m.body_mass[b] = mass
-        ratio = mass / self._payload_mass0 if self._payload_mass0 > 0 else 0.0
-        m.body_inertia[b] = self._payload_inertia0 * ratio
+        if self._payload_on_link:
+            # A moving link keeps its own mass and inertia: the payload adds a point mass at
+            # its centre of mass (no inertia about it). Replacing them would leave the link
+            # without inertia at mass 0, and M(θ) singular.
+            m.body_mass[b] = self._payload_mass0 + mass
+        else:
+            m.body_mass[b] = mass
+            ratio = mass / self._payload_mass0 if self._payload_mass0 > 0 else 0.0
+            m.body_inertia[b] = self._payload_inertia0 * ratio
         # Constants derived from the masses (subtree masses, the constraint solver's
         # inverse weights) as if the model had been loaded with this payload; on scratch
         # data so the running state is untouched.
@@ -212,13 +281,18 @@ class MujocoPlant(Plant):
         super().set_runtime_params(params)
         value = params['mujoco.payload_mass']
         mass = finite_float('mujoco.payload_mass', value)
-        self._set_payload_mass(self._payload_mass0 if mass < 0 else mass)
+        if mass < 0:                                  # as in the model
+            mass = 0.0 if self._payload_on_link else self._payload_mass0
+        self._set_payload_mass(mass)
 
     @property
     def payload_mass(self) -> float:
-        """The payload body's mass now (kg); NaN without a payload body."""
-        return float(self._model.body_mass[self._payload_body]) if (
-            self._payload_body >= 0) else math.nan
+        """The payload now (kg): the payload body's mass, or what a moving link carries on
+        top of its own; NaN without a payload body."""
+        if self._payload_body < 0:
+            return math.nan
+        mass = float(self._model.body_mass[self._payload_body])
+        return mass - self._payload_mass0 if self._payload_on_link else mass
 
     # ------------------------------------------------------------------ plant API
     def _position(self, name: str, position: Any) -> Array:
@@ -283,6 +357,11 @@ class MujocoPlant(Plant):
     def joint_damping(self) -> Array:
         """Viscous damping per controlled joint (N·m·s/rad), the model's ``dof_damping``."""
         return self._model.dof_damping[self._dofs].copy()
+
+    def joint_armature(self) -> Array:
+        """Rotor inertia reflected to each controlled joint (kg·m²), the model's
+        ``dof_armature`` (zero where the model leaves the drive out)."""
+        return self._model.dof_armature[self._dofs].copy()
 
     def joint_limits(self) -> tuple[Array, Array]:
         """Joint ranges from the model (rad or m); unlimited joints: ±π."""

@@ -6,6 +6,8 @@ import argparse
 import sys
 from typing import Any
 
+import numpy as np
+
 from tdc_control.commands.common import (
     add_config_arguments,
     format_joint_values,
@@ -51,9 +53,14 @@ def add_metrics_arguments(parser: Any) -> None:
 def print_metrics(metrics: RunMetrics) -> None:
     """The metrics lines of a text summary: maxima after settling, then CHATTER/SATURATED
     per joint in words (nothing when the run is clean)."""
-    print(f'  after {metrics.settle_s:g} s: max error [rad]: '
-          f'{format_joint_values(metrics.max_error_after_settle_rad)}; max |effort|: '
-          f'{format_joint_values(metrics.max_abs_effort_after_settle)}')
+    if np.isnan(metrics.max_error_after_settle_rad).all():
+        # nothing after the settling window: say so rather than print NaN
+        print(f'  after {metrics.settle_s:g} s: n/a (the run ends before; --settle shortens '
+              'the window)')
+    else:
+        print(f'  after {metrics.settle_s:g} s: max error [rad]: '
+              f'{format_joint_values(metrics.max_error_after_settle_rad)}; max |effort|: '
+              f'{format_joint_values(metrics.max_abs_effort_after_settle)}')
     print(f'  {"saturated fraction":<25}: {format_joint_values(metrics.saturated_fraction)}')
     print(f'  {f"effort RMS > {metrics.cutoff_hz:g} Hz":<25}: '
           f'{format_joint_values(metrics.effort_hf_rms)}')

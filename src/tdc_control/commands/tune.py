@@ -138,7 +138,18 @@ def tune_command(args: argparse.Namespace) -> tuple[LoopTuneResult, dict[str, An
         result = tune_loop(plant, law, k_d, k_p, float(period), poses, payloads,
                            check_latency(args.latency), use_measured, args.margin, args.gains,
                            True, box, progress=lambda: progress.update_to(progress.done + 1))
-    return result, {'region': where}
+    info: dict[str, Any] = {'region': where}
+    armature = getattr(plant, 'joint_armature', None)
+    if not result.feasible and armature is not None:
+        bare = [name for name, value in zip(plant.joint_names, armature()) if value == 0.0]
+        if bare:
+            info['note'] = (
+                f'joints {", ".join(bare)} have no armature (rotor inertia) in the model. On '
+                "a geared arm the drive's reflected rotor inertia (gear² × J_rotor, from "
+                "its datasheet) is a large part of M(θ), the wrist joints' most of all; a "
+                'model that leaves it out is a likely reason why no diagonal M̄ has a margin '
+                'here: set <joint armature="..."> from the drive data')
+    return result, info
 
 
 def run(args: argparse.Namespace) -> int:
@@ -167,6 +178,8 @@ def run(args: argparse.Namespace) -> int:
               file=sys.stderr)
         for remedy in result.remedies:
             print(f'#   - {remedy}', file=sys.stderr)
+        if 'note' in info:
+            print(f'# note: {info["note"]}', file=sys.stderr)
         return 1
     low, high = result.scale_window
     print(f'# stable for M̄ × c     : {low:.4g} < c < {high:.4g} on every sample (margin '
