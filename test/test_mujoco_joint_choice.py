@@ -11,11 +11,11 @@ import mujoco
 import numpy as np
 import pytest
 from test_mujoco_models import ZOO_CONTROLLER
+from test_mujoco_models import urdf_plant as load  # any model file, MJCF too
 
 import tdc_control.sim
 from tdc_control.params import ConfigError
 from tdc_control.sim import simulate
-from tdc_plant_sim import build_plant
 from tdc_plant_sim.mujoco_model import LoadOptions
 from tdc_plant_sim.mujoco_plant import MujocoPlant
 
@@ -93,13 +93,6 @@ def write(tmp_path: Path, name: str, text: str) -> Path:
     path = tmp_path / name
     path.write_text(text)
     return path
-
-
-def load(path: Path, **params: object) -> MujocoPlant:
-    plant = build_plant({'model': 'mujoco', 'mujoco.model': str(path),
-                         'sample_period': 0.001, **params})
-    assert isinstance(plant, MujocoPlant)
-    return plant
 
 
 def notes(plant: MujocoPlant) -> str:

@@ -219,12 +219,21 @@ def test_run_time_events_on_a_mujoco_plant(config_dir) -> None:
     assert np.abs(changed.effort[101:] - plain.effort[101:]).max() > 0.1
 
 
-ZOO_FLANGE = """<mujoco><option timestep="0.001"/>
-<worldbody><body name="link1"><joint name="j1" axis="0 1 0" armature="0.1"/>
-<inertial pos="0.3 0 0" mass="2" diaginertia="0.02 0.02 0.02"/>
-<body name="flange_link" pos="0.6 0 0"><joint name="j2" axis="0 1 0" armature="0.05"/>
-<inertial pos="0.1 0 0" mass="0.5" diaginertia="0.004 0.005 0.006"/></body></body>
-</worldbody></mujoco>"""
+def two_links(bodies: tuple[str, str], joints: tuple[str, str], attributes: tuple[str, str],
+              inertials: tuple[str, str]) -> str:
+    """A planar two-link MJCF (radians, 1 ms timestep): per link its body and joint name,
+    extra joint attributes and the ``<inertial>`` attributes."""
+    return (f'<mujoco><compiler angle="radian"/><option timestep="0.001"/><worldbody>'
+            f'<body name="{bodies[0]}"><joint name="{joints[0]}" axis="0 1 0" {attributes[0]}/>'
+            f'<inertial {inertials[0]}/><body name="{bodies[1]}" pos="0.6 0 0">'
+            f'<joint name="{joints[1]}" axis="0 1 0" {attributes[1]}/>'
+            f'<inertial {inertials[1]}/></body></body></worldbody></mujoco>')
+
+
+ZOO_FLANGE = two_links(('link1', 'flange_link'), ('j1', 'j2'),
+                       ('armature="0.1"', 'armature="0.05"'),
+                       ('pos="0.3 0 0" mass="2" diaginertia="0.02 0.02 0.02"',
+                        'pos="0.1 0 0" mass="0.5" diaginertia="0.004 0.005 0.006"'))
 
 
 def test_a_payload_on_a_moving_link_is_added_to_it(tmp_path: Path) -> None:
@@ -275,12 +284,9 @@ def test_a_controller_limit_above_the_drive_s_is_reported(tmp_path: Path) -> Non
         assert not any(note.startswith('effort_limit:') for note in notes), notes
 
 
-LIMITED = """<mujoco><compiler angle="radian"/><option timestep="0.001"/>
-<worldbody><body name="l1"><joint name="a" axis="0 1 0" range="-1 1"/>
-<inertial pos="0.3 0 0" mass="1" diaginertia="0.01 0.01 0.01"/>
-<body name="l2" pos="0.6 0 0"><joint name="b" axis="0 1 0" range="-3 -0.1"/>
-<inertial pos="0.2 0 0" mass="0.5" diaginertia="0.01 0.01 0.01"/></body></body>
-</worldbody></mujoco>"""
+LIMITED = two_links(('l1', 'l2'), ('a', 'b'), ('range="-1 1"', 'range="-3 -0.1"'),
+                    ('pos="0.3 0 0" mass="1" diaginertia="0.01 0.01 0.01"',
+                     'pos="0.2 0 0" mass="0.5" diaginertia="0.01 0.01 0.01"'))
 
 
 def test_a_start_outside_a_joint_range(tmp_path: Path) -> None:
