@@ -201,7 +201,7 @@ def test_fix_welds_the_base_and_the_held_arm_runs(tmp_path: Path,
     before = plant.data.xpos[base].copy()
     assert before.tolist() == [0.0, 0.0, 0.5]
 
-    def built(params: Any) -> MujocoPlant:
+    def built(params: Any) -> MujocoPlant:       # this plant, to look at its base after
         return plant
     monkeypatch.setattr(tdc_control.sim, 'build_plant', built)
     hold = {**ZOO_CONTROLLER, 'reference.generator': 'hold', 'reference.offset': [0.0]}
@@ -217,8 +217,6 @@ def test_fix_welds_the_base_and_the_held_arm_runs(tmp_path: Path,
     assert data.xpos[1][2] < 0.3
 
 
-@pytest.mark.skipif(not any(s.name == 'mujoco.free_joints' for s in MujocoPlant.SPECS),
-                    reason='mujoco.free_joints not yet declared in MujocoPlant.SPECS')
 def test_free_joints_is_a_plant_parameter(tmp_path: Path) -> None:
     path = write(tmp_path, 'floating.xml', FLOATING)
     plant = load(path, **{'mujoco.free_joints': 'fix'})
