@@ -30,6 +30,7 @@ PERIOD_NS = 1_000_000
 class FuzzMessage:
     msg: JointState
     rejection: str          # '' accepted, else the reason the controller must count
+    repeat: bool = False    # accepted at the stamp answered last: the same answer again
 
 
 def expected_rejection(names: Sequence[str], position: Sequence[float],
@@ -114,9 +115,10 @@ def fuzz_messages(seed: int, count: int, joints: Sequence[str], base_ns: int,
         rejection = expected_rejection(names, position, velocity, effort, joints)
         if not rejection and answered is not None and 0 < answered - stamp <= max_stamp_gap_ns:
             rejection = 'out_of_order'
+        repeat = not rejection and answered == stamp
         if not rejection:
             answered = stamp
-        yield FuzzMessage(msg, rejection)
+        yield FuzzMessage(msg, rejection, repeat)
 
 
 @dataclass
@@ -126,6 +128,7 @@ class FuzzSent:
     count: int
     expected: dict[str, int]
     last_stamp_ns: int
+    repeats: int = 0        # accepted states re-sent at the answered stamp
 
 
 def _stamp_ns(msg: JointState) -> int:
@@ -142,6 +145,7 @@ def publish_fuzz(publisher: Any, seed: int, count: int, joints: Sequence[str], b
         publisher.publish(item.msg)
         if item.rejection:
             sent.expected[item.rejection] = sent.expected.get(item.rejection, 0) + 1
+        sent.repeats += item.repeat
         sent.last_stamp_ns = max(sent.last_stamp_ns, _stamp_ns(item.msg))
         while time.monotonic() < started + (k + 1) * pace_s:
             pass
