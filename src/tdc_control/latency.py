@@ -240,6 +240,9 @@ def bag_delay_sequence(directory: str) -> Array:
     tick 1; earlier ticks take its latency), else at the first command's stamp. A tick whose
     command the bag does not hold gets ``NEVER_ARRIVED_S``."""
     stamps, delays, period = bag_delays(directory)
+    if not period > 0:
+        raise ConfigError(f'latency: bag-sequence:{directory}: /joint_states has fewer than '
+                          'two distinct stamps: no period to lay the latencies out on')
     first = stamps[0] if stamps[0] * 1e-9 > SIM_TIME_START_S else 0
     ticks = np.rint((stamps - first) * 1e-9 / period).astype(int)
     sequence = np.full(int(ticks[-1]) + 1, NEVER_ARRIVED_S)
@@ -273,6 +276,14 @@ def bag_delays(directory: str) -> tuple[Array, Array, float]:
     from tdc_control.bag.cdr import deserialize
     from tdc_control.bag.reader import BagReader
     reader = BagReader(directory)
+    for topic in ('/joint_states', '/effort_commands'):
+        kind = reader.topics[topic].type if topic in reader.topics else None
+        if kind != 'sensor_msgs/msg/JointState':
+            raise ConfigError(
+                f'latency: bag:{directory}: {topic} is '
+                f'{"missing" if kind is None else kind}; expected sensor_msgs/msg/JointState '
+                '(the latency pairs each state with the command stamped with it: a '
+                'controller with command_type joint_state)')
     states: dict[int, tuple[int, Array]] = {}
     commands: dict[int, tuple[int, Array]] = {}
     for message in reader.messages(['/joint_states', '/effort_commands']):

@@ -95,7 +95,15 @@ def bag_poses(directory: str, joints: Sequence[str]) -> Array:
     series = joint_series(reader, JOINT_STATES, list(joints))
     if series.position is None or not len(series.position):
         raise ConfigError(f'--region: {directory!r}: its {JOINT_STATES} has no positions')
-    return np.asarray(series.position, dtype=float)
+    poses = np.asarray(series.position, dtype=float)
+    bad = np.flatnonzero(~np.isfinite(poses).all(axis=1))
+    if bad.size:
+        k = int(bad[0])
+        raise ConfigError(f'--region: {directory!r}: {JOINT_STATES} at stamp '
+                          f'{series.stamp_ns[k] * 1e-9:.9f} s has position '
+                          f'{poses[k].tolist()!r} ({bad.size} such samples); expected finite '
+                          'joint angles')
+    return poses
 
 
 def region_poses(text: str | None, controller: Mapping[str, Any], joints: Sequence[str],

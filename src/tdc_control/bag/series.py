@@ -112,48 +112,83 @@ class JointSeries:
         return (self.stamp_ns - self.stamp_ns[0]) * 1e-9
 
 
-def _require(reader: BagReader, topic: str) -> None:
+def _require(reader: BagReader, topic: str, types: Sequence[str] = ()) -> None:
+    """``topic`` is in the bag, of one of ``types`` (any if empty), or a BagError."""
     if topic not in reader.topics:
         raise BagError(f'{reader.directory}: no topic {topic} (it has '
                        f'{", ".join(reader.topics) or "no topics"})')
+    kind = reader.topics[topic].type
+    if types and kind not in types:
+        raise BagError(f'{reader.directory}: {topic} is {kind}; expected '
+                       f'{" or ".join(types)}')
+
+
+def _stamp_s(stamp_ns: int) -> str:
+    return f'{stamp_ns * 1e-9:.9f} s'
 
 
 def joint_series(reader: BagReader, topic: str, joints: Sequence[str] | None = None,
                  unique_stamps: bool = True) -> JointSeries:
     """The JointState messages of ``topic`` in ``joints`` order (default: the first
-    message's); with ``unique_stamps`` a repeated stamp (a lockstep re-send) keeps the first."""
-    _require(reader, topic)
+    message's); with ``unique_stamps`` a repeated stamp (a lockstep re-send) keeps the first.
+
+    A BagError names the message (its stamp) that breaks the series: one that lacks a
+    joint, a field with another length than the names (an empty field drops that field),
+    header stamps that go back or are nearly all the same (a publisher that does not stamp
+    its messages), no joint at all."""
+    _require(reader, topic, (JOINT_STATE_TYPE,))
     stamps: list[int] = []
     log_times: list[int] = []
     rows: dict[str, list[np.ndarray]] = {'position': [], 'velocity': [], 'effort': []}
     present = {name: True for name in rows}
-    order: list[int] | None = None
+    order: list[int] = []
+    last_names: tuple[str, ...] | None = None
     names: tuple[str, ...] = tuple(joints or ())
     seen: set[int] = set()
+    total = 0
     for message in reader.messages([topic]):
         msg = deserialize(message.data, message.type)
+        total += 1
         stamp = int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
         if unique_stamps and stamp in seen:
             continue
         seen.add(stamp)
+        where = f'{reader.directory}: {topic} at stamp {_stamp_s(stamp)}'
+        if stamps and stamp < stamps[-1]:
+            raise BagError(f'{where} goes back from {_stamp_s(stamps[-1])}: the tools read '
+                           'one run in time order (a restart, or a publisher whose stamps '
+                           'are not its time)')
+        message_names = tuple(msg.name)
         if not names:
-            names = tuple(msg.name)
-        if order is None or len(msg.name) != len(order):
+            if not message_names:
+                raise BagError(f'{where} names no joints')
+            names = message_names
+        if message_names != last_names:        # a new name list: find the joints again
             try:
-                order = [list(msg.name).index(j) for j in names]
+                order = [message_names.index(j) for j in names]
             except ValueError:
-                raise BagError(f'{reader.directory}: {topic} at stamp {stamp * 1e-9:.9f} s '
-                               f'names {list(msg.name)}, not {list(names)}') from None
+                raise BagError(f'{where} names {list(message_names)}, not '
+                               f'{list(names)}') from None
+            last_names = message_names
         stamps.append(stamp)
         log_times.append(message.log_time_ns)
         for field in rows:
             values = np.asarray(getattr(msg, field), dtype=float)
-            if values.size == len(msg.name) and present[field]:
-                rows[field].append(values[order])
+            if values.size == len(message_names):
+                if present[field]:
+                    rows[field].append(values[order])
+            elif values.size:
+                raise BagError(f'{where}: {field} has {values.size} values for '
+                               f'{len(message_names)} names {list(message_names)}')
             else:
                 present[field] = False
     if not stamps:
         raise BagError(f'{reader.directory}: topic {topic} has no messages')
+    if unique_stamps and total >= 10 and len(stamps) < 0.5 * total:
+        raise BagError(f'{reader.directory}: {topic}: {total - len(stamps)} of {total} '
+                       f'messages repeat an earlier header stamp ({len(stamps)} distinct, '
+                       f'from {_stamp_s(stamps[0])}): its publisher does not stamp its '
+                       'messages with their time')
     arrays = {f: np.vstack(rows[f]) if present[f] and rows[f] else None for f in rows}
     return JointSeries(topic, names, np.asarray(stamps, dtype=np.int64), arrays['position'],
                        arrays['velocity'], arrays['effort'], np.asarray(log_times, np.int64))
@@ -191,7 +226,7 @@ def command_series(reader: BagReader, topics: LoopTopics, states: JointSeries
 def controller_state_series(reader: BagReader, topic: str = CONTROLLER_STATE
                             ) -> tuple[tuple[str, ...], dict[str, np.ndarray]]:
     """(joints, {field: array (samples, joints)}) from the self-describing state array."""
-    _require(reader, topic)
+    _require(reader, topic, (ARRAY_TYPE,))
     joints: tuple[str, ...] = ()
     columns: dict[str, list[np.ndarray]] = {}
     for message in reader.messages([topic]):

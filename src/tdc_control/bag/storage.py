@@ -27,7 +27,8 @@ from tdc_control.bag.metadata import BagError, BagMetadata, load_metadata_text, 
 # ZstdError, when a chunk fails to decompress, is an Exception subclass caught via these).
 _ERRORS: list[type[BaseException]] = [
     McapError, struct.error, ValueError, KeyError, EOFError, zlib.error, IndexError,
-    MemoryError, OSError, AssertionError, TypeError, UnicodeDecodeError]
+    MemoryError, OSError, AssertionError, TypeError, UnicodeDecodeError,
+    OverflowError]                 # a corrupt length too large for an index
 try:
     import zstandard
     _ERRORS.append(zstandard.ZstdError)

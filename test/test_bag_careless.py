@@ -1,0 +1,152 @@
+"""Bags from other publishers and careless recordings: every tool that reads a series says
+which message breaks it (topic, stamp, what is wrong) instead of a traceback or a silent
+wrong result. (Found by writing the variants other writers produce; issue 12's stance:
+never accept silently.)"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tdc_control import cli
+from tdc_control.bag.cdr import typestore
+from tdc_control.bag.metadata import default_qos
+from tdc_control.bag.reader import BagReader
+from tdc_control.bag.series import joint_series
+from tdc_control.bag.writer import BagWriter
+
+CONFIG = Path(__file__).resolve().parents[1] / 'config'
+# (stamp ns, names, position, velocity, effort) of one JointState
+State = tuple[int, Sequence[str], Sequence[float], Sequence[float], Sequence[float]]
+
+
+def write_bag(path: Path, topics: dict[str, list[State]],
+              arrays: dict[str, list[list[float]]] | None = None) -> Path:
+    """JointState topics (and Float64MultiArray ones), each logged in list order, 1 ms
+    apart (whatever its header stamp says)."""
+    store = typestore('sensor_msgs/msg/JointState', 'std_msgs/msg/Float64MultiArray')
+    types = store.types
+    time_t, header_t = types['builtin_interfaces/msg/Time'], types['std_msgs/msg/Header']
+    joint_t = types['sensor_msgs/msg/JointState']
+    array_t, layout_t = types['std_msgs/msg/Float64MultiArray'], types[
+        'std_msgs/msg/MultiArrayLayout']
+    writer = BagWriter(path, 'none')
+    try:
+        for topic in topics:
+            writer.add_topic(topic, 'sensor_msgs/msg/JointState', [default_qos()])
+        for topic in arrays or {}:
+            writer.add_topic(topic, 'std_msgs/msg/Float64MultiArray', [default_qos()])
+        for topic, states in topics.items():
+            for k, (stamp, names, position, velocity, effort) in enumerate(states):
+                msg = joint_t(header_t(time_t(*divmod(stamp, 1_000_000_000)), ''),
+                              list(names), np.array(position, dtype=float),
+                              np.array(velocity, dtype=float), np.array(effort, dtype=float))
+                writer.write(topic, bytes(store.serialize_cdr(msg, joint_t.__msgtype__)),
+                             1 + k * 1_000_000)
+        for topic, rows in (arrays or {}).items():
+            for k, row in enumerate(rows):
+                msg = array_t(layout_t([], 0), np.array(row, dtype=float))
+                writer.write(topic, bytes(store.serialize_cdr(msg, array_t.__msgtype__)),
+                             1 + k * 1_000_000)
+    finally:
+        writer.close()
+    return path
+
+
+def run(tmp_path: Path, name: str, states: list[State]) -> Path:
+    commands = [(s, n, [], [], [0.0] * len(n)) for s, n, *_ in states]
+    return write_bag(tmp_path / name, {'/joint_states': states, '/effort_commands': commands})
+
+
+def steady(count: int, names: Sequence[str] = ('joint1',), start: int = 0) -> list[State]:
+    n = len(names)
+    return [(start + k * 1_000_000, names, [1e-3 * k] * n, [0.0] * n, [1.0] * n)
+            for k in range(count)]
+
+
+def fails(capsys: pytest.CaptureFixture[str], *args: str) -> str:
+    assert cli.main(list(args)) == 2
+    return capsys.readouterr().err
+
+
+def test_a_joint_renamed_mid_run_is_named_not_taken_as_the_old(tmp_path: Path,
+                                                                capsys) -> None:
+    bag = run(tmp_path, 'renamed', steady(400) + [
+        (s, ('elbow',), p, v, e) for s, _, p, v, e in steady(400, start=400_000_000)])
+    err = fails(capsys, 'bag', 'stats', str(bag))
+    assert "/joint_states at stamp 0.400000000 s names ['elbow'], not ['joint1']" in err
+
+
+def test_a_reordered_name_list_is_followed(tmp_path: Path) -> None:
+    """The same joints in another order from the middle on: each value stays with its joint
+    (the order is found again whenever the name list changes, not only its length)."""
+    first = [(k * 1_000_000, ('a', 'b'), [k, -k], [], []) for k in range(5)]
+    then = [(k * 1_000_000, ('b', 'a'), [-k, k], [], []) for k in range(5, 10)]
+    bag = write_bag(tmp_path / 'swapped', {'/joint_states': first + then})
+    series = joint_series(BagReader(bag), '/joint_states')
+    assert series.position is not None
+    np.testing.assert_array_equal(series.position[:, 0], np.arange(10))
+    np.testing.assert_array_equal(series.position[:, 1], -np.arange(10))
+    assert series.velocity is None and series.effort is None
+
+
+def test_unstamped_going_back_and_empty_messages(tmp_path: Path, capsys) -> None:
+    zero = run(tmp_path, 'zero', [(0, n, p, v, e) for _, n, p, v, e in steady(200)])
+    err = fails(capsys, 'rerun', '--params-file', str(CONFIG / 'tdcim.yaml'), str(zero))
+    assert '199 of 200 messages repeat an earlier header stamp' in err
+    assert 'does not stamp its messages' in err
+    back = run(tmp_path, 'back', steady(300)[::-1])
+    err = fails(capsys, 'bag', 'stats', str(back))
+    assert 'at stamp 0.298000000 s goes back from 0.299000000 s' in err
+    empty = run(tmp_path, 'empty', [(0, (), [], [], [])] + steady(10, start=1_000_000))
+    assert '/joint_states at stamp 0.000000000 s names no joints' in fails(
+        capsys, 'bag', 'stats', str(empty))
+    # a lockstep re-send now and then is no problem: the first of each stamp is kept
+    resent = steady(100)
+    resent[10:10] = [resent[9]] * 3
+    series = joint_series(BagReader(run(tmp_path, 'resent', resent)), '/joint_states')
+    assert len(series.stamp_ns) == 100
+
+
+def test_a_field_that_changes_length_names_the_message(tmp_path: Path, capsys) -> None:
+    states = steady(300)
+    states[250] = (states[250][0], ('joint1',), [0.1, 0.2], [0.0], [1.0])
+    err = fails(capsys, 'bag', 'stats', str(run(tmp_path, 'mismatch', states)))
+    assert '/joint_states at stamp 0.250000000 s: position has 2 values for 1 names' in err
+
+
+def test_topics_of_another_type_are_named(tmp_path: Path, capsys) -> None:
+    analyze = ['analyze', '--controller', str(CONFIG / 'tdcim.yaml'), '--plant',
+               str(CONFIG / 'arm_1dof.yaml')]
+    arrays = write_bag(tmp_path / 'arrays', {'/effort_commands': steady(50)},
+                       {'/joint_states': [[0.0]] * 50})
+    assert ('/joint_states is std_msgs/msg/Float64MultiArray; expected '
+            'sensor_msgs/msg/JointState') in fails(capsys, *analyze, '--region', str(arrays))
+    commands = write_bag(tmp_path / 'f64_commands', {'/joint_states': steady(50)},
+                         {'/effort_commands': [[1.0]] * 50})
+    err = fails(capsys, *analyze, '--latency', f'bag:{commands}')
+    assert '/effort_commands is std_msgs/msg/Float64MultiArray' in err
+    assert 'command_type joint_state' in err
+    state = write_bag(tmp_path / 'state_as_js', {
+        '/joint_states': steady(50), '/effort_commands': steady(50),
+        '/tdc_controller/controller_state': steady(50)})
+    err = fails(capsys, 'plot', '-o', str(tmp_path / 'x.png'), str(state))
+    assert ('/tdc_controller/controller_state is sensor_msgs/msg/JointState; expected '
+            'std_msgs/msg/Float64MultiArray') in err
+
+
+def test_latency_and_region_from_too_little_or_non_finite_data(tmp_path: Path,
+                                                               capsys) -> None:
+    one = run(tmp_path, 'one', steady(1))
+    err = fails(capsys, 'sim', '--controller', str(CONFIG / 'tdcim.yaml'), '--plant',
+                str(CONFIG / 'arm_1dof.yaml'), '--duration', '0.05', '--latency',
+                f'bag-sequence:{one}')
+    assert 'fewer than two distinct stamps' in err
+    states = steady(100)
+    states[3] = (states[3][0], ('joint1',), [float('nan')], [0.0], [1.0])
+    err = fails(capsys, 'analyze', '--controller', str(CONFIG / 'tdcim.yaml'), '--plant',
+                str(CONFIG / 'arm_1dof.yaml'), '--region', str(run(tmp_path, 'nan', states)))
+    assert '/joint_states at stamp 0.003000000 s has position [nan] (1 such samples)' in err
