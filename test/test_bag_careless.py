@@ -5,11 +5,14 @@ never accept silently.)"""
 
 from __future__ import annotations
 
+import io
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 import pytest
+from mcap.reader import make_reader
+from mcap.writer import CompressionType, Writer
 
 from tdc_control import cli
 from tdc_control.bag.cdr import typestore
@@ -17,6 +20,9 @@ from tdc_control.bag.metadata import default_qos
 from tdc_control.bag.reader import BagReader
 from tdc_control.bag.series import joint_series
 from tdc_control.bag.writer import BagWriter
+from tdc_control.commands.common import load_configs
+from tdc_control.sim import simulate
+from tdc_control.sim_bag import write_sim_bag
 
 CONFIG = Path(__file__).resolve().parents[1] / 'config'
 # (stamp ns, names, position, velocity, effort) of one JointState
@@ -150,3 +156,37 @@ def test_latency_and_region_from_too_little_or_non_finite_data(tmp_path: Path,
     err = fails(capsys, 'analyze', '--controller', str(CONFIG / 'tdcim.yaml'), '--plant',
                 str(CONFIG / 'arm_1dof.yaml'), '--region', str(run(tmp_path, 'nan', states)))
     assert '/joint_states at stamp 0.003000000 s has position [nan] (1 such samples)' in err
+
+
+def test_recover_never_crashes_on_a_flipped_byte(tmp_path: Path, capsys) -> None:
+    """One flipped byte in the middle of an uncompressed bag, at 20 places: recover salvages
+    what it can or says there is nothing, never a traceback (a corrupt length once reached
+    the mcap reader as an OverflowError, not counted as damage)."""
+    controller, plant = load_configs(str(CONFIG / 'tdcim.yaml'), str(CONFIG / 'arm_1dof.yaml'))
+    write_sim_bag(simulate(controller, plant, 1.0), tmp_path / 'source')
+    source = next((tmp_path / 'source').glob('*.mcap'))
+    rewritten = io.BytesIO()              # as the mcap library writes it: uncompressed chunks
+    writer = Writer(rewritten, compression=CompressionType.NONE)
+    writer.start('ros2', 'test')
+    channels: dict[int, int] = {}
+    with source.open('rb') as stream:
+        for schema, channel, message in make_reader(stream).iter_messages():
+            if channel.id not in channels:
+                assert schema is not None
+                schema_id = writer.register_schema(schema.name, schema.encoding, schema.data)
+                channels[channel.id] = writer.register_channel(
+                    channel.topic, channel.message_encoding, schema_id, channel.metadata)
+            writer.add_message(channels[channel.id], message.log_time, message.data,
+                               message.publish_time)
+    writer.finish()
+    data = rewritten.getvalue()
+    middle = len(data) // 2
+    for i, where in enumerate(range(middle - 140, middle + 140, 14)):
+        bag = tmp_path / f'flipped{i}'
+        bag.mkdir()
+        damaged = bytearray(data)
+        damaged[where] ^= 0xff
+        (bag / 'source_0.mcap').write_bytes(bytes(damaged))
+        rc = cli.main(['bag', 'recover', str(bag)])
+        assert rc in (0, 2), (where, capsys.readouterr())
+        capsys.readouterr()
