@@ -16,7 +16,8 @@ from mcap.writer import CompressionType, Writer
 
 from tdc_control import cli
 from tdc_control.bag.cdr import typestore
-from tdc_control.bag.metadata import default_qos
+from tdc_control.bag.metadata import BagError, default_qos
+from tdc_control.bag.player import PlayOptions, play
 from tdc_control.bag.reader import BagReader
 from tdc_control.bag.series import joint_series
 from tdc_control.bag.writer import BagWriter
@@ -190,3 +191,20 @@ def test_recover_never_crashes_on_a_flipped_byte(tmp_path: Path, capsys) -> None
         rc = cli.main(['bag', 'recover', str(bag)])
         assert rc in (0, 2), (where, capsys.readouterr())
         capsys.readouterr()
+
+
+def test_play_names_the_topic_whose_type_is_not_installed(tmp_path: Path) -> None:
+    """A bag with a message type this machine lacks: ``tdc bag play`` says which topic,
+    before any node starts, and how to play the rest."""
+    bag = tmp_path / 'custom'
+    writer = BagWriter(bag, 'none')
+    try:
+        writer.add_topic('/foo', 'my_msgs/msg/Foo', [default_qos()], type_hash='RIHS01_' +
+                         '0' * 64, definition='float64 x\n')
+        writer.write('/foo', bytes(8), 1)
+    finally:
+        writer.close()
+    with pytest.raises(BagError, match=r"topic /foo: message type 'my_msgs/msg/Foo': no "
+                       r'Python class my_msgs\.msg\.Foo installed \(play the others with '
+                       r'--topics'):
+        play(str(bag), PlayOptions())

@@ -80,8 +80,12 @@ def play(directory: str, options: PlayOptions, announce: Any = print) -> int:
         raise BagError(f'--topics: {", ".join(unknown)} not in {directory} (it has '
                        f'{", ".join(reader.topics)})')
     selected = [t for t in reader.topics if not options.topics or t in options.topics]
-    for topic in selected:
-        schema.message_class(reader.topics[topic].type)   # fail early on unknown types
+    for topic in selected:                                  # fail early on unknown types
+        try:
+            schema.message_class(reader.topics[topic].type)
+        except BagError as exc:
+            raise BagError(f'{directory}: topic {topic}: {exc} (play the others with '
+                           '--topics, or source the workspace that defines it)') from None
     state = {'stop': False, 'paused': options.start_paused}
 
     def on_stop(signum: int, frame: Any) -> None:
