@@ -6,13 +6,15 @@ never accept silently.)"""
 from __future__ import annotations
 
 import io
+import json
+import shutil
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 import pytest
 from mcap.reader import make_reader
-from mcap.writer import CompressionType, Writer
+from mcap.writer import CompressionType, IndexType, Writer
 
 from tdc_control import cli
 from tdc_control.bag.cdr import typestore
@@ -159,15 +161,20 @@ def test_latency_and_region_from_too_little_or_non_finite_data(tmp_path: Path,
     assert '/joint_states at stamp 0.003000000 s has position [nan] (1 such samples)' in err
 
 
-def test_recover_never_crashes_on_a_flipped_byte(tmp_path: Path, capsys) -> None:
-    """One flipped byte in the middle of an uncompressed bag, at 20 places: recover salvages
-    what it can or says there is nothing, never a traceback (a corrupt length once reached
-    the mcap reader as an OverflowError, not counted as damage)."""
+@pytest.fixture(scope='module')
+def sim_bag(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A 1 s tdc sim bag (the package's own writer)."""
     controller, plant = load_configs(str(CONFIG / 'tdcim.yaml'), str(CONFIG / 'arm_1dof.yaml'))
-    write_sim_bag(simulate(controller, plant, 1.0), tmp_path / 'source')
-    source = next((tmp_path / 'source').glob('*.mcap'))
-    rewritten = io.BytesIO()              # as the mcap library writes it: uncompressed chunks
-    writer = Writer(rewritten, compression=CompressionType.NONE)
+    bag = tmp_path_factory.mktemp('sim') / 'run'
+    write_sim_bag(simulate(controller, plant, 1.0), bag)
+    return bag
+
+
+def rewritten(bag: Path, finish: bool = True, **options: object) -> bytes:
+    """``bag``'s MCAP as the mcap library writes it with ``options`` (another writer)."""
+    source = next(bag.glob('*.mcap'))
+    out = io.BytesIO()
+    writer = Writer(out, **options)            # type: ignore[arg-type]
     writer.start('ros2', 'test')
     channels: dict[int, int] = {}
     with source.open('rb') as stream:
@@ -179,18 +186,55 @@ def test_recover_never_crashes_on_a_flipped_byte(tmp_path: Path, capsys) -> None
                     channel.topic, channel.message_encoding, schema_id, channel.metadata)
             writer.add_message(channels[channel.id], message.log_time, message.data,
                                message.publish_time)
-    writer.finish()
-    data = rewritten.getvalue()
+    if finish:
+        writer.finish()
+    return out.getvalue()
+
+
+def copy_with(bag: Path, target: Path, data: bytes) -> Path:
+    """``bag``'s directory (metadata.yaml) with its MCAP file replaced by ``data``."""
+    shutil.copytree(bag, target)
+    next(target.glob('*.mcap')).write_bytes(data)
+    return target
+
+
+def test_recover_never_crashes_on_a_flipped_byte(sim_bag: Path, tmp_path: Path,
+                                                 capsys) -> None:
+    """One flipped byte in the middle of an uncompressed bag, at 20 places: recover salvages
+    what it can or says there is nothing, never a traceback (a corrupt length once reached
+    the mcap reader as an OverflowError, not counted as damage)."""
+    data = rewritten(sim_bag, compression=CompressionType.NONE)
     middle = len(data) // 2
     for i, where in enumerate(range(middle - 140, middle + 140, 14)):
-        bag = tmp_path / f'flipped{i}'
-        bag.mkdir()
         damaged = bytearray(data)
         damaged[where] ^= 0xff
-        (bag / 'source_0.mcap').write_bytes(bytes(damaged))
+        bag = copy_with(sim_bag, tmp_path / f'flipped{i}', bytes(damaged))
         rc = cli.main(['bag', 'recover', str(bag)])
         assert rc in (0, 2), (where, capsys.readouterr())
         capsys.readouterr()
+
+
+def test_a_complete_mcap_without_summary_or_index_is_read(sim_bag: Path, tmp_path: Path,
+                                                          capsys) -> None:
+    """Writers that leave out the summary (statistics, repeated channels) or the indexes
+    write valid files: read through once, they give the bag's own figures; a file without
+    its footer (a recording that did not finish) is for recover, and says so."""
+    def stats(bag: Path) -> dict[str, object]:
+        assert cli.main(['bag', 'stats', str(bag), '--json']) == 0, capsys.readouterr()
+        summary = json.loads(capsys.readouterr().out)
+        assert summary.pop('bag') == str(bag)
+        return summary
+    expected = stats(sim_bag)
+    bare = {'use_statistics': False, 'repeat_channels': False, 'repeat_schemas': False,
+            'use_summary_offsets': False}
+    for name, options in (('nosummary', bare),
+                          ('noindex', {**bare, 'index_types': IndexType.NONE})):
+        bag = copy_with(sim_bag, tmp_path / name, rewritten(sim_bag, **options))
+        assert stats(bag) == expected
+        assert BagReader(bag).metadata.message_count == BagReader(sim_bag).metadata.message_count
+    unfinished = copy_with(sim_bag, tmp_path / 'unfinished',
+                           rewritten(sim_bag, finish=False, **bare))
+    assert '`tdc bag recover` salvages it' in fails(capsys, 'bag', 'stats', str(unfinished))
 
 
 def test_play_names_the_topic_whose_type_is_not_installed(tmp_path: Path) -> None:

@@ -13,13 +13,17 @@ import shutil
 import struct
 import tempfile
 import zlib
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from mcap.exceptions import McapError
-from mcap.reader import make_reader
+from mcap.opcode import Opcode
+from mcap.reader import NonSeekingReader, make_reader
+from mcap.records import Channel, Message, Schema, Statistics
+from mcap.stream_reader import StreamReader
+from mcap.summary import Summary
 
 from tdc_control.bag.metadata import BagError, BagMetadata, load_metadata_text, parse_qos_profiles
 
@@ -37,6 +41,8 @@ except ImportError:  # pragma: no cover - zstandard comes with mcap's zstd suppo
 DAMAGE = tuple(_ERRORS)
 
 MCAP_MAGIC = b'\x89MCAP0\r\n'
+# a Footer record (opcode, length, summary start, summary offset start, CRC) and the magic
+FOOTER_AND_MAGIC = 1 + 8 + 8 + 8 + 4 + 8
 SQLITE_MAGIC = b'SQLite format 3\x00'
 ZSTD_MAGIC = b'\x28\xb5\x2f\xfd'
 SUFFIXES = {'.mcap': 'mcap', '.db3': 'sqlite3'}
@@ -174,9 +180,9 @@ class StorageFile:
         except DAMAGE as exc:
             raise BagError(f'{self.path}: truncated or corrupt MCAP file ({type(exc).__name__}: '
                            f'{exc}); `tdc bag recover` salvages it') from None
-        if summary is None or summary.statistics is None:
-            raise BagError(f'{self.path}: MCAP file has no summary (unfinished recording?); '
-                           '`tdc bag recover` salvages it')
+        if summary is None or summary.statistics is None or not summary.channels:
+            summary = self._scanned_summary()
+        assert summary.statistics is not None
         contents = FileContents(self.path, 'mcap',
                                 start_ns=summary.statistics.message_start_time,
                                 end_ns=summary.statistics.message_end_time)
@@ -209,6 +215,46 @@ class StorageFile:
             raise BagError(f'{self.path}: statistics name channel(s) {sorted(unknown)}, which '
                            'the file does not declare')
         return contents
+
+    def _scanned_summary(self) -> Summary:
+        """The summary a complete MCAP file left out (some writers write none, or no
+        statistics), by reading it through once: its schemas, channels, message counts and
+        time range. A file that does not end in a footer and the magic is unfinished: that
+        one is for ``tdc bag recover``."""
+        with open(self.source, 'rb') as stream:
+            stream.seek(0, 2)
+            size = stream.tell()
+            stream.seek(max(size - FOOTER_AND_MAGIC, 0))
+            tail = stream.read()
+        if (len(tail) != FOOTER_AND_MAGIC or tail[-8:] != MCAP_MAGIC
+                or tail[0] != Opcode.FOOTER):
+            raise BagError(f'{self.path}: MCAP file has no summary and no footer (an '
+                           'unfinished recording); `tdc bag recover` salvages it')
+        summary = Summary()
+        counts: dict[int, int] = {}
+        start, end = None, None
+        try:
+            with open(self.source, 'rb') as stream:
+                for record in StreamReader(stream, validate_crcs=True).records:
+                    if isinstance(record, Schema):
+                        summary.schemas[record.id] = record
+                    elif isinstance(record, Channel):
+                        summary.channels[record.id] = record
+                    elif isinstance(record, Message):
+                        counts[record.channel_id] = counts.get(record.channel_id, 0) + 1
+                        start = record.log_time if start is None else min(start,
+                                                                          record.log_time)
+                        end = record.log_time if end is None else max(end, record.log_time)
+        except DAMAGE as exc:
+            raise BagError(f'{self.path}: corrupt MCAP file without a summary '
+                           f'({type(exc).__name__}: {exc}); `tdc bag recover` salvages it'
+                           ) from None
+        summary.statistics = Statistics(
+            message_count=sum(counts.values()), schema_count=len(summary.schemas),
+            channel_count=len(summary.channels), attachment_count=0, metadata_count=0,
+            chunk_count=0, message_start_time=start or 0, message_end_time=end or 0,
+            channel_message_counts=counts)
+        return summary
 
     def _sqlite_reader(self) -> Any:
         from rosbags.rosbag2.errors import ReaderError
@@ -253,8 +299,17 @@ class StorageFile:
         try:
             with open(self.source, 'rb') as stream:
                 reader = make_reader(stream, validate_crcs=True)
-                for schema, channel, message in reader.iter_messages(
-                        topics=topics, log_time_order=True):
+                summary = reader.get_summary()
+                if summary is None or summary.statistics is None or not summary.channels:
+                    # written without a (complete) summary: read through, then in log-time
+                    # order (the summary's indexes are what the seeking reader orders by)
+                    stream.seek(0)
+                    linear = NonSeekingReader(stream, validate_crcs=True)
+                    found: Iterable[tuple[Any, Any, Any]] = sorted(
+                        linear.iter_messages(topics=topics), key=lambda item: item[2].log_time)
+                else:
+                    found = reader.iter_messages(topics=topics, log_time_order=True)
+                for schema, channel, message in found:
                     yield BagMessage(channel.topic, schema.name if schema else '',
                                      self._data(message.data), message.log_time,
                                      message.publish_time, message.sequence)
