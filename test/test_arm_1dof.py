@@ -171,3 +171,23 @@ def test_the_compiled_substeps_give_the_python_function_s_bits() -> None:
         assert compiled(*args) == expected, args
         regimes['stuck' if expected[1] == 0.0 else 'moving'] += 1
     assert min(regimes.values()) > 100, regimes                 # both were exercised
+
+
+def test_the_kernel_compiles_without_a_writable_cache(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A read-only install with no writable home: numba finds no cache location (a
+    RuntimeError at decoration); the kernel is then compiled in the process, same bits."""
+    import numba
+    real = numba.njit
+
+    def no_cache(*args: object, **kwargs: object) -> object:
+        if kwargs.get('cache'):
+            raise RuntimeError("cannot cache function 'substeps': no locator available")
+        return real(*args, **kwargs)
+    monkeypatch.setattr(numba, 'njit', no_cache)
+    compiled_substeps.cache_clear()
+    try:
+        kernel = compiled_substeps()
+        args = (0.1, 0.5, 3.0, *substep_constants(Arm1DofParams(), 0.001))
+        assert kernel.py_func is substeps and kernel(*args) == substeps(*args)
+    finally:
+        compiled_substeps.cache_clear()              # the cached kernel for the other tests

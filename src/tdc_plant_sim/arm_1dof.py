@@ -142,7 +142,11 @@ def compiled_substeps() -> Callable[..., tuple[float, float]]:
     of the in-process paper run. Imported at the first step: a process that never steps the
     arm does not pay numba's import."""
     import numba
-    compiled: Callable[..., tuple[float, float]] = numba.njit(cache=True)(substeps)
+    compiled: Callable[..., tuple[float, float]]
+    try:
+        compiled = numba.njit(cache=True)(substeps)
+    except RuntimeError:    # no writable cache next to the module nor in the user's home
+        compiled = numba.njit(substeps)             # (a read-only install): compiled here
     return compiled
 
 
