@@ -274,16 +274,17 @@ def bag_delays(directory: str) -> tuple[Array, Array, float]:
     gives 0: there the command takes effect at the sample in simulated time.
     """
     from tdc_control.bag.cdr import deserialize
+    from tdc_control.bag.metadata import BagError
     from tdc_control.bag.reader import BagReader
+    from tdc_control.bag.series import JOINT_STATE_TYPE, require_topic
     reader = BagReader(directory)
     for topic in ('/joint_states', '/effort_commands'):
-        kind = reader.topics[topic].type if topic in reader.topics else None
-        if kind != 'sensor_msgs/msg/JointState':
-            raise ConfigError(
-                f'latency: bag:{directory}: {topic} is '
-                f'{"missing" if kind is None else kind}; expected sensor_msgs/msg/JointState '
-                '(the latency pairs each state with the command stamped with it: a '
-                'controller with command_type joint_state)')
+        try:
+            require_topic(reader, topic, (JOINT_STATE_TYPE,))
+        except BagError as exc:
+            raise ConfigError(f'latency: bag:{directory}: {exc} (the latency pairs each state '
+                              'with the command stamped with it: a controller with '
+                              'command_type joint_state)') from None
     states: dict[int, tuple[int, Array]] = {}
     commands: dict[int, tuple[int, Array]] = {}
     for message in reader.messages(['/joint_states', '/effort_commands']):

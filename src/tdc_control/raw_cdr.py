@@ -522,7 +522,6 @@ def _stamp_parts(stamp_ns: int) -> tuple[int, int]:
     return sec, nanosec
 
 
-
 class _Encoder:
     """A preallocated message whose stamp and float64 arrays are overwritten in place."""
 

@@ -181,8 +181,8 @@ class Arm1Dof(Plant):
         self.params = params
         self.joint_names = tuple(joint_names)
         self._substeps = compiled_substeps()
-        self._constants_of: tuple[Arm1DofParams, float] | None = None
-        self._constants = substep_constants(params, 0.0)
+        # ((params, period), substep_constants of them): kept while both stay
+        self._constants: tuple[tuple[Arm1DofParams, float], tuple[Any, ...]] | None = None
         self.reset([initial_position])
 
     # params-file name → Arm1DofParams field
@@ -230,13 +230,13 @@ class Arm1Dof(Plant):
             value = float(np.asarray(effort, dtype=float).reshape(-1)[0])
         if not math.isfinite(value):
             raise ValueError(f'effort: {value!r} must be finite')
-        # arm_1dof_step with its constants kept while the parameters and the period stay
-        if self._constants_of != (self.params, duration):
-            self._constants_of = (self.params, duration)
-            self._constants = substep_constants(self.params, duration)
+        # arm_1dof_step, its constants computed once per parameters and period
+        key, cached = (self.params, duration), self._constants
+        if cached is None or cached[0] != key:
+            cached = self._constants = (key, substep_constants(*key))
         state = self.state
         theta, omega = self._substeps(state.position_rad, state.velocity_rad_s, value,
-                                      *self._constants)
+                                      *cached[1])
         self.state = Arm1DofState(theta, omega, value)
 
     def measure(self) -> Measurement:

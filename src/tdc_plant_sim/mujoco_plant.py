@@ -217,7 +217,7 @@ class MujocoPlant(Plant):
         if body < 0:
             bodies = [mj.mj_id2name(m, mj.mjtObj.mjOBJ_BODY, b) for b in range(1, m.nbody)]
             raise ConfigError(f'mujoco.payload_body: {self._describe()} has no body named '
-                             f'{name!r} (bodies: {", ".join(map(repr, bodies))})')
+                              f'{name!r} (bodies: {", ".join(map(repr, bodies))})')
         return body
 
     @classmethod

@@ -112,7 +112,7 @@ class JointSeries:
         return (self.stamp_ns - self.stamp_ns[0]) * 1e-9
 
 
-def _require(reader: BagReader, topic: str, types: Sequence[str] = ()) -> None:
+def require_topic(reader: BagReader, topic: str, types: Sequence[str] = ()) -> None:
     """``topic`` is in the bag, of one of ``types`` (any if empty), or a BagError."""
     if topic not in reader.topics:
         raise BagError(f'{reader.directory}: no topic {topic} (it has '
@@ -136,7 +136,7 @@ def joint_series(reader: BagReader, topic: str, joints: Sequence[str] | None = N
     joint, a field with another length than the names (an empty field drops that field),
     header stamps that go back or are nearly all the same (a publisher that does not stamp
     its messages), no joint at all."""
-    _require(reader, topic, (JOINT_STATE_TYPE,))
+    require_topic(reader, topic, (JOINT_STATE_TYPE,))
     stamps: list[int] = []
     log_times: list[int] = []
     rows: dict[str, list[np.ndarray]] = {'position': [], 'velocity': [], 'effort': []}
@@ -226,7 +226,7 @@ def command_series(reader: BagReader, topics: LoopTopics, states: JointSeries
 def controller_state_series(reader: BagReader, topic: str = CONTROLLER_STATE
                             ) -> tuple[tuple[str, ...], dict[str, np.ndarray]]:
     """(joints, {field: array (samples, joints)}) from the self-describing state array."""
-    _require(reader, topic, (ARRAY_TYPE,))
+    require_topic(reader, topic, (ARRAY_TYPE,))
     joints: tuple[str, ...] = ()
     columns: dict[str, list[np.ndarray]] = {}
     for message in reader.messages([topic]):

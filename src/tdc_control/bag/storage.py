@@ -180,7 +180,7 @@ class StorageFile:
         except DAMAGE as exc:
             raise BagError(f'{self.path}: truncated or corrupt MCAP file ({type(exc).__name__}: '
                            f'{exc}); `tdc bag recover` salvages it') from None
-        if summary is None or summary.statistics is None or not summary.channels:
+        if summary is None or not _complete(summary):
             summary = self._scanned_summary()
         assert summary.statistics is not None
         contents = FileContents(self.path, 'mcap',
@@ -300,7 +300,7 @@ class StorageFile:
             with open(self.source, 'rb') as stream:
                 reader = make_reader(stream, validate_crcs=True)
                 summary = reader.get_summary()
-                if summary is None or summary.statistics is None or not summary.channels:
+                if not _complete(summary):
                     # written without a (complete) summary: read through, then in log-time
                     # order (the summary's indexes are what the seeking reader orders by)
                     stream.seek(0)
@@ -333,6 +333,12 @@ class StorageFile:
                            ) from None
         finally:
             reader.close()
+
+
+def _complete(summary: Summary | None) -> bool:
+    """A summary to read the file by: statistics and channels (some writers leave them out;
+    :meth:`StorageFile._scanned_summary` then reads the file through)."""
+    return summary is not None and summary.statistics is not None and bool(summary.channels)
 
 
 def _indent(text: str) -> str:
