@@ -7,6 +7,9 @@ without a ``cpu_dma_latency`` 0 request held (no CPU idle states; needs privileg
 baseline, measured alongside in the same way, is what the raw-CDR echo of
 ``bench_ros_loop.py`` does per sample: publish the bytes it took.
 
+Each row also splits the callback into its stages (decode, the loop's tick, the command
+out, what follows it), timed the same way on the next samples.
+
 Why: over DDS the controller costs more than the echo by far more than its tick measured
 back to back; on this VM a CPU woken from idle runs Python work several times slower, and
 the echo, which does almost none, hardly pays that.
@@ -23,6 +26,7 @@ import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -40,6 +44,31 @@ def median_us(call: Callable[[bytes], None], data: list[bytes], pause_s: float) 
         call(item)
         times.append(perf() - started)
     return float(np.median(times)) * 1e6
+
+
+def stage_medians_us(node: Any, data: list[bytes], pause_s: float) -> list[float]:
+    """Median µs of the callback's stages per sample, as ``_on_joint_states`` runs them:
+    decode, the loop's tick, the command out, then what follows it (controller_state and
+    the run statistics)."""
+    perf, sleep = time.perf_counter, time.sleep
+    times: list[list[float]] = [[], [], [], []]
+    for item in data:
+        if pause_s:
+            sleep(pause_s)
+        t0 = perf()
+        sample = node._sample(item)
+        t1 = perf()
+        result = node.loop.tick(sample)
+        t2 = perf()
+        node._publish_command(sample.stamp_ns, result.effort)
+        t3 = perf()
+        node._since_state = node._state_every - 1        # controller_state every time
+        node._publish(sample.stamp_ns, result.effort, node.loop.law)
+        node.loop.record_tick()
+        t4 = perf()
+        for stage, seconds in zip(times, (t1 - t0, t2 - t1, t3 - t2, t4 - t3)):
+            stage.append(seconds)
+    return [float(np.median(stage)) * 1e6 for stage in times]
 
 
 def states(n: int, count: int) -> list[bytes]:
@@ -76,7 +105,7 @@ def main() -> int:
     print(f'controller tick in-process: median of {args.calls} calls per row; "idle": a '
           f'{args.pause_us:g} µs sleep before each call')
     print(f'  {"joints":<7}{"CPU":<16}{"echo [µs]":>10}{"tick [µs]":>11}{"tick/echo":>11}'
-          f'{"tick/hot tick":>15}')
+          f'{"tick/hot tick":>15}   stages [µs]: decode, tick, command, after it')
     base = {k: v for k, v in os.environ.items() if k != 'ROS_DOMAIN_ID'}
     with private_domain(base) as env:
         os.environ.update(env)                  # this process's nodes: that domain
@@ -86,7 +115,7 @@ def main() -> int:
             node = ControllerNode()
             echo = node.create_publisher(JointState, 'bench_echo', 10)
             try:
-                data = states(n, 4 * args.calls + 500)
+                data = states(n, 7 * args.calls + 500)
                 for item in data[:500]:                           # warm-up
                     node._on_joint_states(item)
                 rows = iter(range(500, len(data), args.calls))
@@ -103,13 +132,16 @@ def main() -> int:
                         wait = pause if idle else 0.0
                         echo_us = median_us(echo.publish, chunk, wait)
                         tick_us = median_us(node._on_joint_states, chunk, wait)
+                        start = next(rows)
+                        stages = stage_medians_us(node, data[start:start + args.calls], wait)
                     finally:
                         if fd is not None:
                             os.close(fd)
                     hot = tick_us if hot is None else hot
                     label = ('idle, no idle' if no_idle else 'idle') if idle else 'hot'
                     print(f'  {n:<7}{label:<16}{echo_us:>10.1f}{tick_us:>11.1f}'
-                          f'{tick_us / echo_us:>10.1f}×{tick_us / hot:>14.2f}×')
+                          f'{tick_us / echo_us:>10.1f}×{tick_us / hot:>14.2f}×   '
+                          + ', '.join(f'{v:.1f}' for v in stages))
             finally:
                 node.close()
                 node.destroy_node()
