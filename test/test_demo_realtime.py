@@ -9,7 +9,10 @@ from pathlib import Path
 
 import pytest
 
+from tdc_control.bag.reader import BagReader
 from tdc_control.commands.demo_realtime import parse_plant_summary, realtime_overrides
+from tdc_control.interface import APPLIED_COMMANDS_TOPIC
+from tdc_control.latency import bag_round_trips
 from tdc_control.live import executable
 
 REPO = Path(__file__).resolve().parents[1]
@@ -56,5 +59,17 @@ def test_demo_realtime_runs_records_and_plots_both(ros_env: dict[str, str],
     assert 0 < p50 <= p99 <= peak
     for bag in ('run', 'run_realtime'):
         assert (tmp_path / bag / 'metadata.yaml').exists()
+    # the real-time bag holds the plant's record of when each command took effect (the
+    # latencies a replay needs); lockstep, where each one takes effect at its sample, none
+    assert APPLIED_COMMANDS_TOPIC in BagReader(str(tmp_path / 'run_realtime')).topics
+    assert APPLIED_COMMANDS_TOPIC not in BagReader(str(tmp_path / 'run')).topics
+    delays = bag_round_trips(str(tmp_path / 'run_realtime'))
+    assert delays.size > 500 and (delays > 0).all()
+    # the real-time run's RMS (the second table's, after the lockstep one) and its replay
+    live_rms = re.findall(r'RMS error \[rad\] +\S+ +(\S+)\n', out)[-1]
+    replay_rms = re.search(r'RMS error, replayed \[rad\] +- +(\S+) \(tdc sim --latency '
+                           r'bag-sequence:', out)
+    assert replay_rms is not None, out
+    assert abs(float(replay_rms.group(1)) / float(live_rms) - 1.0) <= 0.25, out
     assert (tmp_path / 'p.png').stat().st_size > 10_000
     assert 'plot (lockstep, real time, in-process)' in out

@@ -109,6 +109,53 @@ def test_realtime_times_the_answers_to_recent_states() -> None:
     assert float(driver.timing_values()['answer_max_us']) == pytest.approx(300.0, rel=0.01)
 
 
+def test_realtime_records_when_each_command_took_effect() -> None:
+    """driver.applied (published on applied_commands): (command stamp, the sim time it took
+    effect) — the brake's release at the period's start, a command in its own period, one
+    that came after the next tick (taken in that period), one past the period's end (a late
+    tick: held to the end), none for a command without a stamp or one the watchdog
+    discarded."""
+    driver = RealtimeDriver(arm(), L, 0, 0.05, 0.1, on_command_timeout='zero')
+    driver.tick(0.0)
+    s1 = driver.state_ns                                         # braked: time passes
+    driver.command(np.array([1.0]), s1, 0.0002)                  # releases the brake
+    assert driver.applied == [(s1, s1)]
+    driver.tick(0.0012)
+    s2 = driver.state_ns
+    driver.command(np.array([2.0]), s2, 0.00155)                 # 0.35 ms into its period
+    driver.tick(0.0022)
+    s3 = driver.state_ns                                         # answered after the next:
+    driver.tick(0.0032)
+    s4 = driver.state_ns
+    driver.command(np.array([3.0]), s3, 0.0033)                  # 0.1 ms into s4's period
+    driver.command(np.array([4.0]), s4, 0.0036)
+    driver.command(np.array([5.0]), None, 0.0037)                # no stamp: not recorded
+    driver.tick(0.0042)
+    s5 = driver.state_ns
+    driver.command(np.array([6.0]), s5, 0.00535)                 # 1.15 ms in, the tick late
+    driver.tick(0.0054)
+    ms = 1_000_000
+    assert driver.applied == [(s1, s1), (s2, s2 + 350_000), (s3, s4 + 100_000),
+                              (s4, s4 + 400_000), (s5, s5 + ms)]
+    assert s2 == s1 + ms and s5 == s4 + ms
+    driver.applied.clear()
+    driver.command(np.array([7.0]), driver.state_ns, 0.0056)
+    tripped = driver.tick(0.2)                                   # watchdog: discarded
+    assert tripped.report and driver.applied == []
+
+
+def test_lockstep_with_a_latency_records_when_each_command_took_effect() -> None:
+    from tdc_control.latency import DelayLine, LatencyModel
+    driver = LockstepDriver(arm(), L, 0, 0.05, 0.1)
+    driver.delay = DelayLine(LatencyModel('constant', 0.0013), L, driver.plant)
+    driver.watch(0.0, ready=True)
+    for k in range(3):
+        driver.sent(0.0, resend=False)
+        driver.command(np.array([float(k)]), driver.state_ns, 0.0)
+    # command k takes effect at k·L + 1.3 ms, in the period after its own
+    assert driver.applied == [(0, 1_300_000), (1_000_000, 2_300_000)]
+
+
 def test_runtime_parameters_are_checked_on_a_copy_and_applied_at_the_next_step() -> None:
     plant = arm()
     said: list[tuple[int, str]] = []

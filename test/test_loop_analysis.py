@@ -450,18 +450,57 @@ def test_latency_from_a_bags_round_trips() -> None:
         LatencyModel.parse(f'bag:{CONFIG}')
 
 
-def test_bag_latency_is_what_the_plant_applied(tmp_path) -> None:
-    """A run with a known latency per tick (uniform 0.1–0.9 ms), written as a bag whose
-    joint_states report the period's mean applied effort (as the real-time plant node's do)
-    and whose log times say nothing (all equal to the stamps): bag-sequence:DIR gives back
-    each tick's latency, and replaying it gives the same run."""
+def test_bag_sequence_is_the_plants_record_late_and_stale_commands_too(tmp_path) -> None:
+    """A run with a known latency per tick, uniform 0.1–2.5 ms (commands one and two periods
+    late, some overtaken by a newer one and dropped), written as a bag: the plant's records
+    (/tdc_plant_sim/applied_commands, as the plant node publishes them) give back each
+    latency to the nanosecond, a dropped command as never arrived, and the replay is the run.
+    """
+    from tdc_control.bag.reader import BagReader
     from tdc_control.commands.common import load_configs
+    from tdc_control.latency import APPLIED_TOPIC, NEVER_ARRIVED_S
+    from tdc_control.sim import simulate
+    from tdc_control.sim_bag import write_sim_bag
+    controller, plant = load_configs(str(CONFIG / 'tdcim.yaml'), str(CONFIG / 'arm_1dof.yaml'))
+    known = LatencyModel.parse('uniform:0.0001:0.0025', seed=4)
+    run = simulate(controller, plant, 1.0, latency=known)
+    write_sim_bag(run, tmp_path / 'bag')
+    assert BagReader(str(tmp_path / 'bag')).topics[APPLIED_TOPIC].type == (
+        'sensor_msgs/msg/TimeReference')
+    draw = known.generator()
+    truth = np.array([draw() for _ in range(len(run.time_s))])
+    recovered = np.array(LatencyModel.parse(f'bag-sequence:{tmp_path / "bag"}').samples_s)
+    assert run.command_applied_s is not None
+    took_effect = np.isfinite(run.command_applied_s)[:recovered.size]
+    first = int(np.argmax(took_effect))       # ticks before it take its latency (a live run
+    took_effect[:first] = True                # starts braked, at its first command)
+    truth[:first] = truth[first]
+    assert 10 < np.count_nonzero(~took_effect) < 0.5 * recovered.size      # some dropped
+    assert np.count_nonzero(truth[:recovered.size][took_effect] > PERIOD) > 0.3 * recovered.size
+    assert np.abs(recovered[took_effect] - truth[:recovered.size][took_effect]).max() < 1e-9
+    assert (recovered[~took_effect] == NEVER_ARRIVED_S).all()
+    again = simulate(controller, plant, 1.0,
+                     latency=LatencyModel.parse(f'bag-sequence:{tmp_path / "bag"}'))
+    # (the records are in ns: each latency within 0.5 ns of the run's)
+    assert np.abs(again.position - run.position).max() < 1e-7
+
+
+def test_bag_latency_without_the_plants_record_is_read_from_its_efforts(tmp_path) -> None:
+    """A run with a known latency per tick (uniform 0.1–0.9 ms), written as a bag without the
+    plant's records (another plant, a drive) whose joint_states report the period's mean
+    applied effort (as the real-time plant node's do) and whose log times say nothing (all
+    equal to the stamps): bag-sequence:DIR gives back each tick's latency, and replaying it
+    gives the same run."""
+    from tdc_control.bag.reader import BagReader
+    from tdc_control.commands.common import load_configs
+    from tdc_control.latency import APPLIED_TOPIC
     from tdc_control.sim import simulate
     from tdc_control.sim_bag import write_sim_bag
     controller, plant = load_configs(str(CONFIG / 'tdcim.yaml'), str(CONFIG / 'arm_1dof.yaml'))
     known = LatencyModel.parse('uniform:0.0001:0.0009', seed=4)
     run = simulate(controller, plant, 1.0, latency=known)
-    write_sim_bag(run, tmp_path / 'bag')
+    write_sim_bag(replace(run, command_applied_s=None), tmp_path / 'bag')
+    assert APPLIED_TOPIC not in BagReader(str(tmp_path / 'bag')).topics
     draw = known.generator()
     truth = np.array([draw() for _ in range(len(run.time_s))])
     replayed = LatencyModel.parse(f'bag-sequence:{tmp_path / "bag"}')

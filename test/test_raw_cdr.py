@@ -18,7 +18,7 @@ import pytest
 from builtin_interfaces.msg import Time
 from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import JointState
+from sensor_msgs.msg import JointState, TimeReference
 from std_msgs.msg import Float64MultiArray
 
 from tdc_control.bag.cdr import typestore
@@ -29,6 +29,7 @@ from tdc_control.raw_cdr import (
     JointSample,
     JointStateDecoder,
     JointStateEncoder,
+    TimeReferenceEncoder,
     encode_clock,
     parse_float64_multi_array,
     parse_joint_state,
@@ -360,6 +361,27 @@ def test_plant_side_state_and_clock_bytes():
     assert store.deserialize_cdr(clock, 'rosgraph_msgs/msg/Clock').clock.sec == 1234
     with pytest.raises(ValueError, match='stamp_ns'):
         encode_clock(1 << 80)
+
+
+def test_applied_command_bytes():
+    """The plant's record of when a command took effect (sensor_msgs/TimeReference): rclpy
+    and rosbags read back exactly the stamps written, for every length of ``source`` modulo
+    4 (which moves nothing before it, but pads the end)."""
+    rng = np.random.default_rng(5)
+    store = typestore('sensor_msgs/msg/TimeReference')
+    for source in ('', 'a', 'ab', 'abc', 'effort_commands'):
+        encoder = TimeReferenceEncoder(source)
+        for _ in range(20):
+            stamp_ns, time_ref_ns = (int(v) for v in rng.integers(0, 1 << 50, size=2))
+            data = encoder.encode(stamp_ns, time_ref_ns)
+            ordinary = TimeReference(source=source)
+            ordinary.header.stamp.sec, ordinary.header.stamp.nanosec = divmod(stamp_ns, 10**9)
+            ordinary.time_ref.sec, ordinary.time_ref.nanosec = divmod(time_ref_ns, 10**9)
+            assert deserialize_message(data, TimeReference) == ordinary
+            theirs = store.deserialize_cdr(data, 'sensor_msgs/msg/TimeReference')
+            assert (theirs.time_ref.sec, theirs.time_ref.nanosec) == divmod(time_ref_ns, 10**9)
+    with pytest.raises(ValueError, match='stamp_ns'):
+        TimeReferenceEncoder('x').encode(0, 1 << 80)
 
 
 def test_plant_side_command_decoding():

@@ -2,20 +2,23 @@
 
 tdc_plant_sim in ``mode: realtime`` at 1 kHz with tdc_controller (config/tdcim.yaml on
 config/arm_1dof.yaml, the real-time settings of test_ros_realtime), recorded by ``tdc bag
-record``, once at the paper's M̄ = 0.5 and once at M̄ = 0.3. The bag's latency must be the
-plant's (:func:`tdc_control.latency.bag_delays`, from the efforts it reported), and
-``tdc analyze --latency bag:<bag>`` (the mean of those latencies) must predict which M̄
-chatters. (A replay of the run with ``latency = bag-sequence:<bag>`` gave the live RMS within
-25 % where the loop was stable — 1.00× in three runs — but not reliably beyond the edge: 0.38–
-1.07× live for M̄ = 0.5, and on a host that pushed M̄ = 0.3 past its edge nothing holds; that
-comparison is not asserted here: issue 11 stays open on it.)
+record``, at M̄ = 0.3, at the paper's M̄ = 0.5 and at M̄ = 0.7 (beyond the loop's edge even
+without latency, M̄/M < 0.6253: it chatters on any host). The bag's latency must be the
+plant's (:func:`tdc_control.latency.bag_delays`: the plant's records on
+/tdc_plant_sim/applied_commands, which must agree with what its reported efforts resolve), a
+replay with ``latency = bag-sequence:<bag>`` must give each run's live RMS error within 25 %,
+chattering or not, and ``tdc analyze --latency bag:<bag>`` (the mean of those latencies) must
+predict which M̄ chatters.
 
-Why the bag's latency comes from the plant's reported efforts and not from the recorder's log
-times: the plant samples at its tick, then steps its model and publishes (~0.15 ms here), and
-the recorder sees both topics through its own wake-ups. Measured here (M̄ = 0.3, 4 s): the
-log times gave a median 0.19 ms, the plant's own state → command timer 0.33 ms, the latency it
-applied from its tick 0.47 ms; a replay with the log times at M̄ = 0.5 ran like lockstep
-(0.27× the live RMS) where the live loop chattered.
+Why the bag's latency comes from the plant and not from the recorder's log times: the plant
+samples at its tick, then steps its model and publishes (~0.15 ms here), and the recorder
+sees both topics through its own wake-ups. Measured here (M̄ = 0.3, 4 s): the log times gave
+a median 0.19 ms, the plant's own state → command timer 0.33 ms, the latency it applied from
+its tick 0.47 ms; a replay with the log times at M̄ = 0.5 ran like lockstep (0.27× the live
+RMS) where the live loop chattered. Why the plant's records and not only its efforts: the
+efforts resolve a command that takes effect within its own period exactly, but a later one
+only approximately; replays by the efforts gave 0.38–1.07× a chattering run's live RMS (0.70×
+in runs with 13 % of the commands late), by the records 0.98–1.07× (9 runs, 0.5 and 0.7).
 """
 
 from __future__ import annotations
@@ -32,10 +35,12 @@ from conftest import isolated_ros_env
 from support.cli import run_analyze
 from support.ros import CONFIG, Processes
 
+from tdc_control import interface
+from tdc_control.bag.cdr import deserialize
 from tdc_control.bag.reader import BagReader
 from tdc_control.bag.series import controller_state_series
 from tdc_control.commands.common import load_configs
-from tdc_control.latency import LatencyModel, bag_round_trips
+from tdc_control.latency import LatencyModel, bag_delays, bag_round_trips
 from tdc_control.live_load import kill, start_recorder, stop, wait_recording
 from tdc_control.sim import SimResult, simulate
 
@@ -44,13 +49,17 @@ pytestmark = pytest.mark.ros
 DURATION_S = 4.0
 PERIOD_S = 0.001
 STATE_TOPIC = '/tdc_controller/controller_state'
-TOPICS = ('/joint_states', '/effort_commands', STATE_TOPIC, '/diagnostics')
+TOPICS = ('/joint_states', '/effort_commands', STATE_TOPIC, '/diagnostics',
+          interface.APPLIED_COMMANDS_TOPIC)
 NO_IDLE = {'cpu_dma_latency': 0}
 PLANT = {'mode': 'realtime', 'command_timeout': 0.1, 'duration': DURATION_S,
          'wait_for_subscribers': 2,                      # the controller and the recorder
          'thread_priority': 50, 'cpu_affinity': [0], **NO_IDLE}
 CONTROLLER = {'thread_priority': 50, 'cpu_affinity': [1], **NO_IDLE}
 PAPER_M_BAR, SAFE_M_BAR = 0.5, 0.3
+CHATTERING_M_BAR = 0.7                 # beyond the zero-latency edge, 0.6253 (config/tdcim.yaml)
+# a replay of a run with its own latencies: the live RMS error within this fraction
+REPLAY_RMS_TOLERANCE = 0.25
 ANSWERED_IN_TIME = 0.8
 # |latency / critical latency − 1| within which a run is at the edge (measured: +0.6 % to
 # +3.4 % chattered mildly or tracked; +5.6 %, a fresh-clone CI run: tracked, RMS < 1.25×
@@ -130,7 +139,7 @@ def live_runs(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[float, 
     root = tmp_path_factory.mktemp('latency_replay')
     runs: dict[float, LiveRun] = {}
     with isolated_ros_env() as env:
-        for m in (SAFE_M_BAR, PAPER_M_BAR):
+        for m in (SAFE_M_BAR, PAPER_M_BAR, CHATTERING_M_BAR):
             # A run the host stalled is no measurement of the loop (check_real_time): it is
             # recorded again, at most RECORD_ATTEMPTS times; every verdict below is on the
             # first run that was real time, and none is retried.
@@ -162,17 +171,62 @@ def plant_timing_us(log: str) -> dict[str, float]:
 def test_the_bags_latency_is_the_plants(live_runs: dict[float, LiveRun]) -> None:
     """The latency taken from the bag includes the plant's own state → command time (its
     timer runs from the state's publication to the command's arrival) plus what the plant
-    spends between its tick and that publication (less than a period)."""
-    run = live_runs[SAFE_M_BAR]
-    delays = bag_round_trips(str(run.bag))
-    timing = plant_timing_us(run.plant_log)
-    median_us = float(np.median(delays)) * 1e6
-    print(f'M̄ = {run.m_bar}: bag latency p10/p50/p90/p99 '
-          f'{"/".join(f"{v * 1e6:.0f}" for v in np.percentile(delays, [10, 50, 90, 99]))} µs; '
-          f"plant's state → command p50/p99 {timing['answer_p50_us']:.0f}/"
-          f"{timing['answer_p99_us']:.0f} µs")
-    assert delays.size >= 0.9 * run.ticks
-    assert timing['answer_p50_us'] - 1.0 <= median_us <= timing['answer_p50_us'] + 1000.0
+    spends between its tick and that publication (less than a period). The plant's records
+    agree with its reported efforts wherever those resolve the latency exactly: a command
+    that took effect within its own period, the one before it in effect at the period's
+    start (within its own period too) and another value than it. So the records are what
+    the plant applied."""
+    for run in live_runs.values():
+        stamps, delays, period = bag_delays(str(run.bag))
+        by_efforts = dict(zip(*bag_delays(str(run.bag), records=False)[:2]))
+        commands = command_efforts(run.bag)
+        recorded = dict(zip(stamps.tolist(), delays.tolist()))
+        period_ns = round(period * 1e9)
+        timing = plant_timing_us(run.plant_log)
+        median_us = float(np.median(delays)) * 1e6
+        within = [(d, by_efforts[s]) for s, d in recorded.items()
+                  if s in by_efforts and d < period and recorded.get(s - period_ns, 1.0) < period
+                  and s - period_ns in commands and commands[s] != commands[s - period_ns]]
+        print(f'M̄ = {run.m_bar}: bag latency p10/p50/p90/p99 '
+              f'{"/".join(f"{v * 1e6:.0f}" for v in np.percentile(delays, [10, 50, 90, 99]))} '
+              f"µs, {np.mean(delays >= period):.1%} after the next tick; plant's state → "
+              f"command p50/p99 {timing['answer_p50_us']:.0f}/{timing['answer_p99_us']:.0f} µs")
+        assert np.array_equal(delays, bag_round_trips(str(run.bag)))
+        assert delays.size >= 0.9 * run.ticks
+        assert timing['answer_p50_us'] - 1.0 <= median_us <= timing['answer_p50_us'] + 1000.0
+        assert len(within) >= 0.5 * run.ticks
+        assert max(abs(a - b) for a, b in within) < 1e-6, run.m_bar
+
+
+def command_efforts(bag: Path) -> dict[int, tuple[float, ...]]:
+    """Each /effort_commands message's effort by its stamp (ns), the first of a stamp."""
+    efforts: dict[int, tuple[float, ...]] = {}
+    for message in BagReader(str(bag)).messages([interface.EFFORT_COMMANDS_TOPIC]):
+        msg = deserialize(message.data, message.type)
+        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        efforts.setdefault(stamp, tuple(msg.effort))
+    return efforts
+
+
+def test_a_replay_with_the_bags_latencies_gives_the_live_rms(
+        live_runs: dict[float, LiveRun], capsys: pytest.CaptureFixture[str]) -> None:
+    """``tdc sim --latency bag-sequence:<bag>``: the run replayed offline with its own
+    latencies, tick by tick, gives the live run's RMS error within 25 %, for the run that
+    tracks and for the one that chatters (M̄ = 0.7 always does: checked against the lockstep
+    run, which the latency makes worse)."""
+    lines, ratios = [], {}
+    for m_bar, run in live_runs.items():
+        replay = rms(offline(m_bar, LatencyModel.parse(f'bag-sequence:{run.bag}')))
+        lockstep = rms(offline(m_bar, None))
+        ratios[m_bar] = replay / run.rms_rad
+        lines.append(f'M̄ = {m_bar}: live RMS {run.rms_rad:.4e} rad ({run.rms_rad / lockstep:.2f}'
+                     f'× lockstep), replay {replay:.4e} rad ({ratios[m_bar]:.3f}× live)')
+    with capsys.disabled():
+        print('\n' + '\n'.join(lines))
+    assert live_runs[CHATTERING_M_BAR].rms_rad >= CHATTER_RMS_RATIO * rms(
+        offline(SAFE_M_BAR, None)), lines
+    for m_bar, ratio in ratios.items():
+        assert abs(ratio - 1.0) <= REPLAY_RMS_TOLERANCE, (m_bar, lines)
 
 
 def analysed(m_bar: float, run: LiveRun, capsys: pytest.CaptureFixture[str]) -> dict:
@@ -212,7 +266,8 @@ def test_analyze_at_the_live_latency_predicts_which_m_bar_chatters(
     safe = live_runs[SAFE_M_BAR]
     paper_there = verdict(PAPER_M_BAR, safe)
     outcomes = []
-    for m_bar, run in live_runs.items():
+    for m_bar in (SAFE_M_BAR, PAPER_M_BAR):
+        run = live_runs[m_bar]
         tracked = run.rms_rad < CHATTER_RMS_RATIO * rms(offline(m_bar, None))
         out = verdict(m_bar, run)
         outcomes.append((m_bar, tracked, out))

@@ -3,6 +3,7 @@ switch laws and gains at run time bumplessly, and follow topic / trajectory refe
 
 from __future__ import annotations
 
+import math
 import re
 from collections.abc import Callable
 from pathlib import Path
@@ -17,7 +18,7 @@ from support.ros import CONFIG, Client, Processes, module_ros_env
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from tdc_control.commands.common import load_configs
-from tdc_control.latency import LatencyModel
+from tdc_control.latency import LatencyModel, bag_delays
 from tdc_control.live import compare, run_live
 from tdc_control.reference import Reference
 from tdc_control.sim import SimResult, simulate
@@ -44,12 +45,14 @@ def test_tdcim_on_the_arm_reproduces_tdc_sim(module_ros_env: dict[str, str]) -> 
 
 @pytest.mark.parametrize('latency', ['0.0003', 'uniform:0.0002:0.0013'])
 def test_lockstep_with_latency_reproduces_tdc_sim_latency(module_ros_env: dict[str, str],
-                                                          latency: str) -> None:
+                                                          latency: str, tmp_path: Path) -> None:
     """The plant's ``latency`` (issue 11): each command applied that long after its state
     (within the period, or over a period later), the previous one held until then, the state
-    reporting the period-mean effort — exactly what ``tdc sim --latency`` runs."""
+    reporting the period-mean effort — exactly what ``tdc sim --latency`` runs. The plant's
+    records of when each took effect (applied_commands, recorded) are the run's."""
     live = run_live(CONFIG / 'tdcim.yaml', CONFIG / 'arm_1dof.yaml', 1.0, env=module_ros_env,
-                    plant_overrides={'latency': latency, 'latency_seed': 7})
+                    plant_overrides={'latency': latency, 'latency_seed': 7},
+                    bag=tmp_path / 'bag')
     c, p = load_configs(str(CONFIG / 'tdcim.yaml'), str(CONFIG / 'arm_1dof.yaml'))
     reference = simulate(c, p, 1.0, latency=LatencyModel.parse(latency, 7))
     assert len(live.result.time_s) == len(reference.time_s) == 1000
@@ -59,6 +62,14 @@ def test_lockstep_with_latency_reproduces_tdc_sim_latency(module_ros_env: dict[s
     plain = simulate(c, p, 1.0)
     assert not np.array_equal(reference.applied_effort, plain.applied_effort)
     assert np.abs(reference.applied_effort[1:] - reference.effort[:-1]).max() > 1e-3
+    assert reference.command_applied_s is not None
+    expected = {k * 1_000_000: round(at_s * 1e9)
+                for k, at_s in enumerate(reference.command_applied_s.tolist())
+                if math.isfinite(at_s)}
+    stamps, delays, _ = bag_delays(str(tmp_path / 'bag'))
+    recorded = {s: s + round(d * 1e9) for s, d in zip(stamps.tolist(), delays.tolist())}
+    assert len(recorded) >= len(expected) - 3          # (the last period's: never published)
+    assert all(expected[s] == at for s, at in recorded.items())
 
 def test_filtered_tdc_on_the_azimuth_stage_reproduces_tdc_sim(
         module_ros_env: dict[str, str]) -> None:

@@ -18,12 +18,17 @@ REFERENCE = '~/reference'
 JOINT_TRAJECTORY = '~/joint_trajectory'
 DIAGNOSTICS = '/diagnostics'
 CLOCK = '/clock'
+# the plant's record of when each command took effect (sensor_msgs/TimeReference: stamp =
+# the plant's time then, time_ref = the command's stamp, source = APPLIED_COMMANDS_SOURCE)
+APPLIED_COMMANDS = '~/applied_commands'
+APPLIED_COMMANDS_SOURCE = EFFORT_COMMANDS
 
 # as they appear in the graph and in bags
 JOINT_STATES_TOPIC = f'/{JOINT_STATES}'
 EFFORT_COMMANDS_TOPIC = f'/{EFFORT_COMMANDS}'
 CONTROLLER_STATE_TOPIC = f'/{CONTROLLER_NODE}/controller_state'
 CLOCK_TOPIC = CLOCK
+APPLIED_COMMANDS_TOPIC = f'/{PLANT_NODE}/applied_commands'
 DIAGNOSTICS_TOPIC = DIAGNOSTICS
 
 # effort_commands message types: sensor_msgs/JointState (name + effort, stamped with the

@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from tdc_control import interface
 from tdc_control.params import ConfigError, check_choice, finite_float
 
 Array = np.ndarray
@@ -40,6 +41,9 @@ NEVER_ARRIVED_S = 1.0
 OUTAGE_PERIODS = 10
 # stamps below this (s) are a simulated time from 0, not a wall-clock time
 SIM_TIME_START_S = 1.0
+# where the plant records when each command took effect (tdc_plant_sim.plant_node)
+APPLIED_TOPIC = interface.APPLIED_COMMANDS_TOPIC
+TIME_REFERENCE_TYPE = 'sensor_msgs/msg/TimeReference'
 
 
 @dataclass(frozen=True)
@@ -140,8 +144,12 @@ class DelayLine:
         self._in_effect = np.asarray(plant.measure().effort, dtype=float).copy()
         self._in_effect_index = -1
         self._index = 0
+        self._periods = 0
         # (arrival time from the start of the present period (s), command index, effort)
         self._pending: list[tuple[float, int, Array]] = []
+        # the commands that took effect in the last period stepped: (command index, the
+        # time it took effect (s, from the start of the run)), as the plant node reports
+        self.applied: list[tuple[int, float]] = []
 
     def _round(self, offset: float) -> float:
         if self.quantum <= 0:
@@ -161,6 +169,8 @@ class DelayLine:
         elapsed = 0.0
         mean = np.zeros_like(self._in_effect)
         keep: list[tuple[float, int, Array]] = []
+        start = self._periods * self.period
+        self.applied = []
         for arrival, index, value in self._pending:
             if arrival >= self.period - 1e-12 * self.period:
                 keep.append((arrival - self.period, index, value))
@@ -171,9 +181,11 @@ class DelayLine:
                 mean += self._advance(arrival - elapsed)
                 elapsed = arrival
             self._in_effect, self._in_effect_index = value, index
+            self.applied.append((index, start + elapsed))
         if self.period > elapsed:
             mean += self._advance(self.period - elapsed)
         self._pending = keep
+        self._periods += 1
         return mean / self.period
 
     def _advance(self, duration: float) -> Array:
@@ -201,7 +213,9 @@ def check_latency(value: Any) -> float:
     (TDCIM, M̄ = 0.3 and 0.5, ``test/test_ros_latency_replay.py``) the mean put every run that
     chattered beyond its M̄'s critical latency and every one that tracked as in lockstep
     inside it; the median missed three M̄ = 0.3 runs that chattered mildly (1.26–1.52× the
-    lockstep RMS), the p90 called M̄ = 0.3 runs unstable that tracked as in lockstep.
+    lockstep RMS), the p90 called M̄ = 0.3 runs unstable that tracked as in lockstep. (Those
+    latencies came from the plant's efforts; its records, which bags have had since, give a
+    mean up to 70 µs higher on a loaded host, where late commands are frequent.)
     """
     if isinstance(value, str) and not value.replace('.', '', 1).replace('e-', '', 1).isdigit():
         return LatencyModel.parse(value).mean_s
@@ -251,12 +265,22 @@ def bag_delay_sequence(directory: str) -> Array:
     return sequence
 
 
-def bag_delays(directory: str) -> tuple[Array, Array, float]:
+def bag_delays(directory: str, records: bool = True) -> tuple[Array, Array, float]:
     """State → command latencies (s) of a recorded live run, as the plant applied them:
-    (command stamps (ns), latencies (s), the period L (s)), in stamp order.
+    (command stamps (ns), latencies (s), the period L (s)), in stamp order (``records``
+    False: from the efforts and send times even where the plant's records are there).
 
     The delay that matters is from the sample (the plant's tick, sim time kL) to the moment
-    the plant applies the command τ(k) answering it. The real-time plant node reports the
+    the plant applies the command τ(k) answering it. ``tdc_plant_sim`` (real time, or
+    lockstep with a latency) says so itself on ``/tdc_plant_sim/applied_commands``: where the
+    bag has that topic, its records are the latencies, exactly, and a command it does not
+    list never took effect. Only a bag without it (another plant, a real drive) goes by the
+    efforts and send times as follows; that way is exact for a command that takes effect
+    within its own period and estimated for a later one (in 1 kHz runs here on a loaded host,
+    up to one tick in three off by more than 20 µs, a mean latency 30–70 µs short, which made
+    the replay of a chattering run 0.70× its RMS where the plant's records gave 0.98–1.02×).
+
+    Without that topic: the real-time plant node reports the
     period's mean applied effort in the next ``/joint_states``, ē(k+1) = (d/L)·τ(k−1) +
     (1 − d/L)·τ(k) when τ(k) arrives d into the period, so d = L·(τ(k) − ē(k+1)) / (τ(k) −
     τ(k−1)) exactly (float64 efforts, commands and states in the same joint order; the joint
@@ -285,6 +309,8 @@ def bag_delays(directory: str) -> tuple[Array, Array, float]:
             raise ConfigError(f'latency: bag:{directory}: {exc} (the latency pairs each state '
                               'with the command stamped with it: a controller with '
                               'command_type joint_state)') from None
+    if records and APPLIED_TOPIC in reader.topics:
+        return _recorded_delays(reader)
     states: dict[int, tuple[int, Array]] = {}
     commands: dict[int, tuple[int, Array]] = {}
     for message in reader.messages(['/joint_states', '/effort_commands']):
@@ -314,6 +340,44 @@ def bag_delays(directory: str) -> tuple[Array, Array, float]:
             delay = max(trip + shift, period if delay is not None else 0.0)
         delays.append(delay)
     return stamps, np.asarray(delays, dtype=float), period
+
+
+def _recorded_delays(reader: Any) -> tuple[Array, Array, float]:
+    """:func:`bag_delays` from the plant's own records (``APPLIED_TOPIC``): per command stamp
+    (``time_ref``) the first time it took effect (``header.stamp``); L from the
+    /joint_states stamps."""
+    from tdc_control.bag.cdr import deserialize
+    from tdc_control.bag.metadata import BagError
+    from tdc_control.bag.series import require_topic
+    try:
+        require_topic(reader, APPLIED_TOPIC, (TIME_REFERENCE_TYPE,))
+    except BagError as exc:
+        raise ConfigError(f'latency: bag:{reader.directory}: {exc}') from None
+    applied: dict[int, int] = {}
+    states: set[int] = set()
+    for message in reader.messages([APPLIED_TOPIC, '/joint_states']):
+        msg = deserialize(message.data, message.type)
+        if message.topic == '/joint_states':
+            states.add(_stamp_ns(msg.header.stamp))
+        elif msg.source == interface.APPLIED_COMMANDS_SOURCE:
+            applied.setdefault(_stamp_ns(msg.time_ref), _stamp_ns(msg.header.stamp))
+    if not applied:
+        raise ConfigError(f'latency: bag:{reader.directory}: {APPLIED_TOPIC} holds no record '
+                          f'with source {interface.APPLIED_COMMANDS_SOURCE!r}')
+    period = float(np.median(np.diff(sorted(states)))) * 1e-9 if len(states) > 1 else 0.0
+    stamps = np.asarray(sorted(applied), dtype=np.int64)
+    delays = np.asarray([applied[s] - s for s in stamps.tolist()], dtype=float) * 1e-9
+    if (delays < 0).any():
+        stamp = int(stamps[np.argmax(delays < 0)])
+        raise ConfigError(f'latency: bag:{reader.directory}: {APPLIED_TOPIC}: the command '
+                          f'stamped {stamp * 1e-9:.9f} s took effect before its stamp, at '
+                          f"{applied[stamp] * 1e-9:.9f} s (expected the plant's time, on "
+                          'the clock of its joint_states stamps)')
+    return stamps, delays, period
+
+
+def _stamp_ns(stamp: Any) -> int:
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
 
 
 def applied_delays(states: dict[int, tuple[int, Array]], commands: dict[int, tuple[int, Array]]

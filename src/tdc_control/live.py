@@ -36,6 +36,9 @@ from tdc_control.sim import SimResult
 STATE_TOPIC = interface.CONTROLLER_STATE_TOPIC
 DEMO_TOPICS = (interface.JOINT_STATES_TOPIC, interface.EFFORT_COMMANDS_TOPIC, STATE_TOPIC,
                interface.CLOCK_TOPIC, interface.DIAGNOSTICS_TOPIC)
+# recorded too where the plant publishes it (a latency in play: real time), so that the bag
+# replays with the latencies the plant applied (tdc_control.latency.bag_delays)
+RECORDED_TOPICS = (*DEMO_TOPICS, interface.APPLIED_COMMANDS_TOPIC)
 LOCK_DIR = Path(os.environ.get('TMPDIR', '/tmp')) / 'tdc_control_domains'
 
 
@@ -275,7 +278,7 @@ def run_live(controller_file: str | Path, plant_file: str | Path, duration: floa
              prepare: Callable[[Any], None] | None = None,
              bag: str | Path | None = None) -> LiveRun:
     """Run plant and controller in lockstep for ``duration`` s of simulated time, collect
-    (and record ``DEMO_TOPICS`` to the new bag directory ``bag``, if given)."""
+    (and record ``RECORDED_TOPICS`` to the new bag directory ``bag``, if given)."""
     controller, plant = load_configs(str(controller_file), str(plant_file))
     period = float(controller.get('sample_period', 0.001))
     ticks = period_count(duration, period)
@@ -301,7 +304,7 @@ def run_live(controller_file: str | Path, plant_file: str | Path, duration: floa
         try:
             if bag is not None:
                 nodes.start('recorder', [executable('tdc'), 'bag', 'record', '-o', str(bag),
-                                         *DEMO_TOPICS], environment, logs_at)
+                                         *RECORDED_TOPICS], environment, logs_at)
             start_nodes(nodes, [controller_file], [plant_file], controller_overrides or {},
                         plant_params, environment, logs_at, collector, 30.0, before_plant)
             plant_process = nodes.processes['plant']

@@ -620,3 +620,22 @@ _CLOCK = struct.Struct('<4siI')
 def encode_clock(stamp_ns: int) -> bytes:
     """``rosgraph_msgs/Clock`` bytes for ``stamp_ns``."""
     return _CLOCK.pack(CDR_LE + b'\x00\x00', *_stamp_parts(stamp_ns))
+
+
+class TimeReferenceEncoder(_Encoder):
+    """Publish-ready ``sensor_msgs/TimeReference`` bytes: ``header.stamp``, ``time_ref`` and
+    a fixed ``source`` (the plant's record of when each command took effect,
+    :mod:`tdc_plant_sim.plant_node`)."""
+
+    def __init__(self, source: str) -> None:
+        writer = _Writer()
+        stamp = _header(writer)
+        self._time_ref_offset = writer.uint32(0)
+        writer.uint32(0)
+        writer.string(source)
+        super().__init__(writer, stamp)
+
+    def encode(self, stamp_ns: int, time_ref_ns: int) -> bytes:
+        self._set_stamp(stamp_ns)
+        _STAMP.pack_into(self.buffer, self._time_ref_offset, *_stamp_parts(time_ref_ns))
+        return bytes(self.buffer)

@@ -58,6 +58,9 @@ class SimResult:
     # live plant puts in joint_states.effort); None where a run was not recorded with it.
     applied_effort: Array | None = None
     meta: dict[str, Any] = field(default_factory=dict)
+    # With a latency: when each tick's command took effect (s; NaN: never, a newer one came
+    # first), what the plant node reports on applied_commands; None: at its sample.
+    command_applied_s: Array | None = None
 
     @property
     def error(self) -> Array:
@@ -221,6 +224,7 @@ def run_closed_loop(law: Law, plant: Plant, reference: Reference, duration_s: fl
     plant_ticks = set(events.plant) if events else set()
     step_law, step_plant, measure = law.step, plant.step, plant.measure
     delay = None if latency is None else DelayLine(latency, period, plant)
+    applied_at = None if delay is None else np.full(ticks, np.nan)
     reported: Array | None = None
     diverged = False
     for k in range(ticks):
@@ -261,10 +265,14 @@ def run_closed_loop(law: Law, plant: Plant, reference: Reference, duration_s: fl
             step_plant(tau, period)
         else:
             reported = delay.step(tau)
+            assert applied_at is not None
+            for index, at_s in delay.applied:
+                applied_at[index] = at_s
     return SimResult(law.name, period, plant.joint_names, times[:ticks], ref_pos[:ticks],
                      position[:ticks], velocity[:ticks], effort[:ticks], raw[:ticks],
                      tde[:ticks], applied[:ticks],
-                     {'diverged': diverged, 'effort_limit': law.effort_limit.tolist()})
+                     {'diverged': diverged, 'effort_limit': law.effort_limit.tolist()},
+                     None if applied_at is None else applied_at[:ticks])
 
 
 def check_joints(controller: Mapping[str, Any], plant: Plant) -> None:

@@ -11,7 +11,10 @@ Per tick k (t = k·L, the plant's sim time from 0, as ``tdc_plant_sim`` stamps i
 - ``/tdc_controller/controller_state`` (std_msgs/Float64MultiArray, :mod:`tdc_control.
   state_layout`);
 - ``/diagnostics`` (diagnostic_msgs/DiagnosticArray) once per simulated second, as the
-  controller node's 1 Hz timer does.
+  controller node's 1 Hz timer does;
+- with a latency (``SimResult.command_applied_s``), ``/tdc_plant_sim/applied_commands``
+  (sensor_msgs/TimeReference): stamp = when τ(k) took effect, time_ref = its stamp k·L, at
+  the tick that closes the period it took effect in, as the plant node publishes it.
 
 ``log_time`` = ``publish_time`` = t. The CDR bytes come from :mod:`tdc_control.bag.cdr`
 (rosbags' serialiser on the installed definitions), not from rclpy's ``serialize_message``.
@@ -19,6 +22,7 @@ Per tick k (t = k·L, the plant's sim time from 0, as ``tdc_plant_sim`` stamps i
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any
 
@@ -37,6 +41,8 @@ EFFORT_COMMANDS = interface.EFFORT_COMMANDS_TOPIC
 CONTROLLER_STATE = interface.CONTROLLER_STATE_TOPIC
 CLOCK = interface.CLOCK_TOPIC
 DIAGNOSTICS = interface.DIAGNOSTICS_TOPIC
+APPLIED_COMMANDS = interface.APPLIED_COMMANDS_TOPIC
+TIME_REFERENCE = 'sensor_msgs/msg/TimeReference'
 TOPICS = {
     CLOCK: 'rosgraph_msgs/msg/Clock',
     JOINT_STATES: 'sensor_msgs/msg/JointState',
@@ -51,7 +57,7 @@ def write_sim_bag(result: SimResult, output: str | Path,
     """Write ``result`` to the new bag directory ``output``; returns its metadata."""
     if result.applied_effort is None:
         raise ValueError('write_sim_bag: the run has no applied_effort (joint_states.effort)')
-    store = typestore(*TOPICS.values())
+    store = typestore(*TOPICS.values(), TIME_REFERENCE)
     types = store.types
     time_t, header_t = types['builtin_interfaces/msg/Time'], types['std_msgs/msg/Header']
     joint_t = types['sensor_msgs/msg/JointState']
@@ -73,15 +79,29 @@ def write_sim_bag(result: SimResult, output: str | Path,
     position_prev = np.vstack((result.position[:1], result.position[:-1]))
     error_star = result.reference - 2.0 * result.position + position_prev   # 000-eq. (26)
 
+    applied_commands = _applied_commands(result, period_ns)
+    time_reference_t = types[TIME_REFERENCE]
+    written = 0
+
     writer = BagWriter(output, compression)
     try:
         for topic, type_name in TOPICS.items():
             writer.add_topic(topic, type_name, [default_qos()])
+        if applied_commands:
+            writer.add_topic(APPLIED_COMMANDS, TIME_REFERENCE, [default_qos()])
         for k in range(len(result.time_s)):
             t_ns = k * period_ns
             stamp = time_t(*divmod(t_ns, 1_000_000_000))
             header = header_t(stamp, '')
             writer.write(CLOCK, bytes(serialize(clock_t(stamp), clock_t.__msgtype__)), t_ns)
+            while written < len(applied_commands) and applied_commands[written][0] < t_ns:
+                at_ns, command_ns = applied_commands[written]
+                written += 1
+                record = time_reference_t(header_t(time_t(*divmod(at_ns, 1_000_000_000)), ''),
+                                          time_t(*divmod(command_ns, 1_000_000_000)),
+                                          interface.APPLIED_COMMANDS_SOURCE)
+                writer.write(APPLIED_COMMANDS,
+                             bytes(serialize(record, time_reference_t.__msgtype__)), t_ns)
             state = joint_t(header, names, result.position[k],
                             result.velocity[k] if has_velocity[k] else empty, applied[k])
             writer.write(JOINT_STATES, bytes(serialize(state, joint_t.__msgtype__)), t_ns)
@@ -98,6 +118,17 @@ def write_sim_bag(result: SimResult, output: str | Path,
     finally:
         metadata = writer.close()
     return metadata
+
+
+def _applied_commands(result: SimResult, period_ns: int) -> list[tuple[int, int]]:
+    """(when τ(k) took effect, k·L) in ns, in the order they took effect; those of the last
+    period (closed by no recorded tick) left out, as a live run ends."""
+    if result.command_applied_s is None:
+        return []
+    applied = [(int(round(at_s * 1e9)), k * period_ns)
+               for k, at_s in enumerate(result.command_applied_s.tolist())
+               if math.isfinite(at_s)]
+    return sorted(applied)
 
 
 def _diagnostics(store: Any, header: Any, result: SimResult) -> bytes:

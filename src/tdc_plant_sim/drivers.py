@@ -177,6 +177,9 @@ class Driver:
         self._sent_at = 0.0
         self._backoff = 0.0
         self.faults: StateFaults[Any] = StateFaults()   # test only; the node sets it
+        # (command stamp, the sim time it took effect) (ns) of each command that took effect
+        # since the node last published them (applied_commands); where a latency is in play
+        self.applied: list[tuple[int, int]] = []
         self._log = log
         self._init_mode()
 
@@ -288,6 +291,9 @@ class LockstepDriver(Driver):
             self.reported_effort = self.plant.measure().effort
         else:
             self.reported_effort = self.delay.step(effort)
+            # command i answered state i (only the answer to the state just sent is taken)
+            self.applied.extend((i * self.period_ns, int(round(at_s * 1e9)))
+                                for i, at_s in self.delay.applied)
         self.step_index += 1
         return FINISH if self.done else PUBLISH
 
@@ -312,7 +318,8 @@ class RealtimeDriver(Driver):
         self.watchdog_trips = 0
         self._last_command_wall: float | None = None
         self._period_start = 0.0
-        self._segments: list[tuple[float, np.ndarray]] = []
+        # (arrival from the period's start (wall s), effort, the command's stamp)
+        self._segments: list[tuple[float, np.ndarray, int | None]] = []
         # how late each tick woke against its deadline, how long each state took to be
         # answered
         self.tick_late = LatencyHistogram()
@@ -331,8 +338,10 @@ class RealtimeDriver(Driver):
             self._period_start = now_s
             self._log(logging.INFO, 'first command: brake released', None)
             self.effort = effort
+            if stamp_ns is not None:
+                self.applied.append((stamp_ns, self.state_ns))
         else:
-            self._segments.append((now_s - self._period_start, effort))
+            self._segments.append((now_s - self._period_start, effort, stamp_ns))
         if self.watchdog_active:
             self.watchdog_active = False
             self._log(logging.INFO, 'commands resumed', None)
@@ -379,13 +388,15 @@ class RealtimeDriver(Driver):
     def _hold_period(self) -> None:
         """Piecewise zero-order hold: each command from its arrival within the period."""
         elapsed, mean = 0.0, np.zeros(self.plant.n_joints)
-        for offset, effort in self._segments:
+        for offset, effort, stamp_ns in self._segments:
             offset = min(max(offset, elapsed), self.period)
             if offset > elapsed:
                 self.plant.step(self.effort, offset - elapsed)
                 mean += self.effort * (offset - elapsed)
                 elapsed = offset
             self.effort = effort
+            if stamp_ns is not None:
+                self.applied.append((stamp_ns, self.state_ns + int(round(elapsed * 1e9))))
         self._segments.clear()
         self._apply_runtime()
         if self.period > elapsed:

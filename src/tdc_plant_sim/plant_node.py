@@ -23,6 +23,13 @@ joint_state or float64_multi_array, as the controller sends them).
   how long each state took to be answered (p50/p99/max in µs, in ``/diagnostics`` and the
   final log line).
 
+Where a command does not take effect at its sample (``realtime``, or ``lockstep`` with a
+``latency``), the plant says when it did: ``~/applied_commands`` (sensor_msgs/TimeReference,
+after each state, one per command that took effect in the period the state closes):
+``header.stamp`` = the simulated time it took effect, ``time_ref`` = the command's stamp (the
+state it answers), ``source`` = ``effort_commands``. A bag that records it replays the run
+offline with its exact latencies (``tdc sim --latency bag-sequence:BAG``).
+
 Both stop after ``duration`` seconds of simulated time (0: run forever). Payload parameters
 (``Plant.RUNTIME_PARAMS``: ``added_mass``, ``mass``, …) change at run time through the
 parameter services, applied before the next step. Bad commands (non-finite, wrong length,
@@ -52,7 +59,7 @@ from rclpy.duration import Duration
 from rclpy.parameter import Parameter
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import JointState
+from sensor_msgs.msg import JointState, TimeReference
 from std_msgs.msg import Float64MultiArray
 
 from tdc_control import interface
@@ -60,7 +67,12 @@ from tdc_control.health import Health
 from tdc_control.latency import DelayLine, LatencyModel
 from tdc_control.node_specs import PLANT_MODES, PLANT_NODE_SPECS
 from tdc_control.params import ConfigError, check_choice, period_count, positive_float
-from tdc_control.raw_cdr import EffortCommandDecoder, JointStateEncoder, encode_clock
+from tdc_control.raw_cdr import (
+    EffortCommandDecoder,
+    JointStateEncoder,
+    TimeReferenceEncoder,
+    encode_clock,
+)
 from tdc_control.realtime import apply_process_settings, set_thread_priority
 from tdc_control.ros import qos
 from tdc_control.ros.diagnostics import diagnostic_array
@@ -143,6 +155,13 @@ class PlantNode(CheckedParameters):
                            if self.params['publish_clock'] else None)
         self._diag_pub = self.create_publisher(DiagnosticArray, interface.DIAGNOSTICS,
                                                qos.RELIABLE)
+        # when each command took effect, where that is not its sample (a latency is in
+        # play): what a replay of a recorded run needs (tdc_control.latency.bag_delays)
+        self._applied_pub = None
+        if mode == 'realtime' or getattr(self.driver, 'delay', None) is not None:
+            self._applied_pub = self.create_publisher(TimeReference, interface.APPLIED_COMMANDS,
+                                                      qos.STREAM)
+            self._applied_encoder = TimeReferenceEncoder(interface.APPLIED_COMMANDS_SOURCE)
         joint_state_commands = self.command_type == interface.JOINT_STATE_COMMAND
         # The input thread and the executor's callbacks share the driver: one lock.
         self._lock = threading.Lock()
@@ -291,6 +310,11 @@ class PlantNode(CheckedParameters):
         if self._clock_pub is not None and not resend:
             self._clock_pub.publish(encode_clock(stamp_ns))
         self.driver.sent(time.perf_counter(), resend)
+        if self._applied_pub is not None and self.driver.applied:
+            # after the state: it delays no answer
+            for command_ns, at_ns in self.driver.applied:
+                self._applied_pub.publish(self._applied_encoder.encode(at_ns, command_ns))
+            self.driver.applied.clear()
 
     def _release_delayed(self) -> None:
         """Publish the (test-only) delayed states whose time has come."""

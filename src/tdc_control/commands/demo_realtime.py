@@ -4,7 +4,9 @@ After the lockstep run, plant and controller run again with the plant in ``mode:
 (a state every period by the wall clock, the last command held), recorded to a second bag
 (``<bag>_realtime``). Printed beside the lockstep figures: the plant's own count of states
 answered before the next tick and the state → command round trip (p50/p99/max, from its final
-log line), and the tracking of both runs; the plot shows both runs and the in-process one.
+log line), the tracking of both runs, and that of the real-time run replayed in-process with
+the latencies its plant recorded (``tdc sim --latency bag-sequence:<bag>_realtime``); the plot
+shows both runs and the in-process one.
 
 The real-time settings of the nodes (:mod:`tdc_control.realtime`) are requested:
 SCHED_FIFO priority ``REALTIME_PRIORITY`` for the per-tick threads, ``cpu_dma_latency`` 0,
@@ -22,10 +24,11 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
-from tdc_control.commands.common import format_joint_values
+from tdc_control.commands.common import format_joint_values, load_configs
+from tdc_control.latency import LatencyModel
 from tdc_control.params import ConfigError
 from tdc_control.progress import Progress
-from tdc_control.sim import SimResult
+from tdc_control.sim import SimResult, simulate
 
 REALTIME_PRIORITY = 80
 # A real-time run is complete with this share of the controller's states collected.
@@ -79,6 +82,13 @@ def realtime_overrides() -> tuple[dict[str, Any], dict[str, Any]]:
     return dict(common), dict(common)
 
 
+def replayed(controller_file: str, plant_file: str, duration_s: float, bag: Path) -> SimResult:
+    """The in-process run with the recorded run's latencies (``bag-sequence``)."""
+    controller, plant = load_configs(str(controller_file), str(plant_file))
+    return simulate(controller, plant, duration_s,
+                    latency=LatencyModel.parse(f'bag-sequence:{bag}'))
+
+
 def run_realtime(args: argparse.Namespace, plant_file: str, lockstep: Any, offline: SimResult,
                  lockstep_bag: Path) -> RealtimeFigures:
     """Run, print and plot the real-time run (``lockstep``: the demo's :class:`LiveRun`),
@@ -115,6 +125,10 @@ def run_realtime(args: argparse.Namespace, plant_file: str, lockstep: Any, offli
           f'{figures.answered}/{figures.states} ({100.0 * figures.answered_fraction:.1f} %)')
     print(f'  {"state → command [µs]":<28} {"-":>18} p50 {figures.answer_p50_us:g}, p99 '
           f'{figures.answer_p99_us:g}, max {figures.answer_max_us:g}')
+    replay = replayed(args.config, plant_file, args.duration, bag)
+    print(f'  {"RMS error, replayed [rad]":<28} {"-":>18} '
+          f'{format_joint_values(replay.summary()["rms_error_rad"]):>18} (tdc sim --latency '
+          f'bag-sequence:{bag}: the latencies the plant applied, tick by tick)')
     print(f'bag written to {bag}/')
     inprocess = Trace('in-process (tdc sim)', offline.joint_names, offline.time_s,
                       offline.reference, offline.position, offline.effort)
