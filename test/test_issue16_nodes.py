@@ -69,6 +69,11 @@ def test_items_11_12_13_start_up_errors_are_one_line_exit_2(ros_env: dict[str, s
     for item, expected, argv, proc in procs:
         try:
             _, err = proc.communicate(timeout=90)
+        except subprocess.TimeoutExpired:
+            # (seen once in a full run, never alone: say where it stood)
+            proc.kill()
+            _, err = proc.communicate()
+            pytest.fail(f'{item}: {argv} did not exit within 90 s; stderr so far: {err!r}')
         finally:
             proc.kill()
         lines = err.strip().splitlines()

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from tdc_control import cli
+from tdc_control.commands.common import load_configs
 from tdc_control.commands.tune import tune_plant
 from tdc_control.params import dump_params_yaml, load_params_file
 from tdc_control.sim import simulate
@@ -198,3 +199,35 @@ def test_no_diagonal_m_bar_on_a_model_without_armature_says_so(tmp_path: Path,
     assert '# NO diagonal M̄' in err
     note = next(line for line in err.splitlines() if line.startswith('# note:'))
     assert 'joints j1 have no armature' in note and 'j2' not in note
+
+
+def test_the_tuned_file_is_the_controller_config_with_the_tuned_values(tmp_path,
+                                                                       capsys) -> None:
+    """``tdc tune --controller YOUR.yaml > tuned.yaml``: every setting of YOUR.yaml (the
+    reference, the effort limit, ...) is kept, the law, M̄, gains and iPID gains are the
+    tuned ones; ``tdc sim --controller tuned.yaml`` runs the reference of YOUR.yaml, with
+    the tuned M̄ (a file without the reference would run the default one, unannounced)."""
+    controller_file = CONFIG / 'tdcim_arm_2link.yaml'
+    args = ['tune', '--plant', str(CONFIG / 'arm_2link.yaml'), '--controller',
+            str(controller_file), '--region', 'reference', '--samples', '8']
+    assert cli.main(args) == 0
+    printed = capsys.readouterr().out
+    assert f'# every other parameter : as in {controller_file}' in printed
+    tuned_file = tmp_path / 'tuned.yaml'
+    tuned_file.write_text(printed)
+    tuned = load_params_file(str(tuned_file))
+    theirs = load_params_file(str(controller_file))
+    assert cli.main([*args, '--json']) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert tuned == report['params']
+    for name, value in theirs.items():
+        if name not in ('law', 'joints', 'sample_period', 'm_bar', 'k_d', 'k_p',
+                        'use_measured_effort') and not name.startswith('ipid.'):
+            assert tuned[name] == value, name
+    assert any(name.startswith('reference.') for name in theirs) and 'effort_limit' in theirs
+    assert tuned['m_bar'] == pytest.approx(report['m_bar'])
+    runs = {name: simulate(*load_configs(str(path), str(CONFIG / 'arm_2link.yaml')), 0.5)
+            for name, path in (('theirs', controller_file), ('tuned', tuned_file))}
+    assert np.array_equal(runs['tuned'].reference, runs['theirs'].reference)
+    assert np.abs(runs['theirs'].reference).max() > 0.3
+    assert runs['tuned'].meta['effort_limit'] == theirs['effort_limit']

@@ -138,7 +138,7 @@ def tune_command(args: argparse.Namespace) -> tuple[LoopTuneResult, dict[str, An
         result = tune_loop(plant, law, k_d, k_p, float(period), poses, payloads,
                            check_latency(args.latency), use_measured, args.margin, args.gains,
                            True, box, progress=lambda: progress.update_to(progress.done + 1))
-    info: dict[str, Any] = {'region': where}
+    info: dict[str, Any] = {'region': where, 'controller': controller}
     armature = getattr(plant, 'joint_armature', None)
     if not result.feasible and armature is not None:
         bare = [name for name, value in zip(plant.joint_names, armature()) if value == 0.0]
@@ -152,13 +152,22 @@ def tune_command(args: argparse.Namespace) -> tuple[LoopTuneResult, dict[str, An
     return result, info
 
 
+def tuned_params(result: LoopTuneResult, controller: dict[str, Any]) -> dict[str, Any]:
+    """The params file ``tdc tune`` prints: the given controller config (its reference,
+    effort limit, slew limit and every other setting, which a tuned file that dropped them
+    would silently put back to their defaults) with the tuned law, M̄, gains and iPID
+    equivalents in place of its own."""
+    return {**controller, **result.controller_params()}
+
+
 def run(args: argparse.Namespace) -> int:
     result, info = tune_command(args)
+    controller = info.pop('controller')
     if args.json:
         summary = result.summary()
         summary.update(info)
         if result.feasible:
-            summary['params'] = result.controller_params()
+            summary['params'] = tuned_params(result, controller)
         print_json(summary)
         return 0 if result.feasible else 1
     effort = 'reported' if result.use_measured_effort else 'commanded'
@@ -191,5 +200,7 @@ def run(args: argparse.Namespace) -> int:
     print(f'# predicted tracking   : {result.cost:.4g} rad²·s per (N·m)² after a unit step '
           'torque disturbance (worst sample)')
     print('# iPID gains by Table 1: K = M̄·K_D/L², T_D = 1/K_D, T_I = K_D/K_P')
-    print(dump_params_yaml(result.controller_params()), end='')
+    if controller:
+        print(f'# every other parameter : as in {args.controller}')
+    print(dump_params_yaml(tuned_params(result, controller)), end='')
     return 0
