@@ -274,6 +274,13 @@ def test_analyze_upper_edge_and_latency_on_the_paper_arm(capsys) -> None:
     assert out['stable'] is True
     out = run_analyze([*base, '--latency', '0.0003', '--effort', 'commanded'], capsys)
     assert out['stable'] is False
+    # printed: the pure-inertia bound (no latency) keeps its own verdict, and says it has no
+    # latency; the loop with the latency has its own
+    assert cli.main(['analyze', *base, '--latency', '0.0008']) == 0
+    printed = capsys.readouterr().out.splitlines()
+    assert printed[0].endswith('without the transport latency (see below for the loop with it)')
+    assert printed[1].startswith('  M̄/M = 0.5: stable; critical M̄/M = 0.62')
+    assert any('spectral radius' in line and 'UNSTABLE' in line for line in printed), printed
 
 
 def test_analyze_rejects_bad_region_and_payload(capsys) -> None:

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import math
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -266,10 +267,14 @@ def analyze_000(args: argparse.Namespace, law_name: str, controller: Params,
     return summary
 
 
-def print_000(summary: dict[str, Any]) -> None:
+def print_000(summary: dict[str, Any], latency_s: float = 0.0) -> None:
+    """The pure-inertia figures (paper 000); ``latency_s`` > 0: the analysis that follows
+    has a latency, which these leave out: say so."""
     print(f'{summary["law"]} on a pure inertia M = {summary["inertia"]:g} kg·m²: M̄ = '
           f'{summary["m_bar"]:g}, K_D = {summary["k_d"]:g}, K_P = {summary["k_p"]:g}, '
-          f'L = {summary["sample_period"] * 1e3:g} ms')
+          f'L = {summary["sample_period"] * 1e3:g} ms'
+          + (', without the transport latency (see below for the loop with it)'
+             if latency_s > 0 else ''))
     print(f'  M̄/M = {summary["inertia_ratio"]:.4g}: '
           f'{"stable" if summary["stable"] else "UNSTABLE"}; critical M̄/M = '
           f'{summary["critical_inertia_ratio"]:.6g} (M̄ < {summary["critical_m_bar"]:.6g})')
@@ -292,7 +297,7 @@ def run(args: argparse.Namespace) -> int:
     if law_name == 'filtered_tdc' and plant.get('model') == 'azimuth_stage':
         summary = analyze_001(args, controller, plant)
         summary['loop'] = analyze_loop(args, law_name, controller, plant).summary()
-        printers = [print_001]
+        printers: list[Callable[[dict[str, Any]], None]] = [print_001]
     elif args.inertia is not None:
         summary = analyze_000(args, law_name, controller, plant)
         printers = [print_000]
@@ -302,8 +307,10 @@ def run(args: argparse.Namespace) -> int:
         printers = [print_loop]
         if plant.get('model', 'arm_1dof') == 'arm_1dof' or args.sweep:
             pure = analyze_000(args, law_name, controller, plant)
-            summary = {**pure, **summary}
-            printers.insert(0, print_000)
+            summary = {**pure, **summary}     # (JSON: the loop's verdict, latency and all)
+            # printed with its own verdict, which has no latency (the paper's bound)
+            printers.insert(0, lambda _: print_000(
+                pure, check_latency(args.latency)))
         if args.plot:
             plot_region(result, args.plot)
             summary['plot'] = args.plot
