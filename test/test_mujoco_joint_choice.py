@@ -217,6 +217,36 @@ def test_fix_welds_the_base_and_the_held_arm_runs(tmp_path: Path,
     assert data.xpos[1][2] < 0.3
 
 
+def test_fix_removes_what_acted_on_or_measured_the_removed_joint(tmp_path: Path) -> None:
+    """A motor on the base's free joint and a sensor of its velocity would not compile
+    without the joint: ``fix`` removes them with it and says so; the arm's own motor and
+    sensors stay (the motor disabled as ever with actuators: torque)."""
+    model = FLOATING.replace('</worldbody>', """</worldbody>
+<actuator><motor name="lift" joint="base_free" gear="0 0 1 0 0 0"/>
+ <motor name="shoulder_motor" joint="shoulder"/></actuator>
+<sensor><jointvel name="shoulder_speed" joint="shoulder"/>
+ <framepos name="base_pos" objtype="body" objname="base"/></sensor>""")
+    mujoco.MjModel.from_xml_string(model)                   # a valid model as written
+    path = write(tmp_path, 'floating_driven.xml', model)
+    plant = MujocoPlant(path, options=LoadOptions(free_joints='fix', actuators='torque',
+                                                  sample_period=0.001))
+    text = notes(plant)
+    assert "with them actuator 'lift', which acted on or measured them" in text
+    assert "disabled 'shoulder_motor' (motor on shoulder)" in text
+    m = plant.mj_model
+    assert m.nu == 0 and m.nsensor == 2
+    assert plant.joint_names == ('shoulder', 'elbow')
+    # a ball joint's sensor, likewise
+    ball = FLOATING.replace('<freejoint name="base_free"/>',
+                            '<joint name="base_ball" type="ball"/>').replace(
+        '0 0 0.5 1 0 0 0  0.3', '1 0 0 0  0.3').replace('</worldbody>', """</worldbody>
+<sensor><ballangvel name="tilt_rate" joint="base_ball"/></sensor>""")
+    mujoco.MjModel.from_xml_string(ball)
+    plant = MujocoPlant(write(tmp_path, 'ball_sensed.xml', ball),
+                        options=LoadOptions(free_joints='fix', sample_period=0.001))
+    assert "with them sensor 'tilt_rate'" in notes(plant) and plant.mj_model.nsensor == 0
+
+
 def test_free_joints_is_a_plant_parameter(tmp_path: Path) -> None:
     path = write(tmp_path, 'floating.xml', FLOATING)
     plant = load(path, **{'mujoco.free_joints': 'fix'})

@@ -336,11 +336,12 @@ class ModelLoader:
         return spec.body(name)
 
     # ------------------------------------------------------------------ free joints
-    def choose_free_joints(self, spec: Any, joints: tuple[str, ...]) -> None:
+    def choose_free_joints(self, spec: Any, joints: tuple[str, ...]) -> bool:
         """Refuse (``error``) or remove (``fix``) the free and ball joints on bodies that
-        carry controlled joints; leave the others, with a note. ``spec`` must have been
-        compiled once: MuJoCo then keeps each keyframe per joint, so deleting a joint
-        deletes its keyframe entries too."""
+        carry controlled joints (with the actuators and sensors on them); leave the others,
+        with a note. ``spec`` must have been compiled once: MuJoCo then keeps each keyframe
+        per joint, so deleting a joint deletes its keyframe entries too. True if it
+        removed any (the spec is to be compiled again)."""
         mj = self.mj
         kinds = {int(mj.mjtJoint.mjJNT_FREE): 'free', int(mj.mjtJoint.mjJNT_BALL): 'ball'}
         controlled = [(name, spec.joint(name).parent) for name in joints]
@@ -363,7 +364,7 @@ class ModelLoader:
             self.notes.append(f'free/ball joints left as they are: {", ".join(loose)} '
                               '(they carry no controlled joint, e.g. loose objects)')
         if not carrying:
-            return
+            return False
         described = '; '.join(text for _, text in carrying)
         if self.options.free_joints == 'error':
             raise ConfigError(
@@ -371,10 +372,27 @@ class ModelLoader:
                 'a floating base, which would fall under the controller; set '
                 'mujoco.free_joints: fix to weld each such body to its parent at its initial '
                 'pose, or use a model whose base is fixed')
+        dangling = []
         for joint, _ in carrying:
+            dangling += self._delete_users(spec, joint.name) if joint.name else []
             spec.delete(joint)
         self.notes.append(f'free joints (fix): removed {described}; each body welded to its '
-                          'parent at its initial pose')
+                          'parent at its initial pose'
+                          + (f'; with them {", ".join(dangling)}, which acted on or measured '
+                             'them' if dangling else ''))
+        return True
+
+    def _delete_users(self, spec: Any, joint_name: str) -> list[str]:
+        """Delete the actuators that drive joint ``joint_name`` and the sensors that measure
+        it (they would not compile without it); their labels."""
+        mj = self.mj
+        users = [(f'actuator {a.name or "(unnamed)"!r}', a) for a in spec.actuators
+                 if int(a.trntype) == int(mj.mjtTrn.mjTRN_JOINT) and a.target == joint_name]
+        users += [(f'sensor {x.name or "(unnamed)"!r}', x) for x in spec.sensors
+                  if int(x.objtype) == int(mj.mjtObj.mjOBJ_JOINT) and x.objname == joint_name]
+        for _, element in users:
+            spec.delete(element)
+        return [label for label, _ in users]
 
     # ------------------------------------------------------------------ actuators
     def describe_actuator(self, model: Any, a: int) -> tuple[str, bool]:
@@ -478,7 +496,8 @@ class ModelLoader:
         self.prepare_meshes(spec)
         joints = self.choose_joints(spec)
         compiled = self.compile(spec)
-        self.choose_free_joints(spec, joints)
+        if self.choose_free_joints(spec, joints):
+            compiled = self.compile(spec)
         motor, scale, lower, upper = self.choose_actuators(spec, compiled, joints)
         self.choose_timestep(spec)
         model = self.compile(spec)
