@@ -140,3 +140,25 @@ def test_a_bag_written_through_serialize_message_reads_the_same(chattering: SimR
             assert (x is None) == (y is None)
             if x is not None:
                 np.testing.assert_array_equal(x, y)
+
+
+def test_stats_give_the_latency_the_plant_recorded(tmp_path: Path, capsys) -> None:
+    """A run whose commands took effect 1.3 ms after their samples (a ``tdc sim --latency``
+    bag, with the plant's records as the plant node publishes them): ``tdc bag stats``
+    gives that latency, every command after the next sample; a bag without the records
+    (lockstep: each at its sample) gives none."""
+    from tdc_control.latency import LatencyModel
+    c, p = load_configs(str(CONFIG / 'tdcim.yaml'), str(CONFIG / 'arm_1dof.yaml'))
+    write_sim_bag(simulate(c, p, 0.5, latency=LatencyModel('constant', 0.0013)),
+                  tmp_path / 'late')
+    write_sim_bag(simulate(c, p, 0.5), tmp_path / 'lockstep')
+    assert cli.main(['bag', 'stats', str(tmp_path / 'late'), '--json']) == 0
+    latency = json.loads(capsys.readouterr().out)['latency']
+    assert latency['mean_s'] == pytest.approx(0.0013, abs=1e-9)
+    assert latency['p99_s'] == pytest.approx(0.0013, abs=1e-9)
+    assert latency['late_fraction'] == 1.0 and latency['outages'] == 0
+    assert 490 <= latency['commands'] <= 500
+    assert cli.main(['bag', 'stats', str(tmp_path / 'late')]) == 0
+    assert 'sample → applied [ms]    : mean 1.300, p50 1.300' in capsys.readouterr().out
+    assert cli.main(['bag', 'stats', str(tmp_path / 'lockstep'), '--json']) == 0
+    assert json.loads(capsys.readouterr().out)['latency'] is None

@@ -342,6 +342,26 @@ def bag_delays(directory: str, records: bool = True) -> tuple[Array, Array, floa
     return stamps, np.asarray(delays, dtype=float), period
 
 
+def recorded_latency_summary(directory: str) -> dict[str, float] | None:
+    """The sample → applied latency of a recorded run by the plant's records (None for a
+    bag without them): commands applied, the mean that ``--latency bag:`` analyses
+    (outages, ``OUTAGE_PERIODS`` periods or more, left out; their count), p50, p99 and max
+    (s), the fraction that took effect after the next sample (≥ L)."""
+    from tdc_control.bag.reader import BagReader
+    reader = BagReader(directory)
+    if APPLIED_TOPIC not in reader.topics or not reader.topics[APPLIED_TOPIC].message_count:
+        return None
+    _, delays, period = _recorded_delays(reader)
+    model = LatencyModel('bag', float(np.median(delays)), float(delays.max()),
+                         samples_s=tuple(delays.tolist()), source=directory,
+                         outage_s=OUTAGE_PERIODS * period if period > 0 else math.inf)
+    p50, p99 = np.percentile(delays, [50, 99])
+    return {'commands': float(delays.size), 'mean_s': model.mean_s,
+            'outages': float(np.count_nonzero(delays >= model.outage_s)),
+            'p50_s': float(p50), 'p99_s': float(p99), 'max_s': float(delays.max()),
+            'late_fraction': float(np.mean(delays >= period)) if period > 0 else math.nan}
+
+
 def _recorded_delays(reader: Any) -> tuple[Array, Array, float]:
     """:func:`bag_delays` from the plant's own records (``APPLIED_TOPIC``): per command stamp
     (``time_ref``) the first time it took effect (``header.stamp``); L from the

@@ -6,7 +6,8 @@ topics are ``--joint-states`` / ``--commands``, else picked by type
 (:func:`tdc_control.bag.series.select_loop_topics`). Where the bag also holds
 ``/tdc_controller/controller_state`` (a ``tdc demo`` or ``tdc sim --output`` bag), the
 tracking error and the ticks the law clamped come from it; without it the error metrics are
-NaN and saturation needs ``--effort-limit``.
+NaN and saturation needs ``--effort-limit``. Where the plant recorded when each command
+took effect (``/tdc_plant_sim/applied_commands``), the sample → applied latency too.
 """
 
 from __future__ import annotations
@@ -100,14 +101,24 @@ def bag_marks(bag: str, joint_states: str | None = None, commands: str | None = 
 
 
 def run(args: argparse.Namespace) -> int:
+    from tdc_control.latency import recorded_latency_summary
     metrics = bag_metrics(args.bag, args.settle, args.hf_cutoff, args.effort_limit,
                           args.joint_states, args.commands)
+    latency = recorded_latency_summary(args.bag)
     if args.json:
-        print_json({'bag': args.bag, **metrics.as_dict(), 'warnings': metrics.warnings()})
+        print_json({'bag': args.bag, **metrics.as_dict(), 'warnings': metrics.warnings(),
+                    'latency': latency})
         return 0
     print(f'{args.bag}: joints {", ".join(metrics.joints)}')
     print(f'  {"max error [rad]":<25}: {format_joint_values(metrics.max_error_rad)}')
     print(f'  {"max |effort|":<25}: {format_joint_values(metrics.max_abs_effort)}')
     from tdc_control.commands.sim import print_metrics
     print_metrics(metrics)
+    if latency is not None:
+        print(f'  {"sample → applied [ms]":<25}: mean {latency["mean_s"] * 1e3:.3f}, p50 '
+              f'{latency["p50_s"] * 1e3:.3f}, p99 {latency["p99_s"] * 1e3:.3f}, max '
+              f'{latency["max_s"] * 1e3:.3f} (the plant\'s records of '
+              f'{latency["commands"]:.0f} commands)')
+        print(f'  {"after the next sample":<25}: {latency["late_fraction"]:.1%}; outages '
+              f'(10 periods or more, not in the mean): {latency["outages"]:.0f}')
     return 0
