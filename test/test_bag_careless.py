@@ -17,6 +17,7 @@ from mcap.reader import make_reader
 from mcap.writer import CompressionType, IndexType, Writer
 
 from tdc_control import cli
+from tdc_control.bag import storage
 from tdc_control.bag.cdr import typestore
 from tdc_control.bag.metadata import BagError, default_qos
 from tdc_control.bag.player import PlayOptions, play
@@ -170,22 +171,28 @@ def sim_bag(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return bag
 
 
-def rewritten(bag: Path, finish: bool = True, **options: object) -> bytes:
-    """``bag``'s MCAP as the mcap library writes it with ``options`` (another writer)."""
+def rewritten(bag: Path, finish: bool = True, swap_pairs: bool = False,
+              **options: object) -> bytes:
+    """``bag``'s MCAP as the mcap library writes it with ``options`` (another writer);
+    ``swap_pairs``: each two messages in the other order (log times that go back)."""
     source = next(bag.glob('*.mcap'))
     out = io.BytesIO()
     writer = Writer(out, **options)            # type: ignore[arg-type]
     writer.start('ros2', 'test')
     channels: dict[int, int] = {}
     with source.open('rb') as stream:
-        for schema, channel, message in make_reader(stream).iter_messages():
-            if channel.id not in channels:
-                assert schema is not None
-                schema_id = writer.register_schema(schema.name, schema.encoding, schema.data)
-                channels[channel.id] = writer.register_channel(
-                    channel.topic, channel.message_encoding, schema_id, channel.metadata)
-            writer.add_message(channels[channel.id], message.log_time, message.data,
-                               message.publish_time)
+        found = list(make_reader(stream).iter_messages())
+    if swap_pairs:
+        for i in range(0, len(found) - 1, 2):
+            found[i], found[i + 1] = found[i + 1], found[i]
+    for schema, channel, message in found:
+        if channel.id not in channels:
+            assert schema is not None
+            schema_id = writer.register_schema(schema.name, schema.encoding, schema.data)
+            channels[channel.id] = writer.register_channel(
+                channel.topic, channel.message_encoding, schema_id, channel.metadata)
+        writer.add_message(channels[channel.id], message.log_time, message.data,
+                           message.publish_time)
     if finish:
         writer.finish()
     return out.getvalue()
@@ -215,7 +222,9 @@ def test_recover_never_crashes_on_a_flipped_byte(sim_bag: Path, tmp_path: Path,
 
 
 def test_a_complete_mcap_without_summary_or_index_is_read(sim_bag: Path, tmp_path: Path,
-                                                          capsys) -> None:
+                                                          capsys,
+                                                          monkeypatch: pytest.MonkeyPatch
+                                                          ) -> None:
     """Writers that leave out the summary (statistics, repeated channels) or the indexes
     write valid files: read through once, they give the bag's own figures; a file without
     its footer (a recording that did not finish) is for recover, and says so."""
@@ -228,10 +237,24 @@ def test_a_complete_mcap_without_summary_or_index_is_read(sim_bag: Path, tmp_pat
     bare = {'use_statistics': False, 'repeat_channels': False, 'repeat_schemas': False,
             'use_summary_offsets': False}
     for name, options in (('nosummary', bare),
-                          ('noindex', {**bare, 'index_types': IndexType.NONE})):
+                          ('noindex', {**bare, 'index_types': IndexType.NONE}),
+                          ('noindex_unordered', {**bare, 'index_types': IndexType.NONE,
+                                                 'swap_pairs': True})):
         bag = copy_with(sim_bag, tmp_path / name, rewritten(sim_bag, **options))
         assert stats(bag) == expected
         assert BagReader(bag).metadata.message_count == BagReader(sim_bag).metadata.message_count
+        times = [m.log_time_ns for m in BagReader(bag).messages()]
+        assert times == sorted(times) and len(times) > 1000
+    # a file in log-time order is streamed, not held in memory to be sorted
+    with monkeypatch.context() as patched:
+        def no_sorting(*args: object, **kwargs: object) -> None:
+            raise AssertionError('sorted the whole file')
+        patched.setattr(storage, '_sorted_by_log_time', no_sorting)
+        ordered = tmp_path / 'noindex'
+        assert sum(1 for _ in BagReader(ordered).messages()) == BagReader(
+            ordered).metadata.message_count
+        with pytest.raises(Exception, match='sorted the whole file'):
+            list(BagReader(tmp_path / 'noindex_unordered').messages())
     unfinished = copy_with(sim_bag, tmp_path / 'unfinished',
                            rewritten(sim_bag, finish=False, **bare))
     assert '`tdc bag recover` salvages it' in fails(capsys, 'bag', 'stats', str(unfinished))

@@ -301,12 +301,19 @@ class StorageFile:
                 reader = make_reader(stream, validate_crcs=True)
                 summary = reader.get_summary()
                 if not _complete(summary):
-                    # written without a (complete) summary: read through, then in log-time
-                    # order (the summary's indexes are what the seeking reader orders by)
+                    # written without a (complete) summary: read through in file order,
+                    # which is log-time order for every writer seen (streamed); only a file
+                    # whose log times go back is held in memory to be sorted (the summary's
+                    # indexes are what the seeking reader orders by)
+                    stream.seek(0)
+                    in_order = _log_times_in_file_order(stream, topics)
                     stream.seek(0)
                     linear = NonSeekingReader(stream, validate_crcs=True)
-                    found: Iterable[tuple[Any, Any, Any]] = sorted(
-                        linear.iter_messages(topics=topics), key=lambda item: item[2].log_time)
+                    # (log_time_order=False: the library's default sorts, in memory)
+                    found: Iterable[tuple[Any, Any, Any]] = linear.iter_messages(
+                        topics=topics, log_time_order=False)
+                    if not in_order:
+                        found = _sorted_by_log_time(found)
                 else:
                     found = reader.iter_messages(topics=topics, log_time_order=True)
                 for schema, channel, message in found:
@@ -333,6 +340,23 @@ class StorageFile:
                            ) from None
         finally:
             reader.close()
+
+
+def _sorted_by_log_time(found: Iterable[tuple[Any, Any, Any]]) -> list[tuple[Any, Any, Any]]:
+    """(schema, channel, message) triples in log-time order, in memory."""
+    return sorted(found, key=lambda item: item[2].log_time)
+
+
+def _log_times_in_file_order(stream: Any, topics: list[str] | None) -> bool:
+    """True if the messages (of ``topics``) of the MCAP ``stream`` come in nondecreasing log
+    time (one pass, nothing kept)."""
+    last = -1
+    for _, _, message in NonSeekingReader(stream, validate_crcs=True).iter_messages(
+            topics=topics, log_time_order=False):
+        if message.log_time < last:
+            return False
+        last = message.log_time
+    return True
 
 
 def _complete(summary: Summary | None) -> bool:
