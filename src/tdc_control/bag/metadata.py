@@ -162,8 +162,21 @@ class BagMetadata:
         }
 
 
+# libyaml's (C) safe loader and dumper where PyYAML was built with it, as its wheels are:
+# the same documents, several times faster (a 3,000-topic bag's metadata and QoS strings took
+# 20 s of a 33 s `tdc bag info` in the Python loader)
+_SAFE_LOADER = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)
+_SAFE_DUMPER = getattr(yaml, 'CSafeDumper', yaml.SafeDumper)
+
+
+def load_yaml(text: str) -> Any:
+    """``yaml.safe_load``, by libyaml where available."""
+    return yaml.load(text, Loader=_SAFE_LOADER)
+
+
 def dump(data: Any) -> str:
-    return yaml.safe_dump(data, sort_keys=False, default_flow_style=False, allow_unicode=True)
+    return yaml.dump(data, Dumper=_SAFE_DUMPER, sort_keys=False, default_flow_style=False,
+                     allow_unicode=True)
 
 
 def qos_yaml(profiles: list[dict[str, Any]]) -> str:
@@ -260,7 +273,7 @@ def parse_qos_profiles(value: Any, where: str) -> list[dict[str, Any]]:
         if not value.strip():
             return []
         try:
-            value = yaml.safe_load(value)
+            value = load_yaml(value)
         except yaml.YAMLError:
             raise BagError(f'{where}: the YAML string does not parse') from None
         if value is None:
@@ -352,7 +365,7 @@ def resolve_file(directory: Path, relative: str, version: int) -> Path:
 
 def load_metadata_text(text: str, where: str) -> BagMetadata:
     try:
-        data = yaml.safe_load(text)
+        data = load_yaml(text)
     except yaml.YAMLError as exc:
         mark = getattr(exc, 'problem_mark', None)
         line = f' line {mark.line + 1}' if mark is not None else ''
