@@ -275,3 +275,23 @@ def test_play_names_the_topic_whose_type_is_not_installed(tmp_path: Path) -> Non
                        r'Python class my_msgs\.msg\.Foo installed \(play the others with '
                        r'--topics'):
         play(str(bag), PlayOptions())
+
+
+def test_recover_leaves_out_a_byte_for_byte_copy(sim_bag: Path, tmp_path: Path,
+                                                 capsys) -> None:
+    """A copy of the bag's file beside it (``run_0 (copy).mcap``): recover would have listed
+    both, every message twice; it leaves the copy out, says so and keeps it aside, and the
+    bag is then intact with the original's messages once."""
+    bag = tmp_path / 'copied'
+    shutil.copytree(sim_bag, bag)
+    original = next(bag.glob('*.mcap'))
+    shutil.copyfile(original, bag / 'run_0 (copy).mcap')
+    count = BagReader(sim_bag).metadata.message_count
+    assert cli.main(['bag', 'recover', str(bag)]) == 0
+    out = capsys.readouterr().out
+    assert (f'run_0 (copy).mcap: the same bytes as {original.name} (a copy), left out of '
+            'the bag') in out
+    assert (bag / 'run_0 (copy).mcap.orig').is_file()
+    assert BagReader(bag).metadata.message_count == count
+    assert sum(1 for _ in BagReader(bag).messages()) == count
+    assert 'nothing to recover' in fails(capsys, 'bag', 'recover', str(bag))

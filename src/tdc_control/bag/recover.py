@@ -20,6 +20,7 @@ removed and the bag is exactly as it was.
 from __future__ import annotations
 
 import errno
+import hashlib
 import io
 import os
 import re
@@ -269,6 +270,7 @@ def _recover(directory: Path, found: list[Path]) -> tuple[BagMetadata, list[str]
     paths = [p for p in listed if p.is_file()] + [p for p in found if p not in listed]
     if not paths:
         raise BagError(f'{directory}: no .mcap or .db3 files to recover')
+    paths, copies = _without_copies(paths)
     storage = previous.storage_identifier if previous is not None else None
     mode = previous.compression_mode.lower() if previous is not None else ''
     if previous is None and all(p.name.endswith(COMPRESSED_SUFFIX) for p in paths):
@@ -348,6 +350,11 @@ def _recover(directory: Path, found: list[Path]) -> tuple[BagMetadata, list[str]
         os.rename(original, keep)
         os.rename(staging / original.name, original)
         notes.append(f'{original.name}: the damaged original is kept as {keep.name}')
+    for copy, first in copies:
+        keep = _aside(copy)
+        os.rename(copy, keep)
+        notes.append(f'{copy.name}: the same bytes as {first.name} (a copy), left out of the '
+                     f'bag: its messages would be in it twice; kept as {keep.name}')
     metadata_path = directory / METADATA_FILE
     if metadata_path.exists():
         keep = _aside(metadata_path)
@@ -356,6 +363,25 @@ def _recover(directory: Path, found: list[Path]) -> tuple[BagMetadata, list[str]
     os.rename(staging / METADATA_FILE, metadata_path)
     shutil.rmtree(staging, ignore_errors=True)
     return metadata, notes
+
+
+def _without_copies(paths: list[Path]) -> tuple[list[Path], list[tuple[Path, Path]]]:
+    """``paths`` without the files that are byte for byte an earlier one (a copy made
+    beside the original), and those as (copy, original)."""
+    kept: list[Path] = []
+    copies: list[tuple[Path, Path]] = []
+    seen: dict[tuple[int, str], Path] = {}
+    sizes = [p.stat().st_size for p in paths]
+    for path, size in zip(paths, sizes):
+        if sizes.count(size) > 1:
+            with open(path, 'rb') as stream:
+                key = (size, hashlib.file_digest(stream, 'sha256').hexdigest())
+            if key in seen:
+                copies.append((path, seen[key]))
+                continue
+            seen[key] = path
+        kept.append(path)
+    return kept, copies
 
 
 def _verified(staged: Path, written: int, original: Path) -> FileContents:
