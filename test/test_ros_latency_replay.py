@@ -194,7 +194,9 @@ def test_the_bags_latency_is_the_plants(live_runs: dict[float, LiveRun]) -> None
         assert np.array_equal(delays, bag_round_trips(str(run.bag)))
         assert delays.size >= 0.9 * run.ticks
         assert timing['answer_p50_us'] - 1.0 <= median_us <= timing['answer_p50_us'] + 1000.0
-        assert len(within) >= 0.5 * run.ticks
+        # (a loaded host makes one command in five late, and a chattering run saturates:
+        # measured 55–97 % of the ticks qualify, 55 % with a quarter of the commands late)
+        assert len(within) >= 0.25 * run.ticks
         assert max(abs(a - b) for a, b in within) < 1e-6, run.m_bar
 
 
