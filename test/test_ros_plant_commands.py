@@ -56,15 +56,19 @@ def test_bad_commands_are_rejected_by_reason_and_never_applied(ros_env: dict[str
         for messages in bad.values():
             for message in (messages if isinstance(messages, list) else [messages] * 2):
                 publisher.publish(message)
-                client.spin_for(0.05)          # the plant keeps the newest command only
+                # the plant keeps the newest command only (best effort, depth 1): one sent
+                # while its input thread is held up replaces the one before (50 ms once
+                # lost one on a host busy with other work)
+                client.spin_for(0.2)
 
         def counted() -> dict[str, str] | None:
             status = client.latest_diagnostic('plant')
             return None if status is None else values(status)
         expected = {f'rejected.{reason}': '2' for reason in bad}
         assert client.spin_until(
-            lambda: (counted() or {}).items() >= expected.items(), 30.0), (counted(),
-                                                                         procs.log('plant'))
+            lambda: (counted() or {}).items() >= expected.items(), 30.0), (
+                {k: v for k, v in (counted() or {}).items() if k.startswith('rejected')},
+                procs.log('plant'))
         assert procs.procs['plant'].poll() is None, procs.log('plant')
         states = client.joint_states[-200:]
         assert all(np.isfinite(s.position).all() and np.isfinite(s.effort).all()
