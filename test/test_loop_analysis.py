@@ -490,6 +490,12 @@ def test_bag_sequence_is_the_plants_record_late_and_stale_commands_too(tmp_path)
                      latency=LatencyModel.parse(f'bag-sequence:{tmp_path / "bag"}'))
     # (the records are in ns: each latency within 0.5 ns of the run's)
     assert np.abs(again.position - run.position).max() < 1e-7
+    # tick by tick means at the recorded L: another L is refused, not replayed on the
+    # wrong instants
+    with pytest.raises(ValueError, match=r'recorded at L = 1 ms, this one has L = 2 ms'):
+        simulate({**controller, 'sample_period': 0.002}, {**plant, 'sample_period': 0.002},
+                 0.1,
+                 latency=LatencyModel.parse(f'bag-sequence:{tmp_path / "bag"}'))
 
 
 def test_bag_latency_without_the_plants_record_is_read_from_its_efforts(tmp_path) -> None:

@@ -61,6 +61,8 @@ class LatencyModel:
     samples_s: tuple[float, ...] = ()
     source: str = ''
     outage_s: float = math.inf
+    # the period L (s) the bag was recorded at (bag specs; 0: unknown)
+    period_s: float = 0.0
 
     def __post_init__(self) -> None:
         check_choice('latency distribution', self.distribution, DISTRIBUTIONS)
@@ -80,7 +82,7 @@ class LatencyModel:
                 samples = trips if distribution == 'bag' else bag_delay_sequence(directory)
                 return cls(distribution, float(np.median(trips)), float(trips.max()), seed,
                            tuple(float(v) for v in samples), directory,
-                           OUTAGE_PERIODS * period if period > 0 else math.inf)
+                           OUTAGE_PERIODS * period if period > 0 else math.inf, period)
         parts = str(text).split(':')
         try:
             if len(parts) == 1:
@@ -136,6 +138,14 @@ class DelayLine:
     """Commands in, plant stepped through the period's segments, reported effort out."""
 
     def __init__(self, model: LatencyModel, period: float, plant: Any) -> None:
+        if (model.distribution == 'bag_sequence' and model.period_s > 0
+                and abs(model.period_s - period) > 1e-6 * period):
+            # one latency per tick: at another L they would fall on other instants
+            raise ConfigError(f'latency: {model.describe()}: the run was recorded at L = '
+                              f'{model.period_s * 1e3:g} ms, this one has L = '
+                              f'{period * 1e3:g} ms (sample_period); bag-sequence replays it '
+                              'tick by tick at its own L (bag: resamples its latencies at '
+                              'any L)')
         self.model = model
         self.period = float(period)
         self.plant = plant
