@@ -42,6 +42,7 @@ from tdc_control.bag.series import controller_state_series
 from tdc_control.commands.common import load_configs
 from tdc_control.latency import LatencyModel, bag_delays, bag_round_trips
 from tdc_control.live_load import kill, start_recorder, stop, wait_recording
+from tdc_control.ros.stamps import stamp_to_ns
 from tdc_control.sim import SimResult, simulate
 
 pytestmark = pytest.mark.ros
@@ -205,8 +206,7 @@ def command_efforts(bag: Path) -> dict[int, tuple[float, ...]]:
     efforts: dict[int, tuple[float, ...]] = {}
     for message in BagReader(str(bag)).messages([interface.EFFORT_COMMANDS_TOPIC]):
         msg = deserialize(message.data, message.type)
-        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-        efforts.setdefault(stamp, tuple(msg.effort))
+        efforts.setdefault(stamp_to_ns(msg.header.stamp), tuple(msg.effort))
     return efforts
 
 

@@ -21,6 +21,7 @@ CLOCK = '/clock'
 # the plant's record of when each command took effect (sensor_msgs/TimeReference: stamp =
 # the plant's time then, time_ref = the command's stamp, source = APPLIED_COMMANDS_SOURCE)
 APPLIED_COMMANDS = '~/applied_commands'
+APPLIED_COMMANDS_TYPE = 'sensor_msgs/msg/TimeReference'
 APPLIED_COMMANDS_SOURCE = EFFORT_COMMANDS
 
 # as they appear in the graph and in bags

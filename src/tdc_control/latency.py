@@ -43,7 +43,6 @@ OUTAGE_PERIODS = 10
 SIM_TIME_START_S = 1.0
 # where the plant records when each command took effect (tdc_plant_sim.plant_node)
 APPLIED_TOPIC = interface.APPLIED_COMMANDS_TOPIC
-TIME_REFERENCE_TYPE = 'sensor_msgs/msg/TimeReference'
 
 
 @dataclass(frozen=True)
@@ -153,8 +152,7 @@ class DelayLine:
         self._draw = model.generator()
         self._in_effect = np.asarray(plant.measure().effort, dtype=float).copy()
         self._in_effect_index = -1
-        self._index = 0
-        self._periods = 0
+        self._index = 0                 # commands sent so far: one per period stepped
         # (arrival time from the start of the present period (s), command index, effort)
         self._pending: list[tuple[float, int, Array]] = []
         # the commands that took effect in the last period stepped: (command index, the
@@ -179,7 +177,7 @@ class DelayLine:
         elapsed = 0.0
         mean = np.zeros_like(self._in_effect)
         keep: list[tuple[float, int, Array]] = []
-        start = self._periods * self.period
+        start = (self._index - 1) * self.period          # this period's (s, from the run's)
         self.applied = []
         for arrival, index, value in self._pending:
             if arrival >= self.period - 1e-12 * self.period:
@@ -195,7 +193,6 @@ class DelayLine:
         if self.period > elapsed:
             mean += self._advance(self.period - elapsed)
         self._pending = keep
-        self._periods += 1
         return mean / self.period
 
     def _advance(self, duration: float) -> Array:
@@ -311,6 +308,7 @@ def bag_delays(directory: str, records: bool = True) -> tuple[Array, Array, floa
     from tdc_control.bag.metadata import BagError
     from tdc_control.bag.reader import BagReader
     from tdc_control.bag.series import JOINT_STATE_TYPE, require_topic
+    from tdc_control.ros.stamps import stamp_to_ns
     reader = BagReader(directory)
     for topic in ('/joint_states', '/effort_commands'):
         try:
@@ -325,7 +323,7 @@ def bag_delays(directory: str, records: bool = True) -> tuple[Array, Array, floa
     commands: dict[int, tuple[int, Array]] = {}
     for message in reader.messages(['/joint_states', '/effort_commands']):
         msg = deserialize(message.data, message.type)
-        stamp = int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
+        stamp = stamp_to_ns(msg.header.stamp)
         table = states if message.topic == '/joint_states' else commands
         table.setdefault(stamp, (message.publish_time_ns, np.asarray(msg.effort, dtype=float)))
     send_trips = {s: (commands[s][0] - states[s][0]) * 1e-9 for s in sorted(commands)
@@ -379,8 +377,9 @@ def _recorded_delays(reader: Any) -> tuple[Array, Array, float]:
     from tdc_control.bag.cdr import deserialize
     from tdc_control.bag.metadata import BagError
     from tdc_control.bag.series import require_topic
+    from tdc_control.ros.stamps import stamp_to_ns
     try:
-        require_topic(reader, APPLIED_TOPIC, (TIME_REFERENCE_TYPE,))
+        require_topic(reader, APPLIED_TOPIC, (interface.APPLIED_COMMANDS_TYPE,))
     except BagError as exc:
         raise ConfigError(f'latency: bag:{reader.directory}: {exc}') from None
     applied: dict[int, int] = {}
@@ -388,9 +387,9 @@ def _recorded_delays(reader: Any) -> tuple[Array, Array, float]:
     for message in reader.messages([APPLIED_TOPIC, '/joint_states']):
         msg = deserialize(message.data, message.type)
         if message.topic == '/joint_states':
-            states.add(_stamp_ns(msg.header.stamp))
+            states.add(stamp_to_ns(msg.header.stamp))
         elif msg.source == interface.APPLIED_COMMANDS_SOURCE:
-            applied.setdefault(_stamp_ns(msg.time_ref), _stamp_ns(msg.header.stamp))
+            applied.setdefault(stamp_to_ns(msg.time_ref), stamp_to_ns(msg.header.stamp))
     if not applied:
         raise ConfigError(f'latency: bag:{reader.directory}: {APPLIED_TOPIC} holds no record '
                           f'with source {interface.APPLIED_COMMANDS_SOURCE!r}')
@@ -404,10 +403,6 @@ def _recorded_delays(reader: Any) -> tuple[Array, Array, float]:
                           f"{applied[stamp] * 1e-9:.9f} s (expected the plant's time, on "
                           'the clock of its joint_states stamps)')
     return stamps, delays, period
-
-
-def _stamp_ns(stamp: Any) -> int:
-    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
 
 
 def applied_delays(states: dict[int, tuple[int, Array]], commands: dict[int, tuple[int, Array]]

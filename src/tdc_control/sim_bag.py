@@ -42,7 +42,7 @@ CONTROLLER_STATE = interface.CONTROLLER_STATE_TOPIC
 CLOCK = interface.CLOCK_TOPIC
 DIAGNOSTICS = interface.DIAGNOSTICS_TOPIC
 APPLIED_COMMANDS = interface.APPLIED_COMMANDS_TOPIC
-TIME_REFERENCE = 'sensor_msgs/msg/TimeReference'
+TIME_REFERENCE = interface.APPLIED_COMMANDS_TYPE
 TOPICS = {
     CLOCK: 'rosgraph_msgs/msg/Clock',
     JOINT_STATES: 'sensor_msgs/msg/JointState',
