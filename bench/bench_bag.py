@@ -25,9 +25,9 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / 'src'))
+sys.path.insert(0, str(ROOT / 'test'))      # the recorder's load tooling lives with the tests
 
-from tdc_control.bag.writer import BagWriter  # noqa: E402
-from tdc_control.live_load import (  # noqa: E402
+from support.live_load import (  # noqa: E402
     TOPICS,
     kill,
     start_publisher,
@@ -35,6 +35,8 @@ from tdc_control.live_load import (  # noqa: E402
     stop,
     wait_recording,
 )
+
+from tdc_control.bag.writer import BagWriter  # noqa: E402
 
 
 def payloads(n: int) -> list[bytes]:

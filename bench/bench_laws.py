@@ -27,7 +27,7 @@ from timing import best_of_each  # noqa: E402
 
 from tdc_control.laws import LAWS, Law  # noqa: E402
 from tdc_control.params import load_params_file  # noqa: E402
-from tdc_control.sim import simulate  # noqa: E402
+from tdc_control.sim.simulate import simulate  # noqa: E402
 
 L = 0.001
 

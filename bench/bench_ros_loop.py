@@ -6,7 +6,7 @@
    on its main thread that takes each state as serialized bytes and republishes the same
    bytes as the command), an **executor-spun echo** (``rclpy.spin``, a callback that builds a
    JointState: what an ordinary rclpy node costs) and ``tdc_controller``. The probe itself
-   publishes ready CDR bytes (``tdc_control.raw_cdr``) and waits for each answer on a
+   publishes ready CDR bytes (``tdc_control.ros.raw_cdr``) and waits for each answer on a
    one-entity wait set in its own main thread (no helper thread, no polling), so it adds the
    same small cost to every row. Medians and p99s, and the controller's ratios to the floor
    (targets, issue 12: median ≤ 1.15×, p99 ≤ 1.3×). The table is run twice: with the
@@ -16,7 +16,7 @@
    the echo, which does almost none, hardly does.
 2. Lockstep periods per second of ``tdc_plant_sim`` + ``tdc_controller`` (target ≥ 2500),
    from the plant's own log of its first and last period: with the defaults, without
-   /clock, with ``cpu_dma_latency`` 0 (no CPU idle states; see ``tdc_control.realtime``)
+   /clock, with ``cpu_dma_latency`` 0 (no CPU idle states; see ``tdc_control.ros.realtime``)
    and with that plus SCHED_FIFO and a core each, in alternating rounds; beside them the
    bound 1/(2·one-way hop) = 1/(raw echo RTT), measured in each round: a lockstep period is
    one state out and one command back, so no responder can run faster than that.
@@ -73,7 +73,7 @@ def responder_settings(priority: int, cpus: list[int], cpu_dma_latency: int,
                        logger: object) -> object:
     """SCHED_FIFO ``priority`` on ``cpus`` and a CPU latency request, like the nodes'
     ``thread_priority`` / ``cpu_affinity`` / ``cpu_dma_latency``; returns the request."""
-    from tdc_control.realtime import CpuLatencyRequest, set_cpu_affinity, set_thread_priority
+    from tdc_control.ros.realtime import CpuLatencyRequest, set_cpu_affinity, set_thread_priority
     set_thread_priority(priority, logger)
     set_cpu_affinity(cpus, logger)
     return CpuLatencyRequest(cpu_dma_latency, logger)
@@ -183,7 +183,7 @@ class Probe:
         from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
         from sensor_msgs.msg import JointState
 
-        from tdc_control.raw_cdr import JointStateEncoder
+        from tdc_control.ros.raw_cdr.encode import JointStateEncoder
 
         self._rclpy, self._type = _rclpy, JointState
         self.context = Context()
@@ -249,7 +249,7 @@ def round_trip_table(env: dict[str, str], samples: int, blocks: int, logs: Path,
                      cpu_dma_latency: int = -1) -> None:
     """``cpu_dma_latency`` ≥ 0: every responder holds that PM QoS request (one request
     holds every CPU, so all rows run under it)."""
-    from tdc_control.live import executable, ros_args
+    from tdc_control.ros.processes import executable, ros_args
     print(f'round trip joint_states → effort_commands: {samples} samples per responder in '
           f'{blocks} alternating blocks, one outstanding, after {WARMUP} warm-up samples, '
           + ('CPU idle states allowed (defaults)' if cpu_dma_latency < 0
@@ -292,7 +292,7 @@ def lockstep_rate(env: dict[str, str], seconds: float, logs: Path,
                   plant_settings: dict[str, object], controller_settings: dict[str, object]
                   ) -> float:
     """Periods per second of a lockstep run (plant log: 'lockstep: starting' → 'done')."""
-    from tdc_control.live import executable, ros_args
+    from tdc_control.ros.processes import executable, ros_args
     controller = subprocess.Popen(
         [executable('tdc_controller')] + ros_args([CONFIG / 'tdcim.yaml'], controller_settings),
         env=env, stdout=open(logs / 'controller.log', 'wb'), stderr=subprocess.STDOUT)
@@ -363,7 +363,7 @@ def realtime_round(env: dict[str, str], responder: list[str], seconds: float, lo
                    plant_settings: dict[str, object]) -> dict[str, float]:
     """One real-time run of the plant answered by ``responder``: answered fraction,
     plant timing percentiles (µs), stolen ticks."""
-    from tdc_control.live import executable, ros_args
+    from tdc_control.ros.processes import executable, ros_args
     process = subprocess.Popen(responder, env=env, stdout=open(logs / 'responder.log', 'wb'),
                                stderr=subprocess.STDOUT)
     stolen = steal_ticks()
@@ -391,7 +391,7 @@ def realtime_round(env: dict[str, str], responder: list[str], seconds: float, lo
 def realtime_table(env: dict[str, str], rounds: int, seconds: float, logs: Path) -> None:
     """Rows: each responder with SCHED_FIFO and a core each (as test_ros_realtime), and
     with ``cpu_dma_latency`` 0 on top, alternating within every round."""
-    from tdc_control.live import executable, ros_args
+    from tdc_control.ros.processes import executable, ros_args
     echo = echo_command('raw', '--priority', str(RESPONDER_PRIORITY), '--cpus',
                         ','.join(map(str, RESPONDER_CPUS)))
 
@@ -451,7 +451,7 @@ def main() -> int:
                         help='the round trip table again with every responder holding this '
                         'cpu_dma_latency request (default 0: no CPU idle states; -1: not)')
     args = parser.parse_args()
-    from tdc_control.live import private_domain
+    from tdc_control.ros.processes import private_domain
 
     base = {k: v for k, v in os.environ.items() if k != 'ROS_DOMAIN_ID'}
     parts = [args.only] if args.only else ['round_trip', 'lockstep', 'realtime']

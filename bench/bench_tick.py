@@ -72,7 +72,7 @@ def stage_medians_us(node: Any, data: list[bytes], pause_s: float) -> list[float
 
 
 def states(n: int, count: int) -> list[bytes]:
-    from tdc_control.raw_cdr import JointStateEncoder
+    from tdc_control.ros.raw_cdr.encode import JointStateEncoder
     encoder = JointStateEncoder([f'joint{i + 1}' for i in range(n)])
     zeros, effort = np.zeros(n), np.full(n, 9.80665)
     return [encoder.encode(10**9 + k * 10**6, zeros + 1e-5 * k, zeros, effort)
@@ -98,8 +98,8 @@ def main() -> int:
     import rclpy
     from sensor_msgs.msg import JointState
 
-    from tdc_control.live import private_domain, ros_args
     from tdc_control.ros.controller_node import ControllerNode
+    from tdc_control.ros.processes import private_domain, ros_args
 
     pause = args.pause_us * 1e-6
     print(f'controller tick in-process: median of {args.calls} calls per row; "idle": a '

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import pytest
 
-from tdc_control.live import private_domain
+from tdc_control.ros.processes import private_domain
 
 REPO = Path(__file__).resolve().parents[1]
 CONFIG = REPO / 'config'

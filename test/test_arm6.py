@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 
 from tdc_control import cli
+from tdc_control.analysis.tune import workspace_samples
 from tdc_control.laws import build_law
 from tdc_control.params import load_params_file
-from tdc_control.reference import Reference
-from tdc_control.sim import SimResult, run_closed_loop, simulate
-from tdc_control.tune import workspace_samples
+from tdc_control.reference.generators import Reference
+from tdc_control.sim.simulate import SimResult, run_closed_loop, simulate
 from tdc_plant_sim import build_plant
 from tdc_plant_sim.mujoco_plant import MujocoPlant
 from tdc_plant_sim.plant import Measurement, Plant
@@ -169,7 +169,7 @@ def run_lockstep(controller: dict, overrides: dict[str, Any], ros_env: dict[str,
                  '--params-file', str(CONFIG / 'arm6.yaml'), '-p', f'duration:={duration}',
                  '-p', f'initial_position:={ros_value(start)}',
                  '-p', 'wait_for_subscribers:=2']
-    controller_cmd = [sys.executable, '-m', 'tdc_control.controller_node', '--ros-args',
+    controller_cmd = [sys.executable, '-m', 'tdc_control.ros.controller_node', '--ros-args',
                       '--params-file', str(CONFIG / 'tdcim_arm6.yaml')]
     for name, value in overrides.items():
         controller_cmd += ['-p', f'{name}:={ros_value(value)}']

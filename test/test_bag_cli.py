@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 import yaml
 from support.bags import check_third_party_readers, file_state
+from support.live_load import TDC
 
 from tdc_control.bag import BagReader
 from tdc_control.bag.cdr import deserialize
-from tdc_control.live_load import TDC
 
 REPO = Path(__file__).resolve().parents[1]
 ARM = str(REPO / 'config' / 'arm_1dof.yaml')

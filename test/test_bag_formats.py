@@ -26,13 +26,13 @@ from support.bag_formats import (
     write_mcap,
 )
 from support.bags import file_state
+from support.live_load import TDC
 
 from tdc_control.bag import BagReader
 from tdc_control.bag.metadata import BagError
 from tdc_control.bag.recover import recover
 from tdc_control.bag.series import select_loop_topics
 from tdc_control.cli import main
-from tdc_control.live_load import TDC
 
 REPO = Path(__file__).resolve().parents[1]
 CONFIG = REPO / 'config' / 'tdcim.yaml'      # the sim bag's (bag_formats.sim_bag)

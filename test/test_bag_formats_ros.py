@@ -9,17 +9,8 @@ from pathlib import Path
 
 import pytest
 from support.bag_formats import FORMATS, Msg, by_topic, read_bag
+from support.live_load import TDC, kill, start, start_recorder, stop, wait_for_line, wait_recording
 from test_bag_ros import start_when_recording
-
-from tdc_control.live_load import (
-    TDC,
-    kill,
-    start,
-    start_recorder,
-    stop,
-    wait_for_line,
-    wait_recording,
-)
 
 pytestmark = pytest.mark.ros
 pytest_plugins = ['support.bag_format_fixtures']       # fixtures sim_bag, formats

@@ -17,10 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from support.bags import check_third_party_readers
-
-from tdc_control.bag import BagReader
-from tdc_control.bag.cdr import deserialize
-from tdc_control.live_load import (
+from support.live_load import (
     TDC,
     TOPICS,
     kill,
@@ -31,6 +28,9 @@ from tdc_control.live_load import (
     wait_for_line,
     wait_recording,
 )
+
+from tdc_control.bag import BagReader
+from tdc_control.bag.cdr import deserialize
 
 pytestmark = pytest.mark.ros
 

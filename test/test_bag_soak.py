@@ -8,9 +8,9 @@ from pathlib import Path
 
 import pytest
 from support.bags import check_third_party_readers
+from support.live_load import TOPICS
 
 from tdc_control.bag import BagReader
-from tdc_control.live_load import TOPICS
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 

@@ -16,8 +16,8 @@ from tdc_control.bag.metadata import default_qos
 from tdc_control.bag.writer import BagWriter
 from tdc_control.commands.bag_stats import bag_metrics
 from tdc_control.commands.common import load_configs
-from tdc_control.sim import SimResult, simulate
-from tdc_control.sim_bag import write_sim_bag
+from tdc_control.sim.bag_output import write_sim_bag
+from tdc_control.sim.simulate import SimResult, simulate
 
 CONFIG = Path(__file__).resolve().parents[1] / 'config'
 
@@ -147,7 +147,7 @@ def test_stats_give_the_latency_the_plant_recorded(tmp_path: Path, capsys) -> No
     bag, with the plant's records as the plant node publishes them): ``tdc bag stats``
     gives that latency, every command after the next sample; a bag without the records
     (lockstep: each at its sample) gives none."""
-    from tdc_control.latency import LatencyModel
+    from tdc_control.latency.model import LatencyModel
     c, p = load_configs(str(CONFIG / 'tdcim.yaml'), str(CONFIG / 'arm_1dof.yaml'))
     write_sim_bag(simulate(c, p, 0.5, latency=LatencyModel('constant', 0.0013)),
                   tmp_path / 'late')

@@ -15,7 +15,7 @@ import pytest
 
 from tdc_control.commands.common import load_configs
 from tdc_control.laws import LAWS, Law, build_law
-from tdc_control.reference import Reference
+from tdc_control.reference.generators import Reference
 from tdc_plant_sim import build_plant
 
 SWAP_TICK = 400

@@ -12,7 +12,7 @@ import pytest
 from tdc_control import cli
 from tdc_control.bag.metadata import BagError
 from tdc_control.commands import gains
-from tdc_control.params import ConfigError, UserError
+from tdc_control.params import UserError
 
 
 def test_a_bare_value_error_is_a_bug_and_keeps_its_traceback(
@@ -45,7 +45,3 @@ def test_bad_arguments_of_the_migrated_modules_are_one_line(
     assert len(err) == 1 and field in err[0], err
 
 
-def test_tune_refuses_with_a_config_error() -> None:
-    from tdc_control.tune import tune_m_bar
-    with pytest.raises(ConfigError, match='safety'):
-        tune_m_bar(lambda q: q, [0.0], [1.0], ('j',), 'tdcim', 20.0, 100.0, 0.001, 4, 2.0)

@@ -21,9 +21,9 @@ import pytest
 
 from tdc_control.commands.common import load_configs
 from tdc_control.laws import build_law
-from tdc_control.live import ros_args
-from tdc_control.reference import Reference
-from tdc_control.sim import run_closed_loop
+from tdc_control.reference.generators import Reference
+from tdc_control.ros.processes import ros_args
+from tdc_control.sim.simulate import run_closed_loop
 from tdc_plant_sim import build_plant
 
 REPO = Path(__file__).resolve().parents[1]
@@ -95,7 +95,7 @@ def test_colcon_build_then_installed_executables_run_lockstep(
     env = dict(ros_env)
     env['PYTHONPATH'] = f'{site}:{env.get("PYTHONPATH", "")}'.rstrip(':')
     where = subprocess.run(
-        [sys.executable, '-c', 'import tdc_control.controller_node as c, '
+        [sys.executable, '-c', 'import tdc_control.ros.controller_node as c, '
          'tdc_plant_sim.plant_node as p; print(c.__file__); print(p.__file__)'],
         env=env, capture_output=True, text=True, timeout=60)
     assert all(line.startswith(str(site)) for line in where.stdout.split()), where.stdout

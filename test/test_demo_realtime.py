@@ -12,8 +12,8 @@ import pytest
 from tdc_control.bag.reader import BagReader
 from tdc_control.commands.demo_realtime import parse_plant_summary, realtime_overrides
 from tdc_control.interface import APPLIED_COMMANDS_TOPIC
-from tdc_control.latency import bag_round_trips
-from tdc_control.live import executable
+from tdc_control.latency.from_bag import bag_round_trips
+from tdc_control.ros.processes import executable
 
 REPO = Path(__file__).resolve().parents[1]
 DONE = ('[INFO] [1.0] [tdc_plant_sim]: done: 2000 periods (2 s), answered 1853/1997 '

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tdc_control.health import Level
+from tdc_control.loop.health import Level
 from tdc_control.params import load_params_file
 from tdc_plant_sim import build_plant
 from tdc_plant_sim.drivers import (
@@ -145,7 +145,8 @@ def test_realtime_records_when_each_command_took_effect() -> None:
 
 
 def test_lockstep_with_a_latency_records_when_each_command_took_effect() -> None:
-    from tdc_control.latency import DelayLine, LatencyModel
+    from tdc_control.latency.delay_line import DelayLine
+    from tdc_control.latency.model import LatencyModel
     driver = LockstepDriver(arm(), L, 0, 0.05, 0.1)
     driver.delay = DelayLine(LatencyModel('constant', 0.0013), L, driver.plant)
     driver.watch(0.0, ready=True)

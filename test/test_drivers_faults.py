@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from test_drivers import L, arm
 
-from tdc_control.health import Level
+from tdc_control.loop.health import Level
 from tdc_plant_sim.drivers import RealtimeDriver, StateFaults
 
 

@@ -15,9 +15,9 @@ from tdc_control.laws.filtered_tdc import (
     filter_coefficients,
     state_feedback_gains,
 )
-from tdc_control.reference import Reference
-from tdc_control.sim import SimResult, run_closed_loop
-from tdc_control.step_metrics import step_metrics
+from tdc_control.metrics.step import step_metrics
+from tdc_control.reference.generators import Reference
+from tdc_control.sim.simulate import SimResult, run_closed_loop
 from tdc_plant_sim.azimuth_stage import AzimuthStage, AzimuthStageParams
 
 L = 0.001

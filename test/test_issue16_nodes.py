@@ -20,8 +20,8 @@ import rclpy
 from rcl_interfaces.srv import DescribeParameters
 from support.ros import CONFIG, Client, Processes, module_ros_env  # noqa: F401
 
-from tdc_control.ros_params import descriptor
-from tdc_control.validation import controller_specs
+from tdc_control.loop.validation import controller_specs
+from tdc_control.ros.params import descriptor
 
 pytestmark = pytest.mark.ros
 
@@ -45,15 +45,15 @@ def bad_files(tmp_path: Path) -> dict[str, Path]:
 
 STARTUP = [
     # (item, module, arguments, text the one line must contain)
-    (11, 'tdc_control.controller_node', ['-p', 'm_barr:=[0.4]'], "'m_barr'"),
-    (11, 'tdc_control.controller_node', ['--params-file', '{typo}'], "'m_barr'"),
+    (11, 'tdc_control.ros.controller_node', ['-p', 'm_barr:=[0.4]'], "'m_barr'"),
+    (11, 'tdc_control.ros.controller_node', ['--params-file', '{typo}'], "'m_barr'"),
     (11, 'tdc_plant_sim.plant_node', ['-p', 'masss:=2.0'], "'masss'"),
-    (13, 'tdc_control.controller_node', ['-p', 'sample_period:=-1.0'], 'sample_period: -1.0'),
-    (13, 'tdc_control.controller_node', ['-p', 'state_timeout:=0.0'], 'state_timeout: 0.0'),
+    (13, 'tdc_control.ros.controller_node', ['-p', 'sample_period:=-1.0'], 'sample_period: -1.0'),
+    (13, 'tdc_control.ros.controller_node', ['-p', 'state_timeout:=0.0'], 'state_timeout: 0.0'),
     (13, 'tdc_plant_sim.plant_node', ['-p', 'command_timeout:=0.0'], 'command_timeout: 0.0'),
-    (13, 'tdc_control.controller_node', ['--params-file', '{missing}'], 'missing.yaml'),
-    (13, 'tdc_control.controller_node', ['--params-file', '{broken}'], 'broken.yaml'),
-    (12, 'tdc_control.controller_node', ['-p', 'm_bar:=true'], 'm_bar: True is not a list'),
+    (13, 'tdc_control.ros.controller_node', ['--params-file', '{missing}'], 'missing.yaml'),
+    (13, 'tdc_control.ros.controller_node', ['--params-file', '{broken}'], 'broken.yaml'),
+    (12, 'tdc_control.ros.controller_node', ['-p', 'm_bar:=true'], 'm_bar: True is not a list'),
 ]
 
 
@@ -88,7 +88,7 @@ def test_item12_integer_in_a_params_file_is_still_a_double(ros_env: dict[str, st
     node starts: it is killed after its start-up log line)."""
     path = tmp_path / 'ints.yaml'
     path.write_text('/**:\n  ros__parameters:\n    k_d: [35]\n    state_timeout: 2\n')
-    proc = subprocess.Popen([PYTHON, '-m', 'tdc_control.controller_node', '--ros-args',
+    proc = subprocess.Popen([PYTHON, '-m', 'tdc_control.ros.controller_node', '--ros-args',
                              '--params-file', str(path)], env=ros_env,
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:

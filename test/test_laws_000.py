@@ -14,7 +14,7 @@ from tdc_control.laws import (
     tdcim_gains_from_ipid,
 )
 from tdc_control.params import load_params_file
-from tdc_control.sim import simulate
+from tdc_control.sim.simulate import simulate
 
 # A hand-worked example: L = 0.01 s, M̄ = 2, K_D = 10, K_P = 50, reset at θ = 0.1 rad holding
 # τ = 1 N·m; samples (θ_d, θ) = (0.12, 0.1) then (0.13, 0.101).

@@ -1,4 +1,4 @@
-"""The recorder's load publisher (tdc_control.live_load) is a valid script."""
+"""The recorder's load publisher (support.live_load) is a valid script."""
 
 from __future__ import annotations
 
@@ -7,8 +7,7 @@ import subprocess
 import sys
 
 import pytest
-
-from tdc_control.live_load import PUBLISHER, TDC, wait_for_line, wait_recording
+from support.live_load import PUBLISHER, TDC, wait_for_line, wait_recording
 
 
 def test_publisher_script_compiles() -> None:

@@ -12,28 +12,21 @@ import numpy as np
 import pytest
 
 from tdc_control.commands.common import load_configs
-from tdc_control.health import Level
-from tdc_control.loop import (
-    ControlLoop,
-    JointMap,
-    LoopState,
-    Outcome,
-    Rejected,
-    Sample,
-    Supervisor,
-    Transition,
-    default_params,
-)
-from tdc_control.reference import Reference
-from tdc_control.reference_stream import make_knot
-from tdc_control.sim import simulate
-from tdc_control.trajectory import (
+from tdc_control.loop.config import default_params
+from tdc_control.loop.control_loop import ControlLoop, Outcome
+from tdc_control.loop.envelope import JointMap, Rejected, Sample
+from tdc_control.loop.health import Level
+from tdc_control.loop.supervisor import LoopState, Supervisor, Transition
+from tdc_control.reference.generators import Reference
+from tdc_control.reference.stream import make_knot
+from tdc_control.reference.trajectory import (
     Rejection,
     Started,
     Trajectory,
     TrajectoryOptions,
     TrajectoryPoint,
 )
+from tdc_control.sim.simulate import simulate
 from tdc_plant_sim import build_plant
 
 CONFIG = Path(__file__).resolve().parents[1] / 'config'

@@ -1,4 +1,4 @@
-"""The n-joint loop analysis (tdc_control.loop_analysis) against the laws, the plants and the
+"""The n-joint loop analysis (tdc_control.analysis) against the laws, the plants and the
 nonlinear simulation, and ``tdc analyze`` / ``tdc tune`` on coupled arms.
 
 Validation (marked slow): on the coupled 2-link arm, arm6 and two arms of our own
@@ -37,27 +37,21 @@ from support.loop_validation import (
 )
 
 from tdc_control import cli
-from tdc_control.latency import DelayLine, LatencyModel
-from tdc_control.laws import FilteredTdc, build_law
-from tdc_control.loop_analysis import (
-    ClosedLoop,
-    LinearPlant,
-    LoopSpec,
-    delayed_zoh,
-    law_model,
-    linearise,
-    m_bar_window,
-    scale_window,
-    small_expm,
-)
-from tdc_control.params import load_params_file
-from tdc_control.stability import (
+from tdc_control.analysis.closed_loop import ClosedLoop, LoopSpec
+from tdc_control.analysis.law_models import law_model
+from tdc_control.analysis.linear_plant import LinearPlant, delayed_zoh, linearise, small_expm
+from tdc_control.analysis.stability import (
     FilteredTdcLoop,
     analyze_filtered_tdc,
     critical_inertia_ratio,
     lowest_stable_ratio,
 )
-from tdc_control.tune import tune_loop
+from tdc_control.analysis.tune import tune_loop
+from tdc_control.analysis.windows import m_bar_window, scale_window
+from tdc_control.latency.delay_line import DelayLine
+from tdc_control.latency.model import LatencyModel
+from tdc_control.laws import FilteredTdc, build_law
+from tdc_control.params import load_params_file
 from tdc_plant_sim import build_plant
 from tdc_plant_sim.plant import Measurement
 
@@ -219,7 +213,7 @@ def test_sim_latency_reproduces_the_predicted_window() -> None:
     for name, m_bar, measured in (('inside', 0.85 * upper, True), ('outside', 1.15 * upper,
                                                                    True),
                                   ('commanded', 0.3, False)):
-        from tdc_control.sim import simulate
+        from tdc_control.sim.simulate import simulate
         result = simulate({**controller, 'm_bar': [m_bar], 'use_measured_effort': measured,
                            'effort_limit': [1e6]}, plant, 3.0,
                           latency=LatencyModel('constant', 0.0003))
@@ -377,7 +371,7 @@ def test_tuned_m_bar_is_clean_over_region_and_payload(cases, model: str, region:
     plant = build_plant(case.plant)
     centre = np.array(region)
     half = np.full(centre.size, 0.3)
-    from tdc_control.region import box_samples
+    from tdc_control.analysis.region import box_samples
     poses = box_samples(centre - half, centre + half, 10)
     payloads = [payload[0], payload[1]]
     result = tune_loop(plant, 'tdcim', case.k_d, case.k_p, PERIOD, poses, payloads,
@@ -465,9 +459,10 @@ def test_bag_sequence_is_the_plants_record_late_and_stale_commands_too(tmp_path)
     """
     from tdc_control.bag.reader import BagReader
     from tdc_control.commands.common import load_configs
-    from tdc_control.latency import APPLIED_TOPIC, NEVER_ARRIVED_S
-    from tdc_control.sim import simulate
-    from tdc_control.sim_bag import write_sim_bag
+    from tdc_control.latency.from_bag import APPLIED_TOPIC
+    from tdc_control.latency.model import NEVER_ARRIVED_S
+    from tdc_control.sim.bag_output import write_sim_bag
+    from tdc_control.sim.simulate import simulate
     controller, plant = load_configs(str(CONFIG / 'tdcim.yaml'), str(CONFIG / 'arm_1dof.yaml'))
     known = LatencyModel.parse('uniform:0.0001:0.0025', seed=4)
     run = simulate(controller, plant, 1.0, latency=known)
@@ -506,9 +501,9 @@ def test_bag_latency_without_the_plants_record_is_read_from_its_efforts(tmp_path
     gives the same run."""
     from tdc_control.bag.reader import BagReader
     from tdc_control.commands.common import load_configs
-    from tdc_control.latency import APPLIED_TOPIC
-    from tdc_control.sim import simulate
-    from tdc_control.sim_bag import write_sim_bag
+    from tdc_control.latency.from_bag import APPLIED_TOPIC
+    from tdc_control.sim.bag_output import write_sim_bag
+    from tdc_control.sim.simulate import simulate
     controller, plant = load_configs(str(CONFIG / 'tdcim.yaml'), str(CONFIG / 'arm_1dof.yaml'))
     known = LatencyModel.parse('uniform:0.0001:0.0009', seed=4)
     run = simulate(controller, plant, 1.0, latency=known)
@@ -530,7 +525,7 @@ def test_bag_latency_without_the_plants_record_is_read_from_its_efforts(tmp_path
 def test_tune_with_gains_predicts_no_worse_tracking() -> None:
     """--gains: the bandwidth is chosen too; its predicted cost is at most the given gains'."""
     plant = build_plant({**load_params_file(CONFIG / 'arm_2link.yaml')})
-    from tdc_control.region import box_samples
+    from tdc_control.analysis.region import box_samples
     poses = box_samples([0.0, 0.2], [0.6, 0.8], 6)
     fixed = tune_loop(plant, 'tdcim', [10.0], [25.0], PERIOD, poses, [None], remedies=False)
     chosen = tune_loop(plant, 'tdcim', [10.0], [25.0], PERIOD, poses, [None], gains=True,

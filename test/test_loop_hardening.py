@@ -14,19 +14,13 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from test_loop import PERIOD_NS, make_loop, run, sample
 
-from tdc_control.health import Level
-from tdc_control.loop import (
-    MAX_SAMPLE_MAGNITUDE,
-    MAX_TICK_FAILURES,
-    ControlLoop,
-    Envelope,
-    LoopState,
-    Outcome,
-    ReferenceSource,
-    Rejected,
-    Sample,
-    default_params,
-)
+from tdc_control.loop.config import default_params
+from tdc_control.loop.control_loop import MAX_TICK_FAILURES, ControlLoop, Outcome
+from tdc_control.loop.envelope import Envelope, Rejected, Sample
+from tdc_control.loop.health import Level
+from tdc_control.loop.node_specs import MAX_SAMPLE_MAGNITUDE
+from tdc_control.loop.reference_source import ReferenceSource
+from tdc_control.loop.supervisor import LoopState
 
 
 def at_rest(loop: ControlLoop, clock: Any, ticks: range, skip: int | None = None

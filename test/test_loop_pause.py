@@ -16,9 +16,12 @@ import numpy as np
 import pytest
 
 from tdc_control.commands.common import load_configs
-from tdc_control.health import Level
-from tdc_control.loop import ControlLoop, LoopState, Outcome, Sample, default_params
-from tdc_control.sim import simulate
+from tdc_control.loop.config import default_params
+from tdc_control.loop.control_loop import ControlLoop, Outcome
+from tdc_control.loop.envelope import Sample
+from tdc_control.loop.health import Level
+from tdc_control.loop.supervisor import LoopState
+from tdc_control.sim.simulate import simulate
 from tdc_plant_sim import build_plant
 
 CONFIG = Path(__file__).resolve().parents[1] / 'config'

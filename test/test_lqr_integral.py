@@ -11,9 +11,9 @@ import scipy.linalg
 from tdc_control.laws import LAWS, LqrIntegral, Tdc, build_law
 from tdc_control.laws.filtered_tdc import NOMINAL_B
 from tdc_control.laws.lqr_integral import DEFAULT_Q, augmented_model, lqr_gains
-from tdc_control.reference import Reference
-from tdc_control.sim import run_closed_loop
-from tdc_control.step_metrics import step_metrics
+from tdc_control.metrics.step import step_metrics
+from tdc_control.reference.generators import Reference
+from tdc_control.sim.simulate import run_closed_loop
 from tdc_plant_sim.azimuth_stage import AzimuthStage, AzimuthStageParams
 
 L = 0.001

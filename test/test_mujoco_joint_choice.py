@@ -13,9 +13,9 @@ import pytest
 from test_mujoco_models import ZOO_CONTROLLER
 from test_mujoco_models import urdf_plant as load  # any model file, MJCF too
 
-import tdc_control.sim
+import tdc_control.sim.simulate
 from tdc_control.params import ConfigError
-from tdc_control.sim import simulate
+from tdc_control.sim.simulate import simulate
 from tdc_plant_sim.mujoco_model import LoadOptions
 from tdc_plant_sim.mujoco_plant import MujocoPlant
 
@@ -203,7 +203,7 @@ def test_fix_welds_the_base_and_the_held_arm_runs(tmp_path: Path,
 
     def built(params: Any) -> MujocoPlant:       # this plant, to look at its base after
         return plant
-    monkeypatch.setattr(tdc_control.sim, 'build_plant', built)
+    monkeypatch.setattr(tdc_control.sim.simulate, 'build_plant', built)
     hold = {**ZOO_CONTROLLER, 'reference.generator': 'hold', 'reference.offset': [0.0]}
     result = simulate(hold, {'model': 'mujoco', 'sample_period': 0.001}, 0.3)
     assert not result.diverged

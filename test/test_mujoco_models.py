@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 
 from tdc_control.laws import build_law
-from tdc_control.reference import Reference
-from tdc_control.sim import run_closed_loop, simulate
+from tdc_control.reference.generators import Reference
+from tdc_control.sim.simulate import run_closed_loop, simulate
 from tdc_plant_sim import build_plant
 from tdc_plant_sim.mujoco_plant import MujocoPlant
 

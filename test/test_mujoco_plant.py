@@ -10,7 +10,7 @@ import pytest
 
 from tdc_control import cli
 from tdc_control.params import ConfigError, load_params_file
-from tdc_control.sim import simulate
+from tdc_control.sim.simulate import simulate
 from tdc_plant_sim import build_plant
 from tdc_plant_sim.arm_2link import Arm2LinkParams, gravity_vector, mass_matrix
 from tdc_plant_sim.mujoco_plant import MujocoPlant, package_config_dir
@@ -210,7 +210,7 @@ def test_run_time_events_on_a_mujoco_plant(config_dir) -> None:
     assert not np.allclose(twin.holding_effort(q), plant.holding_effort(q))
     controller = load_params_file(config_dir / 'tdcim_arm6.yaml')
     plant_params = load_params_file(config_dir / 'arm6.yaml')
-    from tdc_control.sim import Event
+    from tdc_control.sim.simulate import Event
     plain = simulate(controller, plant_params, 0.3)
     changed = simulate(controller, plant_params, 0.3,
                        events=[Event(0.1, 'mujoco.payload_mass', 3.0),
@@ -263,7 +263,7 @@ def test_a_payload_on_a_moving_link_is_added_to_it(tmp_path: Path) -> None:
     assert plant.payload_mass == 0.0
     with pytest.raises(ConfigError, match="payload_body.*e.g. the last link 'flange_link'"):
         bare.set_runtime_params({'mujoco.payload_mass': 1.0})
-    from tdc_control.loop_analysis import set_payload
+    from tdc_control.analysis.linear_plant import set_payload
     with pytest.raises(ConfigError, match='^--payload 1: mujoco.payload_mass'):
         set_payload(bare, 1.0)
 

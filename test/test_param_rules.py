@@ -18,12 +18,13 @@ from typing import Any
 
 import pytest
 
-from tdc_control.loop import build_config
-from tdc_control.node_specs import CONTROLLER_NODE_SPECS, PLANT_NODE_SPECS
+from tdc_control.loop.config import build_config
+from tdc_control.loop.node_specs import CONTROLLER_NODE_SPECS
+from tdc_control.loop.validation import controller_specs, validate_params
 from tdc_control.params import ConfigError, ParamSpec
-from tdc_control.ros_params import descriptor
-from tdc_control.validation import controller_specs, validate_params
+from tdc_control.ros.params import descriptor
 from tdc_plant_sim import PLANTS, build_plant, plant_specs
+from tdc_plant_sim.node_specs import PLANT_NODE_SPECS
 
 _BOUND = re.compile(r'(>=|<=|>|<) (-?[0-9.e+-]+|inf)')
 
@@ -199,14 +200,14 @@ def test_every_node_spec_is_generated() -> None:
 
 def test_node_spec_choices_are_what_the_code_dispatches_on() -> None:
     """The ROS-free node specs state the choices; the code that acts on them agrees."""
-    from tdc_control import interface, loop
-    from tdc_control.node_specs import LOOP_SPECS, PLANT_MODES
+    from tdc_control import interface
+    from tdc_control.loop.config import loop_specs
     from tdc_plant_sim.drivers import DRIVERS
+    from tdc_plant_sim.node_specs import PLANT_MODES
     assert set(PLANT_MODES) == set(DRIVERS)
-    assert loop.LOOP_SPECS is LOOP_SPECS                  # one definition, re-exported
     command_types = {s.choices for s in CONTROLLER_NODE_SPECS + PLANT_NODE_SPECS
                      if s.name == 'command_type'}
     assert command_types == {interface.COMMAND_TYPES}
     names = [s.name for s in controller_specs()]
     assert len(names) == len(set(names))
-    assert set(names) >= {s.name for s in loop.loop_specs()}
+    assert set(names) >= {s.name for s in loop_specs()}

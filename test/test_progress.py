@@ -19,8 +19,8 @@ from pathlib import Path
 
 import pytest
 
-from tdc_control.live import executable
 from tdc_control.progress import Progress, track, wanted
+from tdc_control.ros.processes import executable
 
 REPO = Path(__file__).resolve().parents[1]
 CONFIG = REPO / 'config'

@@ -23,6 +23,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from tdc_control.laws import LAWS, build_law
+from tdc_control.loop.validation import controller_specs, validate_params
 from tdc_control.params import (
     ConfigError,
     ParamSpec,
@@ -30,7 +31,6 @@ from tdc_control.params import (
     load_params_file,
     parse_override,
 )
-from tdc_control.validation import controller_specs, validate_params
 
 SETTINGS = settings(max_examples=50, deadline=None, derandomize=True,
                     suppress_health_check=[HealthCheck.too_slow])

@@ -1,4 +1,4 @@
-"""The raw CDR codec (tdc_control.raw_cdr) against rclpy's and rosbags' (de)serialisation.
+"""The raw CDR codec (tdc_control.ros.raw_cdr) against rclpy's and rosbags' (de)serialisation.
 
 Seeded generators, no DDS: 10,000 JointState messages of random names, orders, lengths,
 empty arrays, NaN, ±inf, huge and subnormal values, frame ids of every length modulo 8
@@ -22,19 +22,21 @@ from sensor_msgs.msg import JointState, TimeReference
 from std_msgs.msg import Float64MultiArray
 
 from tdc_control.bag.cdr import typestore
-from tdc_control.raw_cdr import (
-    CdrError,
+from tdc_control.ros.raw_cdr.decode import (
     EffortCommandDecoder,
-    EffortCommandEncoder,
     JointSample,
     JointStateDecoder,
-    JointStateEncoder,
-    TimeReferenceEncoder,
-    encode_clock,
     parse_float64_multi_array,
     parse_joint_state,
     peek_stamp_ns,
 )
+from tdc_control.ros.raw_cdr.encode import (
+    EffortCommandEncoder,
+    JointStateEncoder,
+    TimeReferenceEncoder,
+    encode_clock,
+)
+from tdc_control.ros.raw_cdr.wire import CdrError
 
 JOINT_STATE = 'sensor_msgs/msg/JointState'
 SPECIAL = [0.0, -0.0, 1.0, -1.0, 1e308, -1e308, 5e-324, -5e-324, 2.2250738585072014e-308,

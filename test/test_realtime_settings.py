@@ -11,13 +11,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tdc_control.realtime import (
-    CPU_DMA_LATENCY_DEVICE,
-    CpuLatencyRequest,
-    LatencyHistogram,
-    RunningMoments,
-    set_cpu_affinity,
-)
+from tdc_control.metrics.moments import LatencyHistogram, RunningMoments
+from tdc_control.ros.realtime import CPU_DMA_LATENCY_DEVICE, CpuLatencyRequest, set_cpu_affinity
 
 
 class Logger:

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from tdc_control.reference import Reference, tick_time_s
+from tdc_control.reference.generators import Reference, tick_time_s
 
 
 def test_eq33_values_in_radians():

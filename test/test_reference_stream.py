@@ -5,12 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tdc_control.reference_stream import (
-    Knot,
-    ReferenceStream,
-    interpolate,
-    make_knot,
-)
+from tdc_control.reference.stream import Knot, ReferenceStream, interpolate, make_knot
 
 
 def knot(t: float, p: float, v: float | None = None, a: float | None = None) -> Knot:

@@ -29,7 +29,7 @@ from support.ros import (
 )
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from tdc_control.reference import Reference
+from tdc_control.reference.generators import Reference
 
 __all__ = ['module_ros_env']
 pytestmark = pytest.mark.ros
@@ -278,7 +278,7 @@ def test_malformed_bytes_give_no_command_and_are_counted(rig: tuple) -> None:
     rejected as ``malformed`` and never reach the law; the next good sample is answered."""
     from sensor_msgs.msg import JointState
 
-    from tdc_control.raw_cdr import JointStateEncoder
+    from tdc_control.ros.raw_cdr.encode import JointStateEncoder
     client, _ = rig
     base = fresh_base()
     run(client, base, 5)
@@ -307,7 +307,7 @@ def test_serialize_message_bytes_are_answered_as_the_message(rig: tuple) -> None
     from rclpy.serialization import serialize_message
     from sensor_msgs.msg import JointState
 
-    from tdc_control.raw_cdr import JointStateEncoder
+    from tdc_control.ros.raw_cdr.encode import JointStateEncoder
     client, _ = rig
     base = fresh_base()
     run(client, base, 5)

@@ -20,8 +20,8 @@ import pytest
 from support.ros import CONFIG, Client, Processes, module_ros_env, stamp_ns, values
 
 from tdc_control.commands.common import load_configs
-from tdc_control.live import compare, run_live
-from tdc_control.sim import simulate
+from tdc_control.commands.live_run import compare, run_live
+from tdc_control.sim.simulate import simulate
 
 __all__ = ['module_ros_env']
 pytestmark = pytest.mark.ros

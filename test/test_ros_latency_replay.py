@@ -33,6 +33,7 @@ import numpy as np
 import pytest
 from conftest import isolated_ros_env
 from support.cli import run_analyze
+from support.live_load import kill, start_recorder, stop, wait_recording
 from support.ros import CONFIG, Processes
 
 from tdc_control import interface
@@ -40,10 +41,10 @@ from tdc_control.bag.cdr import deserialize
 from tdc_control.bag.reader import BagReader
 from tdc_control.bag.series import controller_state_series
 from tdc_control.commands.common import load_configs
-from tdc_control.latency import LatencyModel, bag_delays, bag_round_trips
-from tdc_control.live_load import kill, start_recorder, stop, wait_recording
+from tdc_control.latency.from_bag import bag_delays, bag_round_trips
+from tdc_control.latency.model import LatencyModel
 from tdc_control.ros.stamps import stamp_to_ns
-from tdc_control.sim import SimResult, simulate
+from tdc_control.sim.simulate import SimResult, simulate
 
 pytestmark = pytest.mark.ros
 

@@ -24,7 +24,7 @@ from sensor_msgs.msg import JointState
 from support.ros import CONFIG, Client, Lifecycle, Processes, joint_state, stamp_ns, values
 
 from tdc_control.commands.common import load_configs
-from tdc_control.sim import simulate
+from tdc_control.sim.simulate import simulate
 
 pytestmark = pytest.mark.ros
 

@@ -18,10 +18,11 @@ from support.ros import CONFIG, Client, Processes, module_ros_env
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from tdc_control.commands.common import load_configs
-from tdc_control.latency import LatencyModel, bag_delays
-from tdc_control.live import compare, run_live
-from tdc_control.reference import Reference
-from tdc_control.sim import SimResult, simulate
+from tdc_control.commands.live_run import compare, run_live
+from tdc_control.latency.from_bag import bag_delays
+from tdc_control.latency.model import LatencyModel
+from tdc_control.reference.generators import Reference
+from tdc_control.sim.simulate import SimResult, simulate
 
 __all__ = ['module_ros_env']
 pytestmark = pytest.mark.ros

@@ -13,11 +13,11 @@ from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from tdc_control.controller_node import NODE_SPECS
 from tdc_control.laws import law_specs
 from tdc_control.params import ParamSpec
-from tdc_control.reference import REFERENCE_SPECS
-from tdc_control.ros_params import (
+from tdc_control.reference.generators import REFERENCE_SPECS
+from tdc_control.ros.controller_node import NODE_SPECS
+from tdc_control.ros.params import (
     check_types,
     declare_specs,
     descriptor,

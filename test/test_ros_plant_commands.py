@@ -18,7 +18,7 @@ from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 from support.ros import CONFIG, Client, Processes, joint_state, values
 
-from tdc_control.raw_cdr import EffortCommandEncoder
+from tdc_control.ros.raw_cdr.encode import EffortCommandEncoder
 
 pytestmark = pytest.mark.ros
 

@@ -20,7 +20,7 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from support.ros import CONFIG, Client, Processes, module_ros_env, values
 
 from tdc_control.commands.common import load_configs
-from tdc_control.sim import run_closed_loop, simulate
+from tdc_control.sim.simulate import run_closed_loop, simulate
 
 __all__ = ['module_ros_env']
 pytestmark = pytest.mark.ros
@@ -140,7 +140,7 @@ def test_killed_plant_faults_the_controller_and_a_restart_recovers(
     assert stamps[order][0] == 0.0                      # the restarted plant's first state
     effort = np.array([after[i]['effort'] for i in order])
     from tdc_control.laws import build_law
-    from tdc_control.reference import Reference
+    from tdc_control.reference.generators import Reference
     from tdc_plant_sim import build_plant
     c, p = load_configs(str(CONFIG / 'tdcim.yaml'), str(CONFIG / 'arm_1dof.yaml'))
     fresh = run_closed_loop(build_law(c, 1), build_plant(p), Reference.from_params(c, 1),

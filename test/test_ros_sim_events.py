@@ -14,7 +14,7 @@ import pytest
 from support.ros import CONFIG, Client, Processes, module_ros_env
 
 from tdc_control.commands.common import load_configs
-from tdc_control.sim import Event, SimResult, simulate
+from tdc_control.sim.simulate import Event, SimResult, simulate
 
 __all__ = ['module_ros_env']
 pytestmark = pytest.mark.ros

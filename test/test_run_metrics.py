@@ -1,4 +1,4 @@
-"""Metrics that catch a bad run (tdc_control.run_metrics) and `tdc sim`'s events and start."""
+"""Metrics that catch a bad run (tdc_control.metrics.run) and `tdc sim`'s events and start."""
 
 from __future__ import annotations
 
@@ -11,9 +11,9 @@ import pytest
 
 from tdc_control import cli
 from tdc_control.commands.common import load_configs
+from tdc_control.metrics.run import CHATTER_LIMIT_SHARE, run_metrics
 from tdc_control.params import ConfigError
-from tdc_control.run_metrics import CHATTER_LIMIT_SHARE, run_metrics
-from tdc_control.sim import Event, SimResult, simulate
+from tdc_control.sim.simulate import Event, SimResult, simulate
 from tdc_plant_sim import build_plant
 
 CONFIG = Path(__file__).resolve().parents[1] / 'config'

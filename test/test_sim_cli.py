@@ -12,8 +12,8 @@ import pytest
 
 from tdc_control.laws import Tdcim
 from tdc_control.params import load_params_file
-from tdc_control.reference import Reference
-from tdc_control.sim import run_closed_loop, simulate
+from tdc_control.reference.generators import Reference
+from tdc_control.sim.simulate import run_closed_loop, simulate
 from tdc_plant_sim.arm_1dof import Arm1Dof
 
 TDC = [sys.executable, '-m', 'tdc_control.cli']

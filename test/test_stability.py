@@ -8,12 +8,7 @@ import numpy as np
 import pytest
 from support.cli import run_analyze
 
-from tdc_control.laws import FilteredTdc
-from tdc_control.laws.filtered_tdc import DEFAULT_K_D, DEFAULT_K_P, NOMINAL_B
-from tdc_control.params import load_params_file
-from tdc_control.reference import Reference
-from tdc_control.sim import run_closed_loop, simulate
-from tdc_control.stability import (
+from tdc_control.analysis.stability import (
     FilteredTdcLoop,
     analyze_filtered_tdc,
     critical_b_hat,
@@ -25,6 +20,11 @@ from tdc_control.stability import (
     nyquist_points,
     paper_open_loop,
 )
+from tdc_control.laws import FilteredTdc
+from tdc_control.laws.filtered_tdc import DEFAULT_K_D, DEFAULT_K_P, NOMINAL_B
+from tdc_control.params import load_params_file
+from tdc_control.reference.generators import Reference
+from tdc_control.sim.simulate import run_closed_loop, simulate
 from tdc_plant_sim.azimuth_stage import AzimuthStage, AzimuthStageParams
 
 L = 0.001

@@ -16,10 +16,10 @@ import pytest
 
 from tdc_control.commands import sim as sim_command
 from tdc_control.laws import build_law
+from tdc_control.metrics.step import step_metrics
 from tdc_control.params import load_params_file
-from tdc_control.reference import Reference
-from tdc_control.sim import run_closed_loop
-from tdc_control.step_metrics import step_metrics
+from tdc_control.reference.generators import Reference
+from tdc_control.sim.simulate import run_closed_loop
 from tdc_plant_sim import build_plant
 from tdc_plant_sim.azimuth_stage import ARCMIN_RAD, AzimuthStage
 

@@ -15,7 +15,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from support.jtc_model import JtcModel, Msg, Point
 
-from tdc_control.trajectory import (
+from tdc_control.reference.trajectory import (
     REASONS,
     JointTrajectoryReference,
     Rejection,

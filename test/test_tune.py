@@ -9,17 +9,15 @@ import numpy as np
 import pytest
 
 from tdc_control import cli
-from tdc_control.commands.common import load_configs
-from tdc_control.commands.tune import tune_plant
-from tdc_control.params import dump_params_yaml, load_params_file
-from tdc_control.sim import simulate
-from tdc_control.stability import (
+from tdc_control.analysis.stability import (
     critical_inertia_ratio,
     inertia_closed_loop_poles,
     lowest_stable_ratio,
 )
-from tdc_control.tune import tune_m_bar, workspace_samples
-from tdc_plant_sim import build_plant
+from tdc_control.analysis.tune import workspace_samples
+from tdc_control.commands.common import load_configs
+from tdc_control.params import dump_params_yaml, load_params_file
+from tdc_control.sim.simulate import simulate
 
 CONFIG = Path(__file__).resolve().parents[1] / 'config'
 FRICTIONLESS = {'viscous_friction': [0.0, 0.0], 'coulomb_friction': [0.0, 0.0]}
@@ -71,45 +69,6 @@ def test_lower_edge_of_the_stable_window() -> None:
                           (1.03 * top, False)):
         poles = inertia_closed_loop_poles('tdcim', ratio, 1.0, K_D, K_P, 0.001)
         assert (np.abs(poles).max() < 1.0) == stable
-
-
-def test_decoupled_inertia_gives_the_scalar_bound() -> None:
-    """A constant diagonal M: κ = 1 and the bound is r_crit·M_jj exactly."""
-    inertia = np.diag([2.0, 0.5])
-    result = tune_m_bar(lambda q: inertia, [-1.0, -1.0], [1.0, 1.0], ('a', 'b'),
-                        'tdc', [20.0, 40.0], [100.0, 400.0], 0.001, 16, 0.5)
-    assert result.coupling == pytest.approx(1.0, rel=1e-12)
-    ratios = [critical_inertia_ratio('tdc', 20.0, 100.0, 0.001),
-              critical_inertia_ratio('tdc', 40.0, 400.0, 0.001)]
-    assert np.allclose(result.bound, np.array(ratios) * [2.0, 0.5], rtol=1e-12)
-    assert np.allclose(result.m_bar, 0.5 * result.bound, rtol=1e-15)
-    with pytest.raises(ValueError, match='safety'):
-        tune_m_bar(lambda q: inertia, [-1.0, -1.0], [1.0, 1.0], ('a', 'b'), safety=1.5)
-
-
-def test_tuned_m_bar_is_within_the_bounds_on_every_sample(arm_2link) -> None:
-    result = tune_plant(arm_2link, 'tdcim', K_D, K_P, samples=128, safety=0.5)
-    assert result.feasible
-    r = critical_inertia_ratio('tdcim', K_D, K_P, 0.001)
-    # The issue's rule holds (M̄_j ≤ safety·r·min M_jj) and, stricter, every coupled mode
-    # of M(θ)⁻¹M̄ is inside the stable window on every sample.
-    assert (result.m_bar <= 0.5 * r * result.diagonal_min).all()
-    root = np.sqrt(result.m_bar)
-    plant = build_plant(arm_2link)
-    modes = np.array([np.linalg.eigvalsh(np.linalg.inv(plant.mass_matrix(q))
-                                         * np.outer(root, root)) for q in result.samples])
-    assert modes.max() <= 0.5 * r * (1 + 1e-12)
-    assert modes.min() >= result.lowest_ratio.max()
-    assert result.coupling > 1.5                               # the 2-link is coupled
-
-
-@pytest.mark.parametrize('friction', [{}, FRICTIONLESS], ids=['nominal', 'frictionless'])
-def test_tuned_m_bar_is_stable_on_every_sampled_configuration(arm_2link, friction) -> None:
-    plant = {**arm_2link, **friction}
-    result = tune_plant(plant, 'tdcim', K_D, K_P, samples=12, safety=0.5)
-    errors = [late_error(probe_controller(result.m_bar, q, 2), plant, 1.5)
-              for q in result.samples]
-    assert max(errors) < 1e-3                                  # 0.05 rad sine, tracked
 
 
 def test_twenty_percent_above_the_bound_is_unstable(arm_2link, tmp_path,

@@ -30,8 +30,8 @@ from tdc_control.bag.reader import BagReader
 from tdc_control.bag.series import controller_state_series
 from tdc_control.commands.common import load_configs
 from tdc_control.commands.demo_realtime import parse_plant_summary
-from tdc_control.live import executable
-from tdc_control.sim import simulate
+from tdc_control.ros.processes import executable
+from tdc_control.sim.simulate import simulate
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 SUBNET = '10.231.0.{}/24'

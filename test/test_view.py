@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from tdc_control.laws.base import LawInternals
-from tdc_control.state_layout import FIELDS, layout_for, pack
+from tdc_control.loop.state_layout import FIELDS, layout_for, pack
 from tdc_control.view.channels import (
     JOINT_FIELDS,
     PASSTHROUGH_TOPICS,
@@ -189,7 +189,7 @@ def listening_addresses(port: int) -> list[str]:
 
 
 def start_view(env: dict[str, str], log: Path) -> tuple[subprocess.Popen[bytes], int]:
-    from tdc_control.live import executable
+    from tdc_control.ros.processes import executable
     handle = open(log, 'wb')
     process = subprocess.Popen([executable('tdc'), 'view', '--port', '0'], env=env,
                                stdout=handle, stderr=subprocess.STDOUT)
@@ -275,7 +275,7 @@ def test_view_of_a_live_lockstep_run_shows_the_controller_values(
     process collected from the controller directly, tick by tick."""
     from support.foxglove_client import FoxgloveClient
 
-    from tdc_control.live import LiveRun, run_live
+    from tdc_control.commands.live_run import LiveRun, run_live
 
     process, port = start_view(ros_env, tmp_path / 'view.log')
     runs: list[LiveRun | BaseException] = []
@@ -338,7 +338,7 @@ def test_demo_view_serves_the_demo_run(ros_env: dict[str, str], tmp_path: Path) 
 
     from tdc_control.bag.reader import BagReader
     from tdc_control.bag.series import controller_state_series
-    from tdc_control.live import executable
+    from tdc_control.ros.processes import executable
 
     bag = tmp_path / 'run'
     process = subprocess.Popen(
@@ -379,7 +379,7 @@ def test_demo_view_serves_the_demo_run(ros_env: dict[str, str], tmp_path: Path) 
 
 @pytest.mark.ros
 def test_view_binds_where_host_says(ros_env: dict[str, str], tmp_path: Path) -> None:
-    from tdc_control.live import executable
+    from tdc_control.ros.processes import executable
     log = tmp_path / 'view.log'
     with open(log, 'wb') as handle:
         process = subprocess.Popen([executable('tdc'), 'view', '--port', '0', '--host',

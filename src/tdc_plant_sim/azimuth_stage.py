@@ -34,7 +34,7 @@ from typing import Any
 import numpy as np
 import scipy.linalg
 
-from tdc_control.azimuth_nominal import DEG, NOMINAL_B_RAD, NOMINAL_OMEGA_N, NOMINAL_ZETA_N
+from tdc_control.laws.azimuth_nominal import DEG, NOMINAL_B_RAD, NOMINAL_OMEGA_N, NOMINAL_ZETA_N
 from tdc_control.params import ParamSpec, finite_float, positive_float
 from tdc_plant_sim.plant import Array, Measurement, Plant, joint_names_from
 

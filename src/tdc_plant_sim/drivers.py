@@ -34,10 +34,10 @@ from typing import Any, Generic, TypeVar
 
 import numpy as np
 
-from tdc_control.health import EventLog, Health, Level, silent
-from tdc_control.node_specs import ON_COMMAND_TIMEOUT as ON_COMMAND_TIMEOUT
+from tdc_control.loop.health import EventLog, Health, Level, silent
+from tdc_control.metrics.moments import LatencyHistogram
 from tdc_control.params import ParamSpec, check_choice
-from tdc_control.realtime import LatencyHistogram
+from tdc_plant_sim.node_specs import ON_COMMAND_TIMEOUT
 from tdc_plant_sim.plant import Plant
 
 MAX_BACKOFF_S = 1.0

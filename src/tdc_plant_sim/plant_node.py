@@ -35,7 +35,7 @@ Both stop after ``duration`` seconds of simulated time (0: run forever). Payload
 parameter services, applied before the next step. Bad commands (non-finite, wrong length,
 unknown or missing names, bytes that are not a well-formed message) are rejected and
 counted; a non-finite input is never integrated. The tick path is raw CDR
-(:mod:`tdc_control.raw_cdr`): commands are decoded from the serialized bytes, states written
+(:mod:`tdc_control.ros.raw_cdr`): commands are decoded from the serialized bytes, states written
 into one preallocated message, ``/clock`` packed directly.
 
 Test only: ``faults.drop``, ``faults.delay``, ``faults.duplicate``, ``faults.reorder``
@@ -63,29 +63,25 @@ from sensor_msgs.msg import JointState, TimeReference
 from std_msgs.msg import Float64MultiArray
 
 from tdc_control import interface
-from tdc_control.health import Health
-from tdc_control.latency import DelayLine, LatencyModel
-from tdc_control.node_specs import PLANT_MODES, PLANT_NODE_SPECS
+from tdc_control.latency.delay_line import DelayLine
+from tdc_control.latency.model import LatencyModel
+from tdc_control.loop.health import Health
 from tdc_control.params import ConfigError, check_choice, period_count, positive_float
-from tdc_control.raw_cdr import (
-    EffortCommandDecoder,
-    JointStateEncoder,
-    TimeReferenceEncoder,
-    encode_clock,
-)
-from tdc_control.realtime import apply_process_settings, set_thread_priority
 from tdc_control.ros import qos
 from tdc_control.ros.diagnostics import diagnostic_array
 from tdc_control.ros.events import NodeEventLog
 from tdc_control.ros.input import DedicatedSubscription
-from tdc_control.ros.stamps import set_stamp
-from tdc_control.ros_params import (
+from tdc_control.ros.params import (
     CheckedParameters,
     check_types,
     declare_specs,
     parameters_to_dict,
     run_node,
 )
+from tdc_control.ros.raw_cdr.decode import EffortCommandDecoder
+from tdc_control.ros.raw_cdr.encode import JointStateEncoder, TimeReferenceEncoder, encode_clock
+from tdc_control.ros.realtime import apply_process_settings, set_thread_priority
+from tdc_control.ros.stamps import set_stamp
 from tdc_plant_sim import build_plant, plant_specs
 from tdc_plant_sim.drivers import (
     DRIVERS,
@@ -96,6 +92,7 @@ from tdc_plant_sim.drivers import (
     RealtimeDriver,
     StateFaults,
 )
+from tdc_plant_sim.node_specs import PLANT_MODES, PLANT_NODE_SPECS
 from tdc_plant_sim.registry import MODEL_SPEC
 
 NODE_NAME = interface.PLANT_NODE
@@ -165,7 +162,7 @@ class PlantNode(CheckedParameters):
         joint_state_commands = self.command_type == interface.JOINT_STATE_COMMAND
         # The input thread and the executor's callbacks share the driver: one lock.
         self._lock = threading.Lock()
-        # The tick path in raw CDR (tdc_control.raw_cdr): commands taken as bytes and
+        # The tick path in raw CDR (tdc_control.ros.raw_cdr): commands taken as bytes and
         # decoded straight into the joint order, states written into one preallocated
         # message; no message object is built per tick.
         # (serialize_message's slack accepted too, as in the controller)

@@ -15,7 +15,7 @@ REPO = Path(__file__).resolve().parents[2]
 @pytest.fixture(scope='module')
 def sim_bag(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """1 s of paper 000's section-4 loop (TDCIM, config/tdcim.yaml) from ``tdc sim``."""
-    from tdc_control.live_load import TDC
+    from support.live_load import TDC
     bag = tmp_path_factory.mktemp('sim') / 'tdcim'
     subprocess.run([TDC, 'sim', '--controller', str(REPO / 'config' / 'tdcim.yaml'),
                     '--plant', str(REPO / 'config' / 'arm_1dof.yaml'), '--duration', '1',

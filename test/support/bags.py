@@ -1,5 +1,5 @@
 """Shared pieces of the bag tests: third-party reader checks, file snapshots. (The load
-publisher and the recorder processes are :mod:`tdc_control.live_load`, shared with the
+publisher and the recorder processes are :mod:`support.live_load`, shared with the
 bench.)"""
 
 from __future__ import annotations

@@ -1,5 +1,5 @@
 """A reference model of ros2_controllers' joint_trajectory_controller (branch jazzy), written
-for the tests from its C++ source, not from tdc_control.trajectory:
+for the tests from its C++ source, not from tdc_control.reference.trajectory:
 
 - ``joint_trajectory_controller/src/trajectory.cpp``: ``Trajectory::update``,
   ``set_point_before_trajectory_msg``, ``sample`` (with ``last_sample_idx_``),

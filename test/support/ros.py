@@ -29,9 +29,9 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from tdc_control.live import executable, ros_args, spin_until
+from tdc_control.loop.state_layout import unpack
 from tdc_control.ros.input import DedicatedSubscription
-from tdc_control.state_layout import unpack
+from tdc_control.ros.processes import executable, ros_args, spin_until
 
 REPO = Path(__file__).resolve().parents[2]
 CONFIG = REPO / 'config'

@@ -2,7 +2,7 @@
 
 The live run's (and ``tdc sim --output``'s) topics are ``/joint_states`` and
 ``/effort_commands`` (sensor_msgs/JointState), ``/tdc_controller/controller_state``
-(std_msgs/Float64MultiArray, :mod:`tdc_control.state_layout`). Other people's bags name them
+(std_msgs/Float64MultiArray, :mod:`tdc_control.loop.state_layout`). Other people's bags name them
 otherwise: :func:`select_loop_topics` takes the names given (``--joint-states``,
 ``--commands``) or picks each by type when exactly one topic fits.
 """
@@ -19,7 +19,7 @@ from tdc_control import interface
 from tdc_control.bag.cdr import deserialize
 from tdc_control.bag.metadata import BagError
 from tdc_control.bag.reader import BagReader
-from tdc_control.state_layout import unpack
+from tdc_control.loop.state_layout import unpack
 
 JOINT_STATES = interface.JOINT_STATES_TOPIC
 EFFORT_COMMANDS = interface.EFFORT_COMMANDS_TOPIC

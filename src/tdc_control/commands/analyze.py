@@ -6,7 +6,7 @@
   b̂ is in rad/(V·s²) like the configs; ``--deg`` reads and prints it in the paper's
   deg/(V·s²) (``--deg --sweep b_hat=300:1500:5``).
 - ``tdc``, ``tdcim``, ``ipid`` (and ``filtered_tdc``) on the configured plant, n joints
-  (:mod:`tdc_control.loop_analysis`): the linearised discrete closed loop at a frozen pose
+  (:mod:`tdc_control.analysis`): the linearised discrete closed loop at a frozen pose
   with the full M(q), joint damping, gravity stiffness, the transport ``--latency`` (exact
   fractional delay) and the effort the estimate uses (``--effort``, default the config's
   ``use_measured_effort``): spectral radius, stable or not, per joint the M̄ window with the
@@ -26,21 +26,11 @@ from typing import Any
 
 import numpy as np
 
-from tdc_control.commands.common import add_config_arguments, load_configs, print_json
-from tdc_control.latency import check_latency
-from tdc_control.laws import LAWS, build_law
-from tdc_control.laws.filtered_tdc import FilteredTdc
-from tdc_control.laws.gains import TdcGains, tdcim_gains_from_ipid
-from tdc_control.loop_analysis import (
-    RegionAnalysis,
-    analyze_region,
-    loop_spec_from_params,
-    plot_region,
-)
-from tdc_control.params import ConfigError, Params, apply_defaults, check_choice, positive_float
-from tdc_control.progress import track
-from tdc_control.region import add_region_arguments, parse_payload, region_poses
-from tdc_control.stability import (
+from tdc_control.analysis.closed_loop import loop_spec_from_params
+from tdc_control.analysis.plots import plot_region
+from tdc_control.analysis.pose import RegionAnalysis, analyze_region
+from tdc_control.analysis.region import add_region_arguments, parse_payload, region_poses
+from tdc_control.analysis.stability import (
     INERTIA_LAWS,
     FilteredTdcLoop,
     analyze_filtered_tdc,
@@ -49,6 +39,13 @@ from tdc_control.stability import (
     filtered_tdc_open_loop,
     plot_nyquist,
 )
+from tdc_control.commands.common import add_config_arguments, load_configs, print_json
+from tdc_control.latency.model import check_latency
+from tdc_control.laws import LAWS, build_law
+from tdc_control.laws.filtered_tdc import FilteredTdc
+from tdc_control.laws.gains import TdcGains, tdcim_gains_from_ipid
+from tdc_control.params import ConfigError, Params, apply_defaults, check_choice, positive_float
+from tdc_control.progress import track
 from tdc_plant_sim import build_plant
 from tdc_plant_sim.arm_1dof import Arm1Dof
 from tdc_plant_sim.azimuth_stage import AzimuthStage

@@ -1,4 +1,4 @@
-"""``tdc bag stats BAG``: the run metrics of a recorded run (:mod:`tdc_control.run_metrics`).
+"""``tdc bag stats BAG``: the run metrics of a recorded run (:mod:`tdc_control.metrics.run`).
 
 From the joint states (stamps, θ) and the commands (τ, matched by stamp; the last command
 sent for a stamp is the one applied), any bag of a loop has what the effort metrics need. The
@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from tdc_control.commands.common import format_joint_values, print_json
-from tdc_control.run_metrics import DEFAULT_CUTOFF_HZ, DEFAULT_SETTLE_S, RunMetrics, run_metrics
+from tdc_control.metrics.run import DEFAULT_CUTOFF_HZ, DEFAULT_SETTLE_S, RunMetrics, run_metrics
 
 
 def register(subparsers: Any) -> None:
@@ -101,7 +101,7 @@ def bag_marks(bag: str, joint_states: str | None = None, commands: str | None = 
 
 
 def run(args: argparse.Namespace) -> int:
-    from tdc_control.latency import recorded_latency_summary
+    from tdc_control.latency.from_bag import recorded_latency_summary
     metrics = bag_metrics(args.bag, args.settle, args.hf_cutoff, args.effort_limit,
                           args.joint_states, args.commands)
     latency = recorded_latency_summary(args.bag)

@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 
 from tdc_control import interface
-from tdc_control.node_specs import PLANT_NODE_SPECS
+from tdc_control.loop.validation import controller_specs, validate_params
 from tdc_control.params import (
     ConfigError,
     Params,
@@ -21,8 +21,8 @@ from tdc_control.params import (
     parse_override,
     period_count,
 )
-from tdc_control.validation import controller_specs, validate_params
 from tdc_plant_sim import plant_specs
+from tdc_plant_sim.node_specs import PLANT_NODE_SPECS
 from tdc_plant_sim.registry import MODEL_SPEC, check_plant_params
 
 CONTROLLER_NODE = interface.CONTROLLER_NODE

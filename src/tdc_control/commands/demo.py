@@ -18,19 +18,11 @@ from typing import Any
 from tdc_control.commands.common import check_duration, format_joint_values, load_configs
 from tdc_control.commands.demo_realtime import add_arguments as add_realtime_arguments
 from tdc_control.commands.demo_realtime import run_realtime
+from tdc_control.commands.live_run import compare, run_live
 from tdc_control.commands.view import add_demo_arguments, view_beside
-
-# run_live and its pieces moved to tdc_control.live; these names stay importable from here
-from tdc_control.live import DEMO_TOPICS as DEMO_TOPICS
-from tdc_control.live import STATE_TOPIC as STATE_TOPIC
-from tdc_control.live import compare as compare
-from tdc_control.live import executable as executable
-from tdc_control.live import private_domain as private_domain
-from tdc_control.live import ros_args as ros_args
-from tdc_control.live import run_live as run_live
 from tdc_control.params import ConfigError
 from tdc_control.progress import Progress
-from tdc_control.sim import SimResult, simulate
+from tdc_control.sim.simulate import SimResult, simulate
 
 
 def plot_from_bag(bag: str | Path, offline: SimResult, path: str | Path) -> None:

@@ -8,7 +8,7 @@ log line), the tracking of both runs, and that of the real-time run replayed in-
 the latencies its plant recorded (``tdc sim --latency bag-sequence:<bag>_realtime``); the plot
 shows both runs and the in-process one.
 
-The real-time settings of the nodes (:mod:`tdc_control.realtime`) are requested:
+The real-time settings of the nodes (:mod:`tdc_control.ros.realtime`) are requested:
 SCHED_FIFO priority ``REALTIME_PRIORITY`` for the per-tick threads, ``cpu_dma_latency`` 0,
 and, with two or more cores, the plant and the controller on cores of their own. Each needs
 privileges (root, or CAP_SYS_NICE and write access to /dev/cpu_dma_latency); a node that may
@@ -25,10 +25,10 @@ from pathlib import Path
 from typing import Any
 
 from tdc_control.commands.common import format_joint_values, load_configs
-from tdc_control.latency import LatencyModel
+from tdc_control.latency.model import LatencyModel
 from tdc_control.params import ConfigError
 from tdc_control.progress import Progress
-from tdc_control.sim import SimResult, simulate
+from tdc_control.sim.simulate import SimResult, simulate
 
 REALTIME_PRIORITY = 80
 # A real-time run is complete with this share of the controller's states collected.
@@ -93,10 +93,10 @@ def run_realtime(args: argparse.Namespace, plant_file: str, lockstep: Any, offli
                  lockstep_bag: Path) -> RealtimeFigures:
     """Run, print and plot the real-time run (``lockstep``: the demo's :class:`LiveRun`),
     with its own live view if the demo has one (``--view``)."""
+    from tdc_control.commands.live_run import run_live
     from tdc_control.commands.plot import Trace, load_trace
     from tdc_control.commands.plot import plot as plot_traces
     from tdc_control.commands.view import view_beside
-    from tdc_control.live import run_live
     bag = lockstep_bag.with_name(lockstep_bag.name + '_realtime')
     if bag.exists():
         raise ConfigError(f'--bag: {str(bag)!r} exists; a bag is never overwritten')

@@ -22,8 +22,8 @@ import numpy as np
 
 from tdc_control.commands.common import load_controller, print_json
 from tdc_control.commands.plot import add_topic_arguments
+from tdc_control.metrics.run import run_metrics
 from tdc_control.params import ConfigError
-from tdc_control.run_metrics import run_metrics
 
 
 def register(subparsers: Any) -> None:
@@ -50,7 +50,7 @@ def rerun_bag(bag: str, params: dict[str, Any], joint_states: str | None = None,
     from tdc_control.bag.reader import BagReader
     from tdc_control.bag.series import command_series, joint_series, select_loop_topics
     from tdc_control.laws import build_law
-    from tdc_control.reference import Reference, tick_time_s
+    from tdc_control.reference.generators import Reference, tick_time_s
 
     reader = BagReader(bag)
     topics = select_loop_topics(reader, joint_states, commands)

@@ -14,11 +14,11 @@ from tdc_control.commands.common import (
     load_configs,
     print_json,
 )
-from tdc_control.latency import add_latency_arguments, latency_from_arguments
+from tdc_control.latency.model import add_latency_arguments, latency_from_arguments
+from tdc_control.metrics.run import DEFAULT_CUTOFF_HZ, DEFAULT_SETTLE_S, RunMetrics
+from tdc_control.metrics.step import step_metrics
 from tdc_control.progress import Progress
-from tdc_control.run_metrics import DEFAULT_CUTOFF_HZ, DEFAULT_SETTLE_S, RunMetrics
-from tdc_control.sim import Event, SimResult, simulate
-from tdc_control.step_metrics import step_metrics
+from tdc_control.sim.simulate import Event, SimResult, simulate
 
 
 def register(subparsers: Any) -> None:
@@ -41,7 +41,7 @@ def register(subparsers: Any) -> None:
 
 
 def add_metrics_arguments(parser: Any) -> None:
-    """``--settle`` and ``--hf-cutoff``: the windows of :mod:`tdc_control.run_metrics`."""
+    """``--settle`` and ``--hf-cutoff``: the windows of :mod:`tdc_control.metrics.run`."""
     parser.add_argument('--settle', type=float, default=DEFAULT_SETTLE_S, metavar='S',
                         help='settling window (s) left out of the "after settle" maxima, the '
                         f'saturation and chatter metrics (default {DEFAULT_SETTLE_S:g})')
@@ -70,10 +70,10 @@ def print_metrics(metrics: RunMetrics) -> None:
 
 def summarise(result: SimResult, settle_s: float = DEFAULT_SETTLE_S,
               cutoff_hz: float = DEFAULT_CUTOFF_HZ) -> dict[str, Any]:
-    """The run's summary with :mod:`tdc_control.run_metrics` (key ``metrics``, and its
+    """The run's summary with :mod:`tdc_control.metrics.run` (key ``metrics``, and its
     CHATTER/SATURATED lines under ``warnings``); for a step reference also overshoot (%),
     2 % settling time (s) and steady-state error (rad) per joint
-    (:mod:`tdc_control.step_metrics`)."""
+    (:mod:`tdc_control.metrics.step`)."""
     summary = result.summary()
     metrics = result.metrics(settle_s, cutoff_hz)
     summary['metrics'] = metrics.as_dict()
@@ -98,7 +98,7 @@ def run(args: argparse.Namespace) -> int:
     for note in result.meta.get('plant_notes', []):
         print(f'plant: {note}', file=sys.stderr)
     if args.output:
-        from tdc_control.sim_bag import write_sim_bag
+        from tdc_control.sim.bag_output import write_sim_bag
         write_sim_bag(result, args.output)
     summary = summarise(result, args.settle, args.hf_cutoff)
     if args.json:

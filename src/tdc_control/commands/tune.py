@@ -1,8 +1,8 @@
 """``tdc tune``: choose M̄ per joint on the coupled loop and print a ready params YAML.
 
-:func:`tdc_control.tune.tune_loop` on the linearised loop of :mod:`tdc_control.loop_analysis`
-(full M(q), damping, latency) over the region and payload range; :func:`tune_plant` keeps the
-older pure-inertia bound of :func:`tdc_control.tune.tune_m_bar` for scripts.
+:func:`tdc_control.analysis.tune.tune_loop` on the linearised loop of
+:mod:`tdc_control.analysis.closed_loop` (full M(q), damping, latency) over the region and
+payload range.
 """
 
 from __future__ import annotations
@@ -14,6 +14,14 @@ from typing import Any
 
 import numpy as np
 
+from tdc_control.analysis.region import (
+    add_region_arguments,
+    parse_box,
+    parse_payload,
+    region_poses,
+)
+from tdc_control.analysis.stability import INERTIA_LAWS
+from tdc_control.analysis.tune import LoopTuneResult, tune_loop, workspace_samples
 from tdc_control.commands.common import (
     CONTROLLER_NODE,
     PLANT_NODE,
@@ -24,7 +32,7 @@ from tdc_control.commands.common import (
     print_json,
 )
 from tdc_control.commands.gains import _floats
-from tdc_control.latency import check_latency
+from tdc_control.latency.model import check_latency
 from tdc_control.params import (
     ConfigError,
     dump_params_yaml,
@@ -33,9 +41,6 @@ from tdc_control.params import (
     positive_float,
 )
 from tdc_control.progress import Progress
-from tdc_control.region import add_region_arguments, parse_box, parse_payload, region_poses
-from tdc_control.stability import INERTIA_LAWS
-from tdc_control.tune import LoopTuneResult, TuneResult, tune_loop, tune_m_bar, workspace_samples
 from tdc_plant_sim import build_plant
 from tdc_plant_sim.arm_1dof import Arm1Dof
 from tdc_plant_sim.plant import InertiaModel, Plant
@@ -52,20 +57,6 @@ def plant_inertia_model(plant: Plant) -> tuple[Callable[[Array], Array], Array, 
         raise ConfigError(f'model: {plant.model!r} has no mass matrix M(θ) to tune M̄ from')
     lower, upper = plant.joint_limits()
     return plant.mass_matrix, np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
-
-
-def tune_plant(plant_params: dict[str, Any], law: str = 'tdcim', k_d: Any = 20.0,
-               k_p: Any = 100.0, sample_period: float | None = None, samples: int = 256,
-               safety: float = 0.5, quiet: bool = True) -> TuneResult:
-    """Build the plant from flat params and choose M̄ over its workspace (a progress bar
-    over the configurations unless ``quiet``)."""
-    plant = build_plant(plant_params)
-    if sample_period is None:
-        sample_period = float(plant_params.get('sample_period', 0.001))
-    mass_matrix, lower, upper = plant_inertia_model(plant)
-    with Progress(samples, 'tdc tune: M(θ)', unit='configuration', quiet=quiet) as progress:
-        return tune_m_bar(progress.counting(mass_matrix), lower, upper, plant.joint_names,
-                          law, k_d, k_p, sample_period, samples, safety)
 
 
 def register(subparsers: Any) -> None:

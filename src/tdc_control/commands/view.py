@@ -123,8 +123,9 @@ def view_beside(enabled: bool, host: str = DEFAULT_HOST, port: int = DEFAULT_POR
     if not enabled:
         yield None
         return
-    from tdc_control.live import executable, private_domain
-    from tdc_control.live_load import wait_for_line
+
+
+    from tdc_control.ros.processes import executable, private_domain, wait_for_line
     check_port(port, '--view-port')
     with private_domain() as env:
         process = subprocess.Popen([executable('tdc'), 'view', '--host', host,

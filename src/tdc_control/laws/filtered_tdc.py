@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from tdc_control.azimuth_nominal import NOMINAL_B_RAD, NOMINAL_OMEGA_N, NOMINAL_ZETA_N
+from tdc_control.laws.azimuth_nominal import NOMINAL_B_RAD, NOMINAL_OMEGA_N, NOMINAL_ZETA_N
 from tdc_control.laws.base import (
     COMMON_SPECS,
     Array,

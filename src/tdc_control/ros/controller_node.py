@@ -12,10 +12,10 @@ What this node maps (the loop decides everything else):
   :class:`~tdc_control.raw_cdr.EffortCommandEncoder` into one preallocated message;
 - the tick's effort → one ``effort_commands`` message (``command_type``: JointState stamped
   with the state it answers, or Float64MultiArray in ``joints`` order) and one
-  ``~/controller_state`` (layout in :mod:`tdc_control.state_layout`); no effort, no message;
+  ``~/controller_state`` (layout in :mod:`tdc_control.loop.state_layout`); no effort, no message;
 - ``~/reference`` (JointState) → reference knots, ``~/joint_trajectory`` (JointTrajectory) →
   :class:`~tdc_control.trajectory.Trajectory` (checked and started by the loop as
-  joint_trajectory_controller does, :mod:`tdc_control.trajectory`);
+  joint_trajectory_controller does, :mod:`tdc_control.reference.trajectory`);
 - parameters: declared from the specs (an override naming none of them is refused at
   start-up); a SetParameters value of an unknown name, a wrong type or against its spec's
   rule is refused naming the field (:class:`~tdc_control.ros_params.CheckedParameters`);
@@ -57,24 +57,27 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension, MultiArrayLayout
 from trajectory_msgs.msg import JointTrajectory
 
-from tdc_control import interface, state_layout
-from tdc_control.health import Health, Level
+from tdc_control import interface
 from tdc_control.laws.base import Law
-from tdc_control.loop import ControlLoop, JointMap, Outcome, Rejected, Sample
-from tdc_control.node_specs import CONTROLLER_NODE_SPECS, ON_DEACTIVATE
+from tdc_control.loop import state_layout
+from tdc_control.loop.control_loop import ControlLoop, Outcome
+from tdc_control.loop.envelope import JointMap, Rejected, Sample
+from tdc_control.loop.health import Health, Level
+from tdc_control.loop.node_specs import CONTROLLER_NODE_SPECS, ON_DEACTIVATE
+from tdc_control.loop.validation import controller_specs
 from tdc_control.params import ConfigError, check_choice
-from tdc_control.raw_cdr import EffortCommandEncoder, JointStateDecoder, peek_stamp_ns
-from tdc_control.realtime import CpuLatencyRequest, apply_process_settings
-from tdc_control.reference_stream import make_knot
+from tdc_control.reference.stream import make_knot
 from tdc_control.ros import qos
 from tdc_control.ros.diagnostics import diagnostic_array
 from tdc_control.ros.events import NodeEventLog
 from tdc_control.ros.input import DedicatedSubscription
 from tdc_control.ros.lifecycle import ManagedNode
+from tdc_control.ros.params import check_types, node_params, parameters_to_dict, run_node
+from tdc_control.ros.raw_cdr.decode import JointStateDecoder, peek_stamp_ns
+from tdc_control.ros.raw_cdr.encode import EffortCommandEncoder
+from tdc_control.ros.realtime import CpuLatencyRequest, apply_process_settings
 from tdc_control.ros.stamps import stamp_to_ns
 from tdc_control.ros.trajectory_msg import from_msg
-from tdc_control.ros_params import check_types, node_params, parameters_to_dict, run_node
-from tdc_control.validation import controller_specs
 
 NODE_NAME = interface.CONTROLLER_NODE
 COMMAND_TYPES = interface.COMMAND_TYPES
@@ -121,7 +124,7 @@ class ControllerNode(ManagedNode):
         # Lifecycle publishers: nothing goes out while inactive, even if a path forgot.
         self._command_pub = self.create_lifecycle_publisher(
             command_msg, interface.EFFORT_COMMANDS, qos.STREAM)
-        # The tick path in raw CDR (tdc_control.raw_cdr): joint_states decoded from the
+        # The tick path in raw CDR (tdc_control.ros.raw_cdr): joint_states decoded from the
         # serialized bytes straight into the joint order (a layout cached per name list),
         # the command written into one preallocated message; no message object per tick.
         # serialize_message's slack accepted too: what ros2 bag play publishes from a bag

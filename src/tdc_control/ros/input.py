@@ -11,7 +11,7 @@ import rclpy
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 
-from tdc_control.realtime import set_thread_priority
+from tdc_control.ros.realtime import set_thread_priority
 
 # A raw subscription, its message type and what takes each message: (bytes, message info).
 RawTaker = tuple[Any, type, Callable[[bytes, dict[str, Any]], None]]
@@ -50,7 +50,7 @@ class DedicatedSubscription:
     wake-ups would hold the GIL for a good part of a millisecond, 20 times a second.
 
     ``raw``: ``callback`` gets the serialized CDR bytes (decoded by the node itself,
-    :mod:`tdc_control.raw_cdr`), not a message object.
+    :mod:`tdc_control.ros.raw_cdr`), not a message object.
     """
 
     _count: dict[str, int] = {}

@@ -37,9 +37,9 @@ from typing import Any
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.parameter import Parameter
 
-from tdc_control.node_specs import AUTOSTART_SPEC
+from tdc_control.loop.node_specs import AUTOSTART_SPEC
 from tdc_control.params import ConfigError, Params, ParamSpec
-from tdc_control.ros_params import CheckedParameters, declare_specs
+from tdc_control.ros.params import CheckedParameters, declare_specs
 
 SUCCESS = TransitionCallbackReturn.SUCCESS
 FAILURE = TransitionCallbackReturn.FAILURE

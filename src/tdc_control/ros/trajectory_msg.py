@@ -5,8 +5,8 @@ from __future__ import annotations
 
 from typing import Any
 
+from tdc_control.reference.trajectory import Trajectory, TrajectoryPoint
 from tdc_control.ros.stamps import stamp_to_ns
-from tdc_control.trajectory import Trajectory, TrajectoryPoint
 
 
 def from_msg(msg: Any) -> Trajectory:

@@ -4,7 +4,7 @@ The plant's and the controller's ROS 2 topics go through unchanged: their CDR by
 type's ``ros2msg`` definition as schema (as foxglove_bridge and rosbag2 give them), so the
 Foxglove app decodes them itself (its Diagnostics panels read ``/diagnostics`` directly).
 ``~/controller_state`` is a ``Float64MultiArray`` whose meaning sits in its layout labels
-(:mod:`tdc_control.state_layout`); the view sends it as JSON with the fields named, one
+(:mod:`tdc_control.loop.state_layout`); the view sends it as JSON with the fields named, one
 object per joint, so a plot path reads ``/tdc_controller/controller_state.joints.joint1.error``.
 """
 
@@ -14,8 +14,8 @@ import math
 from collections.abc import Sequence
 from typing import Any
 
-from tdc_control.commands.common import CONTROLLER_NODE
-from tdc_control.state_layout import FIELDS, unpack
+from tdc_control.interface import CONTROLLER_NODE
+from tdc_control.loop.state_layout import FIELDS, unpack
 
 STATE_TOPIC = f'/{CONTROLLER_NODE}/controller_state'
 # The ROS topics the view forwards as they are (CDR, ros2msg schema).

@@ -39,67 +39,31 @@ from __future__ import annotations
 
 import enum
 import logging
-import operator
 import time
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from tdc_control.health import EventLog, Health, Level, silent
-from tdc_control.laws import Law, build_law, law_specs
-from tdc_control.laws.base import SCALAR_MAX_JOINTS
-from tdc_control.node_specs import LOOP_SPECS as LOOP_SPECS
-from tdc_control.node_specs import MAX_SAMPLE_MAGNITUDE as MAX_SAMPLE_MAGNITUDE
-from tdc_control.node_specs import REFERENCE_MODES as REFERENCE_MODES
+from tdc_control.loop.config import Config, build_config
+from tdc_control.loop.envelope import Rejected, Sample
+from tdc_control.loop.health import EventLog, Health, Level, silent
+from tdc_control.loop.reference_source import ReferenceSource
+from tdc_control.loop.stats import TickCounters, TrackingStats
+from tdc_control.loop.supervisor import LoopState, Supervisor, Transition
 from tdc_control.params import (
-    ConfigError,
     Params,
-    ParamSpec,
     all_finite,
-    check_choice,
-    finite_float,
-    joint_array,
-    positive_float,
 )
-from tdc_control.realtime import LatencyHistogram, RunningMoments
-from tdc_control.reference import REFERENCE_SPECS, Reference, ReferenceSample, tick_time_s
-from tdc_control.reference_stream import Knot, ReferenceStream
-from tdc_control.trajectory import (
-    JointTrajectoryReference,
+from tdc_control.reference.stream import Knot
+from tdc_control.reference.trajectory import (
     Rejection,
-    Started,
     Trajectory,
-    TrajectoryOptions,
 )
-from tdc_control.validation import validate_params
 
 # A non-finite effort or an exception in this many ticks in a row is a fault.
 MAX_TICK_FAILURES = 10
-INF = float('inf')
-
-
-class LoopState(enum.Enum):
-    """waiting → running ⇄ fault (the ``state`` value of ``/diagnostics``)."""
-
-    WAITING = 'waiting'
-    RUNNING = 'running'
-    FAULT = 'fault'
-
-
-class Transition(enum.Enum):
-    """What a sample's stamp step means to the law's history (:meth:`Supervisor.classify`)."""
-
-    START = 'start'          # the first sample: the law starts from it
-    RESTART = 'restart'      # the stamp went back (simulator restart): as at start-up
-    GAP = 'gap'              # a step above max_stamp_gap: fault, history re-initialised
-    SKIP = 'skip'            # a few samples missed: history re-initialised, counted
-    RECOVER = 'recover'      # samples back after a state_timeout, no stamp gap: continue
-    CONTINUE = 'continue'    # the next sample
-    # the first sample after ControlLoop.activate, stamps gone on meanwhile (the plant kept
-    # running): history re-initialised from it, slew-limited from its effort, not a fault
-    ACTIVATE = 'activate'
 
 
 class Outcome(enum.Enum):
@@ -113,408 +77,12 @@ class Outcome(enum.Enum):
 
 
 @dataclass(frozen=True)
-class Sample:
-    """One accepted joint_states message, in the controller's ``joints`` order: position
-    (rad), velocity (rad/s) and the applied effort where the message has them."""
-
-    stamp_ns: int
-    position: np.ndarray
-    velocity: np.ndarray | None
-    effort: np.ndarray | None
-
-
-@dataclass(frozen=True)
-class Rejected:
-    """A joint_states message that gives no sample, and why (``missing_joint``,
-    ``duplicate_names``, ``length_mismatch``, ``non_finite``)."""
-
-    stamp_ns: int
-    reason: str
-
-
-@dataclass(frozen=True)
-class Envelope:
-    """The range of a plausible sample per joint: position (rad) in [low, high], |velocity|
-    (rad/s) and |effort| at most their limits, every value within
-    :data:`MAX_SAMPLE_MAGNITUDE`. A sample outside is rejected, never fed to the law."""
-
-    position_low: np.ndarray
-    position_high: np.ndarray
-    velocity_limit: np.ndarray
-    effort_limit: np.ndarray
-
-    @classmethod
-    def from_params(cls, params: Params, n_joints: int) -> Envelope:
-        """From the ``envelope.*`` parameters; ConfigError names the field, value and rule."""
-        name = 'envelope.position_limits'
-        pairs = params.get(name, [-INF, INF])
-        try:
-            flat = np.array(pairs, dtype=float).reshape(-1)
-        except (TypeError, ValueError):
-            raise ConfigError(f'{name}: {pairs!r} is not a list of numbers') from None
-        if flat.size == 2:
-            flat = np.tile(flat, n_joints)
-        if flat.size != 2 * n_joints:
-            raise ConfigError(f'{name}: {pairs!r} has {flat.size} values; expected 2 (low, high '
-                              f'for every joint) or {2 * n_joints} (low, high per joint)')
-        low, high = flat[0::2], flat[1::2]
-        if np.isnan(flat).any() or not (low < high).all():
-            raise ConfigError(f'{name}: {pairs!r} must be pairs of numbers with low < high')
-        velocity = joint_array('envelope.velocity_limit',
-                               params.get('envelope.velocity_limit', INF), n_joints,
-                               positive=True, allow_inf=True)
-        effort = joint_array('envelope.effort_limit', params.get('envelope.effort_limit', INF),
-                             n_joints, positive=True, allow_inf=True)
-        cap = MAX_SAMPLE_MAGNITUDE
-        return cls(np.maximum(low, -cap), np.minimum(high, cap), np.minimum(velocity, cap),
-                   np.minimum(effort, cap))
-
-    # Few joints: (low, high) of θ, θ̇, τ concatenated, as Python floats (numpy's per-call
-    # cost on tiny arrays was 5 µs of the path from sample to command); None above.
-    _scalar_bounds: tuple[tuple[float, ...], tuple[float, ...]] | None = field(
-        init=False, repr=False, compare=False, default=None)
-
-    def __post_init__(self) -> None:
-        if self.position_low.size <= SCALAR_MAX_JOINTS:
-            low = np.concatenate((self.position_low, -self.velocity_limit, -self.effort_limit))
-            high = np.concatenate((self.position_high, self.velocity_limit, self.effort_limit))
-            object.__setattr__(self, '_scalar_bounds',
-                               (tuple(low.tolist()), tuple(high.tolist())))
-
-    def violation(self, sample: Sample) -> str:
-        """'' if ``sample`` is inside, else the reason: ``non_finite`` or
-        ``out_of_envelope``. (NaN fails every comparison: the fast test catches it too.)"""
-        bounds = self._scalar_bounds
-        if bounds is not None and sample.velocity is not None and sample.effort is not None:
-            # −limit ≤ x ≤ limit ⇔ |x| ≤ limit: the array test's comparisons, on floats
-            values = (sample.position.tolist() + sample.velocity.tolist()
-                      + sample.effort.tolist())
-            if all(map(operator.le, bounds[0], values)) and all(
-                    map(operator.le, values, bounds[1])):
-                return ''
-            return self._outside_reason(sample)
-        position, velocity, effort = sample.position, sample.velocity, sample.effort
-        if (((position >= self.position_low) & (position <= self.position_high)).all()
-                and (velocity is None or (np.abs(velocity) <= self.velocity_limit).all())
-                and (effort is None or (np.abs(effort) <= self.effort_limit).all())):
-            return ''
-        return self._outside_reason(sample)
-
-    @staticmethod
-    def _outside_reason(sample: Sample) -> str:
-        values = [v for v in (sample.position, sample.velocity, sample.effort) if v is not None]
-        if not all(np.isfinite(v).all() for v in values):
-            return 'non_finite'
-        return 'out_of_envelope'
-
-
-@dataclass(frozen=True)
 class TickResult:
     """The answer to one sample: the effort to command (None: command nothing)."""
 
     effort: np.ndarray | None
     outcome: Outcome
     detail: str = ''
-
-
-@dataclass
-class Config:
-    """A checked configuration: the law object and reference generator built from it."""
-
-    params: Params
-    law: Law
-    generator: Reference
-    mode: str
-    trajectory: TrajectoryOptions
-    reference_timeout: float
-    state_timeout: float
-    max_stamp_gap_ns: int
-    use_measured_effort: bool
-    envelope: Envelope
-
-
-def loop_specs() -> tuple[ParamSpec, ...]:
-    """Every parameter a :class:`ControlLoop` reads: the loop's, the laws', the reference's."""
-    return LOOP_SPECS + law_specs() + REFERENCE_SPECS
-
-
-def default_params(**overrides: Any) -> Params:
-    """The defaults of :func:`loop_specs`, with ``overrides`` (dotted names via a dict)."""
-    return {**{spec.name: spec.default for spec in loop_specs()}, **overrides}
-
-
-def build_config(params: Params, n_joints: int) -> Config:
-    """Build and check everything a configuration implies; ValueError (a
-    :class:`~tdc_control.params.ConfigError`) names what is wrong.
-
-    The whole set is checked first (:func:`~tdc_control.validation.validate_params`): every
-    parameter's rule, those of the laws not in use too, so that a value stored unchecked
-    cannot break a later law switch. ``max_stamp_gap`` < 0 means 10·L, 0 disables the gap
-    check.
-    """
-    # build_active_law=False: it is built just below (one LQR design per change, not two)
-    validate_params(params, n_joints, build_active_law=False)
-    law = build_law(params, n_joints)
-    generator = Reference.from_params(params, n_joints)
-    mode = check_choice('reference.mode', params['reference.mode'], REFERENCE_MODES)
-    gap = finite_float('max_stamp_gap', params['max_stamp_gap'])
-    if gap < 0.0:
-        gap = 10.0 * law.sample_period
-    return Config(params, law, generator, mode, TrajectoryOptions.from_params(params),
-                  positive_float('reference.timeout', params['reference.timeout']),
-                  positive_float('state_timeout', params['state_timeout']),
-                  int(round(gap * 1e9)), bool(params['use_measured_effort']),
-                  Envelope.from_params(params, n_joints))
-
-
-class JointMap:
-    """Indices of the controlled joints in a message's name list (cached per name list)."""
-
-    def __init__(self, joints: Sequence[str]) -> None:
-        self.joints = tuple(joints)
-        self._names: tuple[str, ...] | None = None
-        self._index: np.ndarray | None = None
-        self._error = ''
-
-    def lookup(self, names: Sequence[str]) -> tuple[np.ndarray | None, str]:
-        """(indices, '') or (None, reason) with reason duplicate_names / missing_joint."""
-        key = tuple(names)
-        if key != self._names:
-            self._names = key
-            self._index, self._error = None, ''
-            if len(set(key)) != len(key):
-                self._error = 'duplicate_names'
-            else:
-                position = {name: i for i, name in enumerate(key)}
-                missing = [j for j in self.joints if j not in position]
-                if missing:
-                    self._error = 'missing_joint'
-                else:
-                    self._index = np.array([position[j] for j in self.joints], dtype=np.intp)
-        return self._index, self._error
-
-
-class RunStats:
-    """Tracking since the run started (or the last reset): a run explained by /diagnostics
-    alone, without recording the 1 kHz topics."""
-
-    def __init__(self) -> None:
-        self.ticks = 0
-        self.sum_sq: np.ndarray | None = None
-        self.max_error: np.ndarray | None = None
-        self.max_step = 0.0
-        self._last_effort: np.ndarray | None = None
-
-    def add(self, error: np.ndarray, effort: np.ndarray) -> None:
-        self.ticks += 1
-        if self.sum_sq is None or self.max_error is None:
-            self.sum_sq, self.max_error = error * error, np.abs(error)
-        else:
-            self.sum_sq = self.sum_sq + error * error
-            self.max_error = np.maximum(self.max_error, np.abs(error))
-        if self._last_effort is not None:
-            self.max_step = max(self.max_step, float(np.abs(effort - self._last_effort).max()))
-        self._last_effort = effort
-
-    def values(self) -> dict[str, str]:
-        if self.sum_sq is None or self.max_error is None:
-            return {}
-        rms = np.sqrt(self.sum_sq / self.ticks)
-        return {'run_ticks': str(self.ticks),
-                'run_rms_error_rad': ', '.join(f'{v:.9g}' for v in rms),
-                'run_max_error_rad': ', '.join(f'{v:.9g}' for v in self.max_error),
-                'run_max_effort_step': f'{self.max_step:.9g}'}
-
-
-@dataclass
-class Stats:
-    """Counters and timing windows for /diagnostics."""
-
-    ticks: int = 0
-    repeats: int = 0
-    saturated: int = 0
-    resets: int = 0
-    skipped: int = 0
-    configs_applied: int = 0
-    activations: int = 0             # resumes after ControlLoop.activate (a pause)
-    samples: int = 0                 # every tick() call
-    rejected: dict[str, int] = field(default_factory=dict)
-    errors: dict[str, int] = field(default_factory=dict)   # exceptions in a tick, by kind
-    faults: dict[str, int] = field(default_factory=dict)
-    reference: dict[str, int] = field(default_factory=dict)
-    # timing of the ticks since the last report: O(1) per tick, nothing to copy and sort
-    # when /diagnostics is built
-    compute: LatencyHistogram = field(default_factory=LatencyHistogram)
-    periods: RunningMoments = field(default_factory=RunningMoments)
-    run: RunStats = field(default_factory=RunStats)
-
-    @staticmethod
-    def bump(table: dict[str, int], key: str) -> None:
-        table[key] = table.get(key, 0) + 1
-
-
-class Supervisor:
-    """The loop's state (:class:`LoopState`) and what each stamp step means."""
-
-    def __init__(self) -> None:
-        self.state = LoopState.WAITING
-        self.last_ns: int | None = None       # the last answered stamp
-        self.last_wall: float | None = None   # wall time (s) of the last accepted sample
-        self.unaccepted = 0                   # samples since then: rejected or failed
-        self.failures = 0                     # failed ticks in a row
-        self.fault_reason = ''
-        self.fault_latched = False            # a fault not yet reported by health()
-
-    def out_of_order(self, stamp_ns: int, max_gap_ns: int) -> bool:
-        """A stamp behind the last answered one by at most ``max_gap_ns``: a late,
-        reordered sample (rejected as ``out_of_order``), not a simulator restart, which
-        goes back further. With the gap check off (0) every step back is a restart."""
-        last = self.last_ns
-        return (bool(max_gap_ns) and last is not None and self.state is not LoopState.WAITING
-                and stamp_ns < last and last - stamp_ns <= max_gap_ns)
-
-    def classify(self, stamp_ns: int, period_ns: int, max_gap_ns: int) -> Transition:
-        """The transition of a sample stamped ``stamp_ns`` (max_gap_ns 0: no gap check)."""
-        last = self.last_ns
-        if self.state is LoopState.WAITING or last is None:
-            return Transition.START
-        if stamp_ns < last:
-            return Transition.RESTART
-        if max_gap_ns and stamp_ns - last > max_gap_ns:
-            return Transition.GAP
-        if 2 * (stamp_ns - last) > 3 * period_ns:
-            return Transition.SKIP
-        if self.state is LoopState.FAULT:
-            return Transition.RECOVER
-        return Transition.CONTINUE
-
-    def fault(self, reason: str) -> bool:
-        """Enter the fault state (latched until reported); True if it was not in it."""
-        self.fault_reason = reason
-        self.fault_latched = True
-        entered = self.state is not LoopState.FAULT
-        self.state = LoopState.FAULT
-        return entered
-
-    def run(self) -> bool:
-        """Enter the running state; True if it leaves the fault state."""
-        left = self.state is LoopState.FAULT
-        self.state = LoopState.RUNNING
-        return left
-
-    def timed_out(self, now_s: float, state_timeout_s: float) -> bool:
-        return (self.state is LoopState.RUNNING and self.last_wall is not None
-                and now_s - self.last_wall > state_timeout_s)
-
-
-class ReferenceSource:
-    """θ_d at a tick's stamp from the configured ``reference.mode``: the generator (time
-    from the run's first stamp), the ``~/reference`` stream, or ``~/joint_trajectory`` as
-    joint_trajectory_controller runs it
-    (:class:`~tdc_control.trajectory.JointTrajectoryReference`).
-
-    A trajectory is received as plain data (the message mapping stays in the node), checked
-    against the clock of the ticks (the last answered stamp) and started at the next tick;
-    a refused one is counted by reason and logged, and the previous one goes on.
-    """
-
-    def __init__(self, joints: Sequence[str], config: Config, period_ns: int, stats: Stats,
-                 log: EventLog) -> None:
-        self.n = len(joints)
-        self.stream = ReferenceStream(self.n, config.reference_timeout)
-        self.trajectory = JointTrajectoryReference(joints, config.trajectory, period_ns)
-        self.origin_ns: int | None = None
-        self.last: ReferenceSample | None = None     # θ_d of the last answered tick
-        # (stamp, config, origin, θ_d) made by prepare() for the tick of that stamp
-        self._prepared: tuple[int, Config, int, ReferenceSample] | None = None
-        self._stats = stats
-        self._log = log
-
-    def configure(self, config: Config, period_ns: int) -> None:
-        """A new configuration (at a tick): the stream's timeout, JTC's options, the period."""
-        self.stream.timeout = config.reference_timeout
-        self.trajectory.options = config.trajectory
-        self.trajectory.update_period_ns = period_ns
-
-    def receive_trajectory(self, trajectory: Trajectory, now_ns: int | None) -> Rejection | None:
-        """A ``~/joint_trajectory`` trajectory, checked at ``now_ns`` (None before the first
-        tick: checked again when it starts); it starts at the next tick."""
-        rejection = self.trajectory.receive(trajectory, now_ns)
-        if rejection is not None:
-            self._rejected(rejection)
-        return rejection
-
-    def start(self, sample: Sample) -> None:
-        """At start-up or a restart: hold the measured position (JTC's activation); a
-        trajectory received before starts at this tick."""
-        self.trajectory.hold(sample.position, sample.stamp_ns)
-        self.update(sample)
-
-    def update(self, sample: Sample) -> None:
-        """The start of a tick (JTC's update): a trajectory received since the last tick
-        starts here, from the measured state (or, ``interpolate_from_desired_state``, from
-        the last θ_d)."""
-        # JointTrajectoryReference takes the received trajectory and clears it before it
-        # starts it: a trajectory received meanwhile starts at the next tick, not dropped.
-        result = self.trajectory.update(sample.stamp_ns, sample.position, sample.velocity)
-        if isinstance(result, Rejection):
-            self._rejected(result)
-        elif isinstance(result, Started):
-            self._stats.bump(self._stats.reference, 'trajectories')
-            if result.late_ns:
-                self._stats.bump(self._stats.reference, 'trajectory_joined_late')
-                self._log(logging.WARNING,
-                          f'~/joint_trajectory started {result.late_ns * 1e-9:.6g} s after its '
-                          "first point's time: θ_d joins it there (a step, as "
-                          'joint_trajectory_controller)', None)
-
-    def _rejected(self, rejection: Rejection) -> None:
-        stats = self._stats
-        stats.bump(stats.reference, 'trajectory_rejected')
-        stats.bump(stats.reference, f'trajectory_rejected.{rejection.reason}')
-        self._log(logging.WARNING, f'~/joint_trajectory rejected ({rejection.reason}): '
-                  f'{rejection.message}; the previous trajectory goes on', None)
-
-    def prepare(self, config: Config, stamp_ns: int) -> None:
-        """After a command is out: the generator's θ_d at ``stamp_ns`` (the next stamp on
-        the grid), so that the tick of that stamp finds it ready. Only the generator is a
-        function of the stamp alone; the stream and the trajectory wait for the sample."""
-        if config.mode != 'generator' or self.origin_ns is None or self._ready(config,
-                                                                              stamp_ns):
-            return
-        self._prepared = (stamp_ns, config, self.origin_ns, self._generate(config, stamp_ns))
-
-    def _ready(self, config: Config, stamp_ns: int) -> ReferenceSample | None:
-        prepared = self._prepared
-        if (prepared is not None and prepared[0] == stamp_ns and prepared[1] is config
-                and prepared[2] == self.origin_ns):
-            return prepared[3]
-        return None
-
-    def _generate(self, config: Config, stamp_ns: int) -> ReferenceSample:
-        assert self.origin_ns is not None
-        return config.generator.sample(
-            tick_time_s(stamp_ns - self.origin_ns, config.law.sample_period))
-
-    def sample(self, config: Config, stamp_ns: int, sample: Sample) -> ReferenceSample:
-        """θ_d (and derivatives where known) at a tick's stamp."""
-        mode = config.mode
-        if mode == 'generator':
-            # the same call as the prepared one: the same bits, ready or not
-            return self._ready(config, stamp_ns) or self._generate(config, stamp_ns)
-        status = 'none'
-        found: ReferenceSample | None = None
-        if mode == 'topic':
-            found, status = self.stream.sample(stamp_ns * 1e-9)
-        else:
-            found, status = self.trajectory.sample(stamp_ns)
-        if status in ('stale', 'empty', 'none'):
-            self._stats.bump(self._stats.reference, status)
-        if found is None:                   # nothing received yet: hold
-            held = self.last.position if self.last is not None else sample.position
-            zeros = np.zeros(self.n)
-            return ReferenceSample(held, zeros, zeros.copy())
-        return found
 
 
 class ControlLoop:
@@ -545,7 +113,7 @@ class ControlLoop:
         self.law = self.config.law
         self._pending: Config | None = None     # applied at the next tick
         self._staged: Config | None = None      # checked, waiting for commit()
-        self.stats = Stats()
+        self.stats = TickCounters()
         # The last command's statistics, taken by record_tick() once it is out (θ_d, θ, τ,
         # compute time): not on the path from sample to command.
         self._unrecorded: tuple[np.ndarray, np.ndarray, np.ndarray, float] | None = None
@@ -732,7 +300,7 @@ class ControlLoop:
         reference = self.reference
         reference.origin_ns = sample.stamp_ns
         reference.last = None
-        self.stats.run = RunStats()
+        self.stats.run = TrackingStats()
         previous = None
         if self.config.mode != 'generator':
             # θ_d(k−1) from the stream, so TDCIM's θ_d difference does not see the step from

@@ -28,12 +28,13 @@ from typing import Any, Literal
 
 import numpy as np
 
-from tdc_control.latency import DelayLine, LatencyModel
+from tdc_control.latency.delay_line import DelayLine
+from tdc_control.latency.model import LatencyModel
 from tdc_control.laws import Law, build_law, law_specs
+from tdc_control.loop.validation import validate_params
+from tdc_control.metrics.run import DEFAULT_CUTOFF_HZ, DEFAULT_SETTLE_S, RunMetrics, run_metrics
 from tdc_control.params import ConfigError, parse_override, period_count, positive_float
-from tdc_control.reference import REFERENCE_SPECS, Reference
-from tdc_control.run_metrics import DEFAULT_CUTOFF_HZ, DEFAULT_SETTLE_S, RunMetrics, run_metrics
-from tdc_control.validation import validate_params
+from tdc_control.reference.generators import REFERENCE_SPECS, Reference
 from tdc_plant_sim import build_plant
 from tdc_plant_sim.plant import Measurement, Plant
 
@@ -79,7 +80,7 @@ class SimResult:
     def metrics(self, settle_s: float = DEFAULT_SETTLE_S,
                 cutoff_hz: float = DEFAULT_CUTOFF_HZ) -> RunMetrics:
         """Saturation, high-frequency effort, chatter and maxima per joint
-        (:mod:`tdc_control.run_metrics`); saturated ticks are those whose command the law
+        (:mod:`tdc_control.metrics.run`); saturated ticks are those whose command the law
         clamped."""
         return run_metrics(self.time_s, self.error, self.effort, self.joint_names,
                            self.meta.get('effort_limit'),

@@ -1,48 +1,5 @@
-"""Raw CDR codec for the tick path: joint states in, commands out, without message objects.
-
-rclpy builds a Python message object for every sample it takes and serialises one for every
-sample it publishes; at 1 kHz that is most of a node's time. A subscription created with
-``raw=True`` hands over the serialized bytes, and ``Publisher.publish`` accepts bytes, so a
-node can skip both. This module is what it needs, pure (no rclpy import):
-
-* :class:`JointStateDecoder` (controller side): a ``sensor_msgs/JointState`` → stamp (ns) and
-  position / velocity / effort in the controller's joint order, as numpy arrays, or the reason
-  the message is rejected (the controller's reasons: ``duplicate_names``, ``missing_joint``,
-  ``length_mismatch``, ``non_finite``; and ``malformed`` / ``unsupported_encoding`` for bytes
-  that are not a well-formed XCDR1 JointState).
-* :class:`EffortCommandDecoder` (plant side): ``effort_commands`` as JointState (name + effort)
-  or ``std_msgs/Float64MultiArray`` → effort in the plant's joint order, with the plant node's
-  reasons (``unknown_joint``, ``missing_joint``, ...).
-* Encoders writing into one preallocated buffer: :class:`EffortCommandEncoder` (JointState
-  with name + effort + stamp, or Float64MultiArray), :class:`JointStateEncoder` (name,
-  position, velocity, effort, stamp) and :func:`encode_clock` (``rosgraph_msgs/Clock``).
-
-Wire format (OMG XCDR1 "plain CDR", what Fast DDS sends for ROS 2 types): a 4-byte
-encapsulation header (``00 01`` little endian, ``00 00`` big endian, 2 option bytes), then
-the fields, each aligned to its size (4 for counts and string lengths, 8 for float64)
-relative to the end of the header; a string is a uint32 length counting its NUL, the bytes
-and the NUL; a sequence is a uint32 count and its elements. Padding bytes and bytes after
-the message may be anything (rmw_fastrtps leaves them uninitialised), so they are never
-compared or required to be zero. What DDS delivers (a ``raw=True`` take) ends exactly where
-the message ends, and nothing else is accepted by default: a count that lies low leaves bytes
-over. rclpy's ``serialize_message`` instead sizes its buffer as if every float64 sequence,
-empty or not, were aligned to 8, and leaves the unused bytes after the message; with
-``from_serialize_message=True`` exactly that slack (computed as it does) is accepted too.
-(Slack bytes can hold a valid tail, so a lie inside such a buffer may read as another valid
-message: bytes from DDS are the ones to decode strictly.) The nodes nevertheless decode with
-``from_serialize_message=True``: a bag written by a script through ``serialize_message``
-(the usual rosbag2_py recipe) holds such buffers, ``ros2 bag play`` publishes them as they
-are, and rclpy's own deserialiser, which the nodes replaced, accepts them; a lie must then
-also land exactly on that slack, and the counts are still checked against each other.
-
-Decoding is fast for a name list seen before: the first message of a given ``header.frame_id``
-+ ``name`` block is parsed and validated in full, and its layout (where the counts and the
-float64 arrays sit, which element is which controlled joint) is cached under the bytes of that
-block. A later message whose block is the same bytes and whose counts are the same is read
-with one ``numpy.frombuffer`` and one gather; anything else (new names, other counts, a
-truncated buffer, lengths that lie) falls back to the full parse, which rejects what is not
-well formed. A cached layout is only ever used for bytes equal to those it was learnt from, so
-a known layout never maps a value to the wrong joint.
+"""Decoding the tick path's messages from raw CDR: joint states (a layout cached per name
+list) and effort commands, without message objects.
 """
 
 from __future__ import annotations
@@ -56,26 +13,21 @@ from typing import NamedTuple
 import numpy as np
 
 from tdc_control.params import all_finite
+from tdc_control.ros.raw_cdr.wire import (
+    _STAMP,
+    CDR_BE,
+    CDR_LE,
+    HEADER_SIZE,
+    INT32_MAX,
+    MAX_STRING_BYTES,
+    NS_PER_S,
+    CdrError,
+)
 
 Array = np.ndarray
 
-HEADER_SIZE = 4
-CDR_BE = b'\x00\x00'
-CDR_LE = b'\x00\x01'
-# A joint name longer than this is not a name but a corrupt length (and would be copied).
-MAX_STRING_BYTES = 1 << 16
+
 LAYOUT_CACHE_SIZE = 4
-NS_PER_S = 1_000_000_000
-INT32_MIN, INT32_MAX = -(1 << 31), (1 << 31) - 1
-_STAMP = struct.Struct('<iI')    # builtin_interfaces/Time, little endian
-
-
-class CdrError(ValueError):
-    """Bytes that are not a well-formed message; ``reason`` is the counter key."""
-
-    def __init__(self, reason: str, detail: str) -> None:
-        super().__init__(f'{reason}: {detail}')
-        self.reason = reason
 
 
 @dataclass(frozen=True, slots=True)
@@ -257,7 +209,7 @@ def parse_float64_multi_array(data: bytes | memoryview, from_serialize_message: 
 
 # ----------------------------------------------------------------------------- decoding
 @dataclass(frozen=True, slots=True)
-class _Layout:
+class _FieldOffsets:
     """Where a known JointState keeps its values (see the module docstring)."""
 
     kind: bytes             # encapsulation bytes 0–1
@@ -277,15 +229,15 @@ class _Layout:
     swap: bool              # big-endian data: convert to native floats
 
 
-class _LayoutCache:
+class _FieldOffsetsCache:
     """The last few layouts, most recent first; a hit needs equal bytes and counts."""
 
     def __init__(self) -> None:
-        self.layouts: list[_Layout] = []
+        self.layouts: list[_FieldOffsets] = []
         self.hits = 0
         self.misses = 0
 
-    def find(self, data: bytes) -> _Layout | None:
+    def find(self, data: bytes) -> _FieldOffsets | None:
         size = len(data)
         for layout in self.layouts:
             if ((size == layout.size or size == layout.size_with_slack)
@@ -298,13 +250,13 @@ class _LayoutCache:
         self.misses += 1
         return None
 
-    def add(self, layout: _Layout) -> None:
+    def add(self, layout: _FieldOffsets) -> None:
         self.layouts.insert(0, layout)
         del self.layouts[LAYOUT_CACHE_SIZE:]
 
 
 def _make_layout(data: bytes, parsed: _Parsed, wanted: tuple[Array | None, ...],
-                 slack: bool) -> _Layout:
+                 slack: bool) -> _FieldOffsets:
     """The layout of ``parsed``: ``wanted`` gives, per array (position, velocity, effort),
     the element indices to take in joint order (None: not taken)."""
     order = '<' if data[0:2] == CDR_LE else '>'
@@ -325,7 +277,7 @@ def _make_layout(data: bytes, parsed: _Parsed, wanted: tuple[Array | None, ...],
         fmt += f'{offset - cursor}x' + 'I' if offset > cursor else 'I'
         cursor = offset + 4
     counts = struct.Struct(fmt)
-    return _Layout(
+    return _FieldOffsets(
         kind=bytes(data[0:2]), key=bytes(data[12:parsed.block_end]),
         block_end=parsed.block_end, counts=counts, counts_offset=parsed.counts_offset,
         expected_counts=tuple(count for _, count in parsed.arrays),  # type: ignore[arg-type]
@@ -335,7 +287,7 @@ def _make_layout(data: bytes, parsed: _Parsed, wanted: tuple[Array | None, ...],
         parts=parts, swap=order == '>')  # type: ignore[arg-type]
 
 
-def _gather(data: bytes, layout: _Layout) -> Array:
+def _gather(data: bytes, layout: _FieldOffsets) -> Array:
     """The wanted float64 values of ``data`` (laid out as ``layout``), native floats."""
     values = np.frombuffer(data, layout.dtype, layout.length, layout.first)[layout.take]
     return values.astype(float) if layout.swap else values
@@ -365,7 +317,7 @@ class JointStateDecoder:
         self.joints = tuple(joints)
         self.from_serialize_message = from_serialize_message
         self.n = len(self.joints)
-        self.cache = _LayoutCache()
+        self.cache = _FieldOffsetsCache()
         self.rejected: Counter[str] = Counter()
 
     def decode(self, data: bytes) -> JointSample | str:
@@ -388,7 +340,7 @@ class JointStateDecoder:
         effort = values[n + velocities:2 * n + velocities] if efforts else None
         return JointSample(sec * NS_PER_S + nanosec, position, velocity, effort)
 
-    def _learn(self, data: bytes) -> _Layout | str:
+    def _learn(self, data: bytes) -> _FieldOffsets | str:
         try:
             parsed = _parse_joint_state(data, self.from_serialize_message)
         except CdrError as exc:
@@ -437,7 +389,7 @@ class EffortCommandDecoder:
         self.from_serialize_message = from_serialize_message
         self.n = len(self.joints)
         self.command_type = command_type
-        self.cache = _LayoutCache()
+        self.cache = _FieldOffsetsCache()
         self.rejected: Counter[str] = Counter()
         self.stamp_ns: int | None = None
 
@@ -481,161 +433,3 @@ class EffortCommandDecoder:
         sec, nanosec = layout.stamp.unpack_from(data, 4)
         self.stamp_ns = sec * NS_PER_S + nanosec
         return _gather(data, layout)
-
-
-# ----------------------------------------------------------------------------- encoding
-class _Writer:
-    """Builds an XCDR1 little-endian message (padding zeroed) and notes offsets."""
-
-    def __init__(self) -> None:
-        self.buffer = bytearray(CDR_LE + b'\x00\x00')
-
-    def align(self, size: int) -> None:
-        self.buffer += bytes(-(len(self.buffer) - HEADER_SIZE) % size)
-
-    def uint32(self, value: int) -> int:
-        self.align(4)
-        offset = len(self.buffer)
-        self.buffer += struct.pack('<I', value)
-        return offset
-
-    def string(self, value: str) -> None:
-        raw = value.encode('utf-8') + b'\x00'
-        self.uint32(len(raw))
-        self.buffer += raw
-
-    def float64_sequence(self, count: int) -> int:
-        """A sequence of ``count`` zeros; returns the offset of the first."""
-        self.uint32(count)
-        if count:
-            self.align(8)
-        offset = len(self.buffer)
-        self.buffer += bytes(8 * count)
-        return offset
-
-
-def _stamp_parts(stamp_ns: int) -> tuple[int, int]:
-    sec, nanosec = divmod(int(stamp_ns), NS_PER_S)
-    if not INT32_MIN <= sec <= INT32_MAX:
-        raise ValueError(f'stamp_ns: {stamp_ns!r} is outside builtin_interfaces/Time (int32 '
-                         'seconds)')
-    return sec, nanosec
-
-
-class _Encoder:
-    """A preallocated message whose stamp and float64 arrays are overwritten in place."""
-
-    def __init__(self, writer: _Writer, stamp_offset: int | None) -> None:
-        self.buffer = writer.buffer
-        self._stamp_offset = stamp_offset
-
-    def _view(self, offset: int, count: int) -> Array:
-        return np.frombuffer(self.buffer, dtype='<f8', count=count, offset=offset)
-
-    def _set_stamp(self, stamp_ns: int) -> None:
-        assert self._stamp_offset is not None
-        _STAMP.pack_into(self.buffer, self._stamp_offset, *_stamp_parts(stamp_ns))
-
-
-def _header(writer: _Writer) -> int:
-    """std_msgs/Header with an empty frame_id; returns the stamp's offset."""
-    stamp = writer.uint32(0)
-    writer.uint32(0)
-    writer.string('')
-    return stamp
-
-
-class EffortCommandEncoder(_Encoder):
-    """Publish-ready bytes of the command for ``joints``: a JointState with ``name`` and
-    ``effort`` (position, velocity empty) and the state's stamp, or a Float64MultiArray
-    (``command_type`` ``float64_multi_array``, no stamp). ``encode`` returns new bytes;
-    the buffer behind them is reused."""
-
-    def __init__(self, joints: Sequence[str], command_type: str = 'joint_state') -> None:
-        writer = _Writer()
-        self.n = len(joints)
-        self.command_type = command_type
-        if command_type == 'joint_state':
-            stamp = _header(writer)
-            writer.uint32(len(joints))
-            for name in joints:
-                writer.string(name)
-            writer.float64_sequence(0)
-            writer.float64_sequence(0)
-            effort = writer.float64_sequence(self.n)
-        elif command_type == 'float64_multi_array':
-            stamp = None
-            writer.uint32(0)              # layout.dim: none
-            writer.uint32(0)              # layout.data_offset
-            effort = writer.float64_sequence(self.n)
-        else:
-            raise ValueError(f'command_type: {command_type!r} must be joint_state or '
-                             'float64_multi_array')
-        super().__init__(writer, stamp)
-        self._effort = self._view(effort, self.n)
-
-    def encode(self, stamp_ns: int, effort: Array | Sequence[float]) -> bytes:
-        """The message with ``effort`` (n values, joint order) at ``stamp_ns``."""
-        if self._stamp_offset is not None:
-            self._set_stamp(stamp_ns)
-        self._effort[:] = effort
-        return bytes(self.buffer)
-
-
-class JointStateEncoder(_Encoder):
-    """Publish-ready joint_states bytes (plant side): ``name``, ``position``, ``velocity``
-    (``with_velocity`` False: empty, a plant without a velocity sensor), ``effort``."""
-
-    def __init__(self, joints: Sequence[str], with_velocity: bool = True) -> None:
-        writer = _Writer()
-        self.n = n = len(joints)
-        stamp = _header(writer)
-        writer.uint32(n)
-        for name in joints:
-            writer.string(name)
-        position = writer.float64_sequence(n)
-        velocity = writer.float64_sequence(n if with_velocity else 0)
-        effort = writer.float64_sequence(n)
-        super().__init__(writer, stamp)
-        self._position = self._view(position, n)
-        self._velocity = self._view(velocity, n) if with_velocity else None
-        self._effort = self._view(effort, n)
-
-    def encode(self, stamp_ns: int, position: Array | Sequence[float],
-               velocity: Array | Sequence[float] | None,
-               effort: Array | Sequence[float]) -> bytes:
-        self._set_stamp(stamp_ns)
-        self._position[:] = position
-        if self._velocity is not None:
-            if velocity is None:
-                raise ValueError('velocity: None, but this encoder was built with_velocity')
-            self._velocity[:] = velocity
-        self._effort[:] = effort
-        return bytes(self.buffer)
-
-
-_CLOCK = struct.Struct('<4siI')
-
-
-def encode_clock(stamp_ns: int) -> bytes:
-    """``rosgraph_msgs/Clock`` bytes for ``stamp_ns``."""
-    return _CLOCK.pack(CDR_LE + b'\x00\x00', *_stamp_parts(stamp_ns))
-
-
-class TimeReferenceEncoder(_Encoder):
-    """Publish-ready ``sensor_msgs/TimeReference`` bytes: ``header.stamp``, ``time_ref`` and
-    a fixed ``source`` (the plant's record of when each command took effect,
-    :mod:`tdc_plant_sim.plant_node`)."""
-
-    def __init__(self, source: str) -> None:
-        writer = _Writer()
-        stamp = _header(writer)
-        self._time_ref_offset = writer.uint32(0)
-        writer.uint32(0)
-        writer.string(source)
-        super().__init__(writer, stamp)
-
-    def encode(self, stamp_ns: int, time_ref_ns: int) -> bytes:
-        self._set_stamp(stamp_ns)
-        _STAMP.pack_into(self.buffer, self._time_ref_offset, *_stamp_parts(time_ref_ns))
-        return bytes(self.buffer)

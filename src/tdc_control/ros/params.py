@@ -45,7 +45,6 @@ from rclpy.parameter import Parameter
 from tdc_control.params import ConfigError, Params, ParamSpec, check_names
 
 # moved to tdc_control.ros.input; the name stays importable from here
-from tdc_control.ros.input import DedicatedSubscription as DedicatedSubscription
 
 _TYPES: dict[str, Parameter.Type] = {
     'bool': Parameter.Type.BOOL,

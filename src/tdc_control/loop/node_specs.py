@@ -10,19 +10,23 @@ everywhere.
 from __future__ import annotations
 
 from tdc_control import interface
+from tdc_control.loop.realtime_specs import REALTIME_SPECS
 from tdc_control.params import ParamSpec
-from tdc_control.realtime import REALTIME_SPECS
 
 COMMAND_TYPES = interface.COMMAND_TYPES
+
+
 REFERENCE_MODES = ('generator', 'topic', 'trajectory')
+
 
 # The largest magnitude of a position (rad), velocity (rad/s) or effort accepted even with
 # infinite envelope limits: the laws square differences and divide by L², so a finite but
 # absurd 1e300 would overflow (or poison TDCIM's integral for thousands of samples).
 MAX_SAMPLE_MAGNITUDE = 1e150
+
+
 INF = float('inf')
-# What the real-time plant's drive does when the commands stop (tdc_plant_sim.drivers).
-ON_COMMAND_TIMEOUT = ('brake', 'hold', 'zero')
+
 
 LOOP_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec('reference.mode', 'generator', 'string',
@@ -70,14 +74,17 @@ LOOP_SPECS: tuple[ParamSpec, ...] = (
               "the time-delay estimate; otherwise the law's own clamped output."),
 )
 
+
 # The one command a managed controller publishes on deactivate (tdc_control.ros.lifecycle).
 ON_DEACTIVATE = ('hold', 'zero')
+
 
 AUTOSTART_SPEC = ParamSpec(
     'autostart', True, 'bool',
     'Managed (lifecycle) node: configure and activate at start-up, so it runs as an '
     'unmanaged node would; false: start unconfigured and wait for ~/change_state '
     '(ros2 lifecycle set NODE configure, activate).', read_only=True)
+
 
 CONTROLLER_NODE_SPECS: tuple[ParamSpec, ...] = (
     AUTOSTART_SPEC,
@@ -97,52 +104,5 @@ CONTROLLER_NODE_SPECS: tuple[ParamSpec, ...] = (
               'It goes out after the command; a larger value spares the tick path and the '
               'network, at the cost of a coarser record.', ge=1, le=1_000_000),
     *LOOP_SPECS,
-    *REALTIME_SPECS,
-)
-
-# the keys of tdc_plant_sim.drivers.DRIVERS (a test checks they agree)
-PLANT_MODES = ('lockstep', 'realtime')
-
-PLANT_NODE_SPECS: tuple[ParamSpec, ...] = (
-    ParamSpec('sample_period', 0.001, 'double',
-              'Simulation period L (s): one joint_states message per period.',
-              min_value=1e-6, max_value=1.0, read_only=True),
-    ParamSpec('mode', 'lockstep', 'string',
-              'lockstep (wait for the command answering each state; deterministic) or '
-              'realtime (wall-clock timer, zero-order hold of the latest command).',
-              read_only=True, choices=PLANT_MODES),
-    ParamSpec('command_type', interface.JOINT_STATE_COMMAND, 'string',
-              'effort_commands type: joint_state or float64_multi_array (joints order).',
-              read_only=True, choices=COMMAND_TYPES),
-    ParamSpec('command_timeout', 0.1, 'double',
-              "realtime: with no command for this long (s) the drive's watchdog acts "
-              '(on_command_timeout).',
-              min_value=1e-3),
-    ParamSpec('on_command_timeout', 'brake', 'string',
-              'realtime: what the drive does with no command for command_timeout: brake '
-              '(stop and hold where it is, as before the first command), hold (the holding '
-              'effort at that position) or zero (no effort: a loaded arm falls).',
-              choices=ON_COMMAND_TIMEOUT),
-    ParamSpec('duration', 0.0, 'double',
-              'Stop after this much simulated time (s); 0: run until shut down.',
-              min_value=0.0),
-    ParamSpec('lockstep_timeout', 0.05, 'double',
-              'lockstep: re-send an unanswered state after this long (s), doubling to 1 s.',
-              min_value=1e-4),
-    ParamSpec('wait_for_subscribers', 1, 'integer',
-              'Send the first state once joint_states has this many subscribers (and '
-              'effort_commands a publisher); 0: at once.',
-              min_value=0),
-    ParamSpec('latency', '0', 'string',
-              'lockstep mode: a transport delay between each state and its command, as '
-              'tdc sim --latency: seconds (e.g. 0.0003), uniform:LOW:HIGH, normal:MEAN:STD, '
-              'bag:DIR or bag-sequence:DIR (seeded by latency_seed); the previous command is '
-              'held until the new one arrives and joint_states.effort reports the period mean '
-              'of the applied effort. realtime mode: 0 (the transport has its own delay).',
-              read_only=True),
-    ParamSpec('latency_seed', 0, 'integer', 'Seed of the latency distribution.',
-              read_only=True),
-    ParamSpec('publish_clock', True, 'bool', 'Publish /clock with the simulation time.',
-              read_only=True),
     *REALTIME_SPECS,
 )

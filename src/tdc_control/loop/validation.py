@@ -14,9 +14,9 @@ from collections.abc import Iterable, Mapping
 from typing import Any
 
 from tdc_control.laws import LAW_SPEC, LAWS, law_specs
-from tdc_control.node_specs import CONTROLLER_NODE_SPECS
+from tdc_control.loop.node_specs import CONTROLLER_NODE_SPECS
 from tdc_control.params import Params, ParamSpec, check_names, check_specs
-from tdc_control.reference import REFERENCE_SPECS, Reference
+from tdc_control.reference.generators import REFERENCE_SPECS, Reference
 
 
 def controller_specs() -> tuple[ParamSpec, ...]:

@@ -1,7 +1,7 @@
 """Choosing M̄ from a model.
 
 :func:`tune_loop` (``tdc tune``) works on the linearised coupled loop of
-:mod:`tdc_control.loop_analysis`: full M(q), joint damping, gravity stiffness, the transport
+:mod:`tdc_control.analysis`: full M(q), joint damping, gravity stiffness, the transport
 latency and the effort the estimate uses, over a region of poses and a payload range. It
 returns a diagonal M̄ that is stable on every sample for every common scaling of M̄ within
 the margin, with the best predicted disturbance tracking, or says that none exists and what
@@ -51,49 +51,22 @@ from typing import Any
 
 import numpy as np
 
-from tdc_control.laws import build_law
-from tdc_control.laws.gains import ipid_gains_from_tdcim
-from tdc_control.loop_analysis import (
-    LoopSpec,
-    disturbance_cost,
-    law_model,
-    mass_matrix_of,
-    pose_loops,
-    set_payload,
-)
-from tdc_control.params import ConfigError, joint_array, positive_float
-from tdc_control.region import box_samples as workspace_samples
-from tdc_control.stability import (
+from tdc_control.analysis.closed_loop import LoopSpec
+from tdc_control.analysis.law_models import law_model
+from tdc_control.analysis.linear_plant import mass_matrix_of, set_payload
+from tdc_control.analysis.pose import pose_loops
+from tdc_control.analysis.region import box_samples as workspace_samples
+from tdc_control.analysis.stability import (
     INERTIA_LAWS,
     STABILITY_TOLERANCE,
-    critical_inertia_ratio,
-    lowest_stable_ratio,
     stable_intervals,
 )
-
-__all__ = ['LoopTuneResult', 'TuneResult', 'coupling_factor', 'mass_matrices',
-           'modal_ratio_range', 'tune_loop', 'tune_m_bar', 'workspace_samples']
+from tdc_control.analysis.windows import disturbance_cost
+from tdc_control.laws import build_law
+from tdc_control.laws.gains import ipid_gains_from_tdcim
+from tdc_control.params import ConfigError, joint_array, positive_float
 
 Array = np.ndarray
-MassMatrixFn = Callable[[Array], Array]
-
-
-def mass_matrices(mass_matrix: MassMatrixFn, samples: Array) -> Array:
-    """M(θ) at each sample, shape (count, n, n); each must be symmetric positive definite."""
-    matrices = np.array([np.asarray(mass_matrix(theta), dtype=float) for theta in samples])
-    for theta, m in zip(samples, matrices):
-        if not np.allclose(m, m.T, rtol=1e-9, atol=0.0) or np.linalg.eigvalsh(m)[0] <= 0:
-            raise ConfigError(f'mass matrix at θ = {theta.tolist()!r} is not symmetric '
-                              'positive definite')
-    return matrices
-
-
-def modal_ratio_range(matrices: Array, scale: Array) -> tuple[float, float]:
-    """(min, max) over samples of the eigenvalues of S^½·M⁻¹·S^½, S = diag(scale)."""
-    root = np.sqrt(np.asarray(scale, dtype=float))
-    values = np.array([np.linalg.eigvalsh(np.linalg.inv(m) * np.outer(root, root))
-                       for m in matrices])
-    return float(values.min()), float(values.max())
 
 
 def coupling_factor(matrices: Array, scale: Array) -> tuple[float, int]:
@@ -107,109 +80,6 @@ def coupling_factor(matrices: Array, scale: Array) -> tuple[float, int]:
             worst, index = value, k
     return worst, index
 
-
-@dataclass(frozen=True)
-class TuneResult:
-    """M̄ chosen from a model (see the module docstring for the steps)."""
-
-    law: str
-    sample_period: float
-    safety: float
-    joint_names: tuple[str, ...]
-    k_d: Array
-    k_p: Array
-    samples: Array               # (count, n) configurations (rad)
-    diagonal_min: Array          # min_θ M_jj (kg·m²)
-    diagonal_max: Array          # max_θ M_jj
-    diagonal_argmin: Array       # (n, n): row j is the θ where M_jj is smallest
-    effective_min: Array         # min_θ 1/(M⁻¹)_jj: the inertia with the other joints free
-    critical_ratio: Array        # r_crit per joint (from its K_D, K_P)
-    coupling: float              # κ ≥ 1
-    coupling_configuration: Array  # the θ where κ is reached
-    bound: Array                 # B_j = r_crit,j·min E_j / κ: the largest stable M̄_j
-    m_bar: Array                 # safety·B
-    lowest_ratio: Array          # r_low per joint: the lower edge of the stable window
-    lower_bound: Array           # below this M̄ (same direction) some mode is under r_low
-
-    @property
-    def feasible(self) -> bool:
-        """Whether M̄ is inside [lower_bound, bound] (stable on every sample, pure inertia)."""
-        return bool(np.all(self.m_bar >= self.lower_bound)
-                    and np.all(self.m_bar <= self.bound))
-
-    def ipid_gains(self) -> tuple[Array, Array, Array]:
-        """(K, T_D, T_I) equal to TDCIM with this M̄ (Table 1)."""
-        return ipid_gains_from_tdcim(self.m_bar, self.k_d, self.k_p, self.sample_period)
-
-    def worst_configuration(self) -> Array:
-        """The sampled θ where the loop has the least margin (where κ is reached)."""
-        return self.coupling_configuration
-
-    def controller_params(self) -> dict[str, Any]:
-        """Flat controller params (for ``dump_params_yaml``): law, gains, iPID gains."""
-        k, t_d, t_i = self.ipid_gains()
-        return {'law': self.law, 'joints': list(self.joint_names),
-                'sample_period': self.sample_period, 'm_bar': self.m_bar,
-                'k_d': self.k_d, 'k_p': self.k_p,
-                'ipid.k': k, 'ipid.t_d': t_d, 'ipid.t_i': t_i}
-
-    def summary(self) -> dict[str, Any]:
-        return {'law': self.law, 'sample_period': self.sample_period, 'safety': self.safety,
-                'joints': list(self.joint_names), 'samples': int(len(self.samples)),
-                'diagonal_min': self.diagonal_min.tolist(),
-                'diagonal_max': self.diagonal_max.tolist(),
-                'effective_min': self.effective_min.tolist(),
-                'critical_ratio': self.critical_ratio.tolist(),
-                'coupling': self.coupling,
-                'worst_configuration': self.coupling_configuration.tolist(),
-                'bound': self.bound.tolist(), 'm_bar': self.m_bar.tolist(),
-                'lowest_ratio': self.lowest_ratio.tolist(),
-                'lower_bound': self.lower_bound.tolist(), 'feasible': self.feasible}
-
-
-def tune_m_bar(mass_matrix: MassMatrixFn, lower: Any, upper: Any, joint_names: tuple[str, ...],
-               law: str = 'tdcim', k_d: Any = 20.0, k_p: Any = 100.0,
-               sample_period: float = 0.001, samples: int = 256,
-               safety: float = 0.5) -> TuneResult:
-    """Choose M̄ per joint for ``law`` over the sampled workspace (module docstring)."""
-    n = len(joint_names)
-    if law not in INERTIA_LAWS:
-        raise ConfigError(f'law: {law!r} is not one of {", ".join(INERTIA_LAWS)} (the laws '
-                          'with an inertia estimate M̄)')
-    safety = positive_float('safety', safety)
-    if safety > 1.0:
-        raise ConfigError(f'safety: {safety!r} must be in (0, 1] (M̄ = safety·bound)')
-    period = positive_float('sample_period', sample_period)
-    gains_d = joint_array('k_d', k_d, n, positive=True)
-    gains_p = joint_array('k_p', k_p, n, positive=True)
-    points = workspace_samples(lower, upper, samples)
-    matrices = mass_matrices(mass_matrix, points)
-    diagonal = np.einsum('kjj->kj', matrices)
-    lowest = diagonal.min(axis=0)
-    ratio = np.array([critical_inertia_ratio(law, float(kd), float(kp), period)
-                      for kd, kp in zip(gains_d, gains_p)])
-    if not np.isfinite(ratio).all() or (ratio <= 0).any():
-        raise ConfigError(f'k_d, k_p: {gains_d.tolist()!r}, {gains_p.tolist()!r} at L = '
-                          f'{period!r} s give critical ratios {ratio.tolist()!r}; no finite '
-                          'stable M̄')
-    effective = np.array([1.0 / np.diag(np.linalg.inv(m)) for m in matrices]).min(axis=0)
-    kappa, worst = coupling_factor(matrices, effective)
-    bound = ratio * effective / kappa
-    # Lower edge: M̄ = c·r_crit·E has modes c·ν·r_crit with ν ∈ [ν_min, κ]; the slowest must
-    # stay above r_low on every joint's scale (the largest r_low/r_crit, conservatively).
-    low = np.array([lowest_stable_ratio(law, float(kd), float(kp), period, float(r))
-                    for kd, kp, r in zip(gains_d, gains_p, ratio)])
-    nu_min, _ = modal_ratio_range(matrices, effective)
-    lower_bound = ratio * effective * float(np.max(low / ratio)) / nu_min
-    return TuneResult(law, period, safety, tuple(joint_names), gains_d, gains_p, points,
-                      lowest, diagonal.max(axis=0), points[diagonal.argmin(axis=0)],
-                      effective, ratio, kappa, points[worst], bound, safety * bound, low,
-                      lower_bound)
-
-
-# ====================================================================== the coupled loop
-# `tdc tune` proper: M̄ chosen on the linearised coupled loop (tdc_control.loop_analysis) over
-# a region of poses, a payload range and a transport latency, with a stated margin.
 
 
 @dataclass(frozen=True)

@@ -16,7 +16,7 @@ line. Times are in seconds on the clock of the joint_states stamps.
   does not jump, but reported).
 
 The ``~/joint_trajectory`` reference (one JointTrajectory, JTC's timing and validation) is
-:mod:`tdc_control.trajectory`; it shares :func:`polynomial_segment`.
+:mod:`tdc_control.reference.trajectory`; it shares :func:`polynomial_segment`.
 """
 
 from __future__ import annotations
@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from tdc_control.reference import ReferenceSample
+from tdc_control.reference.generators import ReferenceSample
 
 Array = np.ndarray
 

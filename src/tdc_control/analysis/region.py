@@ -24,7 +24,7 @@ import numpy as np
 from scipy.stats import qmc
 
 from tdc_control.params import ConfigError, positive_int, yaml_load
-from tdc_control.reference import Reference
+from tdc_control.reference.generators import Reference
 
 Array = np.ndarray
 

@@ -5,16 +5,15 @@ bench/bench_bag.py share them.
 
 from __future__ import annotations
 
-import os
 import signal
 import subprocess
 import sys
-import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
-from typing import IO, Any
+from typing import Any
 
 from tdc_control import interface
+from tdc_control.ros.processes import wait_for_line
 
 VENV_BIN = Path(sys.executable).parent
 TDC = str(VENV_BIN / 'tdc')
@@ -86,43 +85,6 @@ def start_recorder(env: dict[str, str], output: Path, *args: str) -> subprocess.
     return start([TDC, 'bag', 'record', '-o', str(output), *args], env)
 
 
-def wait_for_line(stream: IO[str], predicate: Callable[[str], bool], timeout: float,
-                  seen: list[str] | None = None) -> str:
-    """Read lines until one satisfies ``predicate``; TimeoutError after ``timeout`` s,
-    RuntimeError if the stream ends first.
-
-    The lines are read from the pipe's file descriptor a byte at a time, not with
-    ``stream.readline()``: the text wrapper reads ahead, so a second line that arrived with
-    the first would sit in its buffer where ``select`` cannot see it, and the wait would
-    time out with the line already received. Reading no further than the newline leaves
-    everything after it in the pipe for a later call or ``communicate()``. So ``stream``
-    must not have been read through its buffered methods before.
-    """
-    import select
-    fd = stream.fileno()
-    deadline = time.monotonic() + timeout
-    pending = bytearray()
-    while True:
-        remaining = deadline - time.monotonic()
-        if remaining <= 0:
-            raise TimeoutError(f'timed out; output so far: {seen}'
-                               + (f' + {bytes(pending)!r}' if pending else ''))
-        readable, _, _ = select.select([fd], [], [], remaining)
-        if not readable:
-            continue
-        byte = os.read(fd, 1)
-        if not byte:
-            raise RuntimeError(f'process ended; output so far: {seen}'
-                               + (f' + {bytes(pending)!r}' if pending else ''))
-        if byte != b'\n':
-            pending += byte
-            continue
-        line = pending.decode('utf-8', 'replace') + '\n'
-        pending.clear()
-        if seen is not None:
-            seen.append(line.rstrip())
-        if predicate(line):
-            return line
 
 
 def wait_recording(recorder: subprocess.Popen[str], topics: Sequence[str],

@@ -55,8 +55,8 @@ from typing import Any
 
 import numpy as np
 
-from tdc_control.reference import ReferenceSample
-from tdc_control.reference_stream import polynomial_segment
+from tdc_control.reference.generators import ReferenceSample
+from tdc_control.reference.stream import polynomial_segment
 
 NS_PER_S = 1_000_000_000
 # std::numeric_limits<float>::epsilon(): JTC's "zero" for the last point's velocity

@@ -33,8 +33,8 @@ from tdc_control.bag.cdr import typestore
 from tdc_control.bag.metadata import BagMetadata, default_qos
 from tdc_control.bag.writer import BagWriter
 from tdc_control.laws.base import LawInternals
-from tdc_control.sim import SimResult
-from tdc_control.state_layout import layout_for, pack
+from tdc_control.loop.state_layout import layout_for, pack
+from tdc_control.sim.simulate import SimResult
 
 JOINT_STATES = interface.JOINT_STATES_TOPIC
 EFFORT_COMMANDS = interface.EFFORT_COMMANDS_TOPIC

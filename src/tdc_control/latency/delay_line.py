@@ -1,0 +1,89 @@
+"""The transport delay between a controller and its plant as a pure delay line
+(:class:`DelayLine`): each command takes effect its latency after its sample, the previous
+one held until then, and the plant reports the period-mean effort.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from tdc_control.latency.model import LatencyModel, plant_time_quantum
+from tdc_control.params import ConfigError
+
+Array = np.ndarray
+
+
+class DelayLine:
+    """Commands in, plant stepped through the period's segments, reported effort out."""
+
+    def __init__(self, model: LatencyModel, period: float, plant: Any) -> None:
+        if (model.distribution == 'bag_sequence' and model.period_s > 0
+                and abs(model.period_s - period) > 1e-6 * period):
+            # one latency per tick: at another L they would fall on other instants
+            raise ConfigError(f'latency: {model.describe()}: the run was recorded at L = '
+                              f'{model.period_s * 1e3:g} ms, this one has L = '
+                              f'{period * 1e3:g} ms (sample_period); bag-sequence replays it '
+                              'tick by tick at its own L (bag: resamples its latencies at '
+                              'any L)')
+        self.model = model
+        self.period = float(period)
+        self.plant = plant
+        self.quantum = plant_time_quantum(plant, self.period)
+        self._draw = model.generator()
+        self._in_effect = np.asarray(plant.measure().effort, dtype=float).copy()
+        self._in_effect_index = -1
+        self._index = 0                 # commands sent so far: one per period stepped
+        # (arrival time from the start of the present period (s), command index, effort)
+        self._pending: list[tuple[float, int, Array]] = []
+        # the commands that took effect in the last period stepped: (command index, the
+        # time it took effect (s, from the start of the run)), as the plant node reports
+        self.applied: list[tuple[int, float]] = []
+
+    def _round(self, offset: float) -> float:
+        if self.quantum <= 0:
+            return offset
+        return round(offset / self.quantum) * self.quantum
+
+    def step(self, effort: Any) -> Array:
+        """Send τ(k) (computed now, at the sample) and advance the plant one period.
+
+        Returns the period's mean effort as the plant reported it for each segment (what the
+        real-time plant node reports in joint_states.effort).
+        """
+        command = np.asarray(effort, dtype=float).copy()
+        self._pending.append((self._round(self._draw()), self._index, command))
+        self._index += 1
+        self._pending.sort(key=lambda item: (item[0], item[1]))
+        elapsed = 0.0
+        mean = np.zeros_like(self._in_effect)
+        keep: list[tuple[float, int, Array]] = []
+        start = (self._index - 1) * self.period          # this period's (s, from the run's)
+        self.applied = []
+        for arrival, index, value in self._pending:
+            if arrival >= self.period - 1e-12 * self.period:
+                keep.append((arrival - self.period, index, value))
+                continue
+            if index < self._in_effect_index:
+                continue                                    # stale: a newer one is in effect
+            if arrival > elapsed:
+                mean += self._advance(arrival - elapsed)
+                elapsed = arrival
+            self._in_effect, self._in_effect_index = value, index
+            self.applied.append((index, start + elapsed))
+        if self.period > elapsed:
+            mean += self._advance(self.period - elapsed)
+        self._pending = keep
+        return mean / self.period
+
+    def _advance(self, duration: float) -> Array:
+        """Step the plant under the command in effect; the reported effort × duration."""
+        if self.quantum > 0:
+            duration = max(self.quantum, round(duration / self.quantum) * self.quantum)
+        self.plant.step(self._in_effect, duration)
+        return np.asarray(self.plant.measure().effort, dtype=float) * duration
+
+    @property
+    def in_effect(self) -> Array:
+        return self._in_effect

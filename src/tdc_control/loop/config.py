@@ -1,0 +1,77 @@
+"""The control loop's configuration: the law, the reference and the loop's own parameters,
+built and checked as one (:func:`build_config`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+from tdc_control.laws import Law, build_law, law_specs
+from tdc_control.loop.envelope import Envelope
+from tdc_control.loop.node_specs import LOOP_SPECS, REFERENCE_MODES
+from tdc_control.loop.validation import validate_params
+from tdc_control.params import (
+    Params,
+    ParamSpec,
+    check_choice,
+    finite_float,
+    positive_float,
+)
+from tdc_control.reference.generators import (
+    REFERENCE_SPECS,
+    Reference,
+)
+from tdc_control.reference.trajectory import (
+    TrajectoryOptions,
+)
+
+
+@dataclass
+class Config:
+    """A checked configuration: the law object and reference generator built from it."""
+
+    params: Params
+    law: Law
+    generator: Reference
+    mode: str
+    trajectory: TrajectoryOptions
+    reference_timeout: float
+    state_timeout: float
+    max_stamp_gap_ns: int
+    use_measured_effort: bool
+    envelope: Envelope
+
+
+def loop_specs() -> tuple[ParamSpec, ...]:
+    """Every parameter a :class:`ControlLoop` reads: the loop's, the laws', the reference's."""
+    return LOOP_SPECS + law_specs() + REFERENCE_SPECS
+
+
+def default_params(**overrides: Any) -> Params:
+    """The defaults of :func:`loop_specs`, with ``overrides`` (dotted names via a dict)."""
+    return {**{spec.name: spec.default for spec in loop_specs()}, **overrides}
+
+
+def build_config(params: Params, n_joints: int) -> Config:
+    """Build and check everything a configuration implies; ValueError (a
+    :class:`~tdc_control.params.ConfigError`) names what is wrong.
+
+    The whole set is checked first (:func:`~tdc_control.validation.validate_params`): every
+    parameter's rule, those of the laws not in use too, so that a value stored unchecked
+    cannot break a later law switch. ``max_stamp_gap`` < 0 means 10·L, 0 disables the gap
+    check.
+    """
+    # build_active_law=False: it is built just below (one LQR design per change, not two)
+    validate_params(params, n_joints, build_active_law=False)
+    law = build_law(params, n_joints)
+    generator = Reference.from_params(params, n_joints)
+    mode = check_choice('reference.mode', params['reference.mode'], REFERENCE_MODES)
+    gap = finite_float('max_stamp_gap', params['max_stamp_gap'])
+    if gap < 0.0:
+        gap = 10.0 * law.sample_period
+    return Config(params, law, generator, mode, TrajectoryOptions.from_params(params),
+                  positive_float('reference.timeout', params['reference.timeout']),
+                  positive_float('state_timeout', params['state_timeout']),
+                  int(round(gap * 1e9)), bool(params['use_measured_effort']),
+                  Envelope.from_params(params, n_joints))

@@ -1,0 +1,83 @@
+"""The supervisor of the control loop: what a sample's stamp step means to the law's
+history (start, restart, gap, skip, recover, activate) and the loop's state.
+"""
+
+from __future__ import annotations
+
+import enum
+
+
+class LoopState(enum.Enum):
+    """waiting → running ⇄ fault (the ``state`` value of ``/diagnostics``)."""
+
+    WAITING = 'waiting'
+    RUNNING = 'running'
+    FAULT = 'fault'
+
+
+class Transition(enum.Enum):
+    """What a sample's stamp step means to the law's history (:meth:`Supervisor.classify`)."""
+
+    START = 'start'          # the first sample: the law starts from it
+    RESTART = 'restart'      # the stamp went back (simulator restart): as at start-up
+    GAP = 'gap'              # a step above max_stamp_gap: fault, history re-initialised
+    SKIP = 'skip'            # a few samples missed: history re-initialised, counted
+    RECOVER = 'recover'      # samples back after a state_timeout, no stamp gap: continue
+    CONTINUE = 'continue'    # the next sample
+    # the first sample after ControlLoop.activate, stamps gone on meanwhile (the plant kept
+    # running): history re-initialised from it, slew-limited from its effort, not a fault
+    ACTIVATE = 'activate'
+
+
+class Supervisor:
+    """The loop's state (:class:`LoopState`) and what each stamp step means."""
+
+    def __init__(self) -> None:
+        self.state = LoopState.WAITING
+        self.last_ns: int | None = None       # the last answered stamp
+        self.last_wall: float | None = None   # wall time (s) of the last accepted sample
+        self.unaccepted = 0                   # samples since then: rejected or failed
+        self.failures = 0                     # failed ticks in a row
+        self.fault_reason = ''
+        self.fault_latched = False            # a fault not yet reported by health()
+
+    def out_of_order(self, stamp_ns: int, max_gap_ns: int) -> bool:
+        """A stamp behind the last answered one by at most ``max_gap_ns``: a late,
+        reordered sample (rejected as ``out_of_order``), not a simulator restart, which
+        goes back further. With the gap check off (0) every step back is a restart."""
+        last = self.last_ns
+        return (bool(max_gap_ns) and last is not None and self.state is not LoopState.WAITING
+                and stamp_ns < last and last - stamp_ns <= max_gap_ns)
+
+    def classify(self, stamp_ns: int, period_ns: int, max_gap_ns: int) -> Transition:
+        """The transition of a sample stamped ``stamp_ns`` (max_gap_ns 0: no gap check)."""
+        last = self.last_ns
+        if self.state is LoopState.WAITING or last is None:
+            return Transition.START
+        if stamp_ns < last:
+            return Transition.RESTART
+        if max_gap_ns and stamp_ns - last > max_gap_ns:
+            return Transition.GAP
+        if 2 * (stamp_ns - last) > 3 * period_ns:
+            return Transition.SKIP
+        if self.state is LoopState.FAULT:
+            return Transition.RECOVER
+        return Transition.CONTINUE
+
+    def fault(self, reason: str) -> bool:
+        """Enter the fault state (latched until reported); True if it was not in it."""
+        self.fault_reason = reason
+        self.fault_latched = True
+        entered = self.state is not LoopState.FAULT
+        self.state = LoopState.FAULT
+        return entered
+
+    def run(self) -> bool:
+        """Enter the running state; True if it leaves the fault state."""
+        left = self.state is LoopState.FAULT
+        self.state = LoopState.RUNNING
+        return left
+
+    def timed_out(self, now_s: float, state_timeout_s: float) -> bool:
+        return (self.state is LoopState.RUNNING and self.last_wall is not None
+                and now_s - self.last_wall > state_timeout_s)

@@ -1,0 +1,2 @@
+"""Metrics of runs, pure (numpy, scipy): per-joint run metrics (:mod:`.run`), step-response
+metrics (:mod:`.step`) and running statistics of streams (:mod:`.moments`)."""
