@@ -10,12 +10,13 @@ from typing import Any
 
 import numpy as np
 import pytest
+from support.loop_params import default_params
 
 from tdc_control.commands.common import load_configs
-from tdc_control.loop.config import default_params
 from tdc_control.loop.control_loop import ControlLoop, Outcome
 from tdc_control.loop.envelope import JointMap, Rejected, Sample
-from tdc_control.loop.health import Level
+from tdc_control.loop.health import Level, silent
+from tdc_control.loop.stats import TickCounters
 from tdc_control.loop.supervisor import LoopState, Supervisor, Transition
 from tdc_control.reference.generators import Reference
 from tdc_control.reference.stream import make_knot
@@ -139,7 +140,7 @@ def test_waiting_until_the_first_sample_then_running() -> None:
 def test_supervisor_classifies_each_stamp_step(state: LoopState, last: int | None,
                                                stamp: int, gap: int,
                                                expected: Transition) -> None:
-    supervisor = Supervisor()
+    supervisor = Supervisor(TickCounters(), silent)
     supervisor.state, supervisor.last_ns = state, last
     assert supervisor.classify(stamp, 1, gap) is expected
 

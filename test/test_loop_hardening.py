@@ -12,15 +12,15 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from support.loop_params import default_params
 from test_loop import PERIOD_NS, make_loop, run, sample
 
-from tdc_control.loop.config import default_params
-from tdc_control.loop.control_loop import MAX_TICK_FAILURES, ControlLoop, Outcome
+from tdc_control.loop.control_loop import ControlLoop, Outcome
 from tdc_control.loop.envelope import Envelope, Rejected, Sample
 from tdc_control.loop.health import Level
 from tdc_control.loop.node_specs import MAX_SAMPLE_MAGNITUDE
 from tdc_control.loop.reference_source import ReferenceSource
-from tdc_control.loop.supervisor import LoopState
+from tdc_control.loop.supervisor import MAX_TICK_FAILURES, LoopState
 
 
 def at_rest(loop: ControlLoop, clock: Any, ticks: range, skip: int | None = None

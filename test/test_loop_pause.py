@@ -14,9 +14,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from support.loop_params import default_params
 
 from tdc_control.commands.common import load_configs
-from tdc_control.loop.config import default_params
 from tdc_control.loop.control_loop import ControlLoop, Outcome
 from tdc_control.loop.envelope import Sample
 from tdc_control.loop.health import Level

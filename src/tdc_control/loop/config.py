@@ -4,6 +4,7 @@ built and checked as one (:func:`build_config`).
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -48,11 +49,6 @@ def loop_specs() -> tuple[ParamSpec, ...]:
     return LOOP_SPECS + law_specs() + REFERENCE_SPECS
 
 
-def default_params(**overrides: Any) -> Params:
-    """The defaults of :func:`loop_specs`, with ``overrides`` (dotted names via a dict)."""
-    return {**{spec.name: spec.default for spec in loop_specs()}, **overrides}
-
-
 def build_config(params: Params, n_joints: int) -> Config:
     """Build and check everything a configuration implies; ValueError (a
     :class:`~tdc_control.params.ConfigError`) names what is wrong.
@@ -75,3 +71,31 @@ def build_config(params: Params, n_joints: int) -> Config:
                   positive_float('state_timeout', params['state_timeout']),
                   int(round(gap * 1e9)), bool(params['use_measured_effort']),
                   Envelope.from_params(params, n_joints))
+
+
+class ConfigQueue:
+    """Configurations checked and waiting for a tick: a staged one (the parameters of one
+    SetParameters request, which rclpy hands over one at a time, reach the law at one tick)
+    and a pending one, swapped in at the next tick."""
+
+    def __init__(self) -> None:
+        self.staged: Config | None = None
+        self.pending: Config | None = None
+
+    def stage(self, changes: Mapping[str, Any], applied: Config, n_joints: int) -> Config:
+        """``changes`` on top of the newest configuration (staged, pending or ``applied``),
+        checked (ValueError, nothing staged) and held until :meth:`commit`."""
+        base = (self.staged or self.pending or applied).params
+        config = build_config({**base, **changes}, n_joints)
+        self.staged = config
+        return config
+
+    def commit(self) -> None:
+        if self.staged is not None:
+            self.pending, self.staged = self.staged, None
+
+    def take(self) -> Config:
+        """The pending configuration, now applied (the queue is empty after it)."""
+        config, self.pending = self.pending, None
+        assert config is not None
+        return config

@@ -46,10 +46,12 @@ from typing import Any
 
 import numpy as np
 
-from tdc_control.loop.config import Config, build_config
+from tdc_control.loop.config import Config, ConfigQueue, build_config
+from tdc_control.loop.diagnostics import HealthReport, diagnostics_values
 from tdc_control.loop.envelope import Rejected, Sample
-from tdc_control.loop.health import EventLog, Health, Level, silent
+from tdc_control.loop.health import EventLog, Health, silent
 from tdc_control.loop.reference_source import ReferenceSource
+from tdc_control.loop.restarts import resumed_history
 from tdc_control.loop.stats import TickCounters, TrackingStats
 from tdc_control.loop.supervisor import LoopState, Supervisor, Transition
 from tdc_control.params import (
@@ -61,9 +63,6 @@ from tdc_control.reference.trajectory import (
     Rejection,
     Trajectory,
 )
-
-# A non-finite effort or an exception in this many ticks in a row is a fault.
-MAX_TICK_FAILURES = 10
 
 
 class Outcome(enum.Enum):
@@ -111,18 +110,17 @@ class ControlLoop:
         self.n = n_joints
         self.config = build_config(params, n_joints)
         self.law = self.config.law
-        self._pending: Config | None = None     # applied at the next tick
-        self._staged: Config | None = None      # checked, waiting for commit()
+        self._queue = ConfigQueue()
         self.stats = TickCounters()
         # The last command's statistics, taken by record_tick() once it is out (θ_d, θ, τ,
         # compute time): not on the path from sample to command.
         self._unrecorded: tuple[np.ndarray, np.ndarray, np.ndarray, float] | None = None
-        self.supervisor = Supervisor()
+        self.supervisor = Supervisor(self.stats, log)
         self.reference = ReferenceSource(joint_names, self.config, self.period_ns, self.stats,
                                          log)
         self._last_effort: np.ndarray | None = None
         self._activating = False           # activate() called, its first sample not yet taken
-        self._warned_at = (0, 0)           # rejected samples, stale references at last report
+        self._report = HealthReport()
         self._clock = clock
         self._log = log
 
@@ -145,23 +143,17 @@ class ControlLoop:
 
     def stage(self, changes: Mapping[str, Any]) -> Config:
         """Check ``changes`` on top of the newest configuration and hold the result until
-        :meth:`commit`: several changes that belong together (the parameters of one
-        SetParameters request, which rclpy hands over one at a time) reach the law at one
-        tick. ValueError (nothing staged) names what is wrong."""
-        base = (self._staged or self._pending or self.config).params
-        config = build_config({**base, **changes}, self.n)
-        self._staged = config
-        return config
+        :meth:`commit` (:meth:`ConfigQueue.stage`). ValueError (nothing staged) names what
+        is wrong."""
+        return self._queue.stage(changes, self.config, self.n)
 
     def commit(self) -> None:
         """Queue the staged configuration (if any) for the next tick."""
-        if self._staged is not None:
-            self._pending, self._staged = self._staged, None
+        self._queue.commit()
 
     def _apply_pending(self, stamp_ns: int) -> None:
         """Swap in the queued configuration at this tick, bumpless from the old law."""
-        config, self._pending = self._pending, None
-        assert config is not None
+        config = self._queue.take()
         if self.state is not LoopState.WAITING:
             config.law.restore(self.law.history())
         old = self.config
@@ -217,14 +209,14 @@ class ControlLoop:
             if not reason:
                 stats.repeats += 1
                 self._accepted(started)
-            limit = (self._pending or self.config).law.effort_limit
+            limit = (self._queue.pending or self.config).law.effort_limit
             return TickResult(np.minimum(np.maximum(self._last_effort, -limit), limit),
                               Outcome.REPEAT)
         if reason:
             return TickResult(None, Outcome.REJECTED, reason)
         assert isinstance(sample, Sample)
         try:
-            if self._pending is not None:
+            if self._queue.pending is not None:
                 self._apply_pending(sample.stamp_ns)
             transition = supervisor.classify(sample.stamp_ns, self.period_ns,
                                              self.config.max_stamp_gap_ns)
@@ -237,10 +229,7 @@ class ControlLoop:
         except Exception as exc:            # never die on a sample: count, restart, go on
             return self._tick_failed(sample, exc)
         if result.outcome is Outcome.COMMAND and supervisor.failures:
-            failed_out = supervisor.failures >= MAX_TICK_FAILURES
-            supervisor.failures = 0
-            if failed_out:              # the first good tick ends a tick_failures fault
-                self._clear_fault()
+            supervisor.tick_succeeded()
         return result
 
     def _accepted(self, started: float) -> None:
@@ -265,11 +254,7 @@ class ControlLoop:
 
     def _failed(self) -> None:
         """A tick that gave no effort for a sample that was not rejected."""
-        supervisor = self.supervisor
-        supervisor.unaccepted += 1
-        supervisor.failures += 1
-        if supervisor.failures == MAX_TICK_FAILURES:
-            self._fault('tick_failures', f'{MAX_TICK_FAILURES} failed ticks in a row')
+        self.supervisor.tick_failed()
 
     def _enter(self, transition: Transition, sample: Sample) -> None:
         """Act on a sample's transition before the law steps."""
@@ -313,24 +298,12 @@ class ControlLoop:
         self._clear_fault()
 
     def _resume(self, sample: Sample) -> None:
-        """Re-initialise the sample history after a gap: θ(k−1), θ(k−2) as if the arm moved
-        at its measured velocity (at rest if none), θ_d(k−1), θ_d(k−2) from the reference
-        one and two periods earlier, τ(k−1) the measured effort. The law's other state
-        (TDCIM's Σe*, filter states) is kept: it is an integral, not a difference quotient,
-        and dropping it on every missed sample would lose the disturbance estimate."""
-        period = self.law.sample_period
-        period_ns = self.period_ns
-        velocity = sample.velocity if sample.velocity is not None else np.zeros(self.n)
-        history = self.law.history()
-        history.position_prev = sample.position - velocity * period
-        history.position_prev2 = sample.position - 2.0 * velocity * period
-        history.reference_prev = self.reference.sample(
-            self.config, sample.stamp_ns - period_ns, sample).position
-        history.reference_prev2 = self.reference.sample(
-            self.config, sample.stamp_ns - 2 * period_ns, sample).position
-        if sample.effort is not None:
-            history.effort_prev = sample.effort.copy()
-        self.law.restore(history)
+        """Re-initialise the sample history after a gap (:func:`resumed_history`)."""
+        config, period_ns = self.config, self.period_ns
+        self.law.restore(resumed_history(
+            self.law, sample,
+            lambda back: self.reference.sample(config, sample.stamp_ns - back * period_ns,
+                                               sample).position))
         self._clear_fault()
 
     def _activated(self, sample: Sample) -> None:
@@ -391,36 +364,19 @@ class ControlLoop:
         stats.compute.add(elapsed_s)
         last_ns = self.supervisor.last_ns
         if last_ns is not None:                 # the next tick's θ_d, off its path
-            self.reference.prepare(self._pending or self.config, last_ns + self.period_ns)
+            self.reference.prepare(self._queue.pending or self.config, last_ns + self.period_ns)
 
     # ------------------------------------------------------------------ faults
     def _fault(self, kind: str, text: str) -> bool:
-        """Enter the fault state (counted by kind); True if newly entered. The ERROR is left
-        to the next :meth:`health` (the fault is latched until then)."""
-        self.stats.bump(self.stats.faults, kind)
-        entered = self.supervisor.fault(text)
-        if entered:
-            self._log(logging.ERROR, f'fault: {text}', 'fault')
-        return entered
+        return self.supervisor.enter_fault(kind, text)
 
     def _clear_fault(self) -> None:
-        if self.supervisor.failures >= MAX_TICK_FAILURES:
-            return                      # only a tick that succeeds ends tick_failures
-        if self.supervisor.run():
-            self._log(logging.INFO,
-                      f'samples resumed after fault ({self.supervisor.fault_reason})', 'resumed')
+        self.supervisor.clear_fault()
 
     def check_timeout(self) -> bool:
         """The watchdog: no sample for ``state_timeout`` (wall clock) while running is the
         fault state. True if it entered it now (report it at once)."""
-        timeout, supervisor = self.config.state_timeout, self.supervisor
-        if supervisor.timed_out(self._clock(), timeout):
-            if supervisor.unaccepted:
-                return self._fault('no_valid_samples',
-                                   f'no valid joint_states for {timeout:g} s '
-                                   f'({supervisor.unaccepted} rejected or failed)')
-            return self._fault('state_timeout', f'no joint_states for {timeout:g} s')
-        return False
+        return self.supervisor.check_timeout(self._clock(), self.config.state_timeout)
 
     # ------------------------------------------------------------------ pause (lifecycle)
     def deactivate(self) -> np.ndarray | None:
@@ -430,7 +386,7 @@ class ControlLoop:
         self._activating = False
         if self._last_effort is None:
             return None
-        limit = (self._pending or self.config).law.effort_limit   # as a repeat's answer
+        limit = (self._queue.pending or self.config).law.effort_limit   # as a repeat's answer
         return np.minimum(np.maximum(self._last_effort, -limit), limit)
 
     def activate(self) -> None:
@@ -448,51 +404,11 @@ class ControlLoop:
 
     # ------------------------------------------------------------------ diagnostics
     def diagnostics_values(self) -> dict[str, str]:
+        """The ``/diagnostics`` key-values of the run so far (:func:`diagnostics_values`)."""
         self.record_tick()
-        stats = self.stats
-        values = {'law': self.law.name, 'state': self.state.value,
-                  'reference_mode': self.config.mode, 'ticks': str(stats.ticks),
-                  'repeated_states': str(stats.repeats), 'saturated_ticks': str(stats.saturated),
-                  'resets': str(stats.resets), 'skipped_samples': str(stats.skipped),
-                  'configs_applied': str(stats.configs_applied),
-                  'activations': str(stats.activations),
-                  'samples': str(stats.samples),
-                  'rejected_samples': str(sum(stats.rejected.values())),
-                  'tick_errors': str(sum(stats.errors.values())),
-                  'faults': str(sum(stats.faults.values()))}
-        values.update(stats.run.values())
-        for prefix, table in (('rejected.', stats.rejected), ('error.', stats.errors),
-                              ('fault.', stats.faults),
-                              ('reference.', stats.reference)):
-            values.update({prefix + key: str(count) for key, count in sorted(table.items())})
-        if stats.periods.count > 1:
-            values['tick_rate_hz'] = f'{1.0 / max(stats.periods.mean, 1e-12):.6g}'
-            values['period_jitter_ms'] = f'{stats.periods.std * 1e3:.4g}'
-        values.update(stats.compute.summary_us('compute'))
-        if self.supervisor.fault_reason:
-            values['last_fault'] = self.supervisor.fault_reason
-        return values
+        return diagnostics_values(self.stats, self.supervisor, self.law.name, self.config.mode)
 
     def health(self) -> Health:
-        """The report since the last one, and the start of a new one: ERROR while in (or
-        since the last report through) a fault, WARN while waiting or when samples were
-        rejected or the reference went stale since the last report, else OK. Starts a new
-        timing window (tick rate, jitter, compute time)."""
-        values = self.diagnostics_values()
-        stats, supervisor = self.stats, self.supervisor
-        stats.compute.reset()
-        stats.periods.reset()
-        if self.state is LoopState.FAULT or supervisor.fault_latched:
-            level, message = Level.ERROR, f'fault: {supervisor.fault_reason}'
-        elif self.state is LoopState.WAITING:
-            level, message = Level.WARN, 'waiting for joint_states'
-        else:
-            level, message = Level.OK, 'running'
-        warned = (sum(stats.rejected.values()) + sum(stats.errors.values()),
-                  stats.reference.get('stale', 0))
-        if level is Level.OK and warned != self._warned_at:
-            level = Level.WARN
-            message = 'samples rejected' if warned[0] != self._warned_at[0] else 'reference stale'
-        self._warned_at = warned
-        supervisor.fault_latched = self.state is LoopState.FAULT
-        return Health(level, message, values)
+        """The report since the last one, and the start of a new one (:class:`HealthReport`)."""
+        self.record_tick()
+        return self._report.health(self.stats, self.supervisor, self.law.name, self.config.mode)

@@ -5,6 +5,13 @@ history (start, restart, gap, skip, recover, activate) and the loop's state.
 from __future__ import annotations
 
 import enum
+import logging
+
+from tdc_control.loop.health import EventLog
+from tdc_control.loop.stats import TickCounters
+
+# A non-finite effort or an exception in this many ticks in a row is a fault.
+MAX_TICK_FAILURES = 10
 
 
 class LoopState(enum.Enum):
@@ -32,7 +39,9 @@ class Transition(enum.Enum):
 class Supervisor:
     """The loop's state (:class:`LoopState`) and what each stamp step means."""
 
-    def __init__(self) -> None:
+    def __init__(self, stats: TickCounters, log: EventLog) -> None:
+        self._stats = stats
+        self._log = log
         self.state = LoopState.WAITING
         self.last_ns: int | None = None       # the last answered stamp
         self.last_wall: float | None = None   # wall time (s) of the last accepted sample
@@ -81,3 +90,48 @@ class Supervisor:
     def timed_out(self, now_s: float, state_timeout_s: float) -> bool:
         return (self.state is LoopState.RUNNING and self.last_wall is not None
                 and now_s - self.last_wall > state_timeout_s)
+
+    def enter_fault(self, kind: str, text: str) -> bool:
+        """Enter the fault state (counted by kind); True if newly entered. The ERROR is left
+        to the next health report (the fault is latched until then)."""
+        self._stats.bump(self._stats.faults, kind)
+        entered = self.fault(text)
+        if entered:
+            self._log(logging.ERROR, f'fault: {text}', 'fault')
+        return entered
+
+    def clear_fault(self) -> None:
+        """Back to running after a fault, except a ``tick_failures`` one: only a tick that
+        succeeds ends it (:meth:`tick_succeeded`)."""
+        if self.failures >= MAX_TICK_FAILURES:
+            return
+        if self.run():
+            self._log(logging.INFO, f'samples resumed after fault ({self.fault_reason})',
+                      'resumed')
+
+    def tick_failed(self) -> None:
+        """A tick that gave no effort for a sample that was not rejected: the timeout clock
+        does not restart, and :data:`MAX_TICK_FAILURES` in a row is a fault."""
+        self.unaccepted += 1
+        self.failures += 1
+        if self.failures == MAX_TICK_FAILURES:
+            self.enter_fault('tick_failures', f'{MAX_TICK_FAILURES} failed ticks in a row')
+
+    def tick_succeeded(self) -> None:
+        """A command after failed ticks: the count restarts, a ``tick_failures`` fault ends."""
+        failed_out = self.failures >= MAX_TICK_FAILURES
+        self.failures = 0
+        if failed_out:
+            self.clear_fault()
+
+    def check_timeout(self, now_s: float, state_timeout_s: float) -> bool:
+        """No accepted sample for ``state_timeout_s`` (wall clock) while running is the fault
+        state (``no_valid_samples`` when samples came but were all refused or failed).
+        True if it entered it now."""
+        if not self.timed_out(now_s, state_timeout_s):
+            return False
+        if self.unaccepted:
+            return self.enter_fault('no_valid_samples',
+                                    f'no valid joint_states for {state_timeout_s:g} s '
+                                    f'({self.unaccepted} rejected or failed)')
+        return self.enter_fault('state_timeout', f'no joint_states for {state_timeout_s:g} s')
