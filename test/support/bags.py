@@ -4,9 +4,21 @@ bench.)"""
 
 from __future__ import annotations
 
+import signal
+import subprocess
 from pathlib import Path
 
 import yaml
+
+from support.live_load import (
+    TOPICS,
+    kill,
+    start_publisher,
+    start_recorder,
+    stop,
+    wait_for_line,
+    wait_recording,
+)
 
 
 def check_third_party_readers(bag: Path) -> dict[str, int]:
@@ -41,3 +53,31 @@ def file_state(directory: Path) -> dict[str, tuple[int, bytes]]:
     """Names, sizes and contents of every file under ``directory`` (to prove nothing moved)."""
     return {str(p.relative_to(directory)): (p.stat().st_size, p.read_bytes())
             for p in sorted(directory.rglob('*')) if p.is_file()}
+
+
+def _record_run(env: dict[str, str], bag: Path, rate: float, count: int,
+                sig: int = signal.SIGINT, *extra: str) -> tuple[str, str]:
+    recorder = start_recorder(env, bag, *TOPICS, *extra)
+    publisher = None
+    try:
+        publisher = start_publisher(env, rate, count)
+        wait_recording(recorder, TOPICS)
+        out, err = publisher.communicate(timeout=60 + count / rate)
+        assert publisher.returncode == 0, err
+        assert f'published {count}' in out
+        out, err = stop(recorder, sig)
+        assert recorder.returncode == 0, err
+        return out, err
+    finally:
+        kill(recorder, *([publisher] if publisher else []))
+
+
+def start_when_recording(player: subprocess.Popen[str], recorder: subprocess.Popen[str],
+                         topics: list[str] | tuple[str, ...]) -> None:
+    """The player (``--wait-for-subscribers 1 --start-paused``) announces 'playing' once
+    its publishers have matched the recorder's subscriptions (volatile QoS: a message
+    published before the match is not delivered), then waits paused; SIGUSR1 starts it."""
+    assert player.stdout is not None
+    wait_recording(recorder, topics, timeout=60)
+    wait_for_line(player.stdout, lambda line: line.startswith('playing'), 60)
+    player.send_signal(signal.SIGUSR1)

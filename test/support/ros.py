@@ -16,7 +16,6 @@ from typing import Any
 import numpy as np
 import pytest
 import rclpy
-from conftest import isolated_ros_env
 from diagnostic_msgs.msg import DiagnosticArray
 from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState, GetState
@@ -29,6 +28,7 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
+from support.ros_env import isolated_ros_env
 from tdc_control.loop.state_layout import unpack
 from tdc_control.ros.input import DedicatedSubscription
 from tdc_control.ros.processes import executable, ros_args, spin_until
