@@ -7,7 +7,7 @@ STAMP := $(VENV)/.tdc-installed
 DEMO_ARGS ?=
 PYTEST_ARGS ?=
 
-.PHONY: demo test lint typecheck bench fuzz venv clean
+.PHONY: demo test test-fast lint typecheck bench fuzz venv clean
 
 venv: $(STAMP)
 
@@ -29,6 +29,10 @@ typecheck: $(STAMP)
 
 test: lint typecheck
 	$(BIN)/python -m pytest $(PYTEST_ARGS)
+
+# The ROS-free part of the suite (no DDS nodes).
+test-fast: lint typecheck
+	$(BIN)/python -m pytest -m 'not ros' $(PYTEST_ARGS)
 
 bench: $(STAMP)
 	for script in bench/bench_*.py; do echo "== $$script"; $(BIN)/python $$script || exit 1; done

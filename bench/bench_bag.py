@@ -1,4 +1,4 @@
-"""Benchmark of the bag recorder (issue 5): throughput without loss, CPU per 1000 messages,
+"""Benchmark of the bag recorder: throughput without loss, CPU per 1000 messages,
 beside the ``mcap`` library's raw writer speed measured in the same run.
 
 1. Raw writer: ``mcap.writer.Writer`` (zstd chunks) alone, writing the same JointState CDR

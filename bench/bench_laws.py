@@ -1,4 +1,4 @@
-"""Benchmark of the paper-000 laws and the in-process closed loop (issue 2).
+"""Benchmark of the paper-000 laws and the in-process closed loop.
 
 Prints, for n = 1, 6, 24 joints, µs per ``step()`` of each law beside two baselines measured
 in the same run: a naive numpy transcription of eq. (13) (arrays rebuilt every call) and the

@@ -1,4 +1,4 @@
-"""Benchmark of the plant models (issue 6): control periods simulated per second.
+"""Benchmark of the plant models: control periods simulated per second.
 
 For ``arm_1dof`` (100 sub-steps), ``arm_2link`` (closed form + coupled stick–slip, 10
 sub-steps) and ``arm6`` (MuJoCo, 2 timesteps of 0.5 ms per 1 ms period) it prints the plant

@@ -9,7 +9,7 @@
    publishes ready CDR bytes (``tdc_control.ros.raw_cdr``) and waits for each answer on a
    one-entity wait set in its own main thread (no helper thread, no polling), so it adds the
    same small cost to every row. Medians and p99s, and the controller's ratios to the floor
-   (targets, issue 12: median ≤ 1.15×, p99 ≤ 1.3×). The table is run twice: with the
+   (targets, median ≤ 1.15×, p99 ≤ 1.3×). The table is run twice: with the
    host's defaults, and with every responder holding ``cpu_dma_latency`` 0 (no CPU idle
    states). Why both: on this VM a responder that does Python work pays for the idle CPU
    it wakes on, several times its tick measured back to back (``bench_tick.py``), while

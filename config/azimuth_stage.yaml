@@ -1,5 +1,5 @@
 # The azimuth axis of paper 001 (eqs. 1–2): J·θ̈ + C_m·θ̇ + K_m·θ = K_cm·K_T·u, u in volts.
-# The paper gives no physical values; the defaults (issue 3) are J_m = 0.01 kg·m²,
+# The paper gives no physical values; the defaults are J_m = 0.01 kg·m²,
 # ω_n = 5 rad/s, ζ_n = 0.05 and b = 1500 deg/(V·s²) = 26.18 rad/(V·s²) at nominal inertia:
 # C_m = 2ζ_nω_nJ_m, K_m = ω_n²J_m, K_cm·K_T = b·J_m. The package works in radians.
 # A working piece m at the arm radius r adds m·r² to J (paper cases: m = 0, 95 g, 120 g;

@@ -1,4 +1,4 @@
-"""Issue 5's criterion: joint_states, effort_commands and controller_state at 1 kHz each for
+"""The recorder under load: joint_states, effort_commands and controller_state at 1 kHz each for
 60 s, recorded by ``tdc bag record`` with no message lost (counted against what the publisher,
 a separate process, published). About 70 s."""
 

@@ -1,6 +1,6 @@
 """Bags from other publishers and careless recordings: every tool that reads a series says
 which message breaks it (topic, stamp, what is wrong) instead of a traceback or a silent
-wrong result. (Found by writing the variants other writers produce; issue 12's stance:
+wrong result. (Found by writing the variants other writers produce; the stance:
 never accept silently.)"""
 
 from __future__ import annotations

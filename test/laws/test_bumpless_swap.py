@@ -1,4 +1,4 @@
-"""Law swaps mid-run are bumpless (issue 16, item 5): in-process, every ordered pair of laws.
+"""Law swaps mid-run are bumpless: in-process, every ordered pair of laws.
 
 The swap is done as the controller node does it: the new law ``restore()``-s the old law's
 ``history()`` at a tick. The effort steps of the first ticks after the swap are bounded by
@@ -56,9 +56,9 @@ CASES = [('config/filtered_tdc.yaml', 'config/azimuth_stage.yaml'),
 
 @pytest.mark.parametrize('config,plant_file', CASES)
 @pytest.mark.parametrize('first,second', list(itertools.permutations(LAWS, 2)))
-def test_item5_swap_between_every_pair_is_bumpless(config: str, plant_file: str, first: str,
+def test_swap_between_every_pair_is_bumpless(config: str, plant_file: str, first: str,
                                                    second: str) -> None:
-    """Issue 16 item 5: the first three steps after a swap are at most 4× the largest step
+    """The first three steps after a swap are at most 4× the largest step
     of the 50 ticks before it (the slew limit doubles per tick from the last step)."""
     efforts = _run(config, plant_file, first, second)
     steps = np.abs(np.diff(efforts, axis=0)).max(axis=1)   # steps[k] = |τ(k+1) − τ(k)|
@@ -76,8 +76,8 @@ def test_swap_within_the_imc_family_changes_nothing(first: str, second: str) -> 
     assert np.max(np.abs(swapped - unswapped)) < 1e-6
 
 
-def test_item5_filtered_tdc_to_tdcim_no_jump_to_the_limit() -> None:
-    """Issue 16 item 5 as reported: filtered_tdc → tdcim on the azimuth stage jumped from
+def test_filtered_tdc_to_tdcim_no_jump_to_the_limit() -> None:
+    """filtered_tdc → tdcim on the azimuth stage used to jump from
     5.1 to the limit; now the first command after the swap is within the last step of the
     applied effort."""
     efforts = _run('config/filtered_tdc.yaml', 'config/azimuth_stage.yaml', 'filtered_tdc',

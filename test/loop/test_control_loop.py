@@ -233,8 +233,7 @@ def test_non_finite_effort_is_a_fault_and_the_law_restarts(monkeypatch: pytest.M
 
 
 def test_law_error_is_counted_and_gives_no_effort(monkeypatch: pytest.MonkeyPatch) -> None:
-    """A law that refuses a step (ValueError) is counted in error.law_error (issue 16: the
-    1e308 sample this test used is now rejected by the envelope before the law sees it)."""
+    """A law that refuses a step (ValueError) is counted in error.law_error."""
     loop, clock, events = make_loop()
     run(loop, clock, range(2))
 

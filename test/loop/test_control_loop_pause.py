@@ -1,4 +1,4 @@
-"""A pause of the control loop (the managed controller's deactivate → activate, issue 15),
+"""A pause of the control loop (the managed controller's deactivate → activate),
 in-process on the section-4 arm: resuming is bumpless.
 
 ``ControlLoop.deactivate()`` hands back the last effort (the node's one last command);

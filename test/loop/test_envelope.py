@@ -1,6 +1,6 @@
-"""Issue 16, "The loop", items 1–4, on ControlLoop in-process with a fake wall clock: the
-sample envelope, faults for rejected-only and failing streams, repeats re-saturated under
-the present limit, every tick exception counted. Test names carry the item number."""
+"""The loop's input hardening, on ControlLoop in-process with a fake wall clock: the sample
+envelope, faults for rejected-only and failing streams, repeats re-saturated under the present
+limit, every tick exception counted."""
 
 from __future__ import annotations
 
@@ -40,8 +40,8 @@ def at_rest(loop: ControlLoop, clock: Any, ticks: range, skip: int | None = None
     return efforts
 
 
-# ---------------------------------------------------------------------- item 1: envelope
-def test_item1_position_1e300_is_rejected_and_does_not_poison_the_next_1000_samples() -> None:
+# ---------------------------------------------------------------------- envelope
+def test_position_1e300_is_rejected_and_does_not_poison_the_next_1000_samples() -> None:
     loop, clock, _ = make_loop(**{'reference.generator': 'hold'})
     clean, clean_clock, _ = make_loop(**{'reference.generator': 'hold'})
     poisoned = at_rest(loop, clock, range(1100), skip=50)
@@ -55,7 +55,7 @@ def test_item1_position_1e300_is_rejected_and_does_not_poison_the_next_1000_samp
 
 @pytest.mark.parametrize('field, value', [('position', 1e151), ('position', -1e300),
                                           ('velocity', 1e200), ('effort', -1e151)])
-def test_item1_huge_finite_values_are_rejected_even_with_infinite_limits(field: str,
+def test_huge_finite_values_are_rejected_even_with_infinite_limits(field: str,
                                                                          value: float) -> None:
     loop, clock, _ = make_loop()
     run(loop, clock, range(3))
@@ -66,7 +66,7 @@ def test_item1_huge_finite_values_are_rejected_even_with_infinite_limits(field: 
     assert ok.outcome is Outcome.COMMAND
 
 
-def test_item1_non_finite_is_checked_per_value_not_by_a_sum() -> None:
+def test_non_finite_is_checked_per_value_not_by_a_sum() -> None:
     """Two finite 1e308 would sum to inf: per value they are finite, out of the envelope;
     +inf and −inf would sum to NaN; NaN alone is non_finite."""
     loop = ControlLoop(default_params(), 2)
@@ -79,7 +79,7 @@ def test_item1_non_finite_is_checked_per_value_not_by_a_sum() -> None:
     assert loop.stats.rejected == {'out_of_envelope': 1, 'non_finite': 2}
 
 
-def test_item1_explicit_limits_per_joint_reject_and_count() -> None:
+def test_explicit_limits_per_joint_reject_and_count() -> None:
     params = default_params(**{'envelope.position_limits': [-1.0, 1.0, -2.0, 0.5],
                                'envelope.velocity_limit': [3.0],
                                'envelope.effort_limit': [10.0, 20.0]})
@@ -105,14 +105,14 @@ def test_item1_explicit_limits_per_joint_reject_and_count() -> None:
     ({'envelope.velocity_limit': [0.0]}, 'envelope.velocity_limit.*> 0'),
     ({'envelope.effort_limit': [1.0, 2.0, 3.0]}, 'envelope.effort_limit.*3 values'),
 ])
-def test_item1_invalid_envelopes_are_refused_naming_the_field(changes: dict[str, Any],
+def test_invalid_envelopes_are_refused_naming_the_field(changes: dict[str, Any],
                                                               match: str) -> None:
     loop, _, _ = make_loop()
     with pytest.raises(ValueError, match=match):
         loop.propose(changes)
 
 
-def test_item1_envelope_clips_its_limits_to_the_magnitude_the_law_can_take() -> None:
+def test_envelope_clips_its_limits_to_the_magnitude_the_law_can_take() -> None:
     envelope = Envelope.from_params(default_params(), 1)
     assert envelope.position_high[0] == MAX_SAMPLE_MAGNITUDE
     assert envelope.velocity_limit[0] == MAX_SAMPLE_MAGNITUDE
@@ -125,7 +125,7 @@ finite_or_not = st.one_of(st.floats(allow_nan=True, allow_infinity=True),
 @settings(max_examples=60, deadline=None)
 @given(st.lists(st.tuples(st.integers(-3, 6), finite_or_not, finite_or_not, finite_or_not,
                           st.booleans()), min_size=1, max_size=80))
-def test_item1_envelope_holds_for_any_sample_sequence(
+def test_envelope_holds_for_any_sample_sequence(
         steps: list[tuple[int, float, float, float, bool]]) -> None:
     """Whatever comes in (stamps back, repeated, skipped; any float): every effort is
     finite and within effort_limit, every sample has exactly one counted outcome, and
@@ -155,8 +155,8 @@ def test_item1_envelope_holds_for_any_sample_sequence(
                                            + stats.faults.get('non_finite_effort', 0))
 
 
-# ---------------------------------------------------------------------- item 2: faults in time
-def test_item2_a_rejected_only_stream_faults_within_state_timeout() -> None:
+# ---------------------------------------------------------------------- faults in time
+def test_a_rejected_only_stream_faults_within_state_timeout() -> None:
     """540 NaN messages over 2.5 s after a good start: no_valid_samples within
     state_timeout (0.3 s here) of the last accepted sample, not 'running' for ever."""
     loop, clock, events = make_loop()
@@ -179,7 +179,7 @@ def test_item2_a_rejected_only_stream_faults_within_state_timeout() -> None:
     assert loop.state is LoopState.RUNNING
 
 
-def test_item2_repeats_of_a_rejected_sample_do_not_keep_the_loop_alive() -> None:
+def test_repeats_of_a_rejected_sample_do_not_keep_the_loop_alive() -> None:
     loop, clock, _ = make_loop()
     run(loop, clock, range(3))
     for _ in range(100):
@@ -189,7 +189,7 @@ def test_item2_repeats_of_a_rejected_sample_do_not_keep_the_loop_alive() -> None
     assert loop.stats.faults == {'no_valid_samples': 1}
 
 
-def test_item2_failing_ticks_fault_after_max_tick_failures_in_a_row(
+def test_failing_ticks_fault_after_max_tick_failures_in_a_row(
         monkeypatch: pytest.MonkeyPatch) -> None:
     loop, clock, events = make_loop()
     run(loop, clock, range(5))
@@ -212,7 +212,7 @@ def test_item2_failing_ticks_fault_after_max_tick_failures_in_a_row(
     assert loop.state is LoopState.RUNNING
 
 
-def test_item2_failing_ticks_do_not_refresh_the_timeout(monkeypatch: pytest.MonkeyPatch
+def test_failing_ticks_do_not_refresh_the_timeout(monkeypatch: pytest.MonkeyPatch
                                                         ) -> None:
     """Slowly failing ticks (fewer than MAX_TICK_FAILURES in state_timeout) fault too."""
     loop, clock, _ = make_loop()
@@ -225,9 +225,9 @@ def test_item2_failing_ticks_do_not_refresh_the_timeout(monkeypatch: pytest.Monk
     assert loop.stats.faults == {'no_valid_samples': 1}
 
 
-# ---------------------------------------------------------------------- item 3: repeats
+# ---------------------------------------------------------------------- repeats
 @pytest.mark.parametrize('applied', [False, True])
-def test_item3_a_repeat_is_resaturated_under_the_present_effort_limit(applied: bool) -> None:
+def test_a_repeat_is_resaturated_under_the_present_effort_limit(applied: bool) -> None:
     """20 N·m stored, effort_limit lowered to 5: the re-sent state is answered with 5 —
     whether the new limit is still queued or already in the law."""
     loop, clock, _ = make_loop(effort_limit=[20.0])
@@ -242,12 +242,12 @@ def test_item3_a_repeat_is_resaturated_under_the_present_effort_limit(applied: b
     assert float(again.effort[0]) == 5.0 * np.sign(float(far.effort[0]))
 
 
-# ---------------------------------------------------------------------- item 4: counted
+# ---------------------------------------------------------------------- counted
 @pytest.mark.parametrize('exc, kind', [
     (ValueError('position_prev2: array([-inf]) must be finite'), 'law_error'),
     (ZeroDivisionError('float division by zero'), 'ZeroDivisionError'),
 ])
-def test_item4_an_exception_in_the_tick_is_counted_never_uncounted(
+def test_an_exception_in_the_tick_is_counted_never_uncounted(
         monkeypatch: pytest.MonkeyPatch, exc: Exception, kind: str) -> None:
     """The skipped-stamp path (history re-initialised) raising, 25 times: 25 counted in
     error.<kind> and in /diagnostics tick_errors; the loop answers the next good sample."""
@@ -271,7 +271,7 @@ def test_item4_an_exception_in_the_tick_is_counted_never_uncounted(
 
 
 @pytest.mark.filterwarnings('ignore:overflow encountered:RuntimeWarning')
-def test_item2_a_law_that_fails_every_tick_stays_in_the_fault() -> None:
+def test_a_law_that_fails_every_tick_stays_in_the_fault() -> None:
     """m_bar = [1e308]: every step overflows (law_error), each tick restarting the law; the
     tick_failures fault holds (not cleared by the restarts) until a tick succeeds."""
     loop, clock, _ = make_loop(m_bar=[1e308])
@@ -286,7 +286,7 @@ def test_item2_a_law_that_fails_every_tick_stays_in_the_fault() -> None:
     assert loop.health().level is Level.ERROR
 
 
-def test_item4_the_reported_extreme_velocity_after_a_skip_is_rejected_not_raised() -> None:
+def test_the_reported_extreme_velocity_after_a_skip_is_rejected_not_raised() -> None:
     """The issue's case: a skipped stamp, then |velocity| so large that θ(k−2) = θ − 2·v·L
     overflowed to −inf inside the tick. Now rejected by the envelope (counted); at the
     largest accepted magnitude the re-initialised history stays finite."""

@@ -1,4 +1,4 @@
-"""One rule per parameter (issue 14; issue 16 item 9): what the ParameterDescriptor shows is
+"""One rule per parameter: what the ParameterDescriptor shows is
 exactly what the code accepts.
 
 Generated over every spec of the controller (laws, reference, node), the plants and the plant
@@ -147,8 +147,8 @@ def test_position_limits_are_ordered_pairs() -> None:
 
 
 @pytest.mark.parametrize('case', CASES, ids=[c[0] for c in CASES])
-def test_item9_descriptor_matches_acceptance(case: tuple[str, ParamSpec, Any]) -> None:
-    """Issue 16 item 9 / issue 14: every bound, just inside and outside, accepted exactly
+def test_descriptor_matches_acceptance(case: tuple[str, ParamSpec, Any]) -> None:
+    """Every bound, just inside and outside, accepted exactly
     when the descriptor says so."""
     _, spec, accepts = case
     tried = 0
@@ -163,7 +163,7 @@ def test_item9_descriptor_matches_acceptance(case: tuple[str, ParamSpec, Any]) -
 
 
 def test_generated_cases_cover_the_reported_open_bounds() -> None:
-    """The specs issue 14 found advertising [0, inf] where the code needs > 0 are here, with
+    """The specs that once advertised [0, inf] where the code needs > 0 are here, with
     an open bound the descriptor states."""
     names = {case[0].split(':', 1)[1] for case in CASES}
     for name in ('m_bar', 'ipid.k', 'ipid.t_i', 'effort_limit', 'lqr.r', 'lqr.b'):
@@ -177,7 +177,7 @@ def test_generated_cases_cover_the_reported_open_bounds() -> None:
 
 
 def test_law_lists_its_choices() -> None:
-    """Issue 16 item 9: `law` lists its choices in the descriptor."""
+    """`law` lists its choices in the descriptor."""
     law = next(s for s in controller_specs() if s.name == 'law')
     assert descriptor(law).additional_constraints == (
         'one of: tdcim, ipid, tdc, filtered_tdc, lqr_integral')

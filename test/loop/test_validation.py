@@ -1,7 +1,8 @@
-"""Regression tests of issue 16, items 6 and 8–15 (parameters, types, one-line errors),
+"""Whole-set validation of the controller parameters (types, one-line errors),
 ROS-free part: the pure validation and the ``tdc`` command line (in-process).
 
-The node side (start-up exit 2, SetParameters reasons) is in test_issue16_nodes.py.
+The node side (start-up exit 2, SetParameters reasons) is in
+test/ros/test_node_parameter_errors.py.
 """
 
 from __future__ import annotations
@@ -38,7 +39,6 @@ def one_line_error(capsys: Any, *args: str) -> str:
     return lines[0]
 
 
-# ------------------------------------------------------------------ item 8
 ITEM8 = [({'b_hat': [math.nan]}, 'b_hat'), ({'lqr.r': [-1.0]}, 'lqr.r'),
          ({'lqr.q': [1.0, 2.0]}, 'lqr.q'), ({'omega_c': [-5.0]}, 'omega_c'),
          ({'filter_placement': 'bogus'}, 'filter_placement'),
@@ -48,22 +48,22 @@ ITEM8 = [({'b_hat': [math.nan]}, 'b_hat'), ({'lqr.r': [-1.0]}, 'lqr.r'),
 
 
 @pytest.mark.parametrize('change,field', ITEM8)
-def test_item8_parameters_of_laws_not_in_use_are_checked(change: dict[str, Any],
+def test_parameters_of_laws_not_in_use_are_checked(change: dict[str, Any],
                                                          field: str) -> None:
-    """Item 8: refused while tdcim runs, naming the field, on one line."""
+    """Refused while tdcim runs, naming the field, on one line."""
     with pytest.raises(ConfigError) as info:
         validate_params({'law': 'tdcim', **change}, 1)
     message = str(info.value)
     assert message.startswith(f'{field}: ') and '\n' not in message
 
 
-def test_item8_a_valid_set_for_every_law_passes_and_a_later_switch_works() -> None:
+def test_a_valid_set_for_every_law_passes_and_a_later_switch_works() -> None:
     base = validate_params({'law': 'tdcim'}, 2)
     for law in ('ipid', 'tdc', 'filtered_tdc', 'lqr_integral'):
         assert validate_params({**base, 'law': law}, 2)['law'] == law
 
 
-def test_item8_cross_field_rules_of_a_law_are_checked_when_it_is_chosen() -> None:
+def test_cross_field_rules_of_a_law_are_checked_when_it_is_chosen() -> None:
     """iPID's three gains can be set one at a time while tdcim runs; the switch to ipid
     with an incomplete triple is refused, naming the fields."""
     partial = validate_params({'law': 'tdcim', 'ipid.k': [1.0e7]}, 1)
@@ -71,14 +71,13 @@ def test_item8_cross_field_rules_of_a_law_are_checked_when_it_is_chosen() -> Non
         validate_params({**partial, 'law': 'ipid'}, 1)
 
 
-def test_item8_tdc_sim_set_nan_b_hat_exits_2(capsys: Any) -> None:
+def test_tdc_sim_set_nan_b_hat_exits_2(capsys: Any) -> None:
     line = one_line_error(capsys, 'sim', '--controller', CONTROLLER, '--plant', PLANT,
                           '--set', 'b_hat=[.nan]')
     assert line.startswith('tdc sim: error: b_hat: [nan] must be finite')
 
 
-# ------------------------------------------------------------------ item 11
-def test_item11_unknown_names_in_files_and_set_are_refused(tmp_path: Path,
+def test_unknown_names_in_files_and_set_are_refused(tmp_path: Path,
                                                            capsys: Any) -> None:
     typo = tmp_path / 'typo.yaml'
     typo.write_text(Path(CONTROLLER).read_text().replace('m_bar:', 'm_barr:'))
@@ -104,14 +103,13 @@ def test_item11_unknown_names_in_files_and_set_are_refused(tmp_path: Path,
     assert '--set m_barr: no such parameter' in line and "did you mean 'm_bar'" in line
 
 
-def test_item10_11_a_parameter_named_empty_is_refused(capsys: Any) -> None:
+def test_a_parameter_named_empty_is_refused(capsys: Any) -> None:
     with pytest.raises(ConfigError, match='expected NAME=VALUE'):
         parse_override('=1')
     with pytest.raises(ConfigError, match="unknown parameter ''"):
         validate_params({'': 1.0}, 1)
 
 
-# ------------------------------------------------------------------ item 12
 @pytest.mark.parametrize('override,message', [
     ('m_bar=true', 'm_bar: True is not a list'),
     ('m_bar=[[1]]', 'm_bar: [[1]] is not a number'),
@@ -119,13 +117,13 @@ def test_item10_11_a_parameter_named_empty_is_refused(capsys: Any) -> None:
     ('law=3', 'law: 3 is not a string'),
     ('use_measured_effort=1', 'use_measured_effort: 1 is not a bool'),
 ])
-def test_item12_types_are_not_coerced(override: str, message: str, capsys: Any) -> None:
+def test_types_are_not_coerced(override: str, message: str, capsys: Any) -> None:
     line = one_line_error(capsys, 'sim', '--controller', CONTROLLER, '--plant', PLANT,
                           '--set', override)
     assert f'tdc sim: error: {message}' in line
 
 
-def test_item12_integers_for_doubles_stay_accepted(tmp_path: Path) -> None:
+def test_integers_for_doubles_stay_accepted(tmp_path: Path) -> None:
     """As rcl reads a params file: ``1`` for a double is 1.0, ``[35]`` for an array [35.0]."""
     path = tmp_path / 'ints.yaml'
     path.write_text('/**:\n  ros__parameters:\n    law: tdcim\n    k_d: [35]\n'
@@ -146,7 +144,6 @@ def test_spec_check_rules() -> None:
             spec.check(bad, 2)
 
 
-# ------------------------------------------------------------------ item 14
 @pytest.mark.parametrize('args,message', [
     (['--set', 'sample_period=[0.001]'], 'sample_period: [0.001] is not a number'),
     (['--set', 'joints=5'], 'joints: 5 is not a list'),
@@ -155,13 +152,13 @@ def test_spec_check_rules() -> None:
     (['--duration', '1e12'], f'expected at most {MAX_PERIODS:.0e} periods'),
     (['--duration', 'nan'], 'duration: nan must be finite'),
 ])
-def test_item14_tdc_sim_bad_values_are_one_line(args: list[str], message: str,
+def test_tdc_sim_bad_values_are_one_line(args: list[str], message: str,
                                                 capsys: Any) -> None:
     line = one_line_error(capsys, 'sim', '--controller', CONTROLLER, '--plant', PLANT, *args)
     assert line.startswith('tdc sim: error: ') and message in line
 
 
-def test_item14_tdc_demo_negative_duration_is_refused_before_anything_starts(
+def test_tdc_demo_negative_duration_is_refused_before_anything_starts(
         capsys: Any, tmp_path: Path) -> None:
     bag = tmp_path / 'never'
     line = one_line_error(capsys, 'demo', '--duration', '-1', '--bag', str(bag))
@@ -170,8 +167,7 @@ def test_item14_tdc_demo_negative_duration_is_refused_before_anything_starts(
     assert not bag.exists() and not bag.parent.joinpath('never').exists()
 
 
-# ------------------------------------------------------------------ item 15
-def test_item15_yaml_syntax_errors_are_one_line(tmp_path: Path, capsys: Any) -> None:
+def test_yaml_syntax_errors_are_one_line(tmp_path: Path, capsys: Any) -> None:
     bad = tmp_path / 'bad.yaml'
     bad.write_text('/**:\n  ros__parameters:\n    m_bar: [1, \n')
     line = one_line_error(capsys, 'sim', '--controller', str(bad), '--plant', PLANT)
@@ -187,12 +183,12 @@ def test_item15_yaml_syntax_errors_are_one_line(tmp_path: Path, capsys: Any) -> 
     ['no_such_command'],
     ['sim', '--bogus'],
 ])
-def test_item15_argparse_errors_are_one_line(args: list[str], capsys: Any) -> None:
+def test_argparse_errors_are_one_line(args: list[str], capsys: Any) -> None:
     line = one_line_error(capsys, *args)
     assert line.startswith('tdc') and 'error:' in line
 
 
-def test_item15_a_string_for_a_number_names_the_field(capsys: Any) -> None:
+def test_a_string_for_a_number_names_the_field(capsys: Any) -> None:
     for override, field in (('sample_period=fast', 'sample_period'), ('mass=fast', 'mass'),
                             ('k_d=[fast]', 'k_d')):
         line = one_line_error(capsys, 'sim', '--controller', CONTROLLER, '--plant', PLANT,
@@ -200,7 +196,7 @@ def test_item15_a_string_for_a_number_names_the_field(capsys: Any) -> None:
         assert f'error: {field}: ' in line and 'could not convert' not in line
 
 
-def test_item14_a_plant_value_that_overflows_the_model_is_one_line(capsys: Any) -> None:
+def test_a_plant_value_that_overflows_the_model_is_one_line(capsys: Any) -> None:
     """A finite value the rule accepts but the model cannot take (r = 1e308: m·r² = inf):
     one line naming it, not an OverflowError traceback."""
     line = one_line_error(capsys, 'sim', '--controller', 'config/filtered_tdc.yaml',

@@ -65,7 +65,7 @@ def test_lockstep_resends_an_unanswered_state_with_a_doubling_backoff() -> None:
 
 
 def test_realtime_brake_zero_order_hold_and_watchdog() -> None:
-    """on_command_timeout = zero (issue 16 made brake the default; see test_drivers_faults)."""
+    """on_command_timeout = zero (brake is the default; see test_drivers_faults)."""
     plant, reference = arm(), arm()
     driver = RealtimeDriver(plant, L, 0, 0.05, 0.1, on_command_timeout='zero')
     holding = plant.measure().effort.copy()

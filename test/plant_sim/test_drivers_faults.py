@@ -1,4 +1,4 @@
-"""Issue 16 items 7 and 8 in-process: the real-time driver's watchdog when the controller
+"""The plant drivers in-process: the real-time driver's watchdog when the controller
 dies (``on_command_timeout`` brake | hold | zero) and the test-only fault injection on the
 outgoing states (:class:`StateFaults`)."""
 
@@ -33,7 +33,7 @@ def run_until_the_controller_dies(action: str) -> tuple[RealtimeDriver, float, l
     return driver, trip_position, positions
 
 
-def test_item7_brake_is_the_default_and_stops_the_arm_where_it_is() -> None:
+def test_brake_is_the_default_and_stops_the_arm_where_it_is() -> None:
     assert RealtimeDriver(arm(), L, 0, 0.05, 0.1).on_command_timeout == 'brake'
     driver, tripped_at, positions = run_until_the_controller_dies('brake')
     assert tripped_at < -0.05                          # it was falling when the commands stopped
@@ -52,13 +52,13 @@ def test_item7_brake_is_the_default_and_stops_the_arm_where_it_is() -> None:
     assert not driver.watchdog_active
 
 
-def test_item7_zero_lets_the_arm_fall() -> None:
+def test_zero_lets_the_arm_fall() -> None:
     """The behaviour the issue reports (−0.09 → −1.13 rad in 3 s), kept as an option."""
     _, tripped_at, positions = run_until_the_controller_dies('zero')
     assert positions[-1] < tripped_at - 0.5
 
 
-def test_item7_hold_applies_the_holding_effort_at_the_trip_position() -> None:
+def test_hold_applies_the_holding_effort_at_the_trip_position() -> None:
     driver, tripped_at, positions = run_until_the_controller_dies('hold')
     np.testing.assert_allclose(driver.reported_effort,
                                driver.plant.holding_effort(np.array([tripped_at])), atol=1e-12)
@@ -66,19 +66,19 @@ def test_item7_hold_applies_the_holding_effort_at_the_trip_position() -> None:
     assert abs(positions[-1] - tripped_at) < abs(falling[-1] - tripped_at)
 
 
-def test_item7_an_unknown_action_is_refused_naming_the_field() -> None:
+def test_an_unknown_action_is_refused_naming_the_field() -> None:
     with pytest.raises(ValueError, match='on_command_timeout.*bogus'):
         RealtimeDriver(arm(), L, 0, 0.05, 0.1, on_command_timeout='bogus')
 
 
-# ---------------------------------------------------------------------- item 8: fault injection
-def test_item8_faults_are_off_by_default() -> None:
+# ---------------------------------------------------------------------- fault injection
+def test_faults_are_off_by_default() -> None:
     faults: StateFaults[int] = StateFaults()
     assert not faults.active
     assert [faults.send(0.0, k) for k in range(5)] == [[k] for k in range(5)]
 
 
-def test_item8_drops_are_seeded_and_at_the_rate_asked() -> None:
+def test_drops_are_seeded_and_at_the_rate_asked() -> None:
     def run(seed: int) -> list[int]:
         faults: StateFaults[int] = StateFaults(drop=0.05, seed=seed)
         return [s for k in range(10_000) for s in faults.send(k * L, k)]
@@ -89,7 +89,7 @@ def test_item8_drops_are_seeded_and_at_the_rate_asked() -> None:
     assert abs(lost - 500) < 4 * np.sqrt(10_000 * 0.05 * 0.95), lost
 
 
-def test_item8_duplicate_reorder_and_delay() -> None:
+def test_duplicate_reorder_and_delay() -> None:
     twice: StateFaults[int] = StateFaults(duplicate=1.0)
     assert [twice.send(0.0, k) for k in range(3)] == [[0, 0], [1, 1], [2, 2]]
     swapped: StateFaults[int] = StateFaults(reorder=1.0)
@@ -101,7 +101,7 @@ def test_item8_duplicate_reorder_and_delay() -> None:
     assert late.counts['delayed'] == 3
 
 
-def test_item8_rates_change_at_run_time_and_are_checked() -> None:
+def test_rates_change_at_run_time_and_are_checked() -> None:
     faults: StateFaults[int] = StateFaults()
     faults.update({'faults.drop': 1.0})                  # a burst: everything lost
     assert faults.send(0.0, 1) == [] and faults.counts['dropped'] == 1

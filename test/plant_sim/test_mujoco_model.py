@@ -1,4 +1,4 @@
-"""Models as manufacturers ship them (issue 10), written for these tests: a model-zoo MJCF
+"""Models as manufacturers ship them, written for these tests: a model-zoo MJCF
 arm (test/models/zoo_arm.xml: position servos, 2 ms timestep, a mimic gripper, explicit
 inertials, no meshes) and URDF description packages with ``package://`` meshes (built under
 ``tmp_path`` in the ament index layout, with a small STL written here)."""

@@ -1,4 +1,4 @@
-"""Issue 16: the controller against the plant's test-only fault injection over DDS
+"""The controller against the plant's test-only fault injection over DDS
 (``faults.drop``, ``faults.duplicate``, ``faults.reorder``, ``faults.delay``, seeded).
 
 - lockstep through 5 % lost, 5 % duplicated, 5 % reordered states: every lost state is

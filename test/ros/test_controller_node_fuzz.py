@@ -1,4 +1,4 @@
-"""Issue 16: tdc_controller over DDS under a fixed-seed fuzz of a few thousand hostile
+"""tdc_controller over DDS under a fixed-seed fuzz of a few thousand hostile
 joint_states (test/support/fuzz.py), then a good sample, then a rejected-only stream.
 
 Asserted: no non-finite or over-limit command is ever published; every message the node
@@ -93,9 +93,9 @@ def test_fuzz_never_publishes_an_unsafe_command_and_counts_every_rejection(
     assert len(client.commands) == seen
 
 
-def test_item3_a_resent_state_is_answered_under_the_lowered_effort_limit(
+def test_a_resent_state_is_answered_under_the_lowered_effort_limit(
         controller: tuple[Client, Processes]) -> None:
-    """Issue 16 item 3 over DDS: 20 N·m stored, effort_limit set to 5, the same stamp
+    """Over DDS: 20 N·m stored, effort_limit set to 5, the same stamp
     re-sent: answered with 5 (the stored command re-saturated), not 20."""
     client, _ = controller
     publisher = client.publisher('joint_states', JointState)

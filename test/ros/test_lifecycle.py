@@ -1,4 +1,4 @@
-"""tdc_controller as a managed node (issue 15), over DDS through the standard lifecycle
+"""tdc_controller as a managed node, over DDS through the standard lifecycle
 services (lifecycle_msgs ChangeState / GetState, as ``ros2 lifecycle set/get``).
 
 - gating: no command while unconfigured or inactive, the first state after activate is

@@ -1,7 +1,7 @@
-"""Regression tests of issue 16 on the nodes (DDS): items 6, 8, 9, 10 on a live controller
-through the standard parameter services, items 11 and 13 at start-up (one line, exit 2).
+"""Parameter errors on the nodes (DDS): on a live controller
+through the standard parameter services, at start-up (one line, exit 2).
 
-The one DDS test of the descriptor rule (issue 14): DescribeParameters on a live node
+The one DDS test of the descriptor rule: DescribeParameters on a live node
 returns the spec's descriptor, and SetParameters accepts a sample of values just inside and
 refuses them just outside each stated bound.
 """
@@ -59,7 +59,7 @@ STARTUP = [
 
 def test_items_11_12_13_start_up_errors_are_one_line_exit_2(ros_env: dict[str, str],
                                                             bad_files: dict[str, Path]) -> None:
-    """Items 11, 12, 13: unknown names, bad values, missing or malformed params files."""
+    """Unknown names, bad values, missing or malformed params files."""
     procs = []
     for item, module, args, expected in STARTUP:
         argv = [a.format(**bad_files) for a in args]
@@ -82,7 +82,7 @@ def test_items_11_12_13_start_up_errors_are_one_line_exit_2(ros_env: dict[str, s
             item, argv, err)
 
 
-def test_item12_integer_in_a_params_file_is_still_a_double(ros_env: dict[str, str],
+def test_integer_in_a_params_file_is_still_a_double(ros_env: dict[str, str],
                                                           tmp_path: Path) -> None:
     """rcl reads ``1`` as an integer; a double parameter keeps accepting it as 1.0 (the
     node starts: it is killed after its start-up log line)."""
@@ -126,8 +126,8 @@ SAMPLE = ['m_bar', 'effort_limit', 'ipid.t_i', 'lqr.r', 'omega_c', 'zeta_r', 'st
           'reference.frequency']
 
 
-def test_item9_describe_and_set_agree_on_a_live_node(controller: Client) -> None:
-    """Issue 14 / item 9: DescribeParameters gives the spec's descriptor (law lists its
+def test_describe_and_set_agree_on_a_live_node(controller: Client) -> None:
+    """DescribeParameters gives the spec's descriptor (law lists its
     choices); SetParameters accepts just inside and refuses just outside each bound."""
     specs = {spec.name: spec for spec in controller_specs()}
     described = describe(controller, SAMPLE + ['law'])
@@ -158,13 +158,13 @@ def test_item9_describe_and_set_agree_on_a_live_node(controller: Client) -> None
 @pytest.mark.parametrize('name,value', [
     ('b_hat', [math.nan]), ('lqr.r', [-1.0]), ('lqr.q', [1.0, 2.0]), ('omega_c', [-5.0]),
     ('filter_placement', 'bogus'), ('ipid.t_d', [math.nan])])
-def test_item8_inactive_law_parameters_refused_while_tdcim_runs(controller: Client, name: str,
+def test_inactive_law_parameters_refused_while_tdcim_runs(controller: Client, name: str,
                                                                value: Any) -> None:
     result = controller.set_parameters({name: value})[0]
     assert not result.successful and result.reason.startswith(f'{name}: '), result.reason
 
 
-def test_item6_sample_period_is_read_only_at_run_time(controller: Client) -> None:
+def test_sample_period_is_read_only_at_run_time(controller: Client) -> None:
     result = controller.set_parameters({'sample_period': 1e-6})[0]
     assert not result.successful and 'sample_period' in result.reason
     assert 'read-only' in result.reason
@@ -176,13 +176,13 @@ def test_item6_sample_period_is_read_only_at_run_time(controller: Client) -> Non
     ('m_barr', [0.4], "unknown parameter 'm_barr' (did you mean 'm_bar'?)"),
     ('', 1.0, "unknown parameter ''"),
 ])
-def test_item10_reasons_name_the_field(controller: Client, name: str, value: Any,
+def test_reasons_name_the_field(controller: Client, name: str, value: Any,
                                        text: str) -> None:
     result = controller.set_parameters({name: value})[0]
     assert not result.successful and text in result.reason, result.reason
 
 
-def test_item10_empty_name_is_not_created(controller: Client) -> None:
+def test_empty_name_is_not_created(controller: Client) -> None:
     controller.set_parameters({'': 1.0})
     from rcl_interfaces.srv import ListParameters
     service = controller.node.create_client(ListParameters, '/tdc_controller/list_parameters')
@@ -191,7 +191,7 @@ def test_item10_empty_name_is_not_created(controller: Client) -> None:
     assert rclpy.ok(context=controller.context)
 
 
-def test_item10_plant_reasons_name_the_field(ros_env: dict[str, str], tmp_path: Path) -> None:
+def test_plant_reasons_name_the_field(ros_env: dict[str, str], tmp_path: Path) -> None:
     """The plant node answers SetParameters the same way (one mixin for both nodes)."""
     procs = Processes(ros_env, tmp_path)
     client = None

@@ -1,4 +1,4 @@
-"""The live loop's latency, recorded and replayed (issue 11): real-time runs over DDS.
+"""The live loop's latency, recorded and replayed: real-time runs over DDS.
 
 tdc_plant_sim in ``mode: realtime`` at 1 kHz with tdc_controller (config/tdcim.yaml on
 config/arm_1dof.yaml, the real-time settings of test_ros_realtime), recorded by ``tdc bag

@@ -1,4 +1,4 @@
-"""`tdc sim` runs what the live loop runs (issue 10), over DDS in lockstep: from a plant
+"""`tdc sim` runs what the live loop runs, over DDS in lockstep: from a plant
 started away from θ_d(0), and with a payload changed by the parameter service during the
 run — `tdc sim --event` at the tick the live plant applied it gives the same run, bit for
 bit."""

@@ -47,7 +47,7 @@ def test_tdcim_on_the_arm_reproduces_tdc_sim(module_ros_env: dict[str, str]) -> 
 @pytest.mark.parametrize('latency', ['0.0003', 'uniform:0.0002:0.0013'])
 def test_lockstep_with_latency_reproduces_tdc_sim_latency(module_ros_env: dict[str, str],
                                                           latency: str, tmp_path: Path) -> None:
-    """The plant's ``latency`` (issue 11): each command applied that long after its state
+    """The plant's ``latency``: each command applied that long after its state
     (within the period, or over a period later), the previous one held until then, the state
     reporting the period-mean effort — exactly what ``tdc sim --latency`` runs. The plant's
     records of when each took effect (applied_commands, recorded) are the run's."""

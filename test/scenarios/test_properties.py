@@ -1,4 +1,4 @@
-"""Property tests (hypothesis, issue 16): the params-file and ``--set`` parsers, the parameter
+"""Property tests (hypothesis): the params-file and ``--set`` parsers, the parameter
 validation and the laws.
 
 - parsers: what ``dump_params_yaml`` writes, ``load_params_file`` reads back; a ``--set``

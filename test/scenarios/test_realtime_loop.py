@@ -136,7 +136,7 @@ def test_killed_plant_faults_the_controller_and_a_restart_recovers(
 @pytest.mark.parametrize('action', ['brake', 'zero'])
 def test_killed_controller_trips_the_plant_watchdog(module_ros_env: dict[str, str],
                                                     tmp_path: Path, action: str) -> None:
-    """brake (the default since issue 16: the arm stopped and held where it is) or zero
+    """brake (the default: the arm stopped and held where it is) or zero
     (no effort: it falls, the behaviour before)."""
     procs = Processes(module_ros_env, tmp_path)
     client = Client(module_ros_env, record=('joint_states',) if action == 'brake' else ())

@@ -12,8 +12,7 @@ common state (last two positions and references, the last applied effort and the
 of it, the accumulated Σe* that TDCIM and iPID share) and ``restore()`` starts another law
 from it. A law of another family (not TDCIM ↔ iPID, which compute the same τ) starts under a
 slew limit: its first steps are no larger than the step the loop was making, doubling per
-tick, so its first commands start from the applied effort instead of jumping (issue 16,
-item 5: filtered_tdc → tdcim went 5.1 → −100 N·m in one tick).
+tick, so its first commands start from the applied effort instead of jumping.
 
 Speed without a second copy of any equation: each law writes its sample update once, as a
 *kernel* — a function of per-joint values that is pure arithmetic, so it runs on floats (one

@@ -26,7 +26,7 @@ What this node maps (the loop decides everything else):
 - ``ControlLoop.health()`` → ``/diagnostics`` at 1 Hz, and at once when the watchdog finds
   ``state_timeout`` exceeded, with ``lifecycle_state``.
 
-A managed node (issue 15, :class:`~tdc_control.ros.lifecycle.ManagedNode`): parameters are
+A managed node: parameters are
 declared at construction; configure checks them (``ControlLoop`` builds and validates the
 whole set) and creates the loop, the publishers and the subscriptions; activate lets
 commands flow (the loop resumes bumplessly, ``ControlLoop.activate``); deactivate publishes
