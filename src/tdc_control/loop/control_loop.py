@@ -51,8 +51,8 @@ from tdc_control.loop.diagnostics import HealthReport, diagnostics_values
 from tdc_control.loop.envelope import Rejected, Sample
 from tdc_control.loop.health import EventLog, Health, silent
 from tdc_control.loop.reference_source import ReferenceSource
-from tdc_control.loop.restarts import resumed_history
-from tdc_control.loop.stats import TickCounters, TrackingStats
+from tdc_control.loop.restarts import HistoryTransitions, initial_effort
+from tdc_control.loop.stats import TickCounters
 from tdc_control.loop.supervisor import LoopState, Supervisor, Transition
 from tdc_control.params import (
     Params,
@@ -121,6 +121,8 @@ class ControlLoop:
         self._last_effort: np.ndarray | None = None
         self._activating = False           # activate() called, its first sample not yet taken
         self._report = HealthReport()
+        self._transitions = HistoryTransitions(self.reference, self.stats, self.supervisor,
+                                               log)
         self._clock = clock
         self._log = log
 
@@ -224,7 +226,7 @@ class ControlLoop:
                 self._activating = False
                 if transition in (Transition.GAP, Transition.SKIP):
                     transition = Transition.ACTIVATE
-            self._enter(transition, sample)
+            self._transitions.enter(transition, sample, self.law, self.config, self.period_ns)
             result = self._step(sample, started)
         except Exception as exc:            # never die on a sample: count, restart, go on
             return self._tick_failed(sample, exc)
@@ -245,87 +247,12 @@ class ControlLoop:
         self.stats.bump(self.stats.errors, kind)
         self._log(logging.ERROR, f'tick failed ({kind}): {exc}', kind)
         try:
-            self.law.reset(sample.position, self._initial_effort(sample))
+            self.law.reset(sample.position, initial_effort(sample))
         except Exception as reset_exc:      # an inconsistent law: the next good sample starts
             self.stats.bump(self.stats.errors, 'reset_error')
             self._log(logging.ERROR, f'law reset failed: {reset_exc}', 'reset_error')
-        self._failed()
-        return TickResult(None, Outcome.LAW_ERROR, str(exc))
-
-    def _failed(self) -> None:
-        """A tick that gave no effort for a sample that was not rejected."""
         self.supervisor.tick_failed()
-
-    def _enter(self, transition: Transition, sample: Sample) -> None:
-        """Act on a sample's transition before the law steps."""
-        last_ns = self.supervisor.last_ns
-        if transition is Transition.START:
-            self._start(sample)
-        elif transition is Transition.RESTART:
-            assert last_ns is not None
-            self.stats.resets += 1
-            self._log(logging.WARNING,
-                      f'joint_states stamp went back {(last_ns - sample.stamp_ns) * 1e-9:.6g} '
-                      's: reset (simulator restart?)', None)
-            self._start(sample)
-        elif transition is Transition.GAP:
-            assert last_ns is not None
-            self._fault('stamp_gap', f'stamp gap of {(sample.stamp_ns - last_ns) * 1e-9:.6g} s')
-            self._resume(sample)
-        elif transition is Transition.SKIP:
-            self.stats.skipped += 1           # one or a few samples missed: not a fault
-            self._resume(sample)
-        elif transition is Transition.RECOVER:
-            self._clear_fault()               # no stamp gap: the history is still valid
-        elif transition is Transition.ACTIVATE:
-            self._activated(sample)
-
-    def _start(self, sample: Sample) -> None:
-        """Start as the in-process loop does: θ(k−1) = θ(k−2) = θ, τ(k−1) = applied."""
-        reference = self.reference
-        reference.origin_ns = sample.stamp_ns
-        reference.last = None
-        self.stats.run = TrackingStats()
-        previous = None
-        if self.config.mode != 'generator':
-            # θ_d(k−1) from the stream, so TDCIM's θ_d difference does not see the step from
-            # "reference = position" to the stream's first value. (The generator starts at
-            # θ_d(0) = θ(0) as the in-process loop does, and must stay identical to it.)
-            reference.start(sample)
-            previous = reference.sample(self.config, sample.stamp_ns - self.period_ns,
-                                        sample).position
-        self.law.reset(sample.position, self._initial_effort(sample), reference=previous)
-        self._clear_fault()
-
-    def _resume(self, sample: Sample) -> None:
-        """Re-initialise the sample history after a gap (:func:`resumed_history`)."""
-        config, period_ns = self.config, self.period_ns
-        self.law.restore(resumed_history(
-            self.law, sample,
-            lambda back: self.reference.sample(config, sample.stamp_ns - back * period_ns,
-                                               sample).position))
-        self._clear_fault()
-
-    def _activated(self, sample: Sample) -> None:
-        """The first sample after a pause in which the plant went on (its drive holding,
-        braking or letting go, :meth:`deactivate`): the history is re-initialised from the
-        sample as after a gap (:meth:`_resume`), and the first commands are slew-limited
-        from its (the applied) effort, by the step the loop was making when it paused —
-        the machinery of a bumpless law switch (``Law.limit_slew``). In trajectory mode θ_d
-        holds the measured position until a new trajectory comes, as
-        joint_trajectory_controller does on activation."""
-        self.stats.activations += 1
-        step = self.law.history().effort_step
-        if self.config.mode == 'trajectory':
-            self.reference.trajectory.hold(sample.position, sample.stamp_ns)
-        self._resume(sample)
-        if step is not None:
-            self.law.limit_slew(step)
-        self._log(logging.INFO, f'resumed at stamp {sample.stamp_ns * 1e-9:.9f} s after a pause '
-                  'of the stamps: history from this sample, effort slew-limited', None)
-
-    def _initial_effort(self, sample: Sample) -> np.ndarray:
-        return sample.effort.copy() if sample.effort is not None else np.zeros(self.n)
+        return TickResult(None, Outcome.LAW_ERROR, str(exc))
 
     def _step(self, sample: Sample, started: float) -> TickResult:
         config = self.config
@@ -335,9 +262,10 @@ class ControlLoop:
         effort = self.law.step(reference.position, sample.position, reference.velocity,
                                reference.acceleration, applied)
         if not all_finite(effort):
-            self._fault('non_finite_effort', 'the law produced a non-finite effort')
-            self.law.reset(sample.position, self._initial_effort(sample))
-            self._failed()
+            self.supervisor.enter_fault('non_finite_effort',
+                                        'the law produced a non-finite effort')
+            self.law.reset(sample.position, initial_effort(sample))
+            self.supervisor.tick_failed()
             return TickResult(None, Outcome.FAULT, 'non_finite_effort')
         self.reference.last = reference
         self.supervisor.last_ns = sample.stamp_ns
@@ -367,12 +295,6 @@ class ControlLoop:
             self.reference.prepare(self._queue.pending or self.config, last_ns + self.period_ns)
 
     # ------------------------------------------------------------------ faults
-    def _fault(self, kind: str, text: str) -> bool:
-        return self.supervisor.enter_fault(kind, text)
-
-    def _clear_fault(self) -> None:
-        self.supervisor.clear_fault()
-
     def check_timeout(self) -> bool:
         """The watchdog: no sample for ``state_timeout`` (wall clock) while running is the
         fault state. True if it entered it now (report it at once)."""
