@@ -41,6 +41,10 @@
   <exec_depend>python3-numba-pip</exec_depend>
   <!-- progress bars of the long commands on a terminal -->
   <exec_depend>python3-tqdm</exec_depend>
+  <!-- tdc campaign: the Dask distributed engine and the parquet results table (from PyPI:
+       the distributions' dask/pyarrow packages lag the pinned versions) -->
+  <exec_depend>python3-dask-distributed-pip</exec_depend>
+  <exec_depend>python3-pyarrow-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-hypothesis</test_depend>

@@ -20,7 +20,8 @@ setup(
         ('share/' + package_name + '/rosdep', glob('rosdep/*.yaml')),
     ],
     install_requires=['setuptools', 'numpy', 'scipy', 'control', 'pyyaml', 'matplotlib',
-                      'mcap', 'zstandard', 'rosbags', 'foxglove-sdk', 'tqdm', 'numba'],
+                      'mcap', 'zstandard', 'rosbags', 'foxglove-sdk', 'tqdm', 'numba',
+                      'dask[distributed]', 'pyarrow'],
     # 'test': what colcon test looks for to run the package's tests with pytest
     extras_require={'mujoco': ['mujoco'], 'test': ['pytest']},
     zip_safe=True,

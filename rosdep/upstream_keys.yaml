@@ -21,10 +21,12 @@ rosdep:
 absent:
   - python3-control
   - python3-control-pip
+  - python3-dask-distributed-pip
   - python3-foxglove-sdk-pip
   - python3-mcap-pip
   - python3-mcap-ros2-support-pip
   - python3-numba-pip
+  - python3-pyarrow-pip
   - python3-zstandard
   - python3-zstandard-pip
 ros_packages:

@@ -15,7 +15,8 @@ from typing import NoReturn
 
 from tdc_control.params import ConfigError, UserError
 
-COMMANDS = ('sim', 'gains', 'bag', 'plot', 'rerun', 'analyze', 'tune', 'demo', 'view')
+COMMANDS = ('sim', 'campaign', 'gains', 'bag', 'plot', 'rerun', 'analyze', 'tune', 'demo',
+            'view')
 
 
 class _OneLineParser(argparse.ArgumentParser):

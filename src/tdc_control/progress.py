@@ -67,6 +67,11 @@ class Progress:
             collector.node.create_timer(0.1, lambda: self.update_to(len(collector.states)))
         return prepare
 
+    def note(self, text: str) -> None:
+        """A short status after the bar's counts (e.g. ``failed 2``)."""
+        if self._bar is not None:
+            self._bar.set_postfix_str(text, refresh=False)
+
     def close(self) -> None:
         if self._bar is not None:
             self._bar.close()
