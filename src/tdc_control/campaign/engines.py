@@ -109,8 +109,9 @@ class DaskCluster:
             keys = [f'tdc-run-{task.run.run_id}' for task in tasks]
             futures = client.map(execute, list(tasks), key=keys, pure=False)
             by_key = {future.key: task for future, task in zip(futures, tasks)}
-            for future in as_completed(futures):
+            for future in as_completed(futures, loop=client.loop):
                 on_row(by_key[future.key], future.result())
+                future.release()         # the row is in the table: free it on the cluster
         except BaseException:
             client.cancel(futures, force=True)
             raise

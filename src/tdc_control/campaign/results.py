@@ -165,6 +165,9 @@ class ResultsWriter:
         self.fold_every_s = fold_every_s
         self.directory.mkdir(parents=True, exist_ok=True)
         (self.directory / PARTS).mkdir(exist_ok=True)
+        # what a killed campaign was writing when it died: never renamed into place
+        for stale in (*self.directory.glob('.*.tmp'), *(self.directory / PARTS).glob('.*.tmp')):
+            stale.unlink(missing_ok=True)
         self._folded_at = time.monotonic()
         self._written = 0
 

@@ -1,0 +1,53 @@
+"""A campaign's row is the ``tdc sim --json`` of its run; a run that raises is a row with
+its error, not a dead campaign."""
+
+from __future__ import annotations
+
+import json
+import shlex
+from pathlib import Path
+
+import pytest
+from support.campaign import same_value, write_spec
+
+from tdc_control import cli
+from tdc_control.campaign import load_spec
+from tdc_control.campaign.engines import InProcess
+from tdc_control.campaign.execute import METRIC_LISTS
+from tdc_control.campaign.results import read_results
+from tdc_control.campaign.runner import run_campaign
+
+
+def test_each_row_equals_tdc_sim_json_of_its_run(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    spec = load_spec(write_spec(tmp_path / 'spec.yaml'))
+    outcome = run_campaign(spec, tmp_path / 'out', InProcess(), quiet=True)
+    assert outcome.done == 8 and outcome.failed == 0
+    rows = read_results(tmp_path / 'out').to_pylist()
+    capsys.readouterr()
+    # one run without latency and one with a random latency (seeded by the run's seed)
+    for row in (rows[0], rows[-1]):
+        argv = shlex.split(row['command'])
+        assert argv[:2] == ['tdc', 'sim'] and '--json' in argv
+        assert cli.main(argv[1:]) == 0
+        summary = json.loads(capsys.readouterr().out)
+        for name in ('law', 'sample_period', 'duration', 'joints', 'diverged',
+                     'rms_error_rad', 'max_error_rad', 'max_abs_effort', 'warnings'):
+            assert same_value(row[name], summary[name]), name
+        for name in (*METRIC_LISTS, 'chatter'):
+            assert same_value(row[name], summary['metrics'][name]), name
+        assert row['error'] is None
+    assert rows[-1]['latency'] == 'uniform:0.0001:0.0005'
+    assert rows[0]['rms_error_rad'] != rows[-1]['rms_error_rad']
+
+
+def test_a_run_that_raises_is_a_row_with_its_error(tmp_path: Path) -> None:
+    # a negative K_D: the spec's names are right, the run's own check refuses the value
+    spec = load_spec(write_spec(tmp_path / 'spec.yaml', random=None,
+                                grid={'k_d': [[20.0], [-5.0]]}))
+    outcome = run_campaign(spec, tmp_path / 'out', InProcess(), quiet=True)
+    assert (outcome.done, outcome.failed) == (2, 1)
+    rows = {json.loads(row['p.k_d'])[0]: row
+            for row in read_results(tmp_path / 'out').to_pylist()}
+    assert rows[20.0]['error'] is None and rows[20.0]['rms_error_rad']
+    assert 'k_d' in rows[-5.0]['error'] and rows[-5.0]['rms_error_rad'] is None
