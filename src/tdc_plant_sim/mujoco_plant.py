@@ -81,6 +81,13 @@ def resolve_model_path(value: Any) -> Path:
     return path if path.is_absolute() else package_config_dir() / path
 
 
+def _index(indices: Array) -> Array | slice:
+    """``indices`` as a slice when they are consecutive and ascending, else as they are."""
+    if indices.size and np.array_equal(indices, np.arange(indices[0], indices[0] + indices.size)):
+        return slice(int(indices[0]), int(indices[0]) + int(indices.size))
+    return indices
+
+
 class MujocoPlant(Plant):
     """A MuJoCo model stepped at MuJoCo's timestep inside each control period."""
 
@@ -154,6 +161,13 @@ class MujocoPlant(Plant):
         self._torque_lower = loaded.effort_lower[self._by_force]
         self._torque_upper = loaded.effort_upper[self._by_force]
         self._limit_lower, self._limit_upper = loaded.effort_lower, loaded.effort_upper
+        # The indices the per-period path reads and writes, as slices where contiguous (the
+        # usual serial arm): a slice of MjData's arrays costs a fraction of a fancy index.
+        self._qpos_index = _index(self._qpos)
+        self._dof_index = _index(self._dofs)
+        self._force_index = _index(self._dofs[self._by_force])
+        self._all_by_force = self._by_force.size == self.n_joints
+        self._periods: dict[float, tuple[int, float]] = {}
         self._payload_body = self._body_id(payload_body) if payload_body else -1
         self._payload_mass0 = 0.0
         self._payload_inertia0 = np.zeros(3)
@@ -312,10 +326,12 @@ class MujocoPlant(Plant):
 
     def _apply(self, effort: Array) -> None:
         d = self._data
-        d.ctrl[self._motor_ids] = effort[self._by_motor] * self._motor_scale
+        if self._motor_ids.size:
+            d.ctrl[self._motor_ids] = effort[self._by_motor] * self._motor_scale
         # a drive delivers its range at most (the model's force ranges, torque mode)
-        d.qfrc_applied[self._dofs[self._by_force]] = np.minimum(
-            np.maximum(effort[self._by_force], self._torque_lower), self._torque_upper)
+        force = effort if self._all_by_force else effort[self._by_force]
+        d.qfrc_applied[self._force_index] = np.minimum(
+            np.maximum(force, self._torque_lower), self._torque_upper)
 
     @property
     def data(self) -> Any:
@@ -396,10 +412,16 @@ class MujocoPlant(Plant):
         tau = np.asarray(effort, dtype=float).reshape(-1)
         if tau.shape != (self.n_joints,) or not np.isfinite(tau).all():
             raise ValueError(f'effort: {effort!r} must be {self.n_joints} finite values')
-        duration = positive_float('duration', duration)
+        split = self._periods.get(duration)
+        if split is None:
+            # a plant steps at one or a few durations (its period, a partial one): each
+            # checked and split once
+            split = self._split(positive_float('duration', duration))
+            if len(self._periods) < 64:
+                self._periods[duration] = split
         self._apply(tau)
         m, d = self._model, self._data
-        n, rest = self._split(duration)
+        n, rest = split
         if n:
             self._mj.mj_step(m, d, nstep=n)
         if rest > 0.0:
@@ -409,9 +431,10 @@ class MujocoPlant(Plant):
                 self._mj.mj_step(m, d)
             finally:
                 m.opt.timestep = timestep
-        self._effort = d.qfrc_actuator[self._dofs] + d.qfrc_applied[self._dofs]
+        dofs = self._dof_index
+        self._effort = d.qfrc_actuator[dofs] + d.qfrc_applied[dofs]
 
     def measure(self) -> Measurement:
         d = self._data
-        return Measurement(d.qpos[self._qpos].copy(), d.qvel[self._dofs].copy(),
+        return Measurement(d.qpos[self._qpos_index].copy(), d.qvel[self._dof_index].copy(),
                            np.array(self._effort, dtype=float))

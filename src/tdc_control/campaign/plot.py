@@ -27,8 +27,18 @@ def axis_values(values: Sequence[Any]) -> tuple[np.ndarray, list[str] | None]:
     numbers = [number(v) for v in values]
     if all(n is not None for n in numbers):
         return np.array(numbers, dtype=float), None
-    labels = sorted({repr(v) for v in values})
-    return np.array([labels.index(repr(v)) for v in values], dtype=float), labels
+    keys = sorted({repr(v) for v in values})
+    first = {repr(v): v for v in values}
+    return (np.array([keys.index(repr(v)) for v in values], dtype=float),
+            [_label(first[key]) for key in keys])
+
+
+def _label(value: Any) -> str:
+    """A short tick label: a long list by its first values."""
+    if isinstance(value, list) and len(value) > 2:
+        return '[' + ', '.join(f'{v:.3g}' if isinstance(v, float) else str(v)
+                               for v in value[:2]) + ', ...]'
+    return str(value)
 
 
 def write_plot(runs: Sequence[RunOutcome], path: str | Path, title: str = '',
