@@ -8,11 +8,11 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 ARM6 = ROOT / 'config' / 'models' / 'arm6.xml'
 JOINTS = [f'joint{i}' for i in range(1, 8)]
-SEVENTH = '''<body name="link7" pos="0.06 0 0">
+SEVENTH = """<body name="link7" pos="0.06 0 0">
                   <joint name="joint7" axis="0 1 0" range="-2.0 2.0"
                          armature="0.02" damping="0.2" frictionloss="0.2"/>
                   <inertial pos="0.01 0 0" mass="0.2" diaginertia="0.0001 0.0001 0.0001"/>
-                  <body name="payload" pos="0.04 0 0">'''
+                  <body name="payload" pos="0.04 0 0">"""
 
 
 def write_arm7(directory: Path) -> Path:

@@ -409,8 +409,11 @@ class MujocoPlant(Plant):
     def step(self, effort: Any, duration: float) -> None:
         """One zero-order-hold interval: whole MuJoCo timesteps, and a last shorter one where
         ``duration`` is not a whole number of them (a realtime plant's partial periods)."""
-        tau = np.asarray(effort, dtype=float).reshape(-1)
-        if tau.shape != (self.n_joints,) or not np.isfinite(tau).all():
+        tau = (effort if type(effort) is np.ndarray and effort.dtype == np.float64
+               and effort.ndim == 1 else np.asarray(effort, dtype=float).reshape(-1))
+        # (the finiteness on Python floats: numpy's reductions cost microseconds on a few
+        # joints, as much as the arithmetic of a period)
+        if tau.shape != (self.n_joints,) or not all(map(math.isfinite, tau.tolist())):
             raise ValueError(f'effort: {effort!r} must be {self.n_joints} finite values')
         split = self._periods.get(duration)
         if split is None:

@@ -51,3 +51,17 @@ def test_a_run_that_raises_is_a_row_with_its_error(tmp_path: Path) -> None:
             for row in read_results(tmp_path / 'out').to_pylist()}
     assert rows[20.0]['error'] is None and rows[20.0]['rms_error_rad']
     assert 'k_d' in rows[-5.0]['error'] and rows[-5.0]['rms_error_rad'] is None
+
+
+def test_rerun_replays_a_row_into_a_bag(tmp_path: Path,
+                                        capsys: pytest.CaptureFixture[str]) -> None:
+    spec = load_spec(write_spec(tmp_path / 'spec.yaml', random={'samples': 1}))
+    run_campaign(spec, tmp_path / 'out', InProcess(), quiet=True)
+    row = read_results(tmp_path / 'out').to_pylist()[-1]
+    capsys.readouterr()
+    bag = tmp_path / 'run.bag'
+    assert cli.main(['campaign', '--rerun', str(tmp_path / 'out'), row['run_id'][:8],
+                     '--output', str(bag)]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary['rms_error_rad'] == row['rms_error_rad']
+    assert (bag / 'metadata.yaml').is_file() and list(bag.glob('*.mcap'))
