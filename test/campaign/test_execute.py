@@ -11,7 +11,7 @@ import pytest
 from support.campaign import same_value, write_spec
 
 from tdc_control import cli
-from tdc_control.campaign import load_spec
+from tdc_control.campaign import expand, load_spec
 from tdc_control.campaign.engines import InProcess
 from tdc_control.campaign.execute import METRIC_LISTS
 from tdc_control.campaign.results import read_results
@@ -42,15 +42,19 @@ def test_each_row_equals_tdc_sim_json_of_its_run(
 
 
 def test_a_run_that_raises_is_a_row_with_its_error(tmp_path: Path) -> None:
-    # a negative K_D: the spec's names are right, the run's own check refuses the value
-    spec = load_spec(write_spec(tmp_path / 'spec.yaml', random=None,
-                                grid={'k_d': [[20.0], [-5.0]]}))
+    # a negative K_D drawn at random: the spec's names are right, the run's own check
+    # refuses the value
+    spec = load_spec(write_spec(tmp_path / 'spec.yaml', grid={'m_bar': [[0.5]]}, random={
+        'samples': 6, 'seed': 2, 'k_d': {'choice': [[20.0], [-5.0]]}}))
+    drawn = [run.params['k_d'][0] for run in expand(spec)]
+    assert set(drawn) == {20.0, -5.0}
     outcome = run_campaign(spec, tmp_path / 'out', InProcess(), quiet=True)
-    assert (outcome.done, outcome.failed) == (2, 1)
-    rows = {json.loads(row['p.k_d'])[0]: row
-            for row in read_results(tmp_path / 'out').to_pylist()}
-    assert rows[20.0]['error'] is None and rows[20.0]['rms_error_rad']
-    assert 'k_d' in rows[-5.0]['error'] and rows[-5.0]['rms_error_rad'] is None
+    assert (outcome.done, outcome.failed) == (6, drawn.count(-5.0))
+    for row in read_results(tmp_path / 'out').to_pylist():
+        if json.loads(row['p.k_d']) == [-5.0]:
+            assert 'k_d' in row['error'] and row['rms_error_rad'] is None
+        else:
+            assert row['error'] is None and row['rms_error_rad']
 
 
 def test_rerun_replays_a_row_into_a_bag(tmp_path: Path,

@@ -106,3 +106,13 @@ def test_a_grid_value_added_leaves_the_other_runs_as_they_were(tmp_path: Path) -
     ids = {run.run_id: run.params for run in grown}
     assert all(ids.get(run.run_id) == run.params for run in before)
     assert len(grown) == 12
+
+
+def test_grid_value_the_law_refuses_is_named_before_any_run(tmp_path: Path) -> None:
+    from tdc_control.campaign.engines import InProcess
+    from tdc_control.campaign.runner import run_campaign
+    spec = load_spec(write_spec(tmp_path / 'spec.yaml', grid={'m_bar': [[0.3], 0.5]}))
+    with pytest.raises(SpecError) as caught:
+        run_campaign(spec, tmp_path / 'out', InProcess(), quiet=True)
+    assert caught.value.key == 'grid' and "m_bar=0.5" in str(caught.value)
+    assert not (tmp_path / 'out').exists()

@@ -10,14 +10,17 @@ task (their contents, written once per worker process to a private directory).
 from __future__ import annotations
 
 import hashlib
+import json
 import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from tdc_control.campaign.errors import SpecError
 from tdc_control.campaign.runs import Run
 from tdc_control.campaign.spec import CampaignSpec
+from tdc_control.params import ConfigError
 
 # Per-joint lists of the summary (tdc sim --json), by column name.
 SUMMARY_LISTS = ('rms_error_rad', 'max_error_rad', 'max_abs_effort')
@@ -71,6 +74,27 @@ def simulate_overrides(spec: CampaignSpec, overrides: list[str], latency_text: s
     return simulate(controller, plant, spec.duration_s, events, latency)
 
 
+def check_grid_points(spec: CampaignSpec) -> None:
+    """Every grid point's configs (the fixed overrides and the point's, no random draw)
+    checked as ``tdc sim`` checks them, before any run: a grid value the law or the plant
+    refuses is a SpecError naming it, not a column of failed rows."""
+    from tdc_control.campaign.runs import grid_points
+    from tdc_control.campaign.spec import LATENCY
+    from tdc_control.commands.common import load_configs
+    controller_path = _local_file(spec.controller_text, Path(spec.controller).name)
+    plant_path = _local_file(spec.plant_text, Path(spec.plant).name)
+    fixed = [f'{name}={json.dumps(value)}' for name, value in spec.fixed.items()]
+    for point in grid_points(spec):
+        overrides = [f'{name}={json.dumps(value)}' for name, value in point.items()
+                     if name != LATENCY]
+        try:
+            load_configs(controller_path, plant_path, fixed + overrides)
+        except ConfigError as exc:
+            where = ', '.join(f'{name}={value!r}' for name, value in point.items())
+            raise SpecError(spec.path, 'grid' if point else 'set',
+                            f'{where or "the fixed overrides"}: {exc}') from None
+
+
 def summary_row(summary: dict[str, Any]) -> dict[str, Any]:
     """A ``tdc sim --json`` summary as the columns of a results row."""
     metrics = summary['metrics']
@@ -105,4 +129,4 @@ def execute(task: Task) -> dict[str, Any]:
     return row
 
 
-__all__ = ['Task', 'execute', 'simulate_overrides', 'simulate_run', 'summary_row']
+__all__ = ['Task', 'check_grid_points', 'execute', 'simulate_overrides', 'simulate_run', 'summary_row']

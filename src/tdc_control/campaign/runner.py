@@ -19,7 +19,7 @@ from typing import Any
 
 from tdc_control.campaign.engines import Engine
 from tdc_control.campaign.errors import ResultsError
-from tdc_control.campaign.execute import Task
+from tdc_control.campaign.execute import Task, check_grid_points
 from tdc_control.campaign.results import SPEC, ResultsWriter, finished_ids, full_row, schema_for
 from tdc_control.campaign.runs import Run, expand
 from tdc_control.campaign.spec import CampaignSpec, Distribution
@@ -75,6 +75,7 @@ def run_campaign(spec: CampaignSpec, directory: str | Path, engine: Engine,
     A KeyboardInterrupt stops the engine, folds the table and sets ``interrupted``."""
     directory = Path(directory)
     runs = expand(spec)
+    check_grid_points(spec)
     directory.mkdir(parents=True, exist_ok=True)
     check_resumable(spec, directory)
     finished = finished_ids(directory)
