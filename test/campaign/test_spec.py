@@ -114,5 +114,5 @@ def test_grid_value_the_law_refuses_is_named_before_any_run(tmp_path: Path) -> N
     spec = load_spec(write_spec(tmp_path / 'spec.yaml', grid={'m_bar': [[0.3], 0.5]}))
     with pytest.raises(SpecError) as caught:
         run_campaign(spec, tmp_path / 'out', InProcess(), quiet=True)
-    assert caught.value.key == 'grid' and "m_bar=0.5" in str(caught.value)
+    assert caught.value.key == 'grid' and 'm_bar=0.5' in str(caught.value)
     assert not (tmp_path / 'out').exists()

@@ -129,4 +129,5 @@ def execute(task: Task) -> dict[str, Any]:
     return row
 
 
-__all__ = ['Task', 'check_grid_points', 'execute', 'simulate_overrides', 'simulate_run', 'summary_row']
+__all__ = ['Task', 'check_grid_points', 'execute', 'simulate_overrides', 'simulate_run',
+           'summary_row']
