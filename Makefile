@@ -4,12 +4,16 @@ PYTHON ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.tdc-installed
+# launch, launch_ros, control_msgs: no PyPI wheels; built once into the venv from these upstream
+# sources (tools/build_vendor.sh; without the folder: one line, and the package runs without them)
+VENDOR ?= ../shared/vendor
+VENDOR_STAMP := $(VENV)/.tdc-vendor
 DEMO_ARGS ?=
 PYTEST_ARGS ?=
 
 .PHONY: demo test lint typecheck bench fuzz venv clean
 
-venv: $(STAMP)
+venv: $(STAMP) $(VENDOR_STAMP)
 
 $(STAMP): requirements.txt setup.py setup.cfg package.xml
 	$(PYTHON) -m venv $(VENV)
@@ -18,23 +22,27 @@ $(STAMP): requirements.txt setup.py setup.cfg package.xml
 	$(BIN)/pip install -q --no-deps -e .
 	touch $@
 
-demo: $(STAMP)
+# order-only on the venv: reinstalling requirements.txt does not rebuild these
+$(VENDOR_STAMP): requirements-vendor.txt tools/build_vendor.sh $(wildcard $(VENDOR)/README.md) | $(STAMP)
+	tools/build_vendor.sh $(VENV) $(VENDOR) $@
+
+demo: venv
 	$(BIN)/tdc demo $(DEMO_ARGS)
 
-lint: $(STAMP)
+lint: venv
 	$(BIN)/ruff check .
 
-typecheck: $(STAMP)
+typecheck: venv
 	$(BIN)/mypy
 
 test: lint typecheck
 	$(BIN)/python -m pytest $(PYTEST_ARGS)
 
-bench: $(STAMP)
+bench: venv
 	for script in bench/bench_*.py; do echo "== $$script"; $(BIN)/python $$script || exit 1; done
 
 # The long DDS fuzz of the controller (the short one runs in `make test`).
-fuzz: $(STAMP)
+fuzz: venv
 	$(BIN)/python bench/fuzz_controller.py $(FUZZ_ARGS)
 
 clean:

@@ -21,6 +21,11 @@
   <exec_depend>trajectory_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>lifecycle_msgs</exec_depend>
+  <!-- ros2 launch tdc_control tdc_loop.launch.py / tdc_controller.launch.py (launch/) -->
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
+  <exec_depend>control_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <!-- keys ending in -pip and python3-zstandard: rosdep/tdc_control.yaml (see README) -->
@@ -31,13 +36,18 @@
   <exec_depend>python3-zstandard</exec_depend>
   <!-- CDR (de)serialisation of offline-written bags and bag analysis -->
   <exec_depend>python3-rosbags-pip</exec_depend>
-  <!-- the mujoco plant model (optional: the other plants work without it) -->
+  <!-- Optional: the core (laws, loop, nodes, bags) runs without the next three, and a feature
+       that needs one says so in one line (tdc_control/optional.py; pip extras mujoco, fast,
+       view). package.xml has no optional dependency, so they stay exec_depends: rosdep
+       install gives a ROS user every feature; a minimal install skips them with rosdep's
+       skip-keys option (README, "Optional dependencies"). -->
+  <!-- the mujoco plant model (the other plants work without it) -->
   <exec_depend>python3-mujoco-pip</exec_depend>
   <!-- the live view (tdc view): Foxglove's SDK from PyPI (foxglove-sdk); no upstream rosdep
        key yet, the project's rosdep file maps this one to pip -->
   <exec_depend>python3-foxglove-sdk-pip</exec_depend>
-  <!-- the compiled sub-step loop of the 1-DOF arm plant (numba from PyPI: upstream's
-       python3-numba has no Ubuntu noble rule) -->
+  <!-- the compiled sub-step loop of the 1-DOF arm plant, which steps in Python without it
+       (numba from PyPI: upstream's python3-numba has no Ubuntu noble rule) -->
   <exec_depend>python3-numba-pip</exec_depend>
   <!-- progress bars of the long commands on a terminal -->
   <exec_depend>python3-tqdm</exec_depend>

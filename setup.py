@@ -18,11 +18,14 @@ setup(
         ('share/' + package_name + '/config/models', glob('config/models/*')),
         ('share/' + package_name + '/config/foxglove', glob('config/foxglove/*.json')),
         ('share/' + package_name + '/rosdep', glob('rosdep/*.yaml')),
+        ('share/' + package_name + '/launch', glob('launch/*.launch.py')),
     ],
     install_requires=['setuptools', 'numpy', 'scipy', 'control', 'pyyaml', 'matplotlib',
-                      'mcap', 'zstandard', 'rosbags', 'foxglove-sdk', 'tqdm', 'numba'],
-    # 'test': what colcon test looks for to run the package's tests with pytest
-    extras_require={'mujoco': ['mujoco'], 'test': ['pytest']},
+                      'mcap', 'zstandard', 'rosbags', 'tqdm'],
+    # Optional (tdc_control.optional says what needs each): the mujoco plant model, the 1-DOF
+    # arm's compiled sub-step loop, the live view. 'test': what colcon test looks for.
+    extras_require={'mujoco': ['mujoco'], 'fast': ['numba'], 'view': ['foxglove-sdk'],
+                    'all': ['mujoco', 'numba', 'foxglove-sdk'], 'test': ['pytest']},
     zip_safe=True,
     maintainer='tdc_control maintainers',
     maintainer_email='tdc_control@example.com',

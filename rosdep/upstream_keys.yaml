@@ -30,7 +30,10 @@ absent:
 ros_packages:
   - ament_index_python
   - builtin_interfaces
+  - control_msgs
   - diagnostic_msgs
+  - launch
+  - launch_ros
   - lifecycle_msgs
   - rcl_interfaces
   - rclpy

@@ -18,6 +18,7 @@ regularising band and no chattering: sticking is exact (θ̇ = 0.0, θ constant)
 from __future__ import annotations
 
 import functools
+import logging
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, replace
@@ -25,6 +26,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from tdc_control.optional import NUMBA, MissingDependency, require
 from tdc_control.params import ParamSpec, finite_float, positive_float, positive_int
 from tdc_plant_sim.plant import Array, Measurement, Plant, joint_names_from
 
@@ -140,8 +142,13 @@ def compiled_substeps() -> Callable[..., tuple[float, float]]:
     fuses no multiply-add it is not allowed to), the same libm ``cos``, so the same bits as
     the Python function (``.py_func``), 4–5× faster: the sub-step loop was the whole cost
     of the in-process paper run. Imported at the first step: a process that never steps the
-    arm does not pay numba's import."""
-    import numba
+    arm does not pay numba's import. Without numba (an optional dependency): the Python
+    function itself (the same results, slower), said in one warning line."""
+    try:
+        numba = require(NUMBA)
+    except MissingDependency as exc:
+        logging.getLogger(__name__).warning('%s; stepping in Python (slower)', exc)
+        return substeps
     compiled: Callable[..., tuple[float, float]]
     try:
         compiled = numba.njit(cache=True)(substeps)

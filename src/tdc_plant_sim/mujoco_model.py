@@ -50,6 +50,7 @@ from typing import Any
 
 import numpy as np
 
+from tdc_control.optional import MUJOCO, MissingDependency, require
 from tdc_control.params import ConfigError
 
 ACTUATOR_MODES = ('torque', 'motor', 'error')
@@ -64,12 +65,9 @@ Array = np.ndarray
 def import_mujoco() -> Any:
     """The ``mujoco`` module, or a ValueError saying how to get it (an optional dependency)."""
     try:
-        import mujoco
-    except ImportError:
-        raise ValueError('model: mujoco needs the mujoco package (pip install mujoco, or the '
-                         'tdc_control[mujoco] extra); the other models work without it'
-                         ) from None
-    return mujoco
+        return require(MUJOCO)
+    except MissingDependency as exc:
+        raise ValueError(f'model: {exc}; the other models work without it') from None
 
 
 @dataclass(frozen=True)

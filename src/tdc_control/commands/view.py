@@ -19,6 +19,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
+from tdc_control.optional import FOXGLOVE, require
 from tdc_control.params import ConfigError
 
 DEFAULT_PORT = 8765
@@ -72,7 +73,7 @@ def run(args: argparse.Namespace) -> int:
 
 def serve(host: str, port: int) -> None:
     """Run the bridge until SIGINT/SIGTERM."""
-    import foxglove
+    foxglove = require(FOXGLOVE)
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.signals import SignalHandlerOptions

@@ -21,6 +21,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.serialization import deserialize_message
 
 from tdc_control.bag import schema
+from tdc_control.optional import FOXGLOVE, require
 from tdc_control.ros.input import RawTaker, take_all
 from tdc_control.view.channels import STATE_TOPIC, VIEW_TOPICS, named_state, state_schema
 
@@ -33,7 +34,7 @@ class ViewBridge:
 
     def __init__(self, node: Node, context: Any, topics: Sequence[str] = VIEW_TOPICS,
                  poll_s: float = 0.2, announce: Callable[[str], None] | None = None) -> None:
-        import foxglove
+        foxglove = require(FOXGLOVE)
         self._foxglove = foxglove
         self.node = node
         self.context = context
