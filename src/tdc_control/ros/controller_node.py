@@ -54,10 +54,10 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray, MultiArrayDimension, MultiArrayLayout
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension, MultiArrayLayout, String
 from trajectory_msgs.msg import JointTrajectory
 
-from tdc_control import interface, state_layout
+from tdc_control import interface, state_layout, urdf_limits
 from tdc_control.health import Health, Level
 from tdc_control.laws.base import Law
 from tdc_control.loop import ControlLoop, JointMap, Outcome, Rejected, Sample
@@ -91,7 +91,14 @@ class ControllerNode(ManagedNode):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(NODE_NAME, **kwargs)
         self._specs = {spec.name: spec for spec in controller_specs()}
+        self._specs[urdf_limits.PARAM] = urdf_limits.ROBOT_DESCRIPTION_SPEC
         self.declare_managed(self._specs.values())
+        # the URDF as ros2_control nodes take it: the parameter, else the last one published
+        # (transient local) on robot_description; its joint limits, taken at configure
+        self._urdf_topic = ''
+        self._urdf_limits: list[urdf_limits.JointLimits] | None = None
+        self.create_subscription(String, urdf_limits.PARAM, self._on_robot_description,
+                                 qos.LATCHED)
         # The input thread and the executor's callbacks share the loop: one lock. Under it,
         # _active gates the tick path: nothing is answered or published while inactive.
         self._lock = threading.Lock()
@@ -111,6 +118,14 @@ class ControllerNode(ManagedNode):
         joints = tuple(params['joints'])
         if not joints or len(set(joints)) != len(joints):
             raise ConfigError(f'joints: {list(joints)!r} must be distinct joint names')
+        urdf = params.pop(urdf_limits.PARAM) or self._urdf_topic
+        self._urdf_limits = None
+        if urdf:
+            limits = urdf_limits.joint_limits(joints, urdf_limits.parse_limits(urdf))
+            params['effort_limit'], said = urdf_limits.effort_limit(params['effort_limit'],
+                                                                    joints, limits)
+            self._urdf_limits = limits
+            self.get_logger().info(urdf_limits.describe(joints, limits, said))
         self.joints, self.n = joints, len(joints)
         self.command_type = check_choice('command_type', params['command_type'], COMMAND_TYPES)
         loop = ControlLoop(params, self.n, log=NodeEventLog(self.get_logger()),
@@ -213,6 +228,9 @@ class ControllerNode(ManagedNode):
         try:
             check_types(self._specs, parameters)
             changes = parameters_to_dict(parameters)
+            if 'effort_limit' in changes and self._urdf_limits is not None:
+                changes['effort_limit'] = urdf_limits.effort_limit(
+                    changes['effort_limit'], self.joints, self._urdf_limits)[0]
             with self._lock:
                 # unconfigured: each value checked by its rule; the whole set at configure
                 if self.loop is not None:
@@ -230,6 +248,12 @@ class ControllerNode(ManagedNode):
         with self._lock:
             if self.loop is not None:
                 self.loop.commit()
+
+    def _on_robot_description(self, msg: String) -> None:
+        if msg.data != self._urdf_topic:
+            self._urdf_topic = msg.data
+            self.get_logger().info(f'{urdf_limits.PARAM} received ({len(msg.data)} bytes): its '
+                                   'limits apply from the next configure')
 
     @staticmethod
     def _watchdog_period(loop: ControlLoop) -> float:

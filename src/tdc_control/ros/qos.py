@@ -7,11 +7,13 @@
 - :data:`STREAM`: reliable with a deep history for the per-period publishers: a reliable
   reader that stalls (a bag recorder on a busy host) is re-sent what it missed instead of
   losing it once ten newer samples replaced it; KEEP_LAST never blocks the publisher.
+- :data:`LATCHED`: reliable, transient local, depth 1: the last message of a topic published
+  once (``robot_description``, as robot_state_publisher publishes it).
 """
 
 from __future__ import annotations
 
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 SENSOR = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                     reliability=ReliabilityPolicy.BEST_EFFORT)
@@ -19,3 +21,6 @@ RELIABLE = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                       reliability=ReliabilityPolicy.RELIABLE)
 STREAM = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                     reliability=ReliabilityPolicy.RELIABLE)
+LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                     reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
