@@ -12,17 +12,29 @@
 - ``record``: a new bag directory: ``tdc bag record`` of the loop's topics as a third
   process (stopped with the launch: SIGINT, the bag closed complete).
 
-The controller configures and activates itself (its ``autostart``); the plant sends its
-first state once the controller (and the recorder, when recording) subscribe.
+The controller configures and activates itself (its ``autostart``); when recording, the
+plant starts once the recorder records the controller's topics, and sends its first state
+once the controller and the recorder subscribe: the bag holds the run from its first tick.
 """
 
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument, ExecuteProcess, OpaqueFunction
+from launch.actions import (
+    DeclareLaunchArgument,
+    ExecuteProcess,
+    OpaqueFunction,
+    RegisterEventHandler,
+)
+from launch.event_handlers import OnProcessIO
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
 from tdc_control import interface
-from tdc_control.ros.launching import config_file, node_executable, recorder_command
+from tdc_control.ros.launching import (
+    config_file,
+    node_executable,
+    recorded_topics,
+    recorder_command,
+)
 
 
 def _nodes(context, *args, **kwargs):
@@ -31,20 +43,35 @@ def _nodes(context, *args, **kwargs):
     mode = LaunchConfiguration('mode').perform(context)
     if mode not in ('lockstep', 'realtime'):
         raise ValueError(f"mode: {mode!r} must be 'lockstep' or 'realtime'")
-    subscribers = 2 if record else 1       # the controller, and the recorder
-    actions = [
-        Node(**node_executable(interface.CONTROLLER_NODE), name=interface.CONTROLLER_NODE,
-             namespace=namespace, output='screen',
-             parameters=[LaunchConfiguration('controller_params')]),
-        Node(**node_executable(interface.PLANT_NODE), name=interface.PLANT_NODE,
-             namespace=namespace, output='screen',
-             parameters=[LaunchConfiguration('plant_params'),
-                         {'mode': mode, 'wait_for_subscribers': subscribers}]),
-    ]
-    if record:
-        actions.append(ExecuteProcess(cmd=recorder_command(record, namespace), name='recorder',
-                                      output='screen', sigterm_timeout='10'))
-    return actions
+    controller = Node(**node_executable(interface.CONTROLLER_NODE),
+                      name=interface.CONTROLLER_NODE, namespace=namespace, output='screen',
+                      parameters=[LaunchConfiguration('controller_params')])
+    # the plant's first state waits for its joint_states subscribers: the controller, and
+    # the recorder when recording
+    plant = Node(**node_executable(interface.PLANT_NODE), name=interface.PLANT_NODE,
+                 namespace=namespace, output='screen',
+                 parameters=[LaunchConfiguration('plant_params'),
+                             {'mode': mode, 'wait_for_subscribers': 2 if record else 1}])
+    if not record:
+        return [controller, plant]
+    recorder = ExecuteProcess(cmd=recorder_command(record, namespace), name='recorder',
+                              output='screen', additional_env={'PYTHONUNBUFFERED': '1'})
+    # The plant starts once the recorder records the controller's topics, so that the bag
+    # holds the run from its first tick (as tdc demo starts them).
+    waiting = {f'recording {topic} ' for topic in recorded_topics(namespace)[1:3]}
+    started = []
+
+    def on_output(event):
+        text = event.text.decode(errors='replace')
+        waiting.difference_update({line for line in waiting if line in text})
+        if not waiting and not started:
+            started.append(plant)
+            return [plant]
+        return None
+
+    return [controller, recorder,
+            RegisterEventHandler(OnProcessIO(target_action=recorder, on_stdout=on_output,
+                                             on_stderr=on_output))]
 
 
 def generate_launch_description():

@@ -167,9 +167,10 @@ def assert_clean_stop(launch: LaunchProcess, processes: int) -> None:
     assert finished == processes, log
 
 
+@pytest.mark.parametrize('mode', ['lockstep', 'realtime'])
 def test_loop_launch_runs_the_namespaced_loop_and_records_a_complete_bag(
-        ros_env: dict[str, str], tmp_path: Path, launched: Callable[..., LaunchProcess]
-) -> None:
+        ros_env: dict[str, str], tmp_path: Path, launched: Callable[..., LaunchProcess],
+        mode: str) -> None:
     bag = tmp_path / 'bag'
     checker = Checker(ros_env)
     try:
@@ -177,7 +178,7 @@ def test_loop_launch_runs_the_namespaced_loop_and_records_a_complete_bag(
         commands = checker.listen('/tdc_test/effort_commands', JointState)
         controller_state = checker.listen('/tdc_test/tdc_controller/controller_state',
                                           Float64MultiArray)
-        launch = launched('tdc_loop.launch.py', 'namespace:=tdc_test', 'mode:=lockstep',
+        launch = launched('tdc_loop.launch.py', 'namespace:=tdc_test', f'mode:={mode}',
                           f'record:={bag}')
         flowing = checker.spin_until(
             lambda: len(states) >= 100 and len(commands) >= 100 and len(controller_state) > 0,
@@ -186,7 +187,7 @@ def test_loop_launch_runs_the_namespaced_loop_and_records_a_complete_bag(
         assert {'/tdc_test/tdc_controller', '/tdc_test/tdc_plant_sim'} <= checker.nodes()
         assert '/joint_states' not in checker.topics(), checker.topics()   # all namespaced
         assert all(list(msg.name) == ['joint1'] for msg in commands)
-        # lockstep: each command answers a state (its stamp), states advance by L
+        # each command answers a state (its stamp)
         state_stamps = {stamp_ns(msg) for msg in states}
         assert any(stamp_ns(msg) in state_stamps for msg in commands)
         assert_clean_stop(launch, processes=3)
@@ -237,7 +238,8 @@ def test_controller_launch_remaps_topics_and_manages_the_lifecycle(
             # the launch has done all it does: still unconfigured, nothing commanded
             checker.spin_until(lambda: False, 2.0)
             assert lifecycle.state() == 'unconfigured', launch.log()
-            assert drive(checker, '/hw/joint_states', commands, 3, UP_S) and not commands
+            # unconfigured: not reading the drive's states (created at configure), silent
+            assert checker.node.count_subscribers('/hw/joint_states') == 0 and not commands
             assert lifecycle.change('configure') and lifecycle.change('activate')
         assert '/robot/tdc_controller' in checker.nodes()
         assert '/robot/tdc_controller/controller_state' in checker.topics()

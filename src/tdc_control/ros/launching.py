@@ -24,7 +24,7 @@ def node_executable(name: str) -> dict[str, Any]:
     """``launch_ros.actions.Node`` keyword arguments that start the console script ``name``."""
     try:
         prefix = Path(get_package_prefix(PACKAGE))
-    except PackageNotFoundError:
+    except (PackageNotFoundError, OSError):     # OSError: no AMENT_PREFIX_PATH (a venv)
         prefix = None
     if prefix is not None and (prefix / 'lib' / PACKAGE / name).exists():
         return {'package': PACKAGE, 'executable': name}
@@ -42,6 +42,12 @@ def config_file(launch_file: str, name: str) -> str:
 RECORDED = (interface.JOINT_STATES, interface.EFFORT_COMMANDS,
             f'{interface.CONTROLLER_NODE}/controller_state',
             f'{interface.PLANT_NODE}/applied_commands', interface.CLOCK, interface.DIAGNOSTICS)
+
+
+def recorded_topics(namespace: str = '') -> list[str]:
+    """:data:`RECORDED` as the graph names them with the recorder in ``namespace``."""
+    prefix = f'/{namespace.strip("/")}' if namespace.strip('/') else ''
+    return [topic if topic.startswith('/') else f'{prefix}/{topic}' for topic in RECORDED]
 
 
 def recorder_command(bag_dir: str, namespace: str = '') -> list[str]:
