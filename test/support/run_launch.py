@@ -8,6 +8,8 @@ code is the service's. Run as a script (the tests' launch process):
 
 from __future__ import annotations
 
+import faulthandler
+import signal
 import sys
 from collections.abc import Sequence
 
@@ -31,4 +33,5 @@ def run(path: str, arguments: Sequence[str]) -> int:
 
 
 if __name__ == '__main__':
+    faulthandler.register(signal.SIGUSR1)      # a stuck launch: its threads' stacks
     sys.exit(run(sys.argv[1], sys.argv[2:]))
