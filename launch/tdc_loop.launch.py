@@ -14,7 +14,8 @@
 
 The controller configures and activates itself (its ``autostart``); when recording, the
 plant starts once the recorder records the controller's topics, and sends its first state
-once the controller and the recorder subscribe: the bag holds the run from its first tick.
+once the controller and the recorder subscribe: the bag holds the run from its first tick
+(unless a third joint_states subscriber, e.g. a viewer, was there before the recorder).
 """
 
 from launch import LaunchDescription

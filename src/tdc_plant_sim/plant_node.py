@@ -364,7 +364,10 @@ class PlantNode(CheckedParameters):
             # is still missing: destroying the writer now would drop the unacknowledged.
             for publisher in (self._state_pub, self._clock_pub):
                 if publisher is not None:
-                    publisher.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S))
+                    try:
+                        publisher.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S))
+                    except RuntimeError:    # RCLError: a SIGINT shut the context down since
+                        break               # (rclpy's signal thread): nothing left to wait on
 
 
 def main(args: Sequence[str] | None = None) -> int:

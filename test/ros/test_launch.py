@@ -184,6 +184,13 @@ def test_loop_launch_runs_the_namespaced_loop_and_records_a_complete_bag(
             lambda: len(states) >= 100 and len(commands) >= 100 and len(controller_state) > 0,
             UP_S)
         assert flowing, (len(states), len(commands), len(controller_state), launch.log())
+        # The plant started once the recorder recorded the controller's topics; the checker,
+        # a joint_states subscriber too, may have let its first state go before the recorder
+        # took joint_states: the bag holds at least what came after it said so.
+        assert checker.spin_until(
+            lambda: 'recording /tdc_test/joint_states ' in launch.log(), UP_S), launch.log()
+        recorded_from = len(states)
+        assert checker.spin_until(lambda: len(states) >= recorded_from + 200, UP_S)
         assert {'/tdc_test/tdc_controller', '/tdc_test/tdc_plant_sim'} <= checker.nodes()
         assert '/joint_states' not in checker.topics(), checker.topics()   # all namespaced
         assert all(list(msg.name) == ['joint1'] for msg in commands)
@@ -195,8 +202,8 @@ def test_loop_launch_runs_the_namespaced_loop_and_records_a_complete_bag(
         checker.close()
     # complete: metadata.yaml written at the stop and every message readable (CRCs, counts)
     counts = BagReader(bag).verify()
-    assert counts.get('/tdc_test/joint_states', 0) >= 100, counts
-    assert counts.get('/tdc_test/effort_commands', 0) >= 100, counts
+    assert counts.get('/tdc_test/joint_states', 0) >= 200, counts
+    assert counts.get('/tdc_test/effort_commands', 0) >= 200, counts
     assert counts.get('/tdc_test/tdc_controller/controller_state', 0) > 0, counts
 
 
