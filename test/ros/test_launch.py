@@ -86,6 +86,8 @@ class LaunchProcess:
         try:
             return self.proc.wait(STOP_S)
         except subprocess.TimeoutExpired:
+            self.proc.send_signal(signal.SIGUSR1)      # run_launch.py: its threads' stacks
+            time.sleep(1.0)
             raise AssertionError(f'launch still running {STOP_S:g} s after SIGINT:\n'
                                  + self.log()) from None
 
