@@ -259,9 +259,9 @@ class LockstepDriver(Driver):
 
     def _init_mode(self) -> None:
         self.started = False
-        # ``latency`` (tdc_control.latency.DelayLine, set by the node): each answer reaches
-        # the plant that long after its state, the previous command held until then, and the
-        # next state reports the period's mean applied effort, as ``tdc sim --latency``.
+        # ``latency`` (tdc_control.latency.delay_line.DelayLine, set by the node): each answer
+        # reaches the plant that long after its state, the previous command held until then, and
+        # the next state reports the period's mean applied effort, as ``tdc sim --latency``.
         self.delay: Any = None
 
     def watch(self, now_s: float, ready: bool) -> Action:

@@ -153,7 +153,7 @@ class PlantNode(CheckedParameters):
         self._diag_pub = self.create_publisher(DiagnosticArray, interface.DIAGNOSTICS,
                                                qos.RELIABLE)
         # when each command took effect, where that is not its sample (a latency is in
-        # play): what a replay of a recorded run needs (tdc_control.latency.bag_delays)
+        # play): what a replay of a recorded run needs (tdc_control.latency.from_bag.bag_delays)
         self._applied_pub = None
         if mode == 'realtime' or getattr(self.driver, 'delay', None) is not None:
             self._applied_pub = self.create_publisher(TimeReference, interface.APPLIED_COMMANDS,
@@ -361,7 +361,10 @@ class PlantNode(CheckedParameters):
             # is still missing: destroying the writer now would drop the unacknowledged.
             for publisher in (self._state_pub, self._clock_pub):
                 if publisher is not None:
-                    publisher.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S))
+                    try:
+                        publisher.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S))
+                    except RuntimeError:    # RCLError: a SIGINT shut the context down since
+                        break               # (rclpy's signal thread): nothing left to wait on
 
 
 def main(args: Sequence[str] | None = None) -> int:

@@ -2,7 +2,7 @@
 reason, never applied, and the node keeps publishing finite states.
 
 The plant takes ``effort_commands`` as serialized CDR and decodes it itself
-(:class:`tdc_control.raw_cdr.EffortCommandDecoder`), so bytes that are not a well-formed
+(:class:`tdc_control.ros.raw_cdr.decode.EffortCommandDecoder`), so bytes that are not a well-formed
 JointState (published here raw: truncated, a count that lies) must be refused as
 ``malformed`` just as rclpy would never have handed them over as a message.
 """

@@ -4,7 +4,7 @@ tdc_plant_sim in ``mode: realtime`` at 1 kHz with tdc_controller (config/tdcim.y
 config/arm_1dof.yaml, the real-time settings of test_ros_realtime), recorded by ``tdc bag
 record``, at M̄ = 0.3, at the paper's M̄ = 0.5 and at M̄ = 0.7 (beyond the loop's edge even
 without latency, M̄/M < 0.6253: it chatters on any host). The bag's latency must be the
-plant's (:func:`tdc_control.latency.bag_delays`: the plant's records on
+plant's (:func:`tdc_control.latency.from_bag.bag_delays`: the plant's records on
 /tdc_plant_sim/applied_commands, which must agree with what its reported efforts resolve), a
 replay with ``latency = bag-sequence:<bag>`` must give each run's live RMS error within 25 %,
 chattering or not, and ``tdc analyze --latency bag:<bag>`` (the mean of those latencies) must
@@ -244,7 +244,7 @@ def analysed(m_bar: float, run: LiveRun, capsys: pytest.CaptureFixture[str]) -> 
 def test_analyze_at_the_live_latency_predicts_which_m_bar_chatters(
         live_runs: dict[float, LiveRun], capsys: pytest.CaptureFixture[str]) -> None:
     """``tdc analyze --latency bag:<run>``: the mean latency the plant applied in that run
-    (why the mean: :func:`tdc_control.latency.check_latency`), τ(k−1) the reported
+    (why the mean: :func:`tdc_control.latency.model.check_latency`), τ(k−1) the reported
     period-mean effort (use_measured_effort true, as the real-time plant reports it).
 
     For each run the verdict on its own M̄ must be what that run did: stable where it

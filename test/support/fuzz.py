@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 from sensor_msgs.msg import JointState
 
-MAGNITUDE = 1e150          # tdc_control.loop.MAX_SAMPLE_MAGNITUDE, restated: an oracle
+MAGNITUDE = 1e150          # tdc_control.loop.envelope.MAX_SAMPLE_MAGNITUDE, restated: an oracle
 HOSTILE = (math.nan, math.inf, -math.inf, 1e300, -1e300, 1e308, -1e308, 1.0000001e150,
            -2e150, 1e149, -1e149, 5e-324, -0.0)
 PERIOD_NS = 1_000_000

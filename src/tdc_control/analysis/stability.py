@@ -215,7 +215,7 @@ def critical_inertia_ratio(law: str, k_d: float, k_p: float, sample_period: floa
 def lowest_stable_ratio(law: str, k_d: float, k_p: float, sample_period: float,
                         critical: float | None = None) -> float:
     """Smallest stable M̄/M of ``law`` on a pure inertia (the lower edge of the window whose
-    upper edge is :func:`~tdc_control.stability.critical_inertia_ratio`).
+    upper edge is :func:`~tdc_control.analysis.stability.critical_inertia_ratio`).
 
     Logarithmic scan from 10⁻⁶·r_crit up, then ``brentq`` (:func:`stable_intervals`); 0.0
     when the loop is stable down to the scan's start.

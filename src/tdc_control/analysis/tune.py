@@ -12,7 +12,7 @@ kept for scripts: sample the configuration space, bound M̄ by the law's stabili
 
 Paper 000's TDC family estimates the inertia by a constant diagonal M̄ (000-eq. 2); on a pure
 inertia M the discrete loop is stable only for M̄/M below the critical ratio r_crit of the
-law and gains (:func:`tdc_control.stability.critical_inertia_ratio`). A manipulator's M(θ)
+law and gains (:func:`tdc_control.analysis.stability.critical_inertia_ratio`). A manipulator's M(θ)
 changes with the configuration and couples the joints, so:
 
 1. The configuration space (the model's joint ranges, ±π where a joint has none) is sampled
@@ -91,7 +91,7 @@ class LoopTuneResult:
     ``scale_window`` (c_low, c_high) is the stable range of c over all samples; ``bound`` =
     c_high·M̄ and ``lower_bound`` = c_low·M̄, reached at ``worst_configuration`` /
     ``lower_configuration``. ``cost`` is the predicted tracking (worst over the samples of
-    :func:`tdc_control.loop_analysis.disturbance_cost`, rad²·s per (N·m)²).
+    :func:`tdc_control.analysis.windows.disturbance_cost`, rad²·s per (N·m)²).
     """
 
     law: str

@@ -52,7 +52,7 @@ def _local_file(text: str, name: str) -> str:
 
 
 def simulate_run(task: Task) -> Any:
-    """The run's :class:`~tdc_control.sim.SimResult` (as ``tdc sim`` computes it)."""
+    """The run's :class:`~tdc_control.sim.simulate.SimResult` (as ``tdc sim`` computes it)."""
     run = task.run
     return simulate_overrides(task.spec, run.overrides, run.latency(task.spec),
                               run.latency_seed(task.spec))

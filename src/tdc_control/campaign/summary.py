@@ -3,7 +3,7 @@ chatter, saturate, diverge or fail (``tdc campaign --summary DIR``).
 
 A run's *worst* figure is its largest per-joint RMS tracking error (rad), the headline of
 ``tdc sim``; a run that diverged or failed ranks above every finite one. It chatters when a
-joint's effort chatters (:mod:`tdc_control.run_metrics`), saturates when a joint's command
+joint's effort chatters (:mod:`tdc_control.metrics.run`), saturates when a joint's command
 is clamped more than ``SATURATED_REPORT_FRACTION`` of the settled ticks (what ``tdc sim``
 calls SATURATED).
 """

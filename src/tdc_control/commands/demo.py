@@ -1,6 +1,7 @@
 """``tdc demo``: the live system, plant and controller as separate ROS 2 processes.
 
-Runs the paper's section-4 experiment in lockstep over DDS (:func:`tdc_control.live.run_live`:
+Runs the paper's section-4 experiment in lockstep over DDS
+(:func:`tdc_control.commands.live_run.run_live`:
 the nodes started with ``--ros-args --params-file`` as ``ros2 run`` would, on a private
 ROS_DOMAIN_ID unless one is set), records it with ``tdc bag record`` (``DEMO_TOPICS``), prints
 its tracking summary next to the in-process ``tdc sim`` of the same configuration (and the

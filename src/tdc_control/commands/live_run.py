@@ -5,7 +5,8 @@ The pieces: :func:`executable` and :func:`ros_args` (a node's command line, as `
 would build it), :func:`private_domain` (a domain id of its own, claimed by a lock file),
 :class:`Nodes` (the processes and their logs), :class:`Collector` (``~/controller_state`` and
 ``joint_states`` of the run), and :func:`run_live`, which runs a configuration for a given
-simulated time and returns the collected :class:`~tdc_control.sim.SimResult` (``tdc demo``,
+simulated time and returns the collected :class:`~tdc_control.sim.simulate.SimResult`
+(``tdc demo``,
 the tests and the bench call it).
 """
 
@@ -34,7 +35,7 @@ DEMO_TOPICS = (interface.JOINT_STATES_TOPIC, interface.EFFORT_COMMANDS_TOPIC, ST
 
 
 # recorded too where the plant publishes it (a latency in play: real time), so that the bag
-# replays with the latencies the plant applied (tdc_control.latency.bag_delays)
+# replays with the latencies the plant applied (tdc_control.latency.from_bag.bag_delays)
 RECORDED_TOPICS = (*DEMO_TOPICS, interface.APPLIED_COMMANDS_TOPIC)
 
 

@@ -53,7 +53,7 @@ def build_config(params: Params, n_joints: int) -> Config:
     """Build and check everything a configuration implies; ValueError (a
     :class:`~tdc_control.params.ConfigError`) names what is wrong.
 
-    The whole set is checked first (:func:`~tdc_control.validation.validate_params`): every
+    The whole set is checked first (:func:`~tdc_control.loop.validation.validate_params`): every
     parameter's rule, those of the laws not in use too, so that a value stored unchecked
     cannot break a later law switch. ``max_stamp_gap`` < 0 means 10·L, 0 disables the gap
     check.

@@ -3,8 +3,8 @@ specs), without a ROS import: the offline tools check params files against them 
 file written for a node is read the same way by ``tdc sim`` and an unknown name is refused
 everywhere.
 
-:data:`LOOP_SPECS` are what :class:`tdc_control.loop.ControlLoop` reads (re-exported by
-:mod:`tdc_control.loop`); :data:`CONTROLLER_NODE_SPECS` adds what only the node reads.
+:data:`LOOP_SPECS` are what :class:`tdc_control.loop.control_loop.ControlLoop` reads;
+:data:`CONTROLLER_NODE_SPECS` adds what only the node reads.
 """
 
 from __future__ import annotations

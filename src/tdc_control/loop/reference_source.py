@@ -30,7 +30,7 @@ class ReferenceSource:
     """θ_d at a tick's stamp from the configured ``reference.mode``: the generator (time
     from the run's first stamp), the ``~/reference`` stream, or ``~/joint_trajectory`` as
     joint_trajectory_controller runs it
-    (:class:`~tdc_control.trajectory.JointTrajectoryReference`).
+    (:class:`~tdc_control.reference.trajectory.JointTrajectoryReference`).
 
     A trajectory is received as plain data (the message mapping stays in the node), checked
     against the clock of the ticks (the last answered stamp) and started at the next tick;

@@ -1,6 +1,6 @@
 """The whole controller parameter set, checked at once: one function for every
-configuration of the control loop (start-up and each change, :func:`tdc_control.loop.build_config`)
-and for the offline tools.
+configuration of the control loop (start-up and each change,
+:func:`tdc_control.loop.config.build_config`) and for the offline tools.
 
 A change is checked against every parameter's rule (:class:`~tdc_control.params.ParamSpec`)
 and against every law's own cross-field rules, whichever law is active: a value stored

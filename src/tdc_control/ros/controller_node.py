@@ -1,26 +1,26 @@
-"""``tdc_controller``: :class:`tdc_control.loop.ControlLoop` on ROS 2 topics.
+"""``tdc_controller``: :class:`tdc_control.loop.control_loop.ControlLoop` on ROS 2 topics.
 
 What this node maps (the loop decides everything else):
 
-- ``joint_states`` (sensor_msgs/JointState) → :class:`~tdc_control.loop.Sample` in the
+- ``joint_states`` (sensor_msgs/JointState) → :class:`~tdc_control.loop.envelope.Sample` in the
   ``joints`` order, matched by name (any order, extra joints ignored), or
-  :class:`~tdc_control.loop.Rejected` (missing joint, duplicate names, mismatched array
+  :class:`~tdc_control.loop.envelope.Rejected` (missing joint, duplicate names, mismatched array
   lengths, non-finite, bytes that are not a well-formed message); one message is one tick,
   and the loop checks the values (inside ``envelope.*``). Taken as serialized CDR and
-  decoded by :class:`~tdc_control.raw_cdr.JointStateDecoder` (a layout cached per name
+  decoded by :class:`~tdc_control.ros.raw_cdr.decode.JointStateDecoder` (a layout cached per name
   list; anything new or malformed parsed and validated in full), the command written by
-  :class:`~tdc_control.raw_cdr.EffortCommandEncoder` into one preallocated message;
+  :class:`~tdc_control.ros.raw_cdr.encode.EffortCommandEncoder` into one preallocated message;
 - the tick's effort → one ``effort_commands`` message (``command_type``: JointState stamped
   with the state it answers, or Float64MultiArray in ``joints`` order) and one
   ``~/controller_state`` (layout in :mod:`tdc_control.loop.state_layout`); no effort, no message;
 - ``~/reference`` (JointState) → reference knots, ``~/joint_trajectory`` (JointTrajectory) →
-  :class:`~tdc_control.trajectory.Trajectory` (checked and started by the loop as
+  :class:`~tdc_control.reference.trajectory.Trajectory` (checked and started by the loop as
   joint_trajectory_controller does, :mod:`tdc_control.reference.trajectory`);
 - parameters: declared from the specs (an override naming none of them is refused at
   start-up); a SetParameters value of an unknown name, a wrong type or against its spec's
-  rule is refused naming the field (:class:`~tdc_control.ros_params.CheckedParameters`);
+  rule is refused naming the field (:class:`~tdc_control.ros.params.CheckedParameters`);
   the on-set callback checks the whole new configuration (``ControlLoop.stage``, every
-  parameter's rule by :func:`~tdc_control.validation.validate_params`) and rejects it with
+  parameter's rule by :func:`~tdc_control.loop.validation.validate_params`) and rejects it with
   the field, value and rule, or stages it; the parameters of one request are committed
   together for the next tick;
 - ``ControlLoop.health()`` → ``/diagnostics`` at 1 Hz, and at once when the watchdog finds
@@ -54,12 +54,12 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray, MultiArrayDimension, MultiArrayLayout
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension, MultiArrayLayout, String
 from trajectory_msgs.msg import JointTrajectory
 
 from tdc_control import interface
 from tdc_control.laws.base import Law
-from tdc_control.loop import state_layout
+from tdc_control.loop import state_layout, urdf_limits
 from tdc_control.loop.control_loop import ControlLoop, Outcome
 from tdc_control.loop.envelope import JointMap, Rejected, Sample
 from tdc_control.loop.health import Health, Level
@@ -89,12 +89,20 @@ NODE_SPECS = CONTROLLER_NODE_SPECS
 
 
 class ControllerNode(ManagedNode):
-    """The ROS side of one :class:`~tdc_control.loop.ControlLoop`; see the module docstring."""
+    """The ROS side of one :class:`~tdc_control.loop.control_loop.ControlLoop`; see the module
+    docstring."""
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(NODE_NAME, **kwargs)
         self._specs = {spec.name: spec for spec in controller_specs()}
+        self._specs[urdf_limits.PARAM] = urdf_limits.ROBOT_DESCRIPTION_SPEC
         self.declare_managed(self._specs.values())
+        # the URDF as ros2_control nodes take it: the parameter, else the last one published
+        # (transient local) on robot_description; its joint limits, taken at configure
+        self._urdf_topic = ''
+        self._urdf_limits: list[urdf_limits.JointLimits] | None = None
+        self.create_subscription(String, urdf_limits.PARAM, self._on_robot_description,
+                                 qos.LATCHED)
         # The input thread and the executor's callbacks share the loop: one lock. Under it,
         # _active gates the tick path: nothing is answered or published while inactive.
         self._lock = threading.Lock()
@@ -114,6 +122,14 @@ class ControllerNode(ManagedNode):
         joints = tuple(params['joints'])
         if not joints or len(set(joints)) != len(joints):
             raise ConfigError(f'joints: {list(joints)!r} must be distinct joint names')
+        urdf = params.pop(urdf_limits.PARAM) or self._urdf_topic
+        self._urdf_limits = None
+        if urdf:
+            limits = urdf_limits.joint_limits(joints, urdf_limits.parse_limits(urdf))
+            params['effort_limit'], said = urdf_limits.effort_limit(params['effort_limit'],
+                                                                    joints, limits)
+            self._urdf_limits = limits
+            self.get_logger().info(urdf_limits.describe(joints, limits, said))
         self.joints, self.n = joints, len(joints)
         self.command_type = check_choice('command_type', params['command_type'], COMMAND_TYPES)
         loop = ControlLoop(params, self.n, log=NodeEventLog(self.get_logger()),
@@ -216,6 +232,9 @@ class ControllerNode(ManagedNode):
         try:
             check_types(self._specs, parameters)
             changes = parameters_to_dict(parameters)
+            if 'effort_limit' in changes and self._urdf_limits is not None:
+                changes['effort_limit'] = urdf_limits.effort_limit(
+                    changes['effort_limit'], self.joints, self._urdf_limits)[0]
             with self._lock:
                 # unconfigured: each value checked by its rule; the whole set at configure
                 if self.loop is not None:
@@ -233,6 +252,12 @@ class ControllerNode(ManagedNode):
         with self._lock:
             if self.loop is not None:
                 self.loop.commit()
+
+    def _on_robot_description(self, msg: String) -> None:
+        if msg.data != self._urdf_topic:
+            self._urdf_topic = msg.data
+            self.get_logger().info(f'{urdf_limits.PARAM} received ({len(msg.data)} bytes): its '
+                                   'limits apply from the next configure')
 
     @staticmethod
     def _watchdog_period(loop: ControlLoop) -> float:

@@ -1,4 +1,4 @@
-"""One ``diagnostic_msgs/DiagnosticArray`` from a :class:`tdc_control.health.Health`."""
+"""One ``diagnostic_msgs/DiagnosticArray`` from a :class:`tdc_control.loop.health.Health`."""
 
 from __future__ import annotations
 

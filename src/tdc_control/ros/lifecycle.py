@@ -19,12 +19,12 @@ Any other exception in a hook is logged with its traceback and is the transition
 rclpy then runs error processing (``_release``) and the node is unconfigured again (rclpy
 itself swallows the exception without a word).
 
-``autostart`` (read-only, default true: :data:`~tdc_control.node_specs.AUTOSTART_SPEC`)
+``autostart`` (read-only, default true: :data:`~tdc_control.loop.node_specs.AUTOSTART_SPEC`)
 configures and activates the node in its constructor, so it behaves as an unmanaged node:
 a configuration error is then raised from the constructor (one line, exit code 2 through
-:func:`~tdc_control.ros_params.run_node`) instead of being logged. With autostart false a
+:func:`~tdc_control.ros.params.run_node`) instead of being logged. With autostart false a
 parameter override that breaks its rule does not stop the process: the default is declared
-(:func:`~tdc_control.ros_params.declare_specs` with ``refused``) and configure fails naming
+(:func:`~tdc_control.ros.params.declare_specs` with ``refused``) and configure fails naming
 the override until the parameter is set.
 """
 

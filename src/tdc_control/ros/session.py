@@ -3,7 +3,7 @@
 A tool finishes its work on SIGINT/SIGTERM (a bag closed cleanly, acknowledgements awaited)
 instead of having rclpy raise inside it, so it installs handlers of its own and initialises
 rclpy without its signal handlers. Nodes that only spin use
-:func:`tdc_control.ros_params.run_node`.
+:func:`tdc_control.ros.params.run_node`.
 """
 
 from __future__ import annotations

@@ -1,5 +1,6 @@
-"""Write an in-process run (:class:`tdc_control.sim.SimResult`) as the bag a live lockstep run
-records: the same topics, types and stamps, so ``tdc plot``/``tdc rerun`` read both alike.
+"""Write an in-process run (:class:`tdc_control.sim.simulate.SimResult`) as the bag a live
+lockstep run records: the same topics, types and stamps, so ``tdc plot``/``tdc rerun`` read
+both alike.
 
 Per tick k (t = k·L, the plant's sim time from 0, as ``tdc_plant_sim`` stamps it):
 

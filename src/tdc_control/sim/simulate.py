@@ -189,7 +189,7 @@ def run_closed_loop(law: Law, plant: Plant, reference: Reference, duration_s: fl
     from the plant as it is (built at its ``initial_position``), the law reset from its
     measurement, as the live nodes start. ``events``: run-time changes by tick.
     ``latency``: each command reaches the plant that long after its sample and the plant
-    reports the period's mean applied effort (:class:`tdc_control.latency.DelayLine`).
+    reports the period's mean applied effort (:class:`tdc_control.latency.delay_line.DelayLine`).
     ``use_measured_effort`` false: the law takes its own previous output as τ(k−1).
 
     An unstable loop is stopped at the first tick whose position or effort is non-finite or
