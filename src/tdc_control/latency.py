@@ -11,7 +11,8 @@ The latency is a constant, or drawn per command from ``uniform:LOW:HIGH``,
 ``normal:MEAN:STD`` (clipped at 0) or ``bag:DIR`` (the sample → application latencies of a
 recorded live run, :func:`bag_delays`, resampled) with a seeded generator: the same seed, the
 same run; or ``bag-sequence:DIR``, those latencies tick by tick in their recorded order (a
-live loop's late commands come in bursts, which resampling breaks up).
+live loop's late commands come in bursts, which resampling breaks up); or ``ros2_control``,
+exactly one period L (a stock ros2_control chain writes the command of update k at k+1).
 A command that arrives after a newer one has taken effect is dropped (it is stale).
 Segment boundaries are rounded to the plant's integration quantum when it has one (MuJoCo
 steps whole timesteps).
@@ -30,7 +31,10 @@ from tdc_control import interface
 from tdc_control.params import ConfigError, check_choice, finite_float
 
 Array = np.ndarray
-DISTRIBUTIONS = ('constant', 'uniform', 'normal', 'bag', 'bag_sequence')
+DISTRIBUTIONS = ('constant', 'uniform', 'normal', 'bag', 'bag_sequence', 'ros2_control')
+# ros2_control's read → update → write: a command computed at update k is written at update
+# k+1, one period after its sample (whenever the round trip is under the period)
+ROS2_CONTROL = 'ros2_control'
 BAG_SPECS = {'bag:': 'bag', 'bag-sequence:': 'bag_sequence'}
 # bag-sequence: a tick whose command the bag does not hold never reached the plant; its delay
 # is made long enough that a newer command takes effect first (a stale one is dropped)
@@ -72,8 +76,10 @@ class LatencyModel:
 
     @classmethod
     def parse(cls, text: str, seed: int = 0) -> LatencyModel:
-        """``S`` (seconds), ``uniform:LOW:HIGH``, ``normal:MEAN:STD``, ``bag:DIR`` or
-        ``bag-sequence:DIR``."""
+        """``S`` (seconds), ``uniform:LOW:HIGH``, ``normal:MEAN:STD``, ``bag:DIR``,
+        ``bag-sequence:DIR`` or ``ros2_control`` (exactly one period L, whatever L is)."""
+        if str(text) == ROS2_CONTROL:
+            return cls(ROS2_CONTROL, seed=seed)
         for prefix, distribution in BAG_SPECS.items():
             if str(text).startswith(prefix):
                 directory = str(text)[len(prefix):]
@@ -91,7 +97,8 @@ class LatencyModel:
         except ValueError:
             pass
         raise ConfigError(f'latency: {text!r}: expected seconds (e.g. 0.0003), '
-                          'uniform:LOW:HIGH, normal:MEAN:STD, bag:DIR or bag-sequence:DIR')
+                          'uniform:LOW:HIGH, normal:MEAN:STD, bag:DIR, bag-sequence:DIR or '
+                          'ros2_control (one period)')
 
     @property
     def mean_s(self) -> float:
@@ -103,7 +110,14 @@ class LatencyModel:
             return float(np.mean(latencies if latencies.size else samples))
         return self.low_s
 
+    def seconds(self, period_s: float) -> float:
+        """The analysis' constant latency (s) at period L: :attr:`mean_s`, or L for
+        ``ros2_control``."""
+        return float(period_s) if self.distribution == ROS2_CONTROL else self.mean_s
+
     def describe(self) -> str:
+        if self.distribution == ROS2_CONTROL:
+            return ROS2_CONTROL
         if self.distribution == 'constant':
             return f'{self.low_s:g}'
         if self.distribution in BAG_SPECS.values():
@@ -149,7 +163,8 @@ class DelayLine:
         self.period = float(period)
         self.plant = plant
         self.quantum = plant_time_quantum(plant, self.period)
-        self._draw = model.generator()
+        self._draw = ((lambda: self.period) if model.distribution == ROS2_CONTROL
+                      else model.generator())
         self._in_effect = np.asarray(plant.measure().effort, dtype=float).copy()
         self._in_effect_index = -1
         self._index = 0                 # commands sent so far: one per period stepped
@@ -207,7 +222,7 @@ class DelayLine:
         return self._in_effect
 
 
-def check_latency(value: Any) -> float:
+def check_latency(value: Any, period_s: float | None = None) -> float:
     """A constant latency (s) for the analysis from seconds or a SPEC: the mean of
     ``uniform``/``normal`` and of a bag's latencies; finite and >= 0.
 
@@ -224,6 +239,11 @@ def check_latency(value: Any) -> float:
     latencies came from the plant's efforts; its records, which bags have had since, give a
     mean up to 70 µs higher on a loaded host, where late commands are frequent.)
     """
+    if value == ROS2_CONTROL:
+        if period_s is None:
+            raise ConfigError('latency: ros2_control is one sample period; the period is not '
+                              'known here (give the latency in seconds)')
+        return float(period_s)
     if isinstance(value, str) and not value.replace('.', '', 1).replace('e-', '', 1).isdigit():
         return LatencyModel.parse(value).mean_s
     latency = finite_float('latency', value)
@@ -238,7 +258,9 @@ def add_latency_arguments(parser: Any) -> None:
                         help='transport latency of each command: seconds (e.g. 0.0003), '
                         "uniform:LOW:HIGH, normal:MEAN:STD, bag:DIR (a recorded live run's "
                         'latencies, resampled) or bag-sequence:DIR (the same, tick by tick in '
-                        'their recorded order); the plant then reports the '
+                        'their recorded order), or ros2_control (one period: read → '
+                        'update → write of a stock ros2_control chain); the plant then '
+                        'reports the '
                         "period's mean applied effort, as the real-time plant node does")
     parser.add_argument('--latency-seed', type=int, default=0, metavar='N',
                         help='seed of the latency distribution (default 0)')

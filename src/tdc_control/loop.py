@@ -50,6 +50,7 @@ import numpy as np
 from tdc_control.health import EventLog, Health, Level, silent
 from tdc_control.laws import Law, build_law, law_specs
 from tdc_control.laws.base import SCALAR_MAX_JOINTS
+from tdc_control.laws.tde_effort import resolve_tde_effort
 from tdc_control.node_specs import LOOP_SPECS as LOOP_SPECS
 from tdc_control.node_specs import MAX_SAMPLE_MAGNITUDE as MAX_SAMPLE_MAGNITUDE
 from tdc_control.node_specs import REFERENCE_MODES as REFERENCE_MODES
@@ -229,8 +230,9 @@ class Config:
     reference_timeout: float
     state_timeout: float
     max_stamp_gap_ns: int
-    use_measured_effort: bool
+    use_measured_effort: bool          # the law's estimate reads joint_states.effort
     envelope: Envelope
+    tde_note: str = ''                 # a deprecation note on use_measured_effort, or ''
 
 
 def loop_specs() -> tuple[ParamSpec, ...]:
@@ -263,8 +265,8 @@ def build_config(params: Params, n_joints: int) -> Config:
     return Config(params, law, generator, mode, TrajectoryOptions.from_params(params),
                   positive_float('reference.timeout', params['reference.timeout']),
                   positive_float('state_timeout', params['state_timeout']),
-                  int(round(gap * 1e9)), bool(params['use_measured_effort']),
-                  Envelope.from_params(params, n_joints))
+                  int(round(gap * 1e9)), law.tde.reads_measured,
+                  Envelope.from_params(params, n_joints), resolve_tde_effort(params)[1])
 
 
 class JointMap:
@@ -557,6 +559,8 @@ class ControlLoop:
         self._warned_at = (0, 0)           # rejected samples, stale references at last report
         self._clock = clock
         self._log = log
+        if self.config.tde_note:
+            log(logging.WARNING, self.config.tde_note, 'tde_effort')
 
     @property
     def state(self) -> LoopState:
@@ -599,6 +603,8 @@ class ControlLoop:
         old = self.config
         self.config, self.law = config, config.law
         self.stats.configs_applied += 1
+        if config.tde_note and config.tde_note != old.tde_note:
+            self._log(logging.WARNING, config.tde_note, 'tde_effort')
         self.reference.configure(config, self.period_ns)
         changed = sorted(k for k, v in config.params.items() if old.params.get(k) != v)
         self._log(logging.INFO, f'configuration applied at stamp {stamp_ns * 1e-9:.9f} s: '

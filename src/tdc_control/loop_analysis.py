@@ -36,10 +36,13 @@ Law
             2ζ_rω_r·D/L + ω_r²)·θ; command placement: τ = (1 + a_f0)·ũ(k) − a_f0·ũ(k−1) +
             a_f1·(the same v with a_f1 → 1).
 
-    ũ(k) is the law's own previous output τ(k − 1) (``use_measured_effort`` false), or the
-    effort the plant reports for the period before the sample (true): the real-time plant
-    node and ``tdc sim`` with a latency report the period's mean applied effort,
-    ũ(k) = (d'/L)·τ(k − m − 2) + (1 − d'/L)·τ(k − m − 1). Without latency both are τ(k − 1).
+    ũ(k) is the effort the estimate takes as τ(k − 1), a fixed combination Σ w_i·τ(k − i)
+    of the commands for each ``tde_effort`` (:mod:`tdc_control.tde_model`): the law's own
+    previous output (``commanded``); the effort the plant reports for the period before the
+    sample (``measured``: the real-time plant node and ``tdc sim`` with a latency report the
+    period's mean applied effort, ũ(k) = (d'/L)·τ(k − m − 2) + (1 − d'/L)·τ(k − m − 1));
+    the commands aligned with the law's ``loop_delay`` (``aligned``,
+    :mod:`tdc_control.laws.tde_effort`). Without latency and loop delay all are τ(k − 1).
     The M̄ of the TDC laws scales v (iPID: K ∝ M̄ by Table 1); filtered TDC's inertia
     estimate is M̄ = 1/b̂.
 
@@ -63,6 +66,12 @@ import numpy as np
 from tdc_control.laws import FilteredTdc, IPid, Law, Tdc, Tdcim
 from tdc_control.params import ConfigError, positive_float
 from tdc_control.stability import STABILITY_TOLERANCE, stable_intervals
+from tdc_control.tde_model import (
+    describe_estimate,
+    effective_tde_effort,
+    estimate_lags,
+    spec_fields,
+)
 
 Array = np.ndarray
 
@@ -317,6 +326,14 @@ class LoopSpec:
     law: LawModel
     latency: float = 0.0
     use_measured_effort: bool = True
+    # the law's tde_effort and loop_delay (tdc_control.tde_model); None: from the flag above
+    tde_effort: str | None = None
+    loop_delay: float = 0.0
+
+    @property
+    def estimate(self) -> str:
+        """The tde_effort the loop runs (:func:`tdc_control.tde_model.effective_tde_effort`)."""
+        return effective_tde_effort(self.tde_effort, self.use_measured_effort)
 
 
 class _Layout:
@@ -354,8 +371,8 @@ def _assemble(plant: LinearPlant, spec: LoopSpec, law: LawModel,
                                        ((0, 0), (0, width - law.num_scaled.shape[1])))
     den = law.den
     h_theta, h_v, h_u = width - 1, den.shape[1] - 1, law.effort_poly.shape[1] - 1
-    measured = spec.use_measured_effort and (m > 0 or frac > 0)
-    h_tau = max(m + 1 + (1 if measured else 0), 1)
+    lags = estimate_lags(spec.estimate, spec.loop_delay, period, m, frac)
+    h_tau = max(m + 1, max(lag for lag, _ in lags), 1)
     lay = _Layout(n, h_theta, h_v, h_u, h_tau)
     size = lay.size
 
@@ -378,10 +395,7 @@ def _assemble(plant: LinearPlant, spec: LoopSpec, law: LawModel,
         row[:, lay.block(name, i)] = np.eye(n)
         return row
 
-    if measured:
-        u_k = frac / period * lagged('tau', m + 2) + (1 - frac / period) * lagged('tau', m + 1)
-    else:
-        u_k = lagged('tau', 1)
+    u_k = sum((weight * lagged('tau', lag) for lag, weight in lags), np.zeros((n, size)))
     v_k = sum((diag(num[:, i]) @ theta_lag(i) for i in range(width)), np.zeros((n, size)))
     for i in range(1, h_v + 1):
         v_k = v_k - diag(den[:, i] / den[:, 0]) @ lagged('v', i)
@@ -726,7 +740,9 @@ def loop_spec_from_params(law: Law, params: Mapping[str, Any], latency: float | 
     use = params.get('use_measured_effort', True)
     if not isinstance(use, bool):
         raise ConfigError(f'use_measured_effort: {use!r} must be true or false')
-    return LoopSpec(law_model(law), 0.0 if latency is None else float(latency), use)
+    # the law resolved the deprecated flag into its tde_effort: the loop passes the effort
+    return LoopSpec(law_model(law), 0.0 if latency is None else float(latency), True,
+                    **spec_fields(law))
 
 
 # ------------------------------------------------------------------ a region and payloads
@@ -764,7 +780,9 @@ class RegionAnalysis:
         out.update({'law': self.spec.law.law, 'joints': list(names),
                     'sample_period': self.spec.law.sample_period,
                     'latency_s': self.spec.latency,
-                    'use_measured_effort': self.spec.use_measured_effort,
+                    'use_measured_effort': self.spec.estimate == 'measured',
+                    'tde_effort': self.spec.estimate,
+                    'loop_delay_s': self.spec.loop_delay,
                     'm_bar_analysed': self.spec.law.m_bar.tolist()})
         out['region'] = {'poses': int(len(self.poses)),
                          'payloads': list(self.payloads),
@@ -806,7 +824,7 @@ def plot_region(result: RegionAnalysis, path: str) -> None:
     spec = result.spec
     ax.set_title(f'{spec.law.law}, L = {spec.law.sample_period * 1e3:g} ms, latency '
                  f'{spec.latency * 1e3:g} ms, '
-                 f'{"reported" if spec.use_measured_effort else "commanded"} effort')
+                 f'τ̃(k−1) = {describe_estimate(spec.estimate, spec.loop_delay)}')
     ax.grid(True)
     ax.legend(fontsize='small')
     fig.tight_layout()

@@ -66,8 +66,8 @@ LOOP_SPECS: tuple[ParamSpec, ...] = (
               'per joint) is rejected (rejected.out_of_envelope). Infinite by default.',
               gt=0.0, finite=False, per_joint=1),
     ParamSpec('use_measured_effort', True, 'bool',
-              'Use joint_states.effort (when present and finite) as the applied τ(k−1) of '
-              "the time-delay estimate; otherwise the law's own clamped output."),
+              'Deprecated: use tde_effort. false is taken as tde_effort: commanded (when '
+              'tde_effort is at its default, measured), with a warning; true changes nothing.'),
 )
 
 # The one command a managed controller publishes on deactivate (tdc_control.ros.lifecycle).

@@ -28,6 +28,9 @@ from tdc_control.reference import Reference
 
 Array = np.ndarray
 
+# reported: the old name of measured
+EFFORT_CHOICES = ('reported', 'commanded', 'measured', 'aligned')
+
 
 def box_samples(lower: Any, upper: Any, count: int) -> Array:
     """``count`` configurations spread over the box [lower, upper] (rad), shape (count, n).
@@ -168,5 +171,9 @@ def add_region_arguments(parser: Any, region_help: str, samples: int, effort_hel
                         help='transport latency state → command: seconds (default 0), or '
                         'uniform:LOW:HIGH / normal:MEAN:STD (their mean), bag:DIR or '
                         'bag-sequence:DIR (the mean sample → command latency the plant '
-                        'applied in the recorded run)')
-    parser.add_argument('--effort', choices=('reported', 'commanded'), help=effort_help)
+                        'applied in the recorded run), or ros2_control (one period: a stock '
+                        'ros2_control chain)')
+    parser.add_argument('--effort', choices=EFFORT_CHOICES, help=effort_help)
+    parser.add_argument('--loop-delay', type=float, metavar='S',
+                        help="loop_delay of the aligned estimate (default: the config's; "
+                        'with --effort aligned and none configured, the --latency)')

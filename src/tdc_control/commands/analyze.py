@@ -49,6 +49,7 @@ from tdc_control.stability import (
     filtered_tdc_open_loop,
     plot_nyquist,
 )
+from tdc_control.tde_model import describe_estimate, with_effort_argument
 from tdc_plant_sim import build_plant
 from tdc_plant_sim.arm_1dof import Arm1Dof
 from tdc_plant_sim.azimuth_stage import AzimuthStage
@@ -310,7 +311,7 @@ def run(args: argparse.Namespace) -> int:
             summary = {**pure, **summary}     # (JSON: the loop's verdict, latency and all)
             # printed with its own verdict, which has no latency (the paper's bound)
             printers.insert(0, lambda _: print_000(
-                pure, check_latency(args.latency)))
+                pure, check_latency(args.latency, controller.get('sample_period', 0.001))))
         if args.plot:
             plot_region(result, args.plot)
             summary['plot'] = args.plot
@@ -327,11 +328,11 @@ def analyze_loop(args: argparse.Namespace, law_name: str, controller: Params,
                  plant_params: Params) -> RegionAnalysis:
     """The linearised loop of the configured law over the region and payloads."""
     plant = build_plant(plant_params)
-    params = {**controller, 'law': law_name}
+    latency = check_latency(args.latency, controller.get('sample_period', 0.001))
+    params = with_effort_argument({**controller, 'law': law_name}, args.effort,
+                                  getattr(args, 'loop_delay', None), latency)
     law = build_law(params, plant.n_joints)
-    if args.effort is not None:
-        params['use_measured_effort'] = args.effort == 'reported'
-    spec = loop_spec_from_params(law, params, check_latency(args.latency))
+    spec = loop_spec_from_params(law, params, latency)
     poses, _ = region_poses(args.region, params, plant.joint_names, args.samples,
                             positive_float('--duration', args.duration))
     return analyze_region(plant, spec, poses, parse_payload(args.payload))
@@ -374,11 +375,11 @@ def print_pose(figures: dict[str, Any], indent: str = '  ') -> None:
 
 
 def print_loop(summary: dict[str, Any]) -> None:
-    effort = 'reported' if summary['use_measured_effort'] else 'commanded'
+    effort = describe_estimate(summary['tde_effort'], summary['loop_delay_s'])
     joints = len(summary['joints'])
     print(f'{summary["law"]}, {joints} joint{"s" if joints > 1 else ""}, L = '
           f'{summary["sample_period"] * 1e3:g} ms, latency {summary["latency_s"] * 1e3:g} ms, '
-          f'τ(k−1) = the {effort} effort; linearised loop (full M(q), damping, gravity '
+          f'τ(k−1) = {effort}; linearised loop (full M(q), damping, gravity '
           'stiffness):')
     print_pose(summary)
     region = summary['region']

@@ -35,6 +35,7 @@ from typing import Any, ClassVar, overload
 
 import numpy as np
 
+from tdc_control.laws.tde_effort import TDE_EFFORT_SPEC, TdeEffort, with_resolved_tde_effort
 from tdc_control.params import ConfigError, ParamSpec, spec_array
 
 Array = np.ndarray
@@ -78,6 +79,9 @@ class LawHistory:
     # (the start of a successor's slew limit, see Law.restore); None: not known.
     effort_step: Array | None = None
     family: str = ''                  # Law.family of the law that exported it
+    # the law's commands u(k−2), u(k−3), u(k−4) (rows), for an aligned estimate (None: not
+    # known, taken as effort_prev)
+    recent_commands: Array | None = None
 
 
 @dataclass(frozen=True)
@@ -176,13 +180,16 @@ class Law(abc.ABC):
     _error_star_sum_v: Values
 
     def __init__(self, n_joints: int, sample_period: float,
-                 effort_limit: Any = float('inf')) -> None:
+                 effort_limit: Any = float('inf'), tde_effort: str = 'measured',
+                 loop_delay: float = 0.0) -> None:
         if isinstance(n_joints, bool) or not isinstance(n_joints, int) or n_joints < 1:
             raise ConfigError(f'n_joints: {n_joints!r} must be an integer >= 1')
         self.n_joints = n_joints
         self.sample_period = float(SAMPLE_PERIOD_SPEC.check(sample_period))
         self.effort_limit = spec_array(EFFORT_LIMIT_SPEC, effort_limit, n_joints)
         self._limited = bool(np.isfinite(self.effort_limit).any())
+        # which effort the time-delay estimate reads (laws without one: never used)
+        self.tde = TdeEffort(tde_effort, loop_delay, self.sample_period)
         self._nan = np.full(n_joints, np.nan)
         self._scalar = n_joints <= SCALAR_MAX_JOINTS
         self._kernel_constants: tuple[Values, ...] | None = None
@@ -203,6 +210,8 @@ class Law(abc.ABC):
     @classmethod
     def from_params(cls, params: Mapping[str, Any], n_joints: int) -> Law:
         """Build the law from flat parameters (params-file names), defaults filled in."""
+        if TDE_EFFORT_SPEC in cls.SPECS:
+            params = with_resolved_tde_effort(params)
         values = {spec.name: params.get(spec.name, spec.default) for spec in cls.SPECS}
         return cls(n_joints, **{key.replace('.', '_'): value for key, value in values.items()})
 
@@ -226,6 +235,7 @@ class Law(abc.ABC):
         self._ref2 = ref.copy()
         self._effort_prev = self._vector('effort', effort).copy()
         self._effort_before_v = self._effort_prev_v
+        self._older_v = (self._effort_prev_v,) * (self.tde_history - 1)
         self._slew: Array | None = None
         self._slew_ticks = 0
         self._error_star_sum = np.zeros(self.n_joints)
@@ -239,7 +249,8 @@ class Law(abc.ABC):
         return LawHistory(self.name, self._theta1.copy(), self._theta2.copy(),
                           self._ref1.copy(), self._ref2.copy(), self._effort_prev.copy(),
                           self._error_star_sum.copy(), self._law_state(),
-                          np.abs(self._effort_prev - self._effort_before), self.family)
+                          np.abs(self._effort_prev - self._effort_before), self.family,
+                          np.array(self._older_v, dtype=float).reshape(-1, self.n_joints))
 
     def restore(self, history: LawHistory) -> None:
         """Continue from another law's (or an older configuration's) state."""
@@ -251,11 +262,41 @@ class Law(abc.ABC):
         self._error_star_sum = (np.zeros(self.n_joints) if history.error_star_sum is None
                                 else self._vector('error_star_sum', history.error_star_sum))
         self._effort_before_v = self._effort_prev_v
+        self._restore_commands(history.recent_commands)
         self._slew, self._slew_ticks = None, 0
         other = history.family or history.law
         if history.effort_step is not None and other != (self.family or self.name):
             self.limit_slew(history.effort_step)
         self._reset_law_state(history)
+
+    # u(k−1) … u(k−tde_history) are kept for the aligned estimate
+    tde_history: ClassVar[int] = 4
+
+    def _restore_commands(self, commands: Array | None) -> None:
+        """u(k−2), u(k−3), … from a history (its rows, newest first); the ones it does not
+        carry repeat the oldest known (u(k−1) when none)."""
+        older = [] if commands is None else [self._vector('recent_commands', row)
+                                             for row in np.asarray(commands, dtype=float)]
+        rows = [self._effort_prev] + older
+        rows = (rows + [rows[-1]] * self.tde_history)[1:self.tde_history]
+        self._older_v = tuple(row.tolist() if self._scalar else row for row in rows)
+
+    def _estimate_effort(self) -> Values:
+        """τ̃(k−1) from the law's own commands: u(k−1), or the aligned sum Σ w_i·u(k−i)
+        (:mod:`tdc_control.laws.tde_effort`), summed in one order on both paths."""
+        if self.tde.last_command_only:
+            return self._effort_prev_v
+        columns = (self._effort_prev_v,) + self._older_v
+        (lag, weight), *rest = self.tde.terms
+        if self._scalar:
+            total = [weight * u for u in columns[lag - 1]]
+            for lag, weight in rest:
+                total = [t + weight * u for t, u in zip(total, columns[lag - 1])]
+            return total
+        total = weight * columns[lag - 1]
+        for lag, weight in rest:
+            total = total + weight * columns[lag - 1]
+        return total
 
     def limit_slew(self, effort_step: Any) -> None:
         """Start the slew limit from τ(k−1): the next command moves from it by at most
@@ -286,7 +327,8 @@ class Law(abc.ABC):
         """
         theta_d = self._input('reference', reference)
         theta = self._input('position', position)
-        effort_prev = (self._effort_prev_v if applied_effort is None
+        effort_prev = (self._estimate_effort() if applied_effort is None
+                       or not self.tde.reads_measured
                        else self._input('applied_effort', applied_effort))
         constants = self._kernel_constants or self._prepare()
         raw, tde, law_state = self._equation(theta_d, theta, effort_prev, velocity_ref,
@@ -298,7 +340,8 @@ class Law(abc.ABC):
             self._reject_non_finite(raw, reference=reference, position=position,
                                     velocity_ref=velocity_ref,
                                     acceleration_ref=acceleration_ref,
-                                    applied_effort=applied_effort)
+                                    applied_effort=(applied_effort if self.tde.reads_measured
+                                                    else None))
         if not self._limited:
             effort = raw
         elif self._scalar:
@@ -320,6 +363,8 @@ class Law(abc.ABC):
         self._theta2_v = self._theta1_v
         self._theta1_v = theta
         self._effort_before_v = self._effort_prev_v
+        older = self._older_v
+        self._older_v = (self._effort_prev_v, *older[:-1])
         self._effort_prev_v = effort
         return np.array(effort) if self._scalar else effort
 

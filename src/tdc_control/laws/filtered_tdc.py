@@ -26,7 +26,8 @@ from tdc_control.laws.base import (
     acceleration_prev,
     velocity,
 )
-from tdc_control.params import ParamSpec, spec_array
+from tdc_control.laws.tde_effort import TDE_EFFORT_SPECS
+from tdc_control.params import ConfigError, ParamSpec, spec_array
 
 FILTER_PLACEMENTS = ('tde_loop', 'command')
 
@@ -141,14 +142,15 @@ class FilteredTdc(Law):
     """
 
     name = 'filtered_tdc'
-    SPECS = COMMON_SPECS + FILTERED_TDC_SPECS
+    SPECS = COMMON_SPECS + TDE_EFFORT_SPECS + FILTERED_TDC_SPECS
     _effort_prev2 = JointVector()
     _effort_prev2_v: Values
 
     def __init__(self, n_joints: int, sample_period: float, b_hat: Any = NOMINAL_B,
                  omega_r: Any = 20.0, zeta_r: Any = 1.0, omega_c: Any = 500.0,
                  state_feedback_k_p: Any = DEFAULT_K_P, state_feedback_k_d: Any = DEFAULT_K_D,
-                 filter_placement: str = 'tde_loop', effort_limit: Any = float('inf')) -> None:
+                 filter_placement: str = 'tde_loop', effort_limit: Any = float('inf'),
+                 tde_effort: str = 'measured', loop_delay: float = 0.0) -> None:
         self.b_hat = spec_array(_SPEC['b_hat'], b_hat, n_joints)
         self.omega_r = spec_array(_SPEC['omega_r'], omega_r, n_joints)
         self.zeta_r = spec_array(_SPEC['zeta_r'], zeta_r, n_joints)
@@ -156,7 +158,12 @@ class FilteredTdc(Law):
         self.k_p = spec_array(_SPEC['state_feedback.k_p'], state_feedback_k_p, n_joints)
         self.k_d = spec_array(_SPEC['state_feedback.k_d'], state_feedback_k_d, n_joints)
         self.filter_placement = _SPEC['filter_placement'].check(filter_placement)
-        super().__init__(n_joints, sample_period, effort_limit)
+        super().__init__(n_joints, sample_period, effort_limit, tde_effort, loop_delay)
+        if self.tde.kind == 'aligned' and self.filter_placement != 'tde_loop':
+            raise ConfigError(f'tde_effort: aligned with filter_placement '
+                              f'{self.filter_placement!r}: the command placement recovers its '
+                              'filter state from u(k−1) itself; expected filter_placement '
+                              'tde_loop, or tde_effort commanded or measured')
         with np.errstate(over='ignore', divide='ignore', invalid='ignore', under='ignore'):
             self.a_f0, self.a_f1 = filter_coefficients(self.omega_c, self.sample_period)
             self._inv_b = 1.0 / self.b_hat

@@ -8,6 +8,7 @@ import numpy as np
 
 from tdc_control.laws.base import COMMON_SPECS, Law, Values, error_star
 from tdc_control.laws.gains import TDC_GAIN_SPECS, TdcGains, ipid_gains_from_tdcim
+from tdc_control.laws.tde_effort import TDE_EFFORT_SPECS
 from tdc_control.params import ConfigError, ParamSpec, spec_array
 
 IPID_SPECS: tuple[ParamSpec, ...] = (
@@ -53,11 +54,12 @@ class IPid(Law):
 
     name = 'ipid'
     family = 'imc'
-    SPECS = COMMON_SPECS + TDC_GAIN_SPECS + IPID_SPECS
+    SPECS = COMMON_SPECS + TDE_EFFORT_SPECS + TDC_GAIN_SPECS + IPID_SPECS
 
     def __init__(self, n_joints: int, sample_period: float, m_bar: Any = 0.5,
                  k_d: Any = 20.0, k_p: Any = 100.0, ipid_k: Any = (), ipid_t_d: Any = (),
-                 ipid_t_i: Any = (), effort_limit: Any = float('inf')) -> None:
+                 ipid_t_i: Any = (), effort_limit: Any = float('inf'),
+                 tde_effort: str = 'measured', loop_delay: float = 0.0) -> None:
         ipid_k = spec_array(IPID_K_SPEC, ipid_k, n_joints)
         ipid_t_d = spec_array(IPID_T_D_SPEC, ipid_t_d, n_joints)
         ipid_t_i = spec_array(IPID_T_I_SPEC, ipid_t_i, n_joints)
@@ -84,7 +86,7 @@ class IPid(Law):
                                   f'K, T_D, T_I = {ipid_k.tolist()!r}, {ipid_t_d.tolist()!r}, '
                                   f'{ipid_t_i.tolist()!r}; expected finite, K > 0')
         self.k, self.t_d, self.t_i = ipid_k, ipid_t_d, ipid_t_i
-        super().__init__(n_joints, sample_period, effort_limit)
+        super().__init__(n_joints, sample_period, effort_limit, tde_effort, loop_delay)
         # Constant factors of τ(k) − τ(k−1) = L·K·(T_D·Δe*/L + e* + L·Σe*/T_I).
         period = self.sample_period
         with np.errstate(over='ignore', divide='ignore', invalid='ignore', under='ignore'):

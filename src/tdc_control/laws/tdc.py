@@ -6,6 +6,7 @@ from typing import Any
 
 from tdc_control.laws.base import COMMON_SPECS, Law, Values
 from tdc_control.laws.gains import TDC_GAIN_SPECS, TdcGains
+from tdc_control.laws.tde_effort import TDE_EFFORT_SPECS
 
 
 def tdc_effort(theta_d: Values, theta: Values, theta1: Values, theta2: Values, ref1: Values,
@@ -39,12 +40,13 @@ class Tdc(Law):
     """
 
     name = 'tdc'
-    SPECS = COMMON_SPECS + TDC_GAIN_SPECS
+    SPECS = COMMON_SPECS + TDE_EFFORT_SPECS + TDC_GAIN_SPECS
 
     def __init__(self, n_joints: int, sample_period: float, m_bar: Any = 0.5,
-                 k_d: Any = 20.0, k_p: Any = 100.0, effort_limit: Any = float('inf')) -> None:
+                 k_d: Any = 20.0, k_p: Any = 100.0, effort_limit: Any = float('inf'),
+                 tde_effort: str = 'measured', loop_delay: float = 0.0) -> None:
         self.gains = TdcGains(n_joints, m_bar, k_d, k_p)
-        super().__init__(n_joints, sample_period, effort_limit)
+        super().__init__(n_joints, sample_period, effort_limit, tde_effort, loop_delay)
 
     def _constants(self) -> tuple[Any, ...]:
         g = self.gains
