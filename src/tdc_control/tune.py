@@ -70,6 +70,7 @@ from tdc_control.stability import (
     lowest_stable_ratio,
     stable_intervals,
 )
+from tdc_control.tde_model import spec_fields
 
 __all__ = ['LoopTuneResult', 'TuneResult', 'coupling_factor', 'mass_matrices',
            'modal_ratio_range', 'tune_loop', 'tune_m_bar', 'workspace_samples']
@@ -244,6 +245,11 @@ class LoopTuneResult:
     diagonal_max: Array
     coupling: float
     remedies: tuple[str, ...] = ()
+    # the estimate tuned with (tdc_control.laws.tde_effort; '': from use_measured_effort)
+    tde_effort: str = ''
+    loop_delay: float = 0.0
+    # why this estimate (tdc_control.tune_estimate), when tune chose it
+    estimate_reasons: tuple[str, ...] = ()
 
     @property
     def feasible(self) -> bool:
@@ -265,10 +271,14 @@ class LoopTuneResult:
         if self.m_bar is None:
             raise ValueError('tune: no stable diagonal M̄ was found (see the remedies)')
         k, t_d, t_i = ipid_gains_from_tdcim(self.m_bar, self.k_d, self.k_p, self.sample_period)
+        estimate: dict[str, Any] = ({'use_measured_effort': self.use_measured_effort}
+                                    if not self.tde_effort else
+                                    {'tde_effort': self.tde_effort,
+                                     'loop_delay': self.loop_delay})
         return {'law': self.law, 'joints': list(self.joint_names),
                 'sample_period': self.sample_period, 'm_bar': self.m_bar,
-                'k_d': self.k_d, 'k_p': self.k_p, 'use_measured_effort':
-                self.use_measured_effort, 'ipid.k': k, 'ipid.t_d': t_d, 'ipid.t_i': t_i}
+                'k_d': self.k_d, 'k_p': self.k_p, **estimate,
+                'ipid.k': k, 'ipid.t_d': t_d, 'ipid.t_i': t_i}
 
     def summary(self) -> dict[str, Any]:
         def listed(value: Array | None) -> Any:
@@ -287,7 +297,11 @@ class LoopTuneResult:
                 'predicted_cost': self.cost,
                 'diagonal_min': self.diagonal_min.tolist(),
                 'diagonal_max': self.diagonal_max.tolist(), 'coupling': self.coupling,
-                'remedies': list(self.remedies)}
+                'remedies': list(self.remedies),
+                'tde_effort': self.tde_effort or ('measured' if self.use_measured_effort
+                                                  else 'commanded'),
+                'loop_delay_s': self.loop_delay,
+                'estimate_reasons': list(self.estimate_reasons)}
 
 
 class _Samples:
@@ -340,7 +354,7 @@ def _loop_samples(plant: Any, law_params: dict[str, Any], poses: Array,
                   use_measured_effort: bool,
                   progress: Callable[[], None] | None = None) -> _Samples:
     law = build_law(law_params, plant.n_joints)
-    spec = LoopSpec(law_model(law), latency, use_measured_effort)
+    spec = LoopSpec(law_model(law), latency, use_measured_effort, **spec_fields(law))
     if progress is None:
         rows = pose_loops(plant, spec, poses, payloads)
     else:                                       # pose by pose, telling ``progress`` each
@@ -395,7 +409,8 @@ def tune_loop(plant: Any, law: str, k_d: Any, k_p: Any, sample_period: float, po
               use_measured_effort: bool = True, margin: float = 0.3,
               gains: bool = False, remedies: bool = True,
               box: tuple[Array, Array] | None = None,
-              progress: Callable[[], None] | None = None) -> LoopTuneResult:
+              progress: Callable[[], None] | None = None,
+              estimate: tuple[str, float] | None = None) -> LoopTuneResult:
     """Choose a diagonal M̄ (and with ``gains`` a common bandwidth scaling of K_D, K_P) that
     keeps the linearised coupled loop stable with ``margin`` on every pose × payload at the
     latency, with the best predicted tracking among those (:class:`LoopTuneResult`).
@@ -407,7 +422,8 @@ def tune_loop(plant: Any, law: str, k_d: Any, k_p: Any, sample_period: float, po
     ``remedies`` says what would make one exist: K_P (with K_D at the same damping ratio), L,
     the region (``box`` = centre, half-range; else the poses drawn towards their mean) or
     the latency, each lowered until one is. ``progress()`` (optional) is called after each
-    pose analysed for each set of gains tried (not for the remedies).
+    pose analysed for each set of gains tried (not for the remedies). ``estimate``
+    (tde_effort, loop_delay) sets the law's estimate (default: ``use_measured_effort``).
     """
     n = plant.n_joints
     if law not in INERTIA_LAWS:
@@ -436,6 +452,8 @@ def tune_loop(plant: Any, law: str, k_d: Any, k_p: Any, sample_period: float, po
                 ) -> tuple[_Samples, Array | None, float]:
         params = {'law': analysed, 'sample_period': period_s, 'm_bar': np.ones(n),
                   'k_d': kd, 'k_p': kp}
+        if estimate is not None:
+            params.update(tde_effort=estimate[0], loop_delay=estimate[1])
         samples = _loop_samples(plant, params, where, payloads, delay, use_measured_effort,
                                 tell)
         m_bar, cost = _search(samples, directions, margin, refine)
@@ -461,7 +479,8 @@ def tune_loop(plant: Any, law: str, k_d: Any, k_p: Any, sample_period: float, po
     return LoopTuneResult(law, period, latency, use_measured_effort, margin, tuple(
         plant.joint_names), kd, kp, poses, tuple(payloads), m_bar, (low, high), worst_pose,
         worst_payload, samples.where(i_low)[0], cost, diagonal.min(axis=0),
-        diagonal.max(axis=0), float(kappa), tuple(found))
+        diagonal.max(axis=0), float(kappa), tuple(found),
+        '' if estimate is None else estimate[0], 0.0 if estimate is None else estimate[1])
 
 
 def _remedies(attempt: Callable[..., tuple[Any, Array | None, float]], kd: Array, kp: Array,

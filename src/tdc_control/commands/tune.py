@@ -25,6 +25,7 @@ from tdc_control.commands.common import (
 )
 from tdc_control.commands.gains import _floats
 from tdc_control.latency import check_latency
+from tdc_control.laws.tde_effort import resolve_tde_effort
 from tdc_control.params import (
     ConfigError,
     dump_params_yaml,
@@ -35,7 +36,9 @@ from tdc_control.params import (
 from tdc_control.progress import Progress
 from tdc_control.region import add_region_arguments, parse_box, parse_payload, region_poses
 from tdc_control.stability import INERTIA_LAWS
+from tdc_control.tde_model import describe_estimate, with_effort_argument
 from tdc_control.tune import LoopTuneResult, TuneResult, tune_loop, tune_m_bar, workspace_samples
+from tdc_control.tune_estimate import CANDIDATES, choose_estimate, wants_choice
 from tdc_plant_sim import build_plant
 from tdc_plant_sim.arm_1dof import Arm1Dof
 from tdc_plant_sim.plant import InertiaModel, Plant
@@ -118,8 +121,15 @@ def tune_command(args: argparse.Namespace) -> tuple[LoopTuneResult, dict[str, An
     k_p = args.k_p if args.k_p is not None else controller.get('k_p', [100.0])
     period = args.sample_period or controller.get('sample_period') or plant_params.get(
         'sample_period', 0.001)
-    use_measured = (args.effort == 'reported' if args.effort is not None
+    use_measured = (args.effort != 'commanded' if args.effort is not None
                     else bool(controller.get('use_measured_effort', True)))
+    latency = check_latency(args.latency, float(period))
+    estimate = None
+    if args.effort is not None or 'tde_effort' in controller:
+        chosen = with_effort_argument(controller, args.effort, getattr(args, 'loop_delay', None),
+                                      latency)
+        kind, _ = resolve_tde_effort(chosen)
+        estimate = (kind, float(chosen.get('loop_delay', 0.0)) if kind == 'aligned' else 0.0)
     box = None
     if args.region is None:
         lower, upper = plant_inertia_model(plant)[1:]
@@ -134,10 +144,18 @@ def tune_command(args: argparse.Namespace) -> tuple[LoopTuneResult, dict[str, An
     # one step per pose analysed for a set of gains (7 sets with --gains; the remedies, if
     # any, come after the bar's end)
     total = len(poses) * (7 if args.gains else 1)
+    choose = wants_choice(args.effort, controller, latency)
+    total *= len(CANDIDATES) if choose else 1
     with Progress(total, 'tdc tune: loops', unit='pose', quiet=args.json) as progress:
-        result = tune_loop(plant, law, k_d, k_p, float(period), poses, payloads,
-                           check_latency(args.latency), use_measured, args.margin, args.gains,
-                           True, box, progress=lambda: progress.update_to(progress.done + 1))
+        arguments = dict(plant=plant, law=law, k_d=k_d, k_p=k_p, sample_period=float(period),
+                         poses=poses, payloads=payloads, latency=latency,
+                         use_measured_effort=use_measured, margin=args.margin,
+                         gains=args.gains, remedies=True, box=box,
+                         progress=lambda: progress.update_to(progress.done + 1))
+        if choose:
+            result = choose_estimate(tune_loop, latency, **arguments)
+        else:
+            result = tune_loop(**arguments, estimate=estimate)
     info: dict[str, Any] = {'region': where, 'controller': controller}
     armature = getattr(plant, 'joint_armature', None)
     if not result.feasible and armature is not None:
@@ -170,10 +188,13 @@ def run(args: argparse.Namespace) -> int:
             summary['params'] = tuned_params(result, controller)
         print_json(summary)
         return 0 if result.feasible else 1
-    effort = 'reported' if result.use_measured_effort else 'commanded'
+    summary = result.summary()
+    effort = describe_estimate(summary['tde_effort'], result.loop_delay)
     payloads = ', '.join('as configured' if p is None else f'{p:g}' for p in result.payloads)
     print(f'# tdc tune: {args.plant}, law {result.law}, L = {result.sample_period:g} s, '
-          f'latency {result.latency * 1e3:g} ms, τ(k−1) = {effort} effort')
+          f'latency {result.latency * 1e3:g} ms, τ(k−1) = {effort}')
+    for reason in result.estimate_reasons:
+        print(f'# estimate             : {reason}')
     print(f'# region               : {info["region"]}; payloads {payloads}')
     print(f'# joints               : {", ".join(result.joint_names)}')
     print(f'# K_D, K_P             : {format_joint_values(result.k_d)}; '
