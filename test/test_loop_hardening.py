@@ -80,7 +80,9 @@ def test_item1_non_finite_is_checked_per_value_not_by_a_sum() -> None:
     big = Sample(0, np.array([1e308, 1e308]), None, None)
     assert loop.tick(big).detail == 'out_of_envelope'
     assert loop.tick(Sample(1, np.array([np.inf, -np.inf]), None, None)).detail == 'non_finite'
-    assert loop.tick(Sample(2, np.zeros(2), np.array([0.0, np.nan]), None)).detail == \
+    # (a NaN velocity is no rejection: no law reads it, test/loop/test_sample_rules.py;
+    # the effort is read by the default estimate, tde_effort measured)
+    assert loop.tick(Sample(2, np.zeros(2), None, np.array([0.0, np.nan]))).detail == \
         'non_finite'
     assert loop.state is LoopState.WAITING          # none of them started the law
     assert loop.stats.rejected == {'out_of_envelope': 1, 'non_finite': 2}

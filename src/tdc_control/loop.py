@@ -64,9 +64,11 @@ from tdc_control.params import (
     joint_array,
     positive_float,
 )
+from tdc_control.period_check import PeriodMonitor
 from tdc_control.realtime import LatencyHistogram, RunningMoments
 from tdc_control.reference import REFERENCE_SPECS, Reference, ReferenceSample, tick_time_s
 from tdc_control.reference_stream import Knot, ReferenceStream
+from tdc_control.sample_rules import apply_field_rules
 from tdc_control.trajectory import (
     JointTrajectoryReference,
     Rejection,
@@ -344,6 +346,8 @@ class Stats:
     errors: dict[str, int] = field(default_factory=dict)   # exceptions in a tick, by kind
     faults: dict[str, int] = field(default_factory=dict)
     reference: dict[str, int] = field(default_factory=dict)
+    # non-finite samples by the field that rejected them (tdc_control.sample_rules)
+    non_finite: dict[str, int] = field(default_factory=dict)
     # timing of the ticks since the last report: O(1) per tick, nothing to copy and sort
     # when /diagnostics is built
     compute: LatencyHistogram = field(default_factory=LatencyHistogram)
@@ -559,6 +563,8 @@ class ControlLoop:
         self._warned_at = (0, 0)           # rejected samples, stale references at last report
         self._clock = clock
         self._log = log
+        self.period_monitor = PeriodMonitor(self.law.sample_period)
+        self._non_finite_field = ''
         if self.config.tde_note:
             log(logging.WARNING, self.config.tde_note, 'tde_effort')
 
@@ -641,14 +647,19 @@ class ControlLoop:
         stats.samples += 1
         reason = (sample.reason if isinstance(sample, Rejected)
                   else self.config.envelope.violation(sample))
+        if reason == 'non_finite' and isinstance(sample, Sample):
+            sample, reason = self._field_rules(sample)
+        if not reason and isinstance(sample, Sample):
+            self._period_report(sample.stamp_ns)
         if not reason and supervisor.out_of_order(sample.stamp_ns,
                                                   self.config.max_stamp_gap_ns):
             reason = 'out_of_order'
         if reason:
             stats.bump(stats.rejected, reason)
             supervisor.unaccepted += 1
-            self._log(logging.WARNING, f'joint_states rejected ({reason}); no command',
-                      'rejected')
+            self._log(logging.WARNING, f'joint_states rejected ({reason}'
+                      + (f' {self._non_finite_field}' if reason == 'non_finite' else '')
+                      + '); no command', 'rejected')
         if sample.stamp_ns == supervisor.last_ns and self._last_effort is not None:
             # A re-sent state: the same answer, no second step, saturated under the newest
             # effort_limit (it may have been lowered since the answer was computed).
@@ -680,6 +691,23 @@ class ControlLoop:
             if failed_out:              # the first good tick ends a tick_failures fault
                 self._clear_fault()
         return result
+
+    def _field_rules(self, sample: Sample) -> tuple[Sample, str]:
+        """A sample with a non-finite value: its unread fields dropped, rejected if a read
+        one is not finite (:mod:`tdc_control.sample_rules`), counted by field."""
+        sample, bad = apply_field_rules(sample, self.config.law.tde.reads_measured)
+        if bad:
+            self._non_finite_field = bad
+            self.stats.bump(self.stats.non_finite, bad)
+            return sample, 'non_finite'
+        return sample, self.config.envelope.violation(sample)
+
+    def _period_report(self, stamp_ns: int) -> None:
+        """The measured sample period against L, reported once (:mod:`tdc_control.
+        period_check`)."""
+        text = self.period_monitor.add(stamp_ns)
+        if text:
+            self._log(logging.WARNING, text, 'sample_period')
 
     def _accepted(self, started: float) -> None:
         """An accepted sample at wall time ``started``: the timeout clock restarts."""
@@ -903,6 +931,9 @@ class ControlLoop:
                               ('fault.', stats.faults),
                               ('reference.', stats.reference)):
             values.update({prefix + key: str(count) for key, count in sorted(table.items())})
+        values.update({f'non_finite.{key}': str(count)
+                       for key, count in sorted(stats.non_finite.items())})
+        values.update(self.period_monitor.values())
         if stats.periods.count > 1:
             values['tick_rate_hz'] = f'{1.0 / max(stats.periods.mean, 1e-12):.6g}'
             values['period_jitter_ms'] = f'{stats.periods.std * 1e3:.4g}'
@@ -931,6 +962,8 @@ class ControlLoop:
         if level is Level.OK and warned != self._warned_at:
             level = Level.WARN
             message = 'samples rejected' if warned[0] != self._warned_at[0] else 'reference stale'
+        if level is Level.OK and self.period_monitor.mismatch:
+            level, message = Level.WARN, 'joint_states period is not sample_period'
         self._warned_at = warned
         supervisor.fault_latched = self.state is LoopState.FAULT
         return Health(level, message, values)

@@ -356,14 +356,19 @@ class JointStateDecoder:
 
     The message may name more joints than ``joints`` (they are ignored) in any order;
     ``position`` must have one value per name, ``velocity`` and ``effort`` one per name or
-    none; the values of the controlled joints must be finite. ``rejected`` counts every
+    none; the values of the controlled joints must be finite (``finite_only``; else they pass
+    as they are). ``rejected`` counts every
     reason returned; ``cache.hits`` / ``cache.misses`` tell how often the fast path served.
     ``from_serialize_message``: see the module docstring (False for what DDS delivers).
     """
 
-    def __init__(self, joints: Sequence[str], from_serialize_message: bool = False) -> None:
+    def __init__(self, joints: Sequence[str], from_serialize_message: bool = False,
+                 finite_only: bool = True) -> None:
         self.joints = tuple(joints)
         self.from_serialize_message = from_serialize_message
+        # False: non-finite values pass, for the loop to judge by the fields its law reads
+        # (tdc_control.sample_rules: joint_state_broadcaster's NaN for a missing interface)
+        self.finite_only = finite_only
         self.n = len(self.joints)
         self.cache = _LayoutCache()
         self.rejected: Counter[str] = Counter()
@@ -377,7 +382,7 @@ class JointStateDecoder:
                 return learnt
             layout = learnt
         values = _gather(data, layout)
-        if not all_finite(values):
+        if self.finite_only and not all_finite(values):
             self.rejected['non_finite'] += 1
             return 'non_finite'
         n = self.n

@@ -126,7 +126,9 @@ class ControllerNode(ManagedNode):
         # the command written into one preallocated message; no message object per tick.
         # serialize_message's slack accepted too: what ros2 bag play publishes from a bag
         # that a rosbag2_py script wrote with it (as rclpy's deserialiser accepts it)
-        self._decoder = JointStateDecoder(self.joints, from_serialize_message=True)
+        # NaN passes the decoder: the loop rejects it only in a field its law reads
+        self._decoder = JointStateDecoder(self.joints, from_serialize_message=True,
+                                          finite_only=False)
         self._encoder = EffortCommandEncoder(self.joints, self.command_type)
         self._state_pub = self.create_lifecycle_publisher(
             Float64MultiArray, interface.CONTROLLER_STATE, qos.STREAM)
