@@ -241,11 +241,14 @@ def start_nodes(nodes: Nodes, controller_files: Sequence[str | Path],
                 plant_files: Sequence[str | Path], controller_overrides: Mapping[str, Any],
                 plant_overrides: Mapping[str, Any], env: Mapping[str, str], log_dir: Path,
                 collector: Collector, timeout: float,
-                prepare: Callable[[Any], None] | None = None) -> None:
-    """Start the controller, wait until this process sees its state topic, call
-    ``prepare(collector node)`` (e.g. to publish a reference stream), start the plant."""
+                prepare: Callable[[Any], None] | None = None,
+                controller_remaps: Sequence[str] = ()) -> None:
+    """Start the controller (its topics remapped by ``controller_remaps``, ``FROM:=TO``),
+    wait until this process sees its state topic, call ``prepare(collector node)`` (e.g. to
+    publish a reference stream), start the plant."""
+    remaps = [arg for rule in controller_remaps for arg in ('-r', rule)]
     nodes.start('controller', [executable(interface.CONTROLLER_NODE)]
-                + ros_args(controller_files, controller_overrides), env, log_dir)
+                + ros_args(controller_files, controller_overrides) + remaps, env, log_dir)
     if not collector.spin_until(lambda: collector.state_sub.get_publisher_count() > 0,
                                 timeout):
         raise RuntimeError(f'tdc_controller did not come up within {timeout:g} s:\n'
@@ -276,9 +279,11 @@ def run_live(controller_file: str | Path, plant_file: str | Path, duration: floa
              plant_overrides: Mapping[str, Any] | None = None,
              timeout: float = 120.0, log_dir: str | Path | None = None,
              prepare: Callable[[Any], None] | None = None,
-             bag: str | Path | None = None) -> LiveRun:
+             bag: str | Path | None = None,
+             controller_remaps: Sequence[str] = ()) -> LiveRun:
     """Run plant and controller in lockstep for ``duration`` s of simulated time, collect
-    (and record ``RECORDED_TOPICS`` to the new bag directory ``bag``, if given)."""
+    (and record ``RECORDED_TOPICS`` to the new bag directory ``bag``, if given);
+    ``controller_remaps``: see :func:`start_nodes`."""
     controller, plant = load_configs(str(controller_file), str(plant_file))
     period = float(controller.get('sample_period', 0.001))
     ticks = period_count(duration, period)
@@ -306,7 +311,8 @@ def run_live(controller_file: str | Path, plant_file: str | Path, duration: floa
                 nodes.start('recorder', [executable('tdc'), 'bag', 'record', '-o', str(bag),
                                          *RECORDED_TOPICS], environment, logs_at)
             start_nodes(nodes, [controller_file], [plant_file], controller_overrides or {},
-                        plant_params, environment, logs_at, collector, 30.0, before_plant)
+                        plant_params, environment, logs_at, collector, 30.0, before_plant,
+                        controller_remaps)
             plant_process = nodes.processes['plant']
             collector.spin_until(lambda: plant_process.poll() is not None
                                  or len(collector.states) >= ticks, timeout)

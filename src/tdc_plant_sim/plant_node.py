@@ -64,7 +64,7 @@ from std_msgs.msg import Float64MultiArray
 
 from tdc_control import interface
 from tdc_control.health import Health
-from tdc_control.latency import DelayLine, LatencyModel
+from tdc_control.latency import ROS2_CONTROL, DelayLine, LatencyModel
 from tdc_control.node_specs import PLANT_MODES, PLANT_NODE_SPECS
 from tdc_control.params import ConfigError, check_choice, period_count, positive_float
 from tdc_control.raw_cdr import (
@@ -97,12 +97,17 @@ from tdc_plant_sim.drivers import (
     StateFaults,
 )
 from tdc_plant_sim.registry import MODEL_SPEC
+from tdc_plant_sim.ros2_control_chain import (
+    ROS2_CONTROL_SPECS,
+    BroadcasterLayout,
+    ForwardCommandDriver,
+)
 
 NODE_NAME = interface.PLANT_NODE
 MODES = PLANT_MODES
 COMMAND_TYPES = interface.COMMAND_TYPES
 # the node's own, and the test-only fault injection of the drivers
-NODE_SPECS = PLANT_NODE_SPECS + FAULT_SPECS
+NODE_SPECS = PLANT_NODE_SPECS + FAULT_SPECS + ROS2_CONTROL_SPECS
 ACK_TIMEOUT_S = 1.0
 
 
@@ -122,11 +127,18 @@ class PlantNode(CheckedParameters):
         mode = check_choice('mode', self.params['mode'], MODES)
         self.command_type = check_choice('command_type', self.params['command_type'],
                                          COMMAND_TYPES)
+        # a stock ros2_control chain (tdc_plant_sim.ros2_control_chain), or None
+        self.chain = (BroadcasterLayout(self.joints, self.params)
+                      if self.params['interface'] == 'ros2_control' else None)
+        if self.chain is not None:
+            self.command_type = interface.FLOAT64_MULTI_ARRAY_COMMAND
         duration = float(self.params['duration'])
         # duration 0: run until shut down; else a whole number of periods, at least one
         total_steps = period_count(duration, self.period) if duration > 0 else 0
         self.finished: Future | None = Future() if total_steps else None
-        self.driver = DRIVERS[mode](self.plant, self.period, total_steps,
+        driver_class = (ForwardCommandDriver if self.chain is not None and mode == 'realtime'
+                        else DRIVERS[mode])
+        self.driver = driver_class(self.plant, self.period, total_steps,
                                     float(self.params['lockstep_timeout']),
                                     float(self.params['command_timeout']),
                                     NodeEventLog(self.get_logger()),
@@ -142,15 +154,24 @@ class PlantNode(CheckedParameters):
                 raise ConfigError(f'latency: {self.params["latency"]!r} is for lockstep mode; '
                                   f'mode is {mode!r} (its transport has its own delay)')
             assert isinstance(self.driver, LockstepDriver)
+            if self.chain is not None:
+                raise ConfigError(f'latency: {self.params["latency"]!r}: interface '
+                                  'ros2_control has its own delay (one period); expected 0')
             self.driver.delay = DelayLine(latency, self.period, self.plant)
             self.get_logger().info(f'lockstep with latency {latency.describe()} s')
+        if self.chain is not None and isinstance(self.driver, LockstepDriver):
+            # read → update → write: the answer to state k takes effect at update k+1
+            self.driver.delay = DelayLine(LatencyModel.parse(ROS2_CONTROL), self.period,
+                                          self.plant)
         self.rejected: dict[str, int] = {}
         self._stopping = False
 
         # joint_states reliable like joint_state_broadcaster (matches both kinds of
         # subscriber), deep (a stalled recorder catches up); commands taken best effort,
         # which matches both kinds of publisher, depth 1 (zero-order hold: the newest).
-        self._state_pub = self.create_publisher(JointState, interface.JOINT_STATES, qos.STREAM)
+        self._state_pub = self.create_publisher(
+            JointState, interface.JOINT_STATES,
+            qos.STREAM if self.chain is None else qos.RELIABLE)   # SystemDefaultsQoS
         self._clock_pub = (self.create_publisher(Clock, interface.CLOCK, qos.STREAM)
                            if self.params['publish_clock'] else None)
         self._diag_pub = self.create_publisher(DiagnosticArray, interface.DIAGNOSTICS,
@@ -171,10 +192,18 @@ class PlantNode(CheckedParameters):
         # (serialize_message's slack accepted too, as in the controller)
         self._decoder = EffortCommandDecoder(self.joints, self.command_type,
                                              from_serialize_message=True)
+        command_topic = (interface.EFFORT_COMMANDS if self.chain is None
+                         else f'/{self.params["ros2_control.controller"]}/commands')
         self._input = DedicatedSubscription(
             self, JointState if joint_state_commands else Float64MultiArray,
-            interface.EFFORT_COMMANDS, self._on_command, qos.SENSOR,
+            command_topic, self._on_command, qos.SENSOR if self.chain is None else qos.RELIABLE,
             int(self.params['thread_priority']), raw=True)
+        if self.chain is not None:
+            self.get_logger().info(
+                f'ros2_control chain: joint_state_broadcaster ({", ".join(self.chain.names)}; '
+                f'velocity {self.chain.has_velocity.tolist()}, effort '
+                f'{self.chain.has_effort.tolist()}), effort controller on {command_topic}: '
+                'each command applied at the next update')
         # built at the first state: velocity where the model measures it, the same for
         # every state of a model (an extra measure() now would draw a noise sample)
         self._encoder: JointStateEncoder | None = None
@@ -292,19 +321,22 @@ class PlantNode(CheckedParameters):
         measurement = self.plant.measure()
         stamp_ns = self.driver.state_ns
         faults = self.driver.faults
+        names, position, velocity, effort = (self.joints, measurement.position,
+                                             measurement.velocity, self.driver.reported_effort)
+        if self.chain is not None:                # as joint_state_broadcaster sends them
+            names = self.chain.names
+            position, velocity, effort = self.chain.arrays(position, velocity, effort)
         if not faults.active:
             if self._encoder is None:
-                self._encoder = JointStateEncoder(self.joints, measurement.velocity is not None)
-            self._state_pub.publish(self._encoder.encode(stamp_ns, measurement.position,
-                                                         measurement.velocity,
-                                                         self.driver.reported_effort))
+                self._encoder = JointStateEncoder(names, velocity is not None)
+            self._state_pub.publish(self._encoder.encode(stamp_ns, position, velocity, effort))
         else:                                   # test only: each state its own message
             msg = self._msg
+            msg.name = list(names)
             set_stamp(msg.header.stamp, stamp_ns)
-            msg.position = measurement.position.tolist()
-            msg.velocity = ([] if measurement.velocity is None
-                            else measurement.velocity.tolist())
-            msg.effort = self.driver.reported_effort.tolist()
+            msg.position = position.tolist()
+            msg.velocity = [] if velocity is None else velocity.tolist()
+            msg.effort = effort.tolist()
             for state in faults.send(time.perf_counter(), copy.deepcopy(msg)):
                 self._state_pub.publish(state)
         if self._clock_pub is not None and not resend:

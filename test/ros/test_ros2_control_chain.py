@@ -1,0 +1,140 @@
+"""The controller on a stock ros2_control chain over DDS: tdc_plant_sim with ``interface:
+ros2_control`` publishes /joint_states as joint_state_broadcaster (NaN for the interfaces a
+joint lacks) and takes Float64MultiArray on /effort_controller/commands as
+JointGroupEffortController (applied at the next update: one period of delay)."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+from support.ros import CONFIG, Client, Processes, module_ros_env, values
+
+from tdc_control.commands.common import load_configs
+from tdc_control.latency import LatencyModel
+from tdc_control.laws import build_law
+from tdc_control.live import executable, run_live
+from tdc_control.loop_analysis import ClosedLoop, linearise, loop_spec_from_params
+from tdc_control.sim import simulate
+from tdc_plant_sim import build_plant
+
+__all__ = ['module_ros_env']
+pytestmark = pytest.mark.ros
+
+CHAIN = {'interface': 'ros2_control'}
+REMAP = ['effort_commands:=/effort_controller/commands']
+ALIGNED = {'command_type': 'float64_multi_array', 'tde_effort': 'aligned', 'loop_delay': 0.001}
+COMMANDED = {'command_type': 'float64_multi_array', 'tde_effort': 'commanded'}
+
+
+def _configs(overrides):
+    c, p = load_configs(str(CONFIG / 'tdcim.yaml'), str(CONFIG / 'arm_1dof.yaml'))
+    c.update(overrides)
+    return c, p
+
+
+def _predicted_stable(controller, plant_params) -> bool:
+    """The loop analysis of the chain: one period of latency, the configured estimate."""
+    plant = build_plant(plant_params)
+    law = build_law(controller, plant.n_joints)
+    spec = loop_spec_from_params(law, controller, 0.001)
+    return ClosedLoop(linearise(plant, [0.0]), spec).radius() < 1.0
+
+
+def test_lockstep_on_the_chain_equals_tdc_sim_ros2_control_bit_for_bit(module_ros_env):
+    live = run_live(CONFIG / 'tdcim.yaml', CONFIG / 'arm_1dof.yaml', 1.0, env=module_ros_env,
+                    controller_overrides=ALIGNED, plant_overrides=CHAIN,
+                    controller_remaps=REMAP)
+    c, p = _configs(ALIGNED)
+    reference = simulate(c, p, 1.0, latency=LatencyModel.parse('ros2_control'))
+    assert len(live.result.time_s) == len(reference.time_s) == 1000
+    assert np.array_equal(live.result.effort, reference.effort)
+    assert np.array_equal(live.result.position, reference.position)
+    assert np.abs(reference.effort).max() > 5.0            # a real run
+    assert 'each command applied at the next update' in live.logs['plant']
+
+
+def test_lockstep_joint_without_effort_interface_answers_every_state(module_ros_env):
+    """The broadcaster sends effort NaN and velocity NaN (no such interfaces): the aligned
+    estimate reads neither, so every state is answered."""
+    bare = {**CHAIN, 'ros2_control.without_effort': ['joint1'],
+            'ros2_control.without_velocity': ['joint1']}
+    live = run_live(CONFIG / 'tdcim.yaml', CONFIG / 'arm_1dof.yaml', 1.0, env=module_ros_env,
+                    controller_overrides=ALIGNED, plant_overrides=bare,
+                    controller_remaps=REMAP)
+    assert len(live.result.time_s) == 1000                 # 100 % of the states answered
+    assert 'rejected' not in live.logs['controller']
+    assert 'effort [False]' in live.logs['plant']
+    c, p = _configs(ALIGNED)
+    reference = simulate(c, p, 1.0, latency=LatencyModel.parse('ros2_control'))
+    # the controller starts from τ(k−1) = 0 (no effort state to read) where the simulation
+    # starts from the holding effort: a start transient, then the same tracking
+    rms_live = float(np.sqrt(np.mean(live.result.error**2)))
+    rms_sim = float(np.sqrt(np.mean(reference.error**2)))
+    print(f'chain without effort interface: RMS {rms_live:.4g} rad, sim {rms_sim:.4g} rad')
+    assert rms_live <= 2.0 * rms_sim + 1e-3
+
+
+# ---------------------------------------------------------------- real time
+# set up as the real-time test of the plant node does (test/test_ros_realtime.py)
+NO_IDLE = {'cpu_dma_latency': 0}
+PLANT_RT = {'thread_priority': 50, 'cpu_affinity': [0], **NO_IDLE}
+CONTROLLER_RT = {'thread_priority': 50, 'cpu_affinity': [1], **NO_IDLE}
+REALTIME = {'mode': 'realtime', 'command_timeout': 0.1, 'wait_for_subscribers': 1}
+DURATION_S = 4.0
+# Chatter is the loop between the torque limits: with commanded the linear loop is
+# unstable (ρ > 1 at every M̄), so it saturates a large part of the run (31–58 % in the
+# issue's emulated chain); with aligned it is stable and saturates only at the start, if at
+# all. The bounds sit far from both, so a loaded host (a late answer now and then: two
+# periods of delay for that tick) does not move a run across them.
+CHATTER_SATURATED = 0.10
+CLEAN_SATURATED = 0.03
+
+
+def _realtime_run(env, tmp_path: Path, controller: dict) -> dict[str, str]:
+    procs = Processes(env, tmp_path)
+    client = Client(env, record=())
+    try:
+        procs.start('controller', 'tdc_controller', [CONFIG / 'tdcim.yaml'],
+                    {**controller, **CONTROLLER_RT},
+                    command=[executable('tdc_controller'), '--ros-args', '-r', REMAP[0], '--'])
+        assert client.spin_until(
+            lambda: client.node.count_publishers('/effort_controller/commands') > 0, 30.0), \
+            procs.log('controller')
+        procs.start('plant', 'tdc_plant_sim', [CONFIG / 'arm_1dof.yaml'],
+                    {**REALTIME, **PLANT_RT, **CHAIN, 'duration': DURATION_S})
+        assert procs.wait('plant', 60.0) == 0, procs.log('plant')
+        client.spin_for(1.2)                       # one more controller diagnostics message
+        status = client.latest_diagnostic('tdc_controller')
+    finally:
+        client.close()
+        procs.kill_all()
+    diag = values(status)
+    done = re.search(r'answered (\d+)/(\d+)', procs.log('plant'))
+    diag['plant_states'] = done.group(2) if done else '0'
+    return diag
+
+
+def test_realtime_chain_aligned_tracks_commanded_chatters_as_analysed(module_ros_env,
+                                                                       tmp_path: Path):
+    c_aligned, p = _configs(ALIGNED)
+    c_commanded, _ = _configs(COMMANDED)
+    assert _predicted_stable(c_aligned, p) and not _predicted_stable(c_commanded, p)
+    delay_free = simulate(_configs({})[0], p, DURATION_S)
+    rms_free = float(np.sqrt(np.mean(delay_free.error**2)))
+    figures = {}
+    for name, controller in (('aligned', ALIGNED), ('commanded', COMMANDED)):
+        diag = _realtime_run(module_ros_env, tmp_path / name, controller)
+        ticks = int(diag['run_ticks'])
+        assert ticks >= 0.5 * DURATION_S / 0.001, diag           # a run, not a few ticks
+        figures[name] = (int(diag['saturated_ticks']) / ticks,
+                         float(diag['run_rms_error_rad']), ticks)
+    for name, (saturated, rms, ticks) in figures.items():
+        print(f'ros2_control chain, real time 1 kHz, TDCIM M̄ 0.5, {name}: {ticks} ticks, '
+              f'saturated {100 * saturated:.1f} %, RMS {rms:.4g} rad '
+              f'(delay-free sim {rms_free:.4g} rad)')
+    assert figures['aligned'][0] < CLEAN_SATURATED, figures
+    assert figures['commanded'][0] > CHATTER_SATURATED, figures
+    assert figures['aligned'][1] < figures['commanded'][1]
