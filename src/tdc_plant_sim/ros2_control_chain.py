@@ -104,6 +104,9 @@ class ForwardCommandDriver(RealtimeDriver):
     def _init_mode(self) -> None:
         super()._init_mode()
         self._latest: tuple[np.ndarray, int | None] | None = None
+        # updates (after the first command) at which no new command had come: the previous
+        # one held a second period, i.e. two periods of delay for that state's answer
+        self.held_updates = 0
 
     def command(self, effort: np.ndarray, stamp_ns: int | None, now_s: float) -> Action:
         self._latest = (effort, stamp_ns)           # latest wins
@@ -136,8 +139,15 @@ class ForwardCommandDriver(RealtimeDriver):
         self.reported_effort = np.asarray(self.effort, dtype=float).copy()
         self._write_latest()
 
+    def values(self) -> dict[str, str]:
+        return {**super().values(), 'held_updates': str(self.held_updates)}
+
+    def timing_values(self) -> dict[str, str]:
+        return {**super().timing_values(), 'held_updates': str(self.held_updates)}
+
     def _write_latest(self) -> None:
         if self._latest is None:
+            self.held_updates += 1
             return
         effort, stamp_ns = self._latest
         self._latest = None

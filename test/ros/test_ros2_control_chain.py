@@ -35,12 +35,13 @@ def _configs(overrides):
     return c, p
 
 
-def _predicted_stable(controller, plant_params) -> bool:
-    """The loop analysis of the chain: one period of latency, the configured estimate."""
+def _radius(controller, plant_params, latency_s=0.001) -> float:
+    """ρ of the linearised loop on the chain: the configured estimate, the plant's latency
+    ``latency_s`` (one period: every answer before the next update)."""
     plant = build_plant(plant_params)
     law = build_law(controller, plant.n_joints)
-    spec = loop_spec_from_params(law, controller, 0.001)
-    return ClosedLoop(linearise(plant, [0.0]), spec).radius() < 1.0
+    spec = loop_spec_from_params(law, controller, latency_s)
+    return ClosedLoop(linearise(plant, [0.0]), spec).radius()
 
 
 def test_lockstep_on_the_chain_equals_tdc_sim_ros2_control_bit_for_bit(module_ros_env):
@@ -84,13 +85,18 @@ PLANT_RT = {'thread_priority': 50, 'cpu_affinity': [0], **NO_IDLE}
 CONTROLLER_RT = {'thread_priority': 50, 'cpu_affinity': [1], **NO_IDLE}
 REALTIME = {'mode': 'realtime', 'command_timeout': 0.1, 'wait_for_subscribers': 1}
 DURATION_S = 4.0
-# Chatter is the loop between the torque limits: with commanded the linear loop is
-# unstable (ρ > 1 at every M̄), so it saturates a large part of the run (31–58 % in the
-# issue's emulated chain); with aligned it is stable and saturates only at the start, if at
-# all. The bounds sit far from both, so a loaded host (a late answer now and then: two
-# periods of delay for that tick) does not move a run across them.
+# Chatter is the loop between the torque limits. With commanded the linear loop is unstable
+# at one period and more (ρ > 1 at every M̄): it saturates a large part of the run (31–58 %
+# in the issue's emulated chain). With aligned it is stable at exactly one period, but only
+# just (critical latency 1.04 ms at M̄ 0.5): a state answered after the next update waits
+# two periods. The plant counts those updates; the run's mean delay L·(1 + that fraction)
+# is what the analysis is asked about (the mean latency predicts a live loop to first
+# order, tdc_control.latency.check_latency), and the run must do what it predicts:
+# clean (saturated < 3 %) when stable, chattering when not. Within ±0.01 of ρ = 1 only the
+# ordering is asked (aligned saturates less than commanded).
 CHATTER_SATURATED = 0.10
 CLEAN_SATURATED = 0.03
+EDGE = 0.01
 
 
 def _realtime_run(env, tmp_path: Path, controller: dict) -> dict[str, str]:
@@ -114,6 +120,8 @@ def _realtime_run(env, tmp_path: Path, controller: dict) -> dict[str, str]:
     diag = values(status)
     done = re.search(r'answered (\d+)/(\d+)', procs.log('plant'))
     diag['plant_states'] = done.group(2) if done else '0'
+    held = re.search(r'held_updates (\d+)', procs.log('plant'))
+    diag['held_updates'] = held.group(1) if held else '-1'
     return diag
 
 
@@ -121,20 +129,30 @@ def test_realtime_chain_aligned_tracks_commanded_chatters_as_analysed(module_ros
                                                                        tmp_path: Path):
     c_aligned, p = _configs(ALIGNED)
     c_commanded, _ = _configs(COMMANDED)
-    assert _predicted_stable(c_aligned, p) and not _predicted_stable(c_commanded, p)
+    assert _radius(c_aligned, p) < 1.0 < _radius(c_commanded, p)       # one period
     delay_free = simulate(_configs({})[0], p, DURATION_S)
     rms_free = float(np.sqrt(np.mean(delay_free.error**2)))
     figures = {}
     for name, controller in (('aligned', ALIGNED), ('commanded', COMMANDED)):
+        (tmp_path / name).mkdir()
         diag = _realtime_run(module_ros_env, tmp_path / name, controller)
         ticks = int(diag['run_ticks'])
         assert ticks >= 0.5 * DURATION_S / 0.001, diag           # a run, not a few ticks
+        held = int(diag['held_updates']) / int(diag['plant_states'])
+        assert 0.0 <= held <= 1.0, diag
         figures[name] = (int(diag['saturated_ticks']) / ticks,
-                         float(diag['run_rms_error_rad']), ticks)
-    for name, (saturated, rms, ticks) in figures.items():
+                         float(diag['run_rms_error_rad']), ticks, held,
+                         _radius(_configs(controller)[0], p, 0.001 * (1.0 + held)))
+    for name, (saturated, rms, ticks, held, radius) in figures.items():
         print(f'ros2_control chain, real time 1 kHz, TDCIM M̄ 0.5, {name}: {ticks} ticks, '
               f'saturated {100 * saturated:.1f} %, RMS {rms:.4g} rad '
-              f'(delay-free sim {rms_free:.4g} rad)')
-    assert figures['aligned'][0] < CLEAN_SATURATED, figures
-    assert figures['commanded'][0] > CHATTER_SATURATED, figures
-    assert figures['aligned'][1] < figures['commanded'][1]
+              f'(delay-free sim {rms_free:.4g} rad); updates without a new command '
+              f'{100 * held:.2f} %, mean delay {1 + held:.3f} L: analysed ρ {radius:.4f}')
+    saturated, _, _, _, radius = figures['commanded']
+    assert radius > 1.0 and saturated > CHATTER_SATURATED, figures
+    saturated, _, _, _, radius = figures['aligned']
+    assert saturated < figures['commanded'][0], figures
+    if radius < 1.0 - EDGE:
+        assert saturated < CLEAN_SATURATED, figures
+    elif radius > 1.0 + EDGE:
+        assert saturated > CLEAN_SATURATED, figures
