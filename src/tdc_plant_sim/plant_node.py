@@ -306,6 +306,8 @@ class PlantNode(CheckedParameters):
                     return
                 self._release_delayed()
                 self._act(driver.tick(time.perf_counter()))
+                if isinstance(driver, ForwardCommandDriver):
+                    driver.advance()        # the coming period, after the state is out
 
     # ------------------------------------------------------------------ output
     def _act(self, action: Action) -> None:

@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 
 from tdc_control.params import ConfigError, ParamSpec
-from tdc_plant_sim.drivers import FINISH, NOTHING, PUBLISH, Action, RealtimeDriver
+from tdc_plant_sim.drivers import NOTHING, Action, RealtimeDriver
 
 INTERFACES = ('tdc', 'ros2_control')
 
@@ -94,16 +94,22 @@ class BroadcasterLayout:
 
 
 class ForwardCommandDriver(RealtimeDriver):
-    """Real time through forward_command_controller: the latest command received is written
-    at the next update and held for the whole period (module docstring); the effort
-    reported is the one applied over the period that closed. The brake holds the arm until
-    the update that writes the first command."""
+    """Real time through forward_command_controller (module docstring): at each update the
+    state is published first (read, joint_state_broadcaster), the latest command received
+    is written (write) and only then is the model stepped over the coming period under it
+    (:meth:`advance`, called by the node after the publish): the command for a period is
+    known at its start, so the state goes out at the update instant and the controller has
+    the whole period to answer. The effort reported is the one applied over the period the
+    state closes. The brake holds the arm until the update that writes the first command;
+    with no command for ``command_timeout`` the watchdog acts as in
+    :class:`~tdc_plant_sim.drivers.RealtimeDriver`."""
 
     mode = 'realtime'
 
     def _init_mode(self) -> None:
         super()._init_mode()
         self._latest: tuple[np.ndarray, int | None] | None = None
+        self._step_pending = False
         # updates (after the first command) at which no new command had come: the previous
         # one held a second period, i.e. two periods of delay for that state's answer
         self.held_updates = 0
@@ -117,27 +123,44 @@ class ForwardCommandDriver(RealtimeDriver):
         return NOTHING
 
     def tick(self, now_s: float) -> Action:
-        if self.braked and self._latest is not None:
-            self.braked = False
-            self._log(logging.INFO, 'first command: brake released at this update', None)
-            self._write_latest()                    # the braked period was not stepped
-            self.step_index += 1
-            self._period_start = now_s
-            return FINISH if self.done else PUBLISH
-        return super().tick(now_s)
+        """The update at wall time ``now_s``: the state of this instant is published (the
+        model was stepped up to it by :meth:`advance`), the latest command written."""
+        report = False
+        self.step_index += 1                        # the state published now
+        self._period_start = now_s
+        if self.braked:
+            if self._latest is not None:
+                self.braked = False
+                self._log(logging.INFO, 'first command: brake released at this update', None)
+                self._write_latest()
+                self._step_pending = True
+        else:
+            if (self._last_command_wall is not None
+                    and now_s - self._last_command_wall > self.command_timeout_s):
+                if not self.watchdog_active:
+                    report = True
+                    self._trip()
+            if not (self.watchdog_active and self.on_command_timeout == 'brake'):
+                if not self.watchdog_active:
+                    self._write_latest()
+                self._step_pending = True
+        if self.done:
+            return Action(finish=True, report=report)
+        return Action(publish=True, report=report)
+
+    def advance(self) -> None:
+        """After the state is out: step the model over the coming period under the command
+        written at this update (the next state reports it as the period's effort)."""
+        if not self._step_pending:
+            return
+        self._step_pending = False
+        self._apply_runtime()
+        self.plant.step(self.effort, self.period)
+        self.reported_effort = np.asarray(self.effort, dtype=float).copy()
 
     def _trip(self) -> None:
         self._latest = None
         super()._trip()
-
-    def _hold_period(self) -> None:
-        """The period that closed, under the command written at its start; then the update
-        writes the latest command."""
-        self._segments.clear()
-        self._apply_runtime()
-        self.plant.step(self.effort, self.period)
-        self.reported_effort = np.asarray(self.effort, dtype=float).copy()
-        self._write_latest()
 
     def values(self) -> dict[str, str]:
         return {**super().values(), 'held_updates': str(self.held_updates)}
@@ -153,4 +176,4 @@ class ForwardCommandDriver(RealtimeDriver):
         self._latest = None
         self.effort = effort
         if stamp_ns is not None:
-            self.applied.append((stamp_ns, self.state_ns + self.period_ns))
+            self.applied.append((stamp_ns, self.state_ns))
