@@ -30,6 +30,15 @@ after each state, one per command that took effect in the period the state close
 state it answers), ``source`` = ``effort_commands``. A bag that records it replays the run
 offline with its exact latencies (``tdc sim --latency bag-sequence:BAG``).
 
+``interface: ros2_control``: the node is a stock ros2_control chain instead
+(:mod:`tdc_plant_sim.ros2_control_chain`): /joint_states as joint_state_broadcaster sends it
+(its joint order, NaN for the interfaces a joint lacks, SystemDefaults QoS) and
+Float64MultiArray on ``/<ros2_control.controller>/commands`` as JointGroupEffortController
+takes it (latest wins, written at the next update: one period of delay; in lockstep exactly
+``tdc sim --latency ros2_control``). Those commands carry no stamp: in lockstep the first
+command after a state answers it, so ``lockstep_timeout`` must exceed the slowest answer
+(a state re-sent while its answer is on the way gets a second answer, taken for the next).
+
 Both stop after ``duration`` seconds of simulated time (0: run forever). Payload parameters
 (``Plant.RUNTIME_PARAMS``: ``added_mass``, ``mass``, …) change at run time through the
 parameter services, applied before the next step. Bad commands (non-finite, wrong length,

@@ -23,7 +23,11 @@ from tdc_plant_sim import build_plant
 __all__ = ['module_ros_env']
 pytestmark = pytest.mark.ros
 
+# Float64MultiArray commands carry no stamp: in lockstep the plant takes the first command
+# after a state as its answer, so a state re-sent while its answer is on the way (a loaded
+# host) would pair the re-sent state's answer with the next state. Re-sent only after 2 s.
 CHAIN = {'interface': 'ros2_control'}
+LOCKSTEP_CHAIN = {**CHAIN, 'lockstep_timeout': 2.0}
 REMAP = ['effort_commands:=/effort_controller/commands']
 ALIGNED = {'command_type': 'float64_multi_array', 'tde_effort': 'aligned', 'loop_delay': 0.001}
 COMMANDED = {'command_type': 'float64_multi_array', 'tde_effort': 'commanded'}
@@ -46,7 +50,7 @@ def _radius(controller, plant_params, latency_s=0.001) -> float:
 
 def test_lockstep_on_the_chain_equals_tdc_sim_ros2_control_bit_for_bit(module_ros_env):
     live = run_live(CONFIG / 'tdcim.yaml', CONFIG / 'arm_1dof.yaml', 1.0, env=module_ros_env,
-                    controller_overrides=ALIGNED, plant_overrides=CHAIN,
+                    controller_overrides=ALIGNED, plant_overrides=LOCKSTEP_CHAIN,
                     controller_remaps=REMAP)
     c, p = _configs(ALIGNED)
     reference = simulate(c, p, 1.0, latency=LatencyModel.parse('ros2_control'))
@@ -60,7 +64,7 @@ def test_lockstep_on_the_chain_equals_tdc_sim_ros2_control_bit_for_bit(module_ro
 def test_lockstep_joint_without_effort_interface_answers_every_state(module_ros_env):
     """The broadcaster sends effort NaN and velocity NaN (no such interfaces): the aligned
     estimate reads neither, so every state is answered."""
-    bare = {**CHAIN, 'ros2_control.without_effort': ['joint1'],
+    bare = {**LOCKSTEP_CHAIN, 'ros2_control.without_effort': ['joint1'],
             'ros2_control.without_velocity': ['joint1']}
     live = run_live(CONFIG / 'tdcim.yaml', CONFIG / 'arm_1dof.yaml', 1.0, env=module_ros_env,
                     controller_overrides=ALIGNED, plant_overrides=bare,
