@@ -45,12 +45,15 @@ def expected_rejection(names: Sequence[str], position: Sequence[float],
     if len(position) != n or len(velocity) not in (0, n) or len(effort) not in (0, n):
         return 'length_mismatch'
     index = [list(names).index(j) for j in joints]
-    values = [position[i] for i in index]
-    for field in (velocity, effort):
-        if field:
-            values += [field[i] for i in index]
+    # position and effort are read (the default estimate, tde_effort measured, reads the
+    # effort): non-finite there rejects; a non-finite velocity (read by no law) drops the
+    # field, which is then not checked (tdc_control.sample_rules)
+    values = [position[i] for i in index] + ([effort[i] for i in index] if effort else [])
     if not all(math.isfinite(v) for v in values):
         return 'non_finite'
+    speeds = [velocity[i] for i in index] if velocity else []
+    if all(math.isfinite(v) for v in speeds):
+        values += speeds
     if any(abs(v) > MAGNITUDE for v in values):
         return 'out_of_envelope'
     return ''
