@@ -139,6 +139,9 @@ class FilteredTdc(Law):
     (u(k−2) = u(k−1) when that history does not carry it). ``velocity_ref`` and
     ``acceleration_ref`` are not used: the reference model shapes the response to θ_r.
     ``time_delay_estimate`` is u_T(k−1) − θ̈̂(k−1)/b̂ (V), the estimate of eq. (9).
+    The u(k−1) it is recovered from is chosen by ``tde_effort`` and ``loop_delay``
+    (:mod:`tdc_control.laws.tde_effort`); ``aligned`` only with ``filter_placement
+    tde_loop`` (the command placement needs u(k−1) itself as its filter state).
     """
 
     name = 'filtered_tdc'

@@ -50,6 +50,8 @@ class IPid(Law):
     of Table 1 it equals TDCIM, eq. (13), to round-off. (Eq. (31) is printed with e*(t) in
     the inner integral; the integrand is e*(σ). Eq. (30) as printed, with the outer L·Σ and
     M̄/L inside τ†, is off by a factor L and diverges; eq. (32) is the correct form.)
+    τ(k−1), the base of the increment (TDCIM's estimate term by Table 1), is chosen by
+    ``tde_effort`` and ``loop_delay`` as for TDCIM (:mod:`tdc_control.laws.tde_effort`).
     """
 
     name = 'ipid'

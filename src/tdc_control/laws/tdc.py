@@ -36,7 +36,9 @@ class Tdc(Law):
     with the time-delay estimate Ĥ(k) = τ(k−1) − M̄·θ̈(k−1) of eq. (4), θ̈(k−1) by the central
     difference of eq. (14) and θ̇(k) by the backward difference of eq. (15). θ̇_d(k), θ̈_d(k)
     come from the reference when it gives them, else from backward differences of θ_d.
-    τ(k−1) is the effort actually applied (after saturation).
+    τ(k−1) is the effort actually applied (after saturation): the law's last command, the
+    reported effort or the commands aligned with the loop delay, by ``tde_effort`` and
+    ``loop_delay`` (:mod:`tdc_control.laws.tde_effort`).
     """
 
     name = 'tdc'

@@ -43,6 +43,8 @@ class Tdcim(Law):
     "k < 10" there: a transcription error for "k < 1".) Eq. (13) needs no assumption
     θ_d(0) = θ(0); eq. (24) does, and iPID matches this form exactly without it because the
     shared state Σe* = θ_δ − θ is carried across (see :class:`~tdc_control.laws.ipid.IPid`).
+    τ(k−1) of the estimate is chosen by ``tde_effort`` and ``loop_delay``
+    (:mod:`tdc_control.laws.tde_effort`).
     """
 
     name = 'tdcim'
