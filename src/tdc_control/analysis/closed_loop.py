@@ -1,5 +1,59 @@
-"""The closed loop of a law on a linearised plant as one state matrix, and its spectral
-radius.
+"""The linearised discrete closed loop of a law on an n-joint plant, as one state matrix.
+
+Pure (numpy, scipy; no ROS). Paper 000's laws (TDC eq. 5, TDCIM eq. 13, iPID eq. 32) and
+paper 001's filtered TDC (eqs. 9–11) on the plant frozen at a pose q₀, at rest:
+
+Plant
+    M(q₀)·δθ̈ + D·δθ̇ + K_g·δθ = δτ, with M the full mass matrix (armature included:
+    ``mj_fullM`` for MuJoCo models, the closed form for arm_2link and arm_1dof), D the joint
+    damping (viscous friction; MuJoCo's ``dof_damping``) and K_g = ∂G/∂θ the gravity
+    stiffness (central differences of the holding effort). Coulomb friction and saturation
+    are not in a linear model: friction can only help the real loop (it adds dissipation),
+    saturation turns an unstable mode into a bounded chatter between the limits.
+
+Transport latency, modelled exactly (no Padé, no finer grid)
+    The command τ(k) computed from the sample at t = kL reaches the plant at kL + d, with
+    d = m·L + d' (0 ≤ d' < L) and is held until the next one arrives. Over the period
+    [kL, (k+1)L) the plant sees τ(k − m − 1) for d' and τ(k − m) for L − d', so the exact
+    discretisation is the ZOH with the input split at the delay instant (Franklin, Powell &
+    Workman's fractional delay, the state-space form of the modified z-transform):
+
+        x(k+1) = Φ·x(k) + Γ₀·τ(k − m) + Γ₁·τ(k − m − 1),
+        Φ = e^{AL},  Γ₀ = ∫₀^{L−d'} e^{As} ds·B,  Γ₁ = e^{A(L−d')}·∫₀^{d'} e^{As} ds·B
+
+    (:func:`~tdc_control.analysis.linear_plant.delayed_zoh`, from matrix exponentials of
+    [[A, B], [0, 0]]).
+
+Law
+    Every law here is incremental, τ(k) = Σ_i p_i·ũ(k − i) + v(k), with ũ(k) the effort the
+    law takes as τ(k − 1) and v a linear filter of the measured θ, per joint (diagonal gains,
+    so joint j's law sees only θ_j; the joints couple through M(q₀)). With θ_d = 0 and q the
+    backward shift, D = 1 − q, P_D = D²/L² + K_D·D/L + K_P:
+
+        TDC   000-(5):   v = −M̄·P_D·θ
+        TDCIM 000-(13):  D·v = −M̄·(1 + D)·P_D·θ                      (θ_δ of eq. 17 = −θ/D)
+        iPID  000-(32):  D·v = −K·(1 + D)·(T_D·D² + L·D + L²/T_I)·θ    (e* = −(1 + D)·θ)
+        filtered TDC 001-(9)–(11), tde_loop: v = −D·(K_p + K_d·D/L)·θ − (a_f1/b̂)·(D²/L² +
+            2ζ_rω_r·D/L + ω_r²)·θ; command placement: τ = (1 + a_f0)·ũ(k) − a_f0·ũ(k−1) +
+            a_f1·(the same v with a_f1 → 1).
+
+    ũ(k) is the effort the estimate takes as τ(k − 1), a fixed combination Σ w_i·τ(k − i)
+    of the commands for each ``tde_effort`` (:mod:`tdc_control.analysis.tde_model`): the law's own
+    previous output (``commanded``); the effort the plant reports for the period before the
+    sample (``measured``: the real-time plant node and ``tdc sim`` with a latency report the
+    period's mean applied effort, ũ(k) = (d'/L)·τ(k − m − 2) + (1 − d'/L)·τ(k − m − 1));
+    the commands aligned with the law's ``loop_delay`` (``aligned``,
+    :mod:`tdc_control.laws.tde_effort`). Without latency and loop delay all are τ(k − 1).
+    The M̄ of the TDC laws scales v (iPID: K ∝ M̄ by Table 1); filtered TDC's inertia
+    estimate is M̄ = 1/b̂.
+
+State
+    X(k) = [δθ(k), δθ̇(k), θ(k−1…k−h_θ), v(k−1…k−h_v), ũ(k−1…k−h_u), τ(k−1…k−h_τ)] and
+    X(k+1) = F·X(k) (:func:`closed_loop_matrix`); the loop is stable iff the spectral
+    radius ρ(F) < 1. The M̄ window of a joint (others held), the scale window (all M̄ × c),
+    and the critical latency are edges ρ = 1 found by a scan and ``scipy.optimize.brentq``
+    (:func:`~tdc_control.analysis.stability.stable_intervals`,
+    :mod:`tdc_control.analysis.windows`).
 """
 
 from __future__ import annotations
@@ -12,6 +66,11 @@ import numpy as np
 
 from tdc_control.analysis.law_models import LawModel, law_model
 from tdc_control.analysis.linear_plant import LinearPlant, delayed_zoh
+from tdc_control.analysis.tde_model import (
+    effective_tde_effort,
+    estimate_lags,
+    spec_fields,
+)
 from tdc_control.laws import Law
 from tdc_control.params import ConfigError
 
@@ -27,6 +86,14 @@ class LoopSpec:
     law: LawModel
     latency: float = 0.0
     use_measured_effort: bool = True
+    # the law's tde_effort and loop_delay (tdc_control.tde_model); None: from the flag above
+    tde_effort: str | None = None
+    loop_delay: float = 0.0
+
+    @property
+    def estimate(self) -> str:
+        """The tde_effort the loop runs (:func:`tdc_control.tde_model.effective_tde_effort`)."""
+        return effective_tde_effort(self.tde_effort, self.use_measured_effort)
 
 
 class _StateIndex:
@@ -64,8 +131,8 @@ def _assemble(plant: LinearPlant, spec: LoopSpec, law: LawModel,
                                        ((0, 0), (0, width - law.num_scaled.shape[1])))
     den = law.den
     h_theta, h_v, h_u = width - 1, den.shape[1] - 1, law.effort_poly.shape[1] - 1
-    measured = spec.use_measured_effort and (m > 0 or frac > 0)
-    h_tau = max(m + 1 + (1 if measured else 0), 1)
+    lags = estimate_lags(spec.estimate, spec.loop_delay, period, m, frac)
+    h_tau = max(m + 1, max(lag for lag, _ in lags), 1)
     lay = _StateIndex(n, h_theta, h_v, h_u, h_tau)
     size = lay.size
 
@@ -88,10 +155,7 @@ def _assemble(plant: LinearPlant, spec: LoopSpec, law: LawModel,
         row[:, lay.block(name, i)] = np.eye(n)
         return row
 
-    if measured:
-        u_k = frac / period * lagged('tau', m + 2) + (1 - frac / period) * lagged('tau', m + 1)
-    else:
-        u_k = lagged('tau', 1)
+    u_k = sum((weight * lagged('tau', lag) for lag, weight in lags), np.zeros((n, size)))
     v_k = sum((diag(num[:, i]) @ theta_lag(i) for i in range(width)), np.zeros((n, size)))
     for i in range(1, h_v + 1):
         v_k = v_k - diag(den[:, i] / den[:, 0]) @ lagged('v', i)
@@ -194,4 +258,6 @@ def loop_spec_from_params(law: Law, params: Mapping[str, Any], latency: float | 
     use = params.get('use_measured_effort', True)
     if not isinstance(use, bool):
         raise ConfigError(f'use_measured_effort: {use!r} must be true or false')
-    return LoopSpec(law_model(law), 0.0 if latency is None else float(latency), use)
+    # the law resolved the deprecated flag into its tde_effort: the loop passes the effort
+    return LoopSpec(law_model(law), 0.0 if latency is None else float(latency), True,
+                    **spec_fields(law))

@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from tdc_control.analysis.pose import RegionAnalysis
+from tdc_control.analysis.tde_model import describe_estimate
 
 
 def plot_region(result: RegionAnalysis, path: str) -> None:
@@ -26,7 +27,7 @@ def plot_region(result: RegionAnalysis, path: str) -> None:
     spec = result.spec
     ax.set_title(f'{spec.law.law}, L = {spec.law.sample_period * 1e3:g} ms, latency '
                  f'{spec.latency * 1e3:g} ms, '
-                 f'{"reported" if spec.use_measured_effort else "commanded"} effort')
+                 f'τ̃(k−1) = {describe_estimate(spec.estimate, spec.loop_delay)}')
     ax.grid(True)
     ax.legend(fontsize='small')
     fig.tight_layout()

@@ -151,7 +151,9 @@ class RegionAnalysis:
         out.update({'law': self.spec.law.law, 'joints': list(names),
                     'sample_period': self.spec.law.sample_period,
                     'latency_s': self.spec.latency,
-                    'use_measured_effort': self.spec.use_measured_effort,
+                    'use_measured_effort': self.spec.estimate == 'measured',
+                    'tde_effort': self.spec.estimate,
+                    'loop_delay_s': self.spec.loop_delay,
                     'm_bar_analysed': self.spec.law.m_bar.tolist()})
         out['region'] = {'poses': int(len(self.poses)),
                          'payloads': list(self.payloads),

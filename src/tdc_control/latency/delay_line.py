@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from tdc_control.latency.model import LatencyModel, plant_time_quantum
+from tdc_control.latency.model import ROS2_CONTROL, LatencyModel, plant_time_quantum
 from tdc_control.params import ConfigError
 
 Array = np.ndarray
@@ -31,7 +31,8 @@ class DelayLine:
         self.period = float(period)
         self.plant = plant
         self.quantum = plant_time_quantum(plant, self.period)
-        self._draw = model.generator()
+        self._draw = ((lambda: self.period) if model.distribution == ROS2_CONTROL
+                      else model.generator())
         self._in_effect = np.asarray(plant.measure().effort, dtype=float).copy()
         self._in_effect_index = -1
         self._index = 0                 # commands sent so far: one per period stepped

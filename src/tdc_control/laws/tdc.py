@@ -6,6 +6,7 @@ from typing import Any
 
 from tdc_control.laws.base import COMMON_SPECS, Law, Values
 from tdc_control.laws.gains import TDC_GAIN_SPECS, TdcGains
+from tdc_control.laws.tde_effort import TDE_EFFORT_SPECS
 
 
 def tdc_effort(theta_d: Values, theta: Values, theta1: Values, theta2: Values, ref1: Values,
@@ -35,16 +36,19 @@ class Tdc(Law):
     with the time-delay estimate Ĥ(k) = τ(k−1) − M̄·θ̈(k−1) of eq. (4), θ̈(k−1) by the central
     difference of eq. (14) and θ̇(k) by the backward difference of eq. (15). θ̇_d(k), θ̈_d(k)
     come from the reference when it gives them, else from backward differences of θ_d.
-    τ(k−1) is the effort actually applied (after saturation).
+    τ(k−1) is the effort actually applied (after saturation): the law's last command, the
+    reported effort or the commands aligned with the loop delay, by ``tde_effort`` and
+    ``loop_delay`` (:mod:`tdc_control.laws.tde_effort`).
     """
 
     name = 'tdc'
-    SPECS = COMMON_SPECS + TDC_GAIN_SPECS
+    SPECS = COMMON_SPECS + TDE_EFFORT_SPECS + TDC_GAIN_SPECS
 
     def __init__(self, n_joints: int, sample_period: float, m_bar: Any = 0.5,
-                 k_d: Any = 20.0, k_p: Any = 100.0, effort_limit: Any = float('inf')) -> None:
+                 k_d: Any = 20.0, k_p: Any = 100.0, effort_limit: Any = float('inf'),
+                 tde_effort: str = 'measured', loop_delay: float = 0.0) -> None:
         self.gains = TdcGains(n_joints, m_bar, k_d, k_p)
-        super().__init__(n_joints, sample_period, effort_limit)
+        super().__init__(n_joints, sample_period, effort_limit, tde_effort, loop_delay)
 
     def _constants(self) -> tuple[Any, ...]:
         g = self.gains

@@ -9,6 +9,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from tdc_control.laws import Law, build_law, law_specs
+from tdc_control.laws.tde_effort import resolve_tde_effort
 from tdc_control.loop.envelope import Envelope
 from tdc_control.loop.node_specs import LOOP_SPECS, REFERENCE_MODES
 from tdc_control.loop.validation import validate_params
@@ -40,8 +41,9 @@ class Config:
     reference_timeout: float
     state_timeout: float
     max_stamp_gap_ns: int
-    use_measured_effort: bool
+    use_measured_effort: bool          # the law's estimate reads joint_states.effort
     envelope: Envelope
+    tde_note: str = ''                 # a deprecation note on use_measured_effort, or ''
 
 
 def loop_specs() -> tuple[ParamSpec, ...]:
@@ -69,8 +71,8 @@ def build_config(params: Params, n_joints: int) -> Config:
     return Config(params, law, generator, mode, TrajectoryOptions.from_params(params),
                   positive_float('reference.timeout', params['reference.timeout']),
                   positive_float('state_timeout', params['state_timeout']),
-                  int(round(gap * 1e9)), bool(params['use_measured_effort']),
-                  Envelope.from_params(params, n_joints))
+                  int(round(gap * 1e9)), law.tde.reads_measured,
+                  Envelope.from_params(params, n_joints), resolve_tde_effort(params)[1])
 
 
 class ConfigQueue:

@@ -50,8 +50,10 @@ from tdc_control.loop.config import Config, ConfigQueue, build_config
 from tdc_control.loop.diagnostics import HealthReport, diagnostics_values
 from tdc_control.loop.envelope import Rejected, Sample
 from tdc_control.loop.health import EventLog, Health, silent
+from tdc_control.loop.period_check import PeriodMonitor
 from tdc_control.loop.reference_source import ReferenceSource
 from tdc_control.loop.restarts import HistoryTransitions, initial_effort
+from tdc_control.loop.sample_rules import apply_field_rules
 from tdc_control.loop.stats import TickCounters
 from tdc_control.loop.supervisor import LoopState, Supervisor, Transition
 from tdc_control.params import (
@@ -125,6 +127,10 @@ class ControlLoop:
                                                log)
         self._clock = clock
         self._log = log
+        self.period_monitor = PeriodMonitor(self.law.sample_period)
+        self._non_finite_field = ''
+        if self.config.tde_note:
+            log(logging.WARNING, self.config.tde_note, 'tde_effort')
 
     @property
     def state(self) -> LoopState:
@@ -161,6 +167,8 @@ class ControlLoop:
         old = self.config
         self.config, self.law = config, config.law
         self.stats.configs_applied += 1
+        if config.tde_note and config.tde_note != old.tde_note:
+            self._log(logging.WARNING, config.tde_note, 'tde_effort')
         self.reference.configure(config, self.period_ns)
         changed = sorted(k for k, v in config.params.items() if old.params.get(k) != v)
         self._log(logging.INFO, f'configuration applied at stamp {stamp_ns * 1e-9:.9f} s: '
@@ -197,14 +205,19 @@ class ControlLoop:
         stats.samples += 1
         reason = (sample.reason if isinstance(sample, Rejected)
                   else self.config.envelope.violation(sample))
+        if reason == 'non_finite' and isinstance(sample, Sample):
+            sample, reason = self._field_rules(sample)
+        if not reason and isinstance(sample, Sample):
+            self._period_report(sample.stamp_ns)
         if not reason and supervisor.out_of_order(sample.stamp_ns,
                                                   self.config.max_stamp_gap_ns):
             reason = 'out_of_order'
         if reason:
             stats.bump(stats.rejected, reason)
             supervisor.unaccepted += 1
-            self._log(logging.WARNING, f'joint_states rejected ({reason}); no command',
-                      'rejected')
+            self._log(logging.WARNING, f'joint_states rejected ({reason}'
+                      + (f' {self._non_finite_field}' if reason == 'non_finite' else '')
+                      + '); no command', 'rejected')
         if sample.stamp_ns == supervisor.last_ns and self._last_effort is not None:
             # A re-sent state: the same answer, no second step, saturated under the newest
             # effort_limit (it may have been lowered since the answer was computed).
@@ -233,6 +246,23 @@ class ControlLoop:
         if result.outcome is Outcome.COMMAND and supervisor.failures:
             supervisor.tick_succeeded()
         return result
+
+    def _field_rules(self, sample: Sample) -> tuple[Sample, str]:
+        """A sample with a non-finite value: its unread fields dropped, rejected if a read
+        one is not finite (:mod:`tdc_control.loop.sample_rules`), counted by field."""
+        sample, bad = apply_field_rules(sample, self.config.law.tde.reads_measured)
+        if bad:
+            self._non_finite_field = bad
+            self.stats.bump(self.stats.non_finite, bad)
+            return sample, 'non_finite'
+        return sample, self.config.envelope.violation(sample)
+
+    def _period_report(self, stamp_ns: int) -> None:
+        """The measured sample period against L, reported once (:mod:`tdc_control.
+        period_check`)."""
+        text = self.period_monitor.add(stamp_ns)
+        if text:
+            self._log(logging.WARNING, text, 'sample_period')
 
     def _accepted(self, started: float) -> None:
         """An accepted sample at wall time ``started``: the timeout clock restarts."""
@@ -328,9 +358,11 @@ class ControlLoop:
     def diagnostics_values(self) -> dict[str, str]:
         """The ``/diagnostics`` key-values of the run so far (:func:`diagnostics_values`)."""
         self.record_tick()
-        return diagnostics_values(self.stats, self.supervisor, self.law.name, self.config.mode)
+        return diagnostics_values(self.stats, self.supervisor, self.law.name, self.config.mode,
+                                  self.period_monitor)
 
     def health(self) -> Health:
         """The report since the last one, and the start of a new one (:class:`HealthReport`)."""
         self.record_tick()
-        return self._report.health(self.stats, self.supervisor, self.law.name, self.config.mode)
+        return self._report.health(self.stats, self.supervisor, self.law.name, self.config.mode,
+                                   self.period_monitor)

@@ -59,6 +59,8 @@ class TickCounters:
     errors: dict[str, int] = field(default_factory=dict)   # exceptions in a tick, by kind
     faults: dict[str, int] = field(default_factory=dict)
     reference: dict[str, int] = field(default_factory=dict)
+    # non-finite samples by the field that rejected them (tdc_control.loop.sample_rules)
+    non_finite: dict[str, int] = field(default_factory=dict)
     # timing of the ticks since the last report: O(1) per tick, nothing to copy and sort
     # when /diagnostics is built
     compute: LatencyHistogram = field(default_factory=LatencyHistogram)
