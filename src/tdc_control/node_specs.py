@@ -79,6 +79,8 @@ AUTOSTART_SPEC = ParamSpec(
     'unmanaged node would; false: start unconfigured and wait for ~/change_state '
     '(ros2 lifecycle set NODE configure, activate).', read_only=True)
 
+INVALID_GOAL_RESPONSES = ('reject', 'abort')
+
 CONTROLLER_NODE_SPECS: tuple[ParamSpec, ...] = (
     AUTOSTART_SPEC,
     ParamSpec('on_deactivate', 'hold', 'string',
@@ -96,6 +98,29 @@ CONTROLLER_NODE_SPECS: tuple[ParamSpec, ...] = (
               '~/controller_state is published for every this many commands (1: each tick). '
               'It goes out after the command; a larger value spares the tick path and the '
               'network, at the cost of a coarser record.', ge=1, le=1_000_000),
+    # ~/follow_joint_trajectory (tdc_control.trajectory_goal): JTC's constraints.*, as arrays
+    # in joints order where JTC has constraints.<joint>.trajectory / .goal
+    ParamSpec('constraints.trajectory', [0.0], 'double_array',
+              'Default path tolerance of a FollowJointTrajectory goal: |θ_d − θ| (rad) per '
+              "joint while it runs (0: not checked); a goal's path_tolerance overrides it.",
+              ge=0.0, per_joint=1),
+    ParamSpec('constraints.goal', [0.0], 'double_array',
+              'Default goal tolerance: |θ_d − θ| (rad) per joint at the end (0: not checked); '
+              "a goal's goal_tolerance overrides it.", ge=0.0, per_joint=1),
+    ParamSpec('constraints.stopped_velocity_tolerance', 0.01, 'double',
+              'Default goal tolerance of |θ̇_d − θ̇| (rad/s) at the end (0: not checked).',
+              ge=0.0),
+    ParamSpec('constraints.goal_time', 0.0, 'double',
+              'Default time (s) past the trajectory end to get within the goal tolerance (0: '
+              "no limit, the goal waits); a goal's goal_time_tolerance overrides it.", ge=0.0),
+    ParamSpec('action_monitor_rate', 20.0, 'double',
+              'How often (Hz) a FollowJointTrajectory goal gets feedback and its result, as '
+              'JTC.', gt=0.0, le=1000.0, read_only=True),
+    ParamSpec('invalid_goal', 'reject', 'string',
+              'A FollowJointTrajectory goal whose trajectory is invalid: reject (as JTC: the '
+              'goal is refused, the reason logged) or abort (accepted and aborted at once '
+              'with its result code INVALID_GOAL, INVALID_JOINTS or OLD_HEADER_TIMESTAMP and '
+              'the reason as error_string).', choices=INVALID_GOAL_RESPONSES),
     *LOOP_SPECS,
     *REALTIME_SPECS,
 )
