@@ -14,6 +14,9 @@ PLANT_NODE = 'tdc_plant_sim'
 JOINT_STATES = 'joint_states'
 EFFORT_COMMANDS = 'effort_commands'
 CONTROLLER_STATE = '~/controller_state'
+# the law's internals (tdc_control.state_layout) beside a control_msgs ~/controller_state
+LAW_STATE = '~/law_state'
+FOLLOW_JOINT_TRAJECTORY = '~/follow_joint_trajectory'
 REFERENCE = '~/reference'
 JOINT_TRAJECTORY = '~/joint_trajectory'
 DIAGNOSTICS = '/diagnostics'
@@ -28,6 +31,7 @@ APPLIED_COMMANDS_SOURCE = EFFORT_COMMANDS
 JOINT_STATES_TOPIC = f'/{JOINT_STATES}'
 EFFORT_COMMANDS_TOPIC = f'/{EFFORT_COMMANDS}'
 CONTROLLER_STATE_TOPIC = f'/{CONTROLLER_NODE}/controller_state'
+LAW_STATE_TOPIC = f'/{CONTROLLER_NODE}/law_state'
 CLOCK_TOPIC = CLOCK
 APPLIED_COMMANDS_TOPIC = f'/{PLANT_NODE}/applied_commands'
 DIAGNOSTICS_TOPIC = DIAGNOSTICS
@@ -37,3 +41,8 @@ DIAGNOSTICS_TOPIC = DIAGNOSTICS
 JOINT_STATE_COMMAND = 'joint_state'
 FLOAT64_MULTI_ARRAY_COMMAND = 'float64_multi_array'
 COMMAND_TYPES = (JOINT_STATE_COMMAND, FLOAT64_MULTI_ARRAY_COMMAND)
+
+# ~/controller_state: control_msgs' type where control_msgs is importable (what
+# joint_trajectory_controller publishes), else the state layout; ~/law_state: the layout
+JTC_STATE_TYPE = 'control_msgs/msg/JointTrajectoryControllerState'
+LAYOUT_STATE_TYPE = 'std_msgs/msg/Float64MultiArray'

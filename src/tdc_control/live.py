@@ -33,9 +33,12 @@ from tdc_control.commands.common import load_configs
 from tdc_control.params import period_count, to_param_value, yaml_load
 from tdc_control.sim import SimResult
 
-STATE_TOPIC = interface.CONTROLLER_STATE_TOPIC
-DEMO_TOPICS = (interface.JOINT_STATES_TOPIC, interface.EFFORT_COMMANDS_TOPIC, STATE_TOPIC,
-               interface.CLOCK_TOPIC, interface.DIAGNOSTICS_TOPIC)
+# the law's state layout, which the collector reads (~/controller_state carries it too where
+# control_msgs is missing; both are recorded)
+STATE_TOPIC = interface.LAW_STATE_TOPIC
+DEMO_TOPICS = (interface.JOINT_STATES_TOPIC, interface.EFFORT_COMMANDS_TOPIC,
+               interface.CONTROLLER_STATE_TOPIC, STATE_TOPIC, interface.CLOCK_TOPIC,
+               interface.DIAGNOSTICS_TOPIC)
 # recorded too where the plant publishes it (a latency in play: real time), so that the bag
 # replays with the latencies the plant applied (tdc_control.latency.bag_delays)
 RECORDED_TOPICS = (*DEMO_TOPICS, interface.APPLIED_COMMANDS_TOPIC)

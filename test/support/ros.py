@@ -107,8 +107,8 @@ class Client:
         # executor this process alone would need most of a core and starve the loop.
         topics = {
             'commands': (JointState, 'effort_commands', self.commands.append, deep),
-            'states': (Float64MultiArray, f'{controller}/controller_state', self._on_state,
-                       deep),
+            # the law's state layout (~/controller_state is control_msgs' type where it is here)
+            'states': (Float64MultiArray, f'{controller}/law_state', self._on_state, deep),
             'joint_states': (JointState, 'joint_states', self.joint_states.append,
                              QoSProfile(depth=100_000,
                                         reliability=ReliabilityPolicy.BEST_EFFORT))}

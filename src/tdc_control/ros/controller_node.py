@@ -11,8 +11,14 @@ What this node maps (the loop decides everything else):
   list; anything new or malformed parsed and validated in full), the command written by
   :class:`~tdc_control.raw_cdr.EffortCommandEncoder` into one preallocated message;
 - the tick's effort → one ``effort_commands`` message (``command_type``: JointState stamped
-  with the state it answers, or Float64MultiArray in ``joints`` order) and one
-  ``~/controller_state`` (layout in :mod:`tdc_control.state_layout`); no effort, no message;
+  with the state it answers, or Float64MultiArray in ``joints`` order), then (every
+  ``state_publish_every``) one ``~/controller_state`` — control_msgs/JointTrajectoryController
+  State as joint_trajectory_controller publishes it (:mod:`tdc_control.ros.controller_state`),
+  the state layout where control_msgs is missing — and one ``~/law_state``, the law's
+  internals (:mod:`tdc_control.state_layout`); no effort, no message;
+- ``~/follow_joint_trajectory`` (control_msgs/action/FollowJointTrajectory, where control_msgs
+  is here): :mod:`tdc_control.ros.follow_joint_trajectory`, its goals received by the loop as
+  ``~/joint_trajectory`` messages are;
 - ``~/reference`` (JointState) → reference knots, ``~/joint_trajectory`` (JointTrajectory) →
   :class:`~tdc_control.trajectory.Trajectory` (checked and started by the loop as
   joint_trajectory_controller does, :mod:`tdc_control.trajectory`);
@@ -57,9 +63,8 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension, MultiArrayLayout
 from trajectory_msgs.msg import JointTrajectory
 
-from tdc_control import interface, state_layout
+from tdc_control import interface, jtc_interfaces, state_layout
 from tdc_control.health import Health, Level
-from tdc_control.laws.base import Law
 from tdc_control.loop import ControlLoop, JointMap, Outcome, Rejected, Sample
 from tdc_control.node_specs import CONTROLLER_NODE_SPECS, ON_DEACTIVATE
 from tdc_control.params import ConfigError, check_choice
@@ -67,8 +72,10 @@ from tdc_control.raw_cdr import EffortCommandEncoder, JointStateDecoder, peek_st
 from tdc_control.realtime import CpuLatencyRequest, apply_process_settings
 from tdc_control.reference_stream import make_knot
 from tdc_control.ros import qos
+from tdc_control.ros.controller_state import ControllerStateMessage
 from tdc_control.ros.diagnostics import diagnostic_array
 from tdc_control.ros.events import NodeEventLog
+from tdc_control.ros.follow_joint_trajectory import FollowJointTrajectoryServer
 from tdc_control.ros.input import DedicatedSubscription
 from tdc_control.ros.lifecycle import ManagedNode
 from tdc_control.ros.stamps import stamp_to_ns
@@ -101,6 +108,7 @@ class ControllerNode(ManagedNode):
         # what configure created, each with its destroy method, for cleanup
         self._entities: list[tuple[Callable[[Any], Any], Any]] = []
         self._cpu_latency: CpuLatencyRequest | None = None
+        self._goals: FollowJointTrajectoryServer | None = None
         self._commit = self.create_guard_condition(self._on_commit)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.start()
@@ -128,8 +136,15 @@ class ControllerNode(ManagedNode):
         # that a rosbag2_py script wrote with it (as rclpy's deserialiser accepts it)
         self._decoder = JointStateDecoder(self.joints, from_serialize_message=True)
         self._encoder = EffortCommandEncoder(self.joints, self.command_type)
+        # ~/controller_state as joint_trajectory_controller publishes it where control_msgs
+        # is here (else the law's layout), ~/law_state the law's internals (state_layout)
+        self._jtc_state = (ControllerStateMessage(self.joints) if jtc_interfaces.available()
+                           else None)
         self._state_pub = self.create_lifecycle_publisher(
-            Float64MultiArray, interface.CONTROLLER_STATE, qos.STREAM)
+            Float64MultiArray if self._jtc_state is None else type(self._jtc_state.msg),
+            interface.CONTROLLER_STATE, qos.STREAM)
+        self._law_pub = self.create_lifecycle_publisher(
+            Float64MultiArray, interface.LAW_STATE, qos.STREAM)
         self._state_msg = _state_message(self.joints)
         self._state_every = int(params['state_publish_every'])
         self._since_state = self._state_every - 1       # the first command's state goes out
@@ -139,6 +154,7 @@ class ControllerNode(ManagedNode):
         self._entities = [
             (self.destroy_lifecycle_publisher, self._command_pub),
             (self.destroy_lifecycle_publisher, self._state_pub),
+            (self.destroy_lifecycle_publisher, self._law_pub),
             (self.destroy_publisher, self._diag_pub),
             (self.destroy_subscription,
              self.create_subscription(JointState, interface.REFERENCE, self._on_reference,
@@ -149,6 +165,12 @@ class ControllerNode(ManagedNode):
             (self.destroy_timer, self.create_timer(1.0, self._publish_diagnostics))]
         with self._lock:
             self.loop = loop
+        if self._jtc_state is not None:
+            self._goals = FollowJointTrajectoryServer(
+                self, self._lock, lambda: self.loop, lambda: self._active, params, self.joints)
+        else:
+            self.get_logger().warning(f'no ~/follow_joint_trajectory and ~/controller_state '
+                                      f'in the state layout: {jtc_interfaces.MISSING}')
         # Created here, closed at cleanup: its thread takes joint_states only while the
         # node is configured (and answers them only while active).
         self._input = DedicatedSubscription(self, JointState, interface.JOINT_STATES,
@@ -180,6 +202,8 @@ class ControllerNode(ManagedNode):
         with self._lock:
             self._active = False
             assert self.loop is not None
+            if self._goals is not None:
+                self._goals.deactivate()
             effort = self.loop.deactivate()
             if mode == 'zero':
                 effort = np.zeros(self.n)
@@ -198,6 +222,9 @@ class ControllerNode(ManagedNode):
         if self._cpu_latency is not None:
             self._cpu_latency.close()
             self._cpu_latency = None
+        if self._goals is not None:
+            self._goals.destroy()
+            self._goals = None
         for destroy, entity in self._entities:
             destroy(entity)
         self._entities = []
@@ -249,8 +276,11 @@ class ControllerNode(ManagedNode):
             if result.outcome is Outcome.REPEAT:   # re-saturated: the limit may be lower now
                 self._publish_command(sample.stamp_ns, result.effort)
                 return
-            self._publish(sample.stamp_ns, result.effort, self.loop.law)
+            assert isinstance(sample, Sample)    # a command answers an accepted sample
+            self._publish(sample, result.effort, self.loop)
             self.loop.record_tick()
+            if self._goals is not None:
+                self._goals.on_tick(sample, self.loop.reference.last)
 
     def _sample(self, data: bytes) -> Sample | Rejected:
         """The serialized message in ``joints`` order, or the reason it is rejected (the
@@ -289,22 +319,30 @@ class ControllerNode(ManagedNode):
         trajectory = from_msg(msg)
         with self._lock:   # checked now (the last tick's stamp), started at the next tick
             if self._active and self.loop is not None:   # as JTC: ignored while inactive
-                self.loop.receive_trajectory(trajectory)
+                if self.loop.receive_trajectory(trajectory) is None and self._goals is not None:
+                    self._goals.on_trajectory(trajectory)   # it replaces a goal's, as in JTC
 
     # ------------------------------------------------------------------ outputs
     def _publish_command(self, stamp_ns: int, effort: np.ndarray) -> None:
         self._command_pub.publish(self._encoder.encode(stamp_ns, effort))
 
-    def _publish(self, stamp_ns: int, effort: np.ndarray, law: Law) -> None:
-        """The command, then (every ``state_publish_every`` commands) the law's internals
-        of this tick on ~/controller_state."""
+    def _publish(self, sample: Sample, effort: np.ndarray, loop: ControlLoop) -> None:
+        """The command, then (every ``state_publish_every`` commands) this tick's
+        ~/controller_state and the law's internals on ~/law_state."""
+        stamp_ns = sample.stamp_ns
         self._publish_command(stamp_ns, effort)
         self._since_state += 1
         if self._since_state < self._state_every:
             return
         self._since_state = 0
-        self._state_msg.data = state_layout.pack(stamp_ns * 1e-9, law.internals).tolist()
-        self._state_pub.publish(self._state_msg)
+        self._state_msg.data = state_layout.pack(stamp_ns * 1e-9, loop.law.internals).tolist()
+        self._law_pub.publish(self._state_msg)
+        reference = loop.reference.last
+        if self._jtc_state is None or reference is None:
+            self._state_pub.publish(self._state_msg)
+        else:
+            self._state_pub.publish(self._jtc_state.fill(stamp_ns, reference, sample.position,
+                                                         sample.velocity, effort))
 
     def _watchdog(self) -> None:
         with self._lock:   # inactive: no samples are taken, so none are missed
