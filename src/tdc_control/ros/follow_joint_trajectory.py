@@ -90,6 +90,7 @@ class FollowJointTrajectoryServer:
         self._log = node.get_logger()
         self._goal: _Goal | None = None            # the running goal
         self._ending: list[_Goal] = []             # ended, its handle not yet told
+        self._accepted: dict[int, _Goal] = {}      # by id(handle), until its execute runs
         self._last_position: np.ndarray | None = None
         self._timer = node.create_timer(1.0 / float(params['action_monitor_rate']),
                                         self._on_timer)
@@ -157,6 +158,7 @@ class FollowJointTrajectoryServer:
                 monitor = tg.GoalMonitor(tolerances, trajectory.points[-1].time_from_start_ns,
                                          trajectory.stamp_ns)
                 new = self._goal = _Goal(handle, monitor)
+        self._accepted[id(handle)] = new
         if problem:
             self._log.error(f'FollowJointTrajectory goal: {problem}')
         handle.execute()
@@ -165,12 +167,7 @@ class FollowJointTrajectoryServer:
             self._on_timer()
 
     async def _execute(self, handle: Any) -> Any:
-        with self._lock:
-            goal = self._goal if self._goal is not None and self._goal.handle is handle else (
-                next((g for g in self._ending if g.handle is handle), None))
-        if goal is None:                 # cannot happen: every accepted goal is kept
-            handle.abort()
-            return self._action.Result(error_code=tg.INVALID_GOAL, error_string='lost goal')
+        goal = self._accepted.pop(id(handle))       # executor thread, as _on_accepted
         return await goal.done
 
     def _on_cancel(self, handle: Any) -> CancelResponse:
