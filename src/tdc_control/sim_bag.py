@@ -8,7 +8,10 @@ Per tick k (t = k·L, the plant's sim time from 0, as ``tdc_plant_sim`` stamps i
   measures none), effort = the effort the plant reports it applied over the last period
   (``SimResult.applied_effort``: the holding effort at k = 0, then τ(k−1));
 - ``/effort_commands`` (sensor_msgs/JointState): stamp t, name + τ(k);
-- ``/tdc_controller/controller_state`` (std_msgs/Float64MultiArray, :mod:`tdc_control.
+- ``/tdc_controller/controller_state`` (control_msgs/JointTrajectoryControllerState, as the
+  node publishes it: reference θ_d, feedback θ and θ̇, error, output τ; stamp t) where
+  control_msgs' definitions are installed, else the law's layout as before;
+- ``/tdc_controller/law_state`` (std_msgs/Float64MultiArray, :mod:`tdc_control.
   state_layout`);
 - ``/diagnostics`` (diagnostic_msgs/DiagnosticArray) once per simulated second, as the
   controller node's 1 Hz timer does;
@@ -29,8 +32,9 @@ from typing import Any
 import numpy as np
 
 from tdc_control import interface
+from tdc_control.bag import schema
 from tdc_control.bag.cdr import typestore
-from tdc_control.bag.metadata import BagMetadata, default_qos
+from tdc_control.bag.metadata import BagError, BagMetadata, default_qos
 from tdc_control.bag.writer import BagWriter
 from tdc_control.laws.base import LawInternals
 from tdc_control.sim import SimResult
@@ -39,6 +43,8 @@ from tdc_control.state_layout import layout_for, pack
 JOINT_STATES = interface.JOINT_STATES_TOPIC
 EFFORT_COMMANDS = interface.EFFORT_COMMANDS_TOPIC
 CONTROLLER_STATE = interface.CONTROLLER_STATE_TOPIC
+LAW_STATE = interface.LAW_STATE_TOPIC
+JTC_STATE_TYPE = interface.JTC_STATE_TYPE
 CLOCK = interface.CLOCK_TOPIC
 DIAGNOSTICS = interface.DIAGNOSTICS_TOPIC
 APPLIED_COMMANDS = interface.APPLIED_COMMANDS_TOPIC
@@ -48,6 +54,7 @@ TOPICS = {
     JOINT_STATES: 'sensor_msgs/msg/JointState',
     EFFORT_COMMANDS: 'sensor_msgs/msg/JointState',
     CONTROLLER_STATE: 'std_msgs/msg/Float64MultiArray',
+    LAW_STATE: 'std_msgs/msg/Float64MultiArray',
     DIAGNOSTICS: 'diagnostic_msgs/msg/DiagnosticArray',
 }
 
@@ -57,7 +64,11 @@ def write_sim_bag(result: SimResult, output: str | Path,
     """Write ``result`` to the new bag directory ``output``; returns its metadata."""
     if result.applied_effort is None:
         raise ValueError('write_sim_bag: the run has no applied_effort (joint_states.effort)')
-    store = typestore(*TOPICS.values(), TIME_REFERENCE)
+    topics = dict(TOPICS)
+    if jtc_state_definition_installed():
+        topics[CONTROLLER_STATE] = JTC_STATE_TYPE
+    jtc = topics[CONTROLLER_STATE] == JTC_STATE_TYPE
+    store = typestore(*topics.values(), TIME_REFERENCE)
     types = store.types
     time_t, header_t = types['builtin_interfaces/msg/Time'], types['std_msgs/msg/Header']
     joint_t = types['sensor_msgs/msg/JointState']
@@ -85,7 +96,7 @@ def write_sim_bag(result: SimResult, output: str | Path,
 
     writer = BagWriter(output, compression)
     try:
-        for topic, type_name in TOPICS.items():
+        for topic, type_name in topics.items():
             writer.add_topic(topic, type_name, [default_qos()])
         if applied_commands:
             writer.add_topic(APPLIED_COMMANDS, TIME_REFERENCE, [default_qos()])
@@ -111,13 +122,57 @@ def write_sim_bag(result: SimResult, output: str | Path,
                 result.reference[k], result.position[k],
                 result.reference[k] - result.position[k], error_star[k],
                 result.time_delay_estimate[k], result.effort_unsaturated[k], result.effort[k])
-            data = array_t(dims, pack(t_ns * 1e-9, internals))
-            writer.write(CONTROLLER_STATE, bytes(serialize(data, array_t.__msgtype__)), t_ns)
+            data = bytes(serialize(array_t(dims, pack(t_ns * 1e-9, internals)),
+                                   array_t.__msgtype__))
+            writer.write(LAW_STATE, data, t_ns)
+            if jtc:
+                data = _jtc_state(store, header, names, result, k,
+                                  result.velocity[k] if has_velocity[k] else empty)
+            writer.write(CONTROLLER_STATE, data, t_ns)
             if t_ns % 1_000_000_000 < period_ns:
                 writer.write(DIAGNOSTICS, _diagnostics(store, header, result), t_ns)
     finally:
         metadata = writer.close()
     return metadata
+
+
+def jtc_state_definition_installed() -> bool:
+    """Whether control_msgs' JointTrajectoryControllerState definition is installed (the
+    bag's schema and the serialiser need it)."""
+    try:
+        schema.message_definition(JTC_STATE_TYPE)
+    except BagError:
+        return False
+    return True
+
+
+def _jtc_state(store: Any, header: Any, names: list[str], result: SimResult, k: int,
+               velocity: np.ndarray) -> bytes:
+    """Tick ``k`` as the node's ~/controller_state (tdc_control.ros.controller_state)."""
+    types = store.types
+    point_t = types['trajectory_msgs/msg/JointTrajectoryPoint']
+    multi_t = types['trajectory_msgs/msg/MultiDOFJointTrajectoryPoint']
+    duration_t = types['builtin_interfaces/msg/Duration']
+    state_t = types[JTC_STATE_TYPE]
+    empty = np.zeros(0)
+
+    def point(positions: np.ndarray = empty, velocities: np.ndarray = empty,
+              effort: np.ndarray = empty) -> Any:
+        return point_t(positions=positions, velocities=velocities, accelerations=empty,
+                       effort=effort, time_from_start=duration_t(0, 0))
+
+    def multi() -> Any:
+        return multi_t(transforms=[], velocities=[], accelerations=[],
+                       time_from_start=duration_t(0, 0))
+
+    reference, position = result.reference[k], result.position[k]
+    msg = state_t(header=header, joint_names=names, reference=point(reference),
+                  feedback=point(position, velocity), error=point(reference - position),
+                  output=point(effort=result.effort[k]), multi_dof_joint_names=[],
+                  multi_dof_reference=multi(), multi_dof_feedback=multi(),
+                  multi_dof_error=multi(), multi_dof_output=multi(),
+                  speed_scaling_factor=1.0)
+    return bytes(store.serialize_cdr(msg, JTC_STATE_TYPE))
 
 
 def _applied_commands(result: SimResult, period_ns: int) -> list[tuple[int, int]]:

@@ -2,7 +2,11 @@
 
 The live run's (and ``tdc sim --output``'s) topics are ``/joint_states`` and
 ``/effort_commands`` (sensor_msgs/JointState), ``/tdc_controller/controller_state``
-(std_msgs/Float64MultiArray, :mod:`tdc_control.state_layout`). Other people's bags name them
+(control_msgs/JointTrajectoryControllerState, as joint_trajectory_controller publishes it)
+beside ``/tdc_controller/law_state`` (std_msgs/Float64MultiArray, :mod:`tdc_control.
+state_layout`); bags recorded before carry the layout on ``controller_state`` and no
+``law_state``, and a bag may carry ``controller_state`` alone: :func:`controller_state_series`
+reads any of them. Other people's bags name them
 otherwise: :func:`select_loop_topics` takes the names given (``--joint-states``,
 ``--commands``) or picks each by type when exactly one topic fits.
 """
@@ -12,6 +16,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -24,6 +29,8 @@ from tdc_control.state_layout import unpack
 JOINT_STATES = interface.JOINT_STATES_TOPIC
 EFFORT_COMMANDS = interface.EFFORT_COMMANDS_TOPIC
 CONTROLLER_STATE = interface.CONTROLLER_STATE_TOPIC
+LAW_STATE = interface.LAW_STATE_TOPIC
+JTC_STATE_TYPE = interface.JTC_STATE_TYPE
 JOINT_STATE_TYPE = 'sensor_msgs/msg/JointState'
 ARRAY_TYPE = 'std_msgs/msg/Float64MultiArray'
 # A command topic carries JointState (efforts by name) or Float64MultiArray (ros2_control's
@@ -223,24 +230,64 @@ def command_series(reader: BagReader, topics: LoopTopics, states: JointSeries
     return np.asarray(stamps, dtype=np.int64), np.vstack(efforts)
 
 
-def controller_state_series(reader: BagReader, topic: str = CONTROLLER_STATE
+def state_topic(reader: BagReader) -> str | None:
+    """The bag's topic of the controller's state: ``law_state`` (every field of the law) if it
+    has messages, else ``controller_state`` (either type) if it has, else None."""
+    for topic in (LAW_STATE, CONTROLLER_STATE):
+        if topic in reader.topics and reader.topics[topic].message_count:
+            return topic
+    return None
+
+
+def controller_state_series(reader: BagReader, topic: str | None = None
                             ) -> tuple[tuple[str, ...], dict[str, np.ndarray]]:
-    """(joints, {field: array (samples, joints)}) from the self-describing state array."""
-    require_topic(reader, topic, (ARRAY_TYPE,))
+    """(joints, {field: array (samples, joints)}) of the controller's state (``topic``, or
+    :func:`state_topic`'s): the self-describing layout gives every field of
+    :data:`tdc_control.state_layout.FIELDS`, a JointTrajectoryControllerState the ones it has
+    (``stamp`` from its header, ``reference``, ``position`` = feedback, ``error``,
+    ``effort`` = output; ``velocity`` and ``reference_velocity`` where given)."""
+    if topic is None:
+        topic = state_topic(reader) or CONTROLLER_STATE
+    require_topic(reader, topic, (ARRAY_TYPE, JTC_STATE_TYPE))
     joints: tuple[str, ...] = ()
     columns: dict[str, list[np.ndarray]] = {}
+    jtc = reader.topics[topic].type == JTC_STATE_TYPE
     for message in reader.messages([topic]):
         msg = deserialize(message.data, message.type)
-        dims = msg.layout.dim
-        if len(dims) < 2:
-            raise BagError(f'{reader.directory}: {topic}: layout has {len(dims)} dimensions, '
-                           'expected 2 (fields, joints)')
         try:
-            joints, table = unpack(dims[0].label, dims[1].label, msg.data)
+            joints, table = _jtc_fields(msg) if jtc else _layout_fields(msg)
         except ValueError as exc:
             raise BagError(f'{reader.directory}: {topic}: {exc}') from None
         for name, values in table.items():
             columns.setdefault(name, []).append(values)
     if not columns:
         raise BagError(f'{reader.directory}: topic {topic} has no messages')
-    return joints, {name: np.vstack(rows) for name, rows in columns.items()}
+    lengths = {name: len(rows) for name, rows in columns.items()}
+    count = max(lengths.values())
+    return joints, {name: np.vstack(rows) for name, rows in columns.items()
+                    if len(rows) == count}
+
+
+def _layout_fields(msg: Any) -> tuple[tuple[str, ...], dict[str, np.ndarray]]:
+    dims = msg.layout.dim
+    if len(dims) < 2:
+        raise ValueError(f'layout has {len(dims)} dimensions, expected 2 (fields, joints)')
+    return unpack(dims[0].label, dims[1].label, msg.data)
+
+
+def _jtc_fields(msg: Any) -> tuple[tuple[str, ...], dict[str, np.ndarray]]:
+    joints = tuple(msg.joint_names)
+    n = len(joints)
+    stamp_s = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+    table = {'stamp': np.full(n, stamp_s)}
+    for name, values in (('reference', msg.reference.positions),
+                         ('position', msg.feedback.positions),
+                         ('error', msg.error.positions), ('effort', msg.output.effort),
+                         ('velocity', msg.feedback.velocities),
+                         ('reference_velocity', msg.reference.velocities)):
+        values = np.asarray(values, dtype=float)
+        if values.size == n:
+            table[name] = values
+        elif values.size and name in ('reference', 'position', 'error', 'effort'):
+            raise ValueError(f'{values.size} {name} values for {n} joints {list(joints)!r}')
+    return joints, table

@@ -56,11 +56,11 @@ def bag_metrics(bag: str, settle_s: float = DEFAULT_SETTLE_S,
     from tdc_control.bag.metadata import BagError
     from tdc_control.bag.reader import BagReader
     from tdc_control.bag.series import (
-        CONTROLLER_STATE,
         command_series,
         controller_state_series,
         joint_series,
         select_loop_topics,
+        state_topic,
     )
     reader = BagReader(bag)
     topics = select_loop_topics(reader, joint_states, commands)
@@ -72,13 +72,14 @@ def bag_metrics(bag: str, settle_s: float = DEFAULT_SETTLE_S,
     effort = by_stamp(states.stamp_ns, *sent)
     error = np.full_like(effort, np.nan)
     saturated = None
-    if CONTROLLER_STATE in reader.topics and reader.topics[CONTROLLER_STATE].message_count:
+    if state_topic(reader) is not None:
         joints, fields = controller_state_series(reader)
-        if tuple(joints) == states.joints:
+        if tuple(joints) == states.joints and 'error' in fields:
             stamps = np.rint(fields['stamp'][:, 0] * 1e9).astype(np.int64)
             error = by_stamp(states.stamp_ns, stamps, fields['error'])
-            clamped = (fields['effort'] != fields['effort_unsaturated']).astype(float)
-            saturated = by_stamp(states.stamp_ns, stamps, clamped) == 1.0
+            if 'effort_unsaturated' in fields:   # the law's layout (control_msgs' has none)
+                clamped = (fields['effort'] != fields['effort_unsaturated']).astype(float)
+                saturated = by_stamp(states.stamp_ns, stamps, clamped) == 1.0
     answered = ~np.isnan(effort).any(axis=1)
     if not answered.any():
         raise BagError(f'{bag}: no {topics.commands} message answers a {topics.joint_states} '

@@ -56,16 +56,15 @@ def load_trace(bag: str, joint_states: str | None = None, commands: str | None =
     from tdc_control.bag.metadata import BagError
     from tdc_control.bag.reader import BagReader
     from tdc_control.bag.series import (
-        CONTROLLER_STATE,
         command_series,
         controller_state_series,
         joint_series,
         select_loop_topics,
+        state_topic,
     )
     reader = BagReader(bag)
     label = Path(bag).resolve().name
-    state = reader.topics.get(CONTROLLER_STATE)
-    if state is not None and state.message_count and joint_states is None and commands is None:
+    if state_topic(reader) is not None and joint_states is None and commands is None:
         joints, fields = controller_state_series(reader)
         stamp = fields['stamp'][:, 0]
         return Trace(label, joints, stamp - stamp[0], fields['reference'], fields['position'],
