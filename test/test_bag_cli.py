@@ -14,9 +14,13 @@ from support.bags import check_third_party_readers, file_state
 from tdc_control.bag import BagReader
 from tdc_control.bag.cdr import deserialize
 from tdc_control.live_load import TDC
+from tdc_control.sim_bag import JTC_STATE_TYPE, jtc_state_definition_installed
 
 REPO = Path(__file__).resolve().parents[1]
 ARM = str(REPO / 'config' / 'arm_1dof.yaml')
+# ~/controller_state: control_msgs' type where its definition is installed, else the layout
+STATE_TYPE = (JTC_STATE_TYPE if jtc_state_definition_installed()
+              else 'std_msgs/msg/Float64MultiArray')
 
 
 def tdc(*args: str, check: bool = True) -> subprocess.CompletedProcess[str]:
@@ -41,12 +45,14 @@ def test_sim_output_is_a_lockstep_bag(sim_bags: dict[str, Path]) -> None:
     bag = sim_bags['tdcim']
     counts = check_third_party_readers(bag)
     assert counts == {'/clock': 3000, '/joint_states': 3000, '/effort_commands': 3000,
-                      '/tdc_controller/controller_state': 3000, '/diagnostics': 3}
+                      '/tdc_controller/controller_state': 3000,
+                      '/tdc_controller/law_state': 3000, '/diagnostics': 3}
     reader = BagReader(bag)
     assert {t.name: t.type for t in reader.metadata.topics} == {
         '/clock': 'rosgraph_msgs/msg/Clock', '/joint_states': 'sensor_msgs/msg/JointState',
         '/effort_commands': 'sensor_msgs/msg/JointState',
-        '/tdc_controller/controller_state': 'std_msgs/msg/Float64MultiArray',
+        '/tdc_controller/controller_state': STATE_TYPE,
+        '/tdc_controller/law_state': 'std_msgs/msg/Float64MultiArray',
         '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray'}
     stamps = []
     for message in reader.messages(['/joint_states']):
@@ -101,7 +107,7 @@ def test_info_prints_what_ros2_bag_info_prints(sim_bags: dict[str, Path]) -> Non
         'Duration:          2.999000000s',
         'Start:             Jan  1 1970 00:00:00.000000000 (0.000000000)',
         'End:               Jan  1 1970 00:00:02.999000000 (2.999000000)',
-        'Messages:          12003',
+        'Messages:          15003',
         'Topic information: Topic: /clock | Type: rosgraph_msgs/msg/Clock | Count: 3000 | '
         'Serialization Format: cdr',
         f'{indent}Topic: /diagnostics | Type: diagnostic_msgs/msg/DiagnosticArray | Count: 3 | '
@@ -110,7 +116,9 @@ def test_info_prints_what_ros2_bag_info_prints(sim_bags: dict[str, Path]) -> Non
         'Serialization Format: cdr',
         f'{indent}Topic: /joint_states | Type: sensor_msgs/msg/JointState | Count: 3000 | '
         'Serialization Format: cdr',
-        f'{indent}Topic: /tdc_controller/controller_state | Type: std_msgs/msg/Float64MultiArray'
+        f'{indent}Topic: /tdc_controller/controller_state | Type: {STATE_TYPE}'
+        ' | Count: 3000 | Serialization Format: cdr',
+        f'{indent}Topic: /tdc_controller/law_state | Type: std_msgs/msg/Float64MultiArray'
         ' | Count: 3000 | Serialization Format: cdr',
         'Service:           0',
         'Service information: ',

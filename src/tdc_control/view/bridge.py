@@ -4,8 +4,9 @@ Every ``poll_s`` the graph is searched for the view's topics (:data:`VIEW_TOPICS
 publisher; each gets a best-effort subscription (matches reliable and best-effort publishers
 and never holds a publisher back: a view must not slow the loop it watches) taking the raw
 CDR bytes. Those are logged unchanged on a ``cdr`` channel with the type's ``ros2msg``
-definition; ``~/controller_state`` is logged as JSON with its fields named
-(:func:`~tdc_control.view.channels.named_state`). A message's log time is its reception time
+definition; the law's state layout (``~/law_state``, or an older controller's
+``~/controller_state``) is logged as JSON with its fields named
+(:func:`~tdc_control.view.channels.named_state`) on the channel ``/tdc_controller/law_state``. A message's log time is its reception time
 as the middleware stamps it (wall clock, ns), so the app's timeline runs with the wall clock in
 lockstep and real-time runs alike; the tick's own stamp is in the message.
 """
@@ -22,7 +23,13 @@ from rclpy.serialization import deserialize_message
 
 from tdc_control.bag import schema
 from tdc_control.ros.input import RawTaker, take_all
-from tdc_control.view.channels import STATE_TOPIC, VIEW_TOPICS, named_state, state_schema
+from tdc_control.view.channels import (
+    CONTROLLER_STATE_TOPIC,
+    STATE_TOPIC,
+    SUBSCRIBED_TOPICS,
+    named_state,
+    state_schema,
+)
 
 DEPTH = 100
 STATE_TYPE = 'std_msgs/msg/Float64MultiArray'
@@ -31,7 +38,7 @@ STATE_TYPE = 'std_msgs/msg/Float64MultiArray'
 class ViewBridge:
     """Bridge ``topics`` of ``node``'s graph onto the Foxglove ``context`` (its server)."""
 
-    def __init__(self, node: Node, context: Any, topics: Sequence[str] = VIEW_TOPICS,
+    def __init__(self, node: Node, context: Any, topics: Sequence[str] = SUBSCRIBED_TOPICS,
                  poll_s: float = 0.2, announce: Callable[[str], None] | None = None) -> None:
         import foxglove
         self._foxglove = foxglove
@@ -39,7 +46,7 @@ class ViewBridge:
         self.context = context
         self.topics = tuple(topics)
         self.channels: dict[str, Any] = {}
-        self.received: dict[str, int] = {topic: 0 for topic in self.topics}
+        self.received: dict[str, int] = {topic: 0 for topic in (*self.topics, STATE_TOPIC)}
         self._subscriptions: dict[str, Any] = {}
         self._takers: list[RawTaker] = []
         self._announce = announce
@@ -51,7 +58,9 @@ class ViewBridge:
 
     def discover(self) -> None:
         """Subscribe to every view topic that has a publisher now."""
-        for name, types in self.node.get_topic_names_and_types():
+        graph = self.node.get_topic_names_and_types()
+        published = {name for name, _ in graph if self.node.count_publishers(name)}
+        for name, types in graph:
             if name not in self.topics or name in self._subscriptions:
                 continue
             if len(types) != 1:
@@ -59,7 +68,11 @@ class ViewBridge:
                     f'not viewing {name} yet: published with {len(types)} types '
                     f'({", ".join(types)})', throttle_duration_sec=5.0)
                 continue
-            if self.node.count_publishers(name):
+            if name in published:
+                if (name == CONTROLLER_STATE_TOPIC and types[0] == STATE_TYPE
+                        and STATE_TOPIC in published):
+                    self._subscriptions[name] = None     # the layout again: ~/law_state has it
+                    continue
                 self._subscribe(name, types[0])
 
     def _subscribe(self, name: str, type_name: str) -> None:
@@ -70,10 +83,13 @@ class ViewBridge:
             self.node.get_logger().warning(f'not viewing {name}: {exc}')
             self._subscriptions[name] = None
             return
-        if name == STATE_TOPIC and type_name == STATE_TYPE:
+        if name in (STATE_TOPIC, CONTROLLER_STATE_TOPIC) and type_name == STATE_TYPE:
+            if STATE_TOPIC in self.channels:      # fed already (one layout topic at a time)
+                self._subscriptions[name] = None
+                return
             # Advertised now, before the first tick, so that a client is subscribed by then.
-            self.channels[name] = self._foxglove.Channel(name, schema=state_schema(),
-                                                         context=self.context)
+            self.channels[STATE_TOPIC] = self._foxglove.Channel(
+                STATE_TOPIC, schema=state_schema(), context=self.context)
             callback = self._on_state
         else:
             channel = self._foxglove.Channel(

@@ -3,9 +3,12 @@
 The plant's and the controller's ROS 2 topics go through unchanged: their CDR bytes, with the
 type's ``ros2msg`` definition as schema (as foxglove_bridge and rosbag2 give them), so the
 Foxglove app decodes them itself (its Diagnostics panels read ``/diagnostics`` directly).
-``~/controller_state`` is a ``Float64MultiArray`` whose meaning sits in its layout labels
-(:mod:`tdc_control.state_layout`); the view sends it as JSON with the fields named, one
-object per joint, so a plot path reads ``/tdc_controller/controller_state.joints.joint1.error``.
+The law's state (``~/law_state``) is a ``Float64MultiArray`` whose meaning sits in its layout
+labels (:mod:`tdc_control.state_layout`); the view sends it as JSON with the fields named, one
+object per joint, so a plot path reads ``/tdc_controller/law_state.joints.joint1.error``. A
+controller of before ``~/law_state`` published that layout on ``~/controller_state``: the view
+shows it on the same named channel. A ``control_msgs`` ``~/controller_state`` goes through as
+the other ROS topics do.
 """
 
 from __future__ import annotations
@@ -14,13 +17,18 @@ import math
 from collections.abc import Sequence
 from typing import Any
 
-from tdc_control.commands.common import CONTROLLER_NODE
+from tdc_control import interface
 from tdc_control.state_layout import FIELDS, unpack
 
-STATE_TOPIC = f'/{CONTROLLER_NODE}/controller_state'
+# the named channel of the law's state, and the ROS topic of its name that feeds it
+STATE_TOPIC = interface.LAW_STATE_TOPIC
+CONTROLLER_STATE_TOPIC = interface.CONTROLLER_STATE_TOPIC
 # The ROS topics the view forwards as they are (CDR, ros2msg schema).
 PASSTHROUGH_TOPICS = ('/joint_states', '/effort_commands', '/diagnostics')
 VIEW_TOPICS = (*PASSTHROUGH_TOPICS, STATE_TOPIC)
+# what the view subscribes to: those, and ~/controller_state (control_msgs' type: forwarded
+# too; the layout of an older controller: shown on the named channel)
+SUBSCRIBED_TOPICS = (*VIEW_TOPICS, CONTROLLER_STATE_TOPIC)
 STATE_SCHEMA_NAME = 'tdc_control/ControllerState'
 # Per joint: every field of the state layout but the stamp, which is the message's own.
 JOINT_FIELDS = tuple(name for name in FIELDS if name != 'stamp')

@@ -4,7 +4,8 @@
 Written in the layout JSON the Foxglove app imports (Layouts → Import from file):
 ``configById`` holds each panel's configuration under ``Type!id``, ``layout`` the mosaic tree
 (``first``/``second``/``direction``/``splitPercentage``) of those ids. The plots read the named
-``~/controller_state`` channel of :mod:`tdc_control.view.channels`, the diagnostics panel
+law-state channel (``/tdc_controller/law_state``) of :mod:`tdc_control.view.channels`, which
+an older controller's layout ``~/controller_state`` feeds as well, the diagnostics panel
 the forwarded ``/diagnostics``. ``config/foxglove/tdc.json`` is :func:`layout` for the
 one-joint configs; ``tdc view --layout FILE --joints …`` writes it for other joints.
 """
