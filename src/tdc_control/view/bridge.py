@@ -1,14 +1,15 @@
 """The rclpy side of ``tdc view``: subscribe to the loop's topics, log them on Foxglove channels.
 
-Every ``poll_s`` the graph is searched for the view's topics (:data:`VIEW_TOPICS`) that have a
-publisher; each gets a best-effort subscription (matches reliable and best-effort publishers
+Every ``poll_s`` the graph is searched for the view's topics (:data:`SUBSCRIBED_TOPICS`) that
+have a publisher; each gets a best-effort subscription (matches reliable and best-effort publishers
 and never holds a publisher back: a view must not slow the loop it watches) taking the raw
 CDR bytes. Those are logged unchanged on a ``cdr`` channel with the type's ``ros2msg``
 definition; the law's state layout (``~/law_state``, or an older controller's
 ``~/controller_state``) is logged as JSON with its fields named
-(:func:`~tdc_control.view.channels.named_state`) on the channel ``/tdc_controller/law_state``. A message's log time is its reception time
-as the middleware stamps it (wall clock, ns), so the app's timeline runs with the wall clock in
-lockstep and real-time runs alike; the tick's own stamp is in the message.
+(:func:`~tdc_control.view.channels.named_state`) on the channel ``/tdc_controller/law_state``.
+A message's log time is its reception time as the middleware stamps it (wall clock, ns), so the
+app's timeline runs with the wall clock in lockstep and real-time runs alike; the tick's own
+stamp is in the message.
 """
 
 from __future__ import annotations
