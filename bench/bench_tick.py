@@ -63,7 +63,7 @@ def stage_medians_us(node: Any, data: list[bytes], pause_s: float) -> list[float
         node._publish_command(sample.stamp_ns, result.effort)
         t3 = perf()
         node._since_state = node._state_every - 1        # controller_state every time
-        node._publish(sample.stamp_ns, result.effort, node.loop.law)
+        node._publish(sample, result.effort, node.loop)
         node.loop.record_tick()
         t4 = perf()
         for stage, seconds in zip(times, (t1 - t0, t2 - t1, t3 - t2, t4 - t3)):
