@@ -141,7 +141,7 @@ class ControllerNode(ManagedNode):
         self._jtc_state = (ControllerStateMessage(self.joints) if jtc_interfaces.available()
                            else None)
         self._state_pub = self.create_lifecycle_publisher(
-            Float64MultiArray if self._jtc_state is None else type(self._jtc_state.msg),
+            Float64MultiArray if self._jtc_state is None else self._jtc_state.msg_type,
             interface.CONTROLLER_STATE, qos.STREAM)
         self._law_pub = self.create_lifecycle_publisher(
             Float64MultiArray, interface.LAW_STATE, qos.STREAM)
