@@ -57,6 +57,12 @@ class Rig:
         self.procs = Processes(env, log_dir)
         self.client = Client(env, record=('states',))
         self.actions = ActionClient(self.client.node, FollowJointTrajectory, ACTION)
+        from control_msgs.msg import JointTrajectoryControllerState
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        self.jtc_states: list[Any] = []
+        self.client.node.create_subscription(
+            JointTrajectoryControllerState, '/tdc_controller/controller_state',
+            self.jtc_states.append, QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
         self.procs.start('controller', 'tdc_controller', [CONFIG / 'tdcim.yaml'],
                          {'reference.mode': 'trajectory', 'state_publish_every': 1})
         assert self.actions.wait_for_server(timeout_sec=30.0), self.procs.log('controller')
@@ -132,6 +138,21 @@ def test_a_goal_succeeds_within_its_goal_tolerance_with_feedback(rig: Rig) -> No
     final = rig.client.states[-1]
     assert abs(final['reference'][0] - (start + 0.2)) < 1e-12      # holds the last point
     assert abs(final['error'][0]) <= 0.01
+    # ~/controller_state (control_msgs) says what ~/law_state says, for the same tick
+    law = {round(float(s['stamp'][0]) * 1e9): s for s in rig.client.states}
+    assert rig.jtc_states, 'no control_msgs ~/controller_state'
+    checked = 0
+    for msg in rig.jtc_states:
+        tick = law.get(msg.header.stamp.sec * S + msg.header.stamp.nanosec)
+        if tick is None:
+            continue
+        checked += 1
+        assert list(msg.joint_names) == ['joint1']
+        assert (msg.reference.positions[0], msg.feedback.positions[0], msg.error.positions[0],
+                msg.output.effort[0]) == (tick['reference'][0], tick['position'][0],
+                                          tick['error'][0], tick['effort'][0])
+        assert len(msg.feedback.velocities) == len(msg.reference.velocities) == 1
+    assert checked >= 1
 
 
 def test_a_path_error_beyond_path_tolerance_aborts_and_holds(rig: Rig) -> None:
@@ -218,8 +239,9 @@ def test_a_new_goal_preempts_the_running_one(rig: Rig) -> None:
 
 
 def test_a_goal_commands_what_the_same_joint_trajectory_commands(
-        module_ros_env: dict[str, str]) -> None:
-    """Received before the first tick, both start at it: lockstep makes the runs equal."""
+        ros_env: dict[str, str]) -> None:
+    """Received before the first tick, both start at it: lockstep makes the runs equal (a
+    domain of its own: the module's rig is still running)."""
     from control_msgs.action import FollowJointTrajectory
     from rclpy.action import ActionClient
     from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -244,9 +266,9 @@ def test_a_goal_commands_what_the_same_joint_trajectory_commands(
         outcome['client'] = client
 
     topic = run_live(CONFIG / 'tdcim.yaml', CONFIG / 'arm_1dof.yaml', 1.5,
-                     env=module_ros_env, controller_overrides=overrides, prepare=by_topic)
+                     env=ros_env, controller_overrides=overrides, prepare=by_topic)
     goal = run_live(CONFIG / 'tdcim.yaml', CONFIG / 'arm_1dof.yaml', 1.5,
-                    env=module_ros_env, controller_overrides=overrides, prepare=by_goal)
+                    env=ros_env, controller_overrides=overrides, prepare=by_goal)
     assert len(topic.result.time_s) == len(goal.result.time_s) == 1500
     assert np.abs(topic.result.reference).max() > 0.09        # it followed the trajectory
     assert np.array_equal(goal.result.reference, topic.result.reference)
