@@ -7,6 +7,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
+from support.control_msgs import control_msgs_available  # noqa: F401  (the fixture)
 from support.ros_env import isolated_ros_env
 
 REPO = Path(__file__).resolve().parents[1]

@@ -27,13 +27,12 @@ from tdc_control.params import period_count
 from tdc_control.ros.processes import Nodes, executable, private_domain, ros_args, spin_until
 from tdc_control.sim.simulate import SimResult
 
-STATE_TOPIC = interface.CONTROLLER_STATE_TOPIC
-
-
-DEMO_TOPICS = (interface.JOINT_STATES_TOPIC, interface.EFFORT_COMMANDS_TOPIC, STATE_TOPIC,
-               interface.CLOCK_TOPIC, interface.DIAGNOSTICS_TOPIC)
-
-
+# the law's state layout, which the collector reads (~/controller_state carries it too where
+# control_msgs is missing; both are recorded)
+STATE_TOPIC = interface.LAW_STATE_TOPIC
+DEMO_TOPICS = (interface.JOINT_STATES_TOPIC, interface.EFFORT_COMMANDS_TOPIC,
+               interface.CONTROLLER_STATE_TOPIC, STATE_TOPIC, interface.CLOCK_TOPIC,
+               interface.DIAGNOSTICS_TOPIC)
 # recorded too where the plant publishes it (a latency in play: real time), so that the bag
 # replays with the latencies the plant applied (tdc_control.latency.from_bag.bag_delays)
 RECORDED_TOPICS = (*DEMO_TOPICS, interface.APPLIED_COMMANDS_TOPIC)
