@@ -1,6 +1,15 @@
 """Bench of the live loop over DDS (separate processes, private ROS_DOMAIN_ID).
 
-1. Round trip joint_states → effort_commands, 1 and 6 joints, through three responders
+0. **Paced** round trip, as a real-time loop sees it: the probe sends one state every L on a
+   fixed schedule (absolute send times) and waits for each answer until the next send; per
+   row median, p99, p99.9 and the share answered before the next state, 1 and 6 joints,
+   L = 1 ms and 0.5 ms, for the raw-CDR wait-set echo and ``tdc_controller`` in alternating
+   rounds, at host defaults, and both again busy-polling after each answer
+   (``--busy-poll``, the controller's ``realtime.busy_poll``); ratios to the
+   default-settings echo of the same run. Between states the CPUs may go idle, so every
+   state pays the wake-up, which the back-to-back rows below never see.
+1. Back-to-back round trip (the next state sent the moment the answer is in: not what a
+   paced loop sees) joint_states → effort_commands, 1 and 6 joints, through three responders
    running side by side (each in a namespace of its own) and probed in alternating blocks by
    one probe: a **raw-CDR wait-set echo** (the floor of Python over DDS: a one-entity wait set
    on its main thread that takes each state as serialized bytes and republishes the same
@@ -31,7 +40,8 @@
 
 Usage: ``.venv/bin/python bench/bench_ros_loop.py [--samples 2000] [--blocks 10]
 [--lockstep-rounds 3] [--lockstep-seconds 3] [--realtime-rounds 3] [--realtime-seconds 5]
-[--only round_trip|lockstep|realtime]``
+[--only paced|round_trip|lockstep|realtime] [--paced-only] [--states 3000]
+[--paced-rounds 6] [--periods-ms 1,0.5] [--joints 1,6] [--busy-poll 0.001]``
 """
 
 from __future__ import annotations
@@ -107,10 +117,12 @@ def executor_echo_main(priority: int = 0, cpus: list[int] | None = None,
 
 
 def raw_echo_main(priority: int = 0, cpus: list[int] | None = None,
-                  cpu_dma_latency: int = -1) -> None:
+                  cpu_dma_latency: int = -1, busy_poll_s: float = 0.0) -> None:
     """The floor: a one-entity wait set on the main thread; each state taken as CDR bytes
     and the same bytes published as the command (a JointState with name and effort, the
-    applied effort: hold). No executor, no message objects, no parameter services."""
+    applied effort: hold). No executor, no message objects, no parameter services.
+    ``busy_poll_s`` > 0: after each answer the wait set is polled (timeout 0) for up to
+    that long, as the controller's ``realtime.busy_poll`` does."""
     import rclpy
     from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
     from sensor_msgs.msg import JointState
@@ -125,13 +137,18 @@ def raw_echo_main(priority: int = 0, cpus: list[int] | None = None,
     context, handle = node.context, subscription.handle
     wait_set = _rclpy.WaitSet(1, 0, 0, 0, 0, 0, context.handle)
     publish = publisher.publish
+    poll_until = 0.0
     try:
         while context.ok():
             wait_set.clear_entities()
             wait_set.add_subscription(handle)
-            wait_set.wait(100_000_000)
+            wait_set.wait(0 if busy_poll_s and time.monotonic() < poll_until else 100_000_000)
+            answered = False
             while (taken := handle.take_message(JointState, True)) is not None:
                 publish(taken[0])
+                answered = True
+            if answered and busy_poll_s:
+                poll_until = time.monotonic() + busy_poll_s
     except (KeyboardInterrupt, Exception):  # noqa: BLE001 - shutdown interrupts the wait
         pass
     finally:
@@ -240,6 +257,41 @@ class Probe:
             time.sleep(0.0002)
         return latencies
 
+    def paced(self, name: str, states: int, period_s: float) -> np.ndarray:
+        """``states`` states on a fixed schedule, one every ``period_s`` (absolute send
+        times: a late send does not shift the ones after it), each answer waited for until
+        the next send time, as a real-time loop's timer sees it; the latency of each (s),
+        ``inf`` for a state not answered before the next send (a deadline miss)."""
+        publish = self.publishers[name].publish
+        handle = self.subscriptions[name].handle
+        wait_set, take, encode = self.wait_set, handle.take_message, self.encoder.encode
+        perf, sleep, unpack = time.perf_counter, time.sleep, STAMP.unpack_from
+        position, velocity = np.zeros(self.n), np.zeros(self.n)
+        effort = np.full(self.n, 9.80665)
+        latencies = np.full(states, np.inf)
+        send_at = perf() + period_s
+        for k in range(states):
+            stamp = self.stamps[name] = self.stamps[name] + 10**6
+            expected = divmod(stamp, 10**9)
+            data = encode(stamp, position, velocity, effort)
+            if (early := send_at - perf()) > 0:
+                sleep(early)
+            sent = perf()
+            publish(data)
+            send_at += period_s
+            while (left := send_at - perf()) > 0:
+                wait_set.clear_entities()
+                wait_set.add_subscription(handle)
+                wait_set.wait(int(left * 1e9))
+                answered = None
+                while (taken := take(self._type, True)) is not None:
+                    if unpack(taken[0], 4) == expected:   # an older, late answer: dropped
+                        answered = perf()
+                if answered is not None:
+                    latencies[k] = answered - sent
+                    break
+        return latencies
+
     def close(self) -> None:
         self.node.destroy_node()
         self.context.try_shutdown()
@@ -250,7 +302,8 @@ def round_trip_table(env: dict[str, str], samples: int, blocks: int, logs: Path,
     """``cpu_dma_latency`` ≥ 0: every responder holds that PM QoS request (one request
     holds every CPU, so all rows run under it)."""
     from tdc_control.live import executable, ros_args
-    print(f'round trip joint_states → effort_commands: {samples} samples per responder in '
+    print(f'back-to-back round trip joint_states → effort_commands (the next state sent as '
+          f'soon as the answer is in, not paced): {samples} samples per responder in '
           f'{blocks} alternating blocks, one outstanding, after {WARMUP} warm-up samples, '
           + ('CPU idle states allowed (defaults)' if cpu_dma_latency < 0
              else f'cpu_dma_latency {cpu_dma_latency}'))
@@ -286,6 +339,81 @@ def round_trip_table(env: dict[str, str], samples: int, blocks: int, logs: Path,
             p50, p99 = np.percentile(values, [50, 99])
             print(f'    {name:<18}{len(values):>10}{probe.lost[name]:>6}{p50 * 1e6:>13.0f}'
                   f'{p99 * 1e6:>10.0f}{p50 / floor50:>11.2f}×{p99 / floor99:>8.2f}×')
+
+
+def load_average() -> str:
+    """The host's 1, 5 and 15 min load averages (what else ran beside the bench)."""
+    return ' '.join(f'{value:.2f}' for value in os.getloadavg())
+
+
+def percentiles_us(latencies: np.ndarray, percents: list[float]) -> list[float]:
+    """Percentiles (µs) of latencies with misses as ``inf``: no interpolation, so a
+    percentile that falls among the misses is ``inf`` (reported as "> L")."""
+    return [float(v) * 1e6 for v in np.percentile(latencies, percents, method='inverted_cdf')]
+
+
+def paced_table(env: dict[str, str], states: int, rounds: int, periods_s: list[float],
+                joint_counts: list[int], busy_poll_s: float, logs: Path) -> None:
+    """The paced rows: for each joint count and period, the raw echo and the controller
+    (and, ``busy_poll_s`` > 0, each busy-polling that long after every answer) answer
+    ``states`` states each, in ``rounds`` alternating rounds; all at host defaults (no
+    priority, no affinity, CPU idle states allowed)."""
+    from tdc_control.live import executable, ros_args
+    print(f'paced round trip (one state every L on a fixed schedule, each answer awaited '
+          f'until the next send; {states} states per row in {rounds} alternating rounds, '
+          f'after {WARMUP} warm-up states; host defaults); load average {load_average()}')
+    per_round = max(states // rounds, 1)
+    for n_joints in joint_counts:
+        config = CONFIG / ('tdcim.yaml' if n_joints == 1 else 'tdcim_arm6.yaml')
+        joints = [f'joint{i + 1}' for i in range(n_joints)]
+
+        def controller(busy: float) -> list[str]:
+            return [executable('tdc_controller')] + ros_args(
+                [config], {'state_timeout': 3600.0, 'max_stamp_gap': 0.0,
+                           'realtime.busy_poll': busy})
+        responders = {'raw_echo': echo_command('raw'), 'tdc_controller': controller(0.0)}
+        if busy_poll_s > 0:
+            responders['raw_echo_busy'] = echo_command('raw', '--busy-poll', str(busy_poll_s))
+            responders['tdc_controller_busy'] = controller(busy_poll_s)
+        with started(responders, env, logs):
+            probe = Probe(env, list(responders), joints)
+            try:
+                probe.wait_matched()
+                for period in periods_s:
+                    for name in responders:
+                        probe.paced(name, WARMUP, period)
+                    results: dict[str, list[np.ndarray]] = {name: [] for name in responders}
+                    for _ in range(rounds):
+                        for name in responders:
+                            results[name].append(probe.paced(name, per_round, period))
+                    paced_rows(n_joints, period, results)
+            finally:
+                probe.close()
+    print(f'  load average after: {load_average()}')
+
+
+def paced_rows(n_joints: int, period_s: float, results: dict[str, list[np.ndarray]]) -> None:
+    """Print one (joints, L) block: the percentiles over all rounds, the range of the
+    round medians, and the ratios to the default-settings echo of the same run."""
+    print(f'  {n_joints} joint{"s" if n_joints > 1 else ""}, L = {period_s * 1e3:g} ms '
+          f'(busy rows: busy poll after each answer; "> L": a percentile among the misses)')
+    print(f'    {"responder":<21}{"states":>7}{"answered":>10}{"median":>9}{"p99":>8}'
+          f'{"p99.9":>8}  {"round medians":<15}{"median/echo":>12}{"misses/echo":>12}')
+    floor = np.concatenate(results['raw_echo'])
+    floor_median = percentiles_us(floor, [50])[0]
+    floor_misses = int(np.isinf(floor).sum())
+    for name, chunks in results.items():
+        values = np.concatenate(chunks)
+        misses = int(np.isinf(values).sum())
+        p50, p99, p999 = percentiles_us(values, [50, 99, 99.9])
+        medians = [percentiles_us(chunk, [50])[0] for chunk in chunks]
+        cells = ''.join(f'{v:>8.0f}' if np.isfinite(v) else f'{"> L":>8}'
+                        for v in (p99, p999))
+        ratio = (f'{misses / floor_misses:>11.2f}×' if floor_misses
+                 else f'{misses:>6} vs 0' if misses else f'{"0 vs 0":>12}')
+        print(f'    {name:<21}{len(values):>7}{100 * (1 - misses / len(values)):>9.2f}%'
+              f'{p50:>9.0f}{cells}  {min(medians):>5.0f}–{max(medians):<8.0f}'
+              f'{p50 / floor_median:>11.2f}×{ratio}')
 
 
 def lockstep_rate(env: dict[str, str], seconds: float, logs: Path,
@@ -431,10 +559,13 @@ def main() -> int:
         arguments.add_argument('--priority', type=int, default=0)
         arguments.add_argument('--cpus', default='')
         arguments.add_argument('--cpu-dma-latency', type=int, default=-1)
+        arguments.add_argument('--busy-poll', type=float, default=0.0)
         options, _ = arguments.parse_known_args()     # the rest: --ros-args for rclpy
-        run = raw_echo_main if options.echo == 'raw' else executor_echo_main
-        run(options.priority, [int(c) for c in options.cpus.split(',') if c],
-            options.cpu_dma_latency)
+        cpus = [int(c) for c in options.cpus.split(',') if c]
+        if options.echo == 'raw':
+            raw_echo_main(options.priority, cpus, options.cpu_dma_latency, options.busy_poll)
+        else:
+            executor_echo_main(options.priority, cpus, options.cpu_dma_latency)
         return 0
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--samples', type=int, default=2000,
@@ -445,8 +576,17 @@ def main() -> int:
     parser.add_argument('--lockstep-rounds', type=int, default=3)
     parser.add_argument('--realtime-rounds', type=int, default=3)
     parser.add_argument('--realtime-seconds', type=float, default=5.0)
-    parser.add_argument('--only', choices=('round_trip', 'lockstep', 'realtime'),
+    parser.add_argument('--only', choices=('paced', 'round_trip', 'lockstep', 'realtime'),
                         help='run one part only')
+    parser.add_argument('--paced-only', action='store_true', help='= --only paced')
+    parser.add_argument('--states', type=int, default=3000,
+                        help='paced: states per responder, joint count and L')
+    parser.add_argument('--paced-rounds', type=int, default=6,
+                        help='paced: alternating rounds the states are split into')
+    parser.add_argument('--periods-ms', default='1,0.5', help='paced: the periods L (ms)')
+    parser.add_argument('--joints', default='1,6', help='paced: the joint counts (1, 6)')
+    parser.add_argument('--busy-poll', type=float, default=0.001,
+                        help='paced: the busy-poll rows (realtime.busy_poll, s; 0: none)')
     parser.add_argument('--round-trip-cpu-dma-latency', type=int, default=0,
                         help='the round trip table again with every responder holding this '
                         'cpu_dma_latency request (default 0: no CPU idle states; -1: not)')
@@ -454,9 +594,14 @@ def main() -> int:
     from tdc_control.live import private_domain
 
     base = {k: v for k, v in os.environ.items() if k != 'ROS_DOMAIN_ID'}
-    parts = [args.only] if args.only else ['round_trip', 'lockstep', 'realtime']
+    only = 'paced' if args.paced_only else args.only
+    parts = [only] if only else ['paced', 'round_trip', 'lockstep', 'realtime']
     with private_domain(base) as env, tempfile.TemporaryDirectory() as tmp:
         logs = Path(tmp)
+        if 'paced' in parts:
+            paced_table(env, args.states, args.paced_rounds,
+                        [float(v) * 1e-3 for v in args.periods_ms.split(',')],
+                        [int(v) for v in args.joints.split(',')], args.busy_poll, logs)
         if 'round_trip' in parts:
             round_trip_table(env, args.samples, args.blocks, logs)
             if args.round_trip_cpu_dma_latency >= 0:

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from tdc_control import interface
 from tdc_control.params import ParamSpec
-from tdc_control.realtime import REALTIME_SPECS
+from tdc_control.realtime import BUSY_POLL_SPEC, REALTIME_SPECS
 
 COMMAND_TYPES = interface.COMMAND_TYPES
 REFERENCE_MODES = ('generator', 'topic', 'trajectory')
@@ -98,6 +98,7 @@ CONTROLLER_NODE_SPECS: tuple[ParamSpec, ...] = (
               'network, at the cost of a coarser record.', ge=1, le=1_000_000),
     *LOOP_SPECS,
     *REALTIME_SPECS,
+    BUSY_POLL_SPEC,
 )
 
 # the keys of tdc_plant_sim.drivers.DRIVERS (a test checks they agree)

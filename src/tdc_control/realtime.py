@@ -11,10 +11,15 @@ Three read-only parameters that both nodes take, each a standard Linux mechanism
   state, so a thread woken by a message or a timer starts without the idle-exit delay
   (on a VM: the halt and the hypervisor's round trip), at the price of idle CPUs polling.
 
-Each needs privileges (CAP_SYS_NICE, write access to the device); without them the node
-logs a warning and runs with normal scheduling: a setting that is not applied is said,
-never silently assumed. :class:`LatencyHistogram` and :class:`RunningMoments` are the
-timing statistics such a loop reports. ROS-free: the logger is anything with ``warning``.
+A fourth, ``realtime.busy_poll`` (:data:`BUSY_POLL_SPEC`), needs none: the controller's
+input thread polls for the next state for that long after each command instead of
+sleeping, trading one core for the wake-up from idle.
+
+Each of the three needs privileges (CAP_SYS_NICE, write access to the device); without
+them the node logs a warning and runs with normal scheduling: a setting that is not
+applied is said, never silently assumed. :class:`LatencyHistogram` and
+:class:`RunningMoments` are the timing statistics such a loop reports. ROS-free: the
+logger is anything with ``warning``.
 """
 
 from __future__ import annotations
@@ -53,6 +58,14 @@ CPU_DMA_LATENCY_SPEC = ParamSpec(
 
 REALTIME_SPECS: tuple[ParamSpec, ...] = (THREAD_PRIORITY_SPEC, CPU_AFFINITY_SPEC,
                                          CPU_DMA_LATENCY_SPEC)
+
+BUSY_POLL_SPEC = ParamSpec(
+    'realtime.busy_poll', 0.0, 'double',
+    'After each command the input thread polls for the next state without sleeping for up '
+    'to this long (s), or until the state comes, so its core never idles (and never pays '
+    'the idle-exit delay) between states. Costs one core: the thread spins at 100 % for '
+    'that long after every command (busy_poll ≥ the period: the whole time). 0: wait '
+    'sleeping (the default).', ge=0.0, le=1.0, read_only=True)
 
 
 def set_thread_priority(priority: int, logger: Any) -> None:

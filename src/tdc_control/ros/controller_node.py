@@ -155,7 +155,8 @@ class ControllerNode(ManagedNode):
                                             self._on_joint_states, qos.SENSOR,
                                             int(params['thread_priority']),
                                             (self._watchdog_period(loop), self._watchdog),
-                                            raw=True)
+                                            raw=True,
+                                            busy_poll_s=float(params['realtime.busy_poll']))
         # every thread exists now
         self._cpu_latency = apply_process_settings(params, self.get_logger())
         config = loop.config

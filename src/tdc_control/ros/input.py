@@ -51,6 +51,12 @@ class DedicatedSubscription:
 
     ``raw``: ``callback`` gets the serialized CDR bytes (decoded by the node itself,
     :mod:`tdc_control.raw_cdr`), not a message object.
+
+    ``busy_poll_s`` > 0 (``realtime.busy_poll``): after each batch of messages the thread
+    polls the wait set without sleeping (timeout 0) for up to that long, or until the next
+    message; its core never enters an idle state between messages, so the next one is
+    taken without the wake-up from idle (on a VM: a halt and the hypervisor's round trip).
+    The price is that core, spinning at 100 % for that long after every message.
     """
 
     _count: dict[str, int] = {}
@@ -58,7 +64,7 @@ class DedicatedSubscription:
     def __init__(self, node: Node, msg_type: Any, topic: str,
                  callback: Callable[[Any], None], qos: Any, priority: int = 0,
                  watchdog: tuple[float, Callable[[], None]] | None = None,
-                 raw: bool = False) -> None:
+                 raw: bool = False, busy_poll_s: float = 0.0) -> None:
         name = f'{node.get_name()}_io'
         index = DedicatedSubscription._count.get(name, 0)
         DedicatedSubscription._count[name] = index + 1
@@ -76,6 +82,7 @@ class DedicatedSubscription:
         self._running = True
         self._priority = priority
         self._watchdog = watchdog
+        self._busy_poll_s = float(busy_poll_s)
         self._thread = threading.Thread(target=self._run, name=f'{topic} input', daemon=True)
         self._thread.start()
 
@@ -85,12 +92,15 @@ class DedicatedSubscription:
         handle = self.subscription.handle
         wait_set = _rclpy.WaitSet(1, 1, 0, 0, 0, 0, context.handle)
         period = self._watchdog[0] if self._watchdog is not None else 0.1
-        last_check = time.monotonic()
+        period_ns, busy_poll_s = int(period * 1e9), self._busy_poll_s
+        monotonic = time.monotonic
+        last_check = monotonic()
+        poll_until = 0.0            # busy poll: the end of the window after the last batch
         while self._running and context.ok():
             wait_set.clear_entities()
             wait_set.add_subscription(handle)
             wait_set.add_guard_condition(self._wake.handle)
-            wait_set.wait(int(period * 1e9))
+            wait_set.wait(0 if busy_poll_s and monotonic() < poll_until else period_ns)
             if not self._running:
                 break
             if self._watchdog is not None and time.monotonic() - last_check >= period:
@@ -108,6 +118,8 @@ class DedicatedSubscription:
                     self._logger.error(f'{self.subscription.topic_name} callback failed: '
                                        f'{type(exc).__name__}: {exc}',
                                        throttle_duration_sec=1.0)
+            if busy_poll_s:
+                poll_until = monotonic() + busy_poll_s
 
     def close(self) -> None:
         self._running = False
