@@ -24,6 +24,7 @@ logger is anything with ``warning``.
 
 from __future__ import annotations
 
+import gc
 import math
 import os
 import struct
@@ -95,6 +96,14 @@ def apply_process_settings(params: Any, logger: Any) -> CpuLatencyRequest:
     (``thread_priority`` is per thread: each per-tick thread sets its own.)"""
     set_cpu_affinity(params['cpu_affinity'], logger)
     return CpuLatencyRequest(params['cpu_dma_latency'], logger)
+
+
+def freeze_heap() -> None:
+    """Collect once and move every object alive now to the collector's permanent
+    generation (``gc.freeze``): called when start-up is done, so a full collection during
+    the run does not traverse what start-up built (the imports, the node, the model)."""
+    gc.collect()
+    gc.freeze()
 
 
 class CpuLatencyRequest:

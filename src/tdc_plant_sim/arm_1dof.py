@@ -239,6 +239,13 @@ class Arm1Dof(Plant):
                                       *cached[1])
         self.state = Arm1DofState(theta, omega, value)
 
+    def warm_up(self, duration_s: float) -> None:
+        """Call the compiled kernel once with the argument types :meth:`step` passes (the
+        result dropped): numba loads or compiles it at its first call."""
+        state = self.state
+        self._substeps(float(state.position_rad), float(state.velocity_rad_s),
+                       float(state.effort_nm), *substep_constants(self.params, duration_s))
+
     def measure(self) -> Measurement:
         s = self.state
         # One array and three views of it: a third of the cost of three arrays.

@@ -158,6 +158,7 @@ class Driver:
                  resend_timeout_s: float, command_timeout_s: float,
                  log: EventLog = silent, on_command_timeout: str = 'brake') -> None:
         self.plant = plant
+        plant.warm_up(period_s)     # the first tick steps a ready kernel
         self.on_command_timeout = check_choice('on_command_timeout', on_command_timeout,
                                                ON_COMMAND_TIMEOUT)
         self.resend_timeout_s = resend_timeout_s      # lockstep_timeout: first re-send

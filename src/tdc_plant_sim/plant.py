@@ -60,6 +60,12 @@ class Plant(abc.ABC):
     def measure(self) -> Measurement:
         """The sensors' reading now."""
 
+    def warm_up(self, duration_s: float) -> None:
+        """Load or compile now what a step of ``duration_s`` will run (a numba kernel),
+        leaving the state as it is, so the first step of a real-time run is not the one
+        that pays it (a third of a second for a numba kernel loaded from its disk cache).
+        The default: nothing to do."""
+
     def set_runtime_params(self, params: Mapping[str, Any]) -> None:
         """Change run-time parameters (e.g. a payload); the state is kept."""
         unknown = set(params) - set(self.RUNTIME_PARAMS)

@@ -73,7 +73,7 @@ from tdc_control.raw_cdr import (
     TimeReferenceEncoder,
     encode_clock,
 )
-from tdc_control.realtime import apply_process_settings, set_thread_priority
+from tdc_control.realtime import apply_process_settings, freeze_heap, set_thread_priority
 from tdc_control.ros import qos
 from tdc_control.ros.diagnostics import diagnostic_array
 from tdc_control.ros.events import NodeEventLog
@@ -261,6 +261,7 @@ class PlantNode(CheckedParameters):
         set_thread_priority(int(self.params['thread_priority']), self.get_logger())
         while not self._stopping and self.context.ok() and not self._ready():
             time.sleep(0.005)
+        freeze_heap()              # start-up done: no full collection walks it again
         self.get_logger().info('realtime: starting')
         deadline = time.perf_counter()
         while not self._stopping and self.context.ok():
