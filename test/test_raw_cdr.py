@@ -26,6 +26,7 @@ from tdc_control.raw_cdr import (
     CdrError,
     EffortCommandDecoder,
     EffortCommandEncoder,
+    Float64MultiArrayEncoder,
     JointSample,
     JointStateDecoder,
     JointStateEncoder,
@@ -333,6 +334,29 @@ def test_command_bytes_deserialise_to_the_ordinary_message():
             assert len(theirs.layout.dim) == 0 and theirs.layout.data_offset == 0
             assert same_floats(store.deserialize_cdr(
                 data, 'std_msgs/msg/Float64MultiArray').data, effort)
+
+
+def test_controller_state_bytes_deserialise_to_the_ordinary_message():
+    from std_msgs.msg import MultiArrayDimension, MultiArrayLayout
+
+    from tdc_control import state_layout
+    rng = np.random.default_rng(5)
+    for n in (1, 2, 6, 7):
+        layout = state_layout.layout_for([f'joint{i + 1}' for i in range(n)])
+        dims = [(layout.field_label, layout.n_fields, layout.n_fields * n),
+                (layout.joint_label, n, n)]
+        encoder = Float64MultiArrayEncoder(dims, layout.n_fields * n)
+        for _ in range(20):
+            values = random_values(rng, layout.n_fields * n)
+            # the ordinary path: the message object with its layout, data filled per tick
+            ordinary = Float64MultiArray(layout=MultiArrayLayout(dim=[
+                MultiArrayDimension(label=label, size=size, stride=stride)
+                for label, size, stride in dims], data_offset=0), data=values)
+            data = encoder.encode(np.array(values))
+            theirs = deserialize_message(data, Float64MultiArray)
+            assert theirs.layout == ordinary.layout
+            assert same_floats(np.array(values), theirs.data)
+            assert len(data) == len(serialize_message(ordinary))
 
 
 def test_plant_side_state_and_clock_bytes():

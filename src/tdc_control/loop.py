@@ -43,7 +43,7 @@ import operator
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -112,10 +112,10 @@ class Outcome(enum.Enum):
     FAULT = 'fault'          # the law produced a non-finite effort: no effort
 
 
-@dataclass(frozen=True)
-class Sample:
+class Sample(NamedTuple):
     """One accepted joint_states message, in the controller's ``joints`` order: position
-    (rad), velocity (rad/s) and the applied effort where the message has them."""
+    (rad), velocity (rad/s) and the applied effort where the message has them. (A
+    NamedTuple: built once per tick, a quarter of a frozen dataclass's cost.)"""
 
     stamp_ns: int
     position: np.ndarray
@@ -208,8 +208,7 @@ class Envelope:
         return 'out_of_envelope'
 
 
-@dataclass(frozen=True)
-class TickResult:
+class TickResult(NamedTuple):
     """The answer to one sample: the effort to command (None: command nothing)."""
 
     effort: np.ndarray | None

@@ -15,7 +15,8 @@ node can skip both. This module is what it needs, pure (no rclpy import):
   reasons (``unknown_joint``, ``missing_joint``, ...).
 * Encoders writing into one preallocated buffer: :class:`EffortCommandEncoder` (JointState
   with name + effort + stamp, or Float64MultiArray), :class:`JointStateEncoder` (name,
-  position, velocity, effort, stamp) and :func:`encode_clock` (``rosgraph_msgs/Clock``).
+  position, velocity, effort, stamp), :class:`Float64MultiArrayEncoder` (a fixed layout:
+  ``~/controller_state``) and :func:`encode_clock` (``rosgraph_msgs/Clock``).
 
 Wire format (OMG XCDR1 "plain CDR", what Fast DDS sends for ROS 2 types): a 4-byte
 encapsulation header (``00 01`` little endian, ``00 00`` big endian, 2 option bytes), then
@@ -638,4 +639,29 @@ class TimeReferenceEncoder(_Encoder):
     def encode(self, stamp_ns: int, time_ref_ns: int) -> bytes:
         self._set_stamp(stamp_ns)
         _STAMP.pack_into(self.buffer, self._time_ref_offset, *_stamp_parts(time_ref_ns))
+        return bytes(self.buffer)
+
+
+class Float64MultiArrayEncoder(_Encoder):
+    """Publish-ready ``std_msgs/Float64MultiArray`` bytes with a fixed layout (``dims``:
+    (label, size, stride) per dimension, ``data_offset``) and ``count`` values, written in
+    place (the controller's ``~/controller_state``, :mod:`tdc_control.state_layout`)."""
+
+    def __init__(self, dims: Sequence[tuple[str, int, int]], count: int,
+                 data_offset: int = 0) -> None:
+        writer = _Writer()
+        writer.uint32(len(dims))
+        for label, size, stride in dims:
+            writer.string(label)
+            writer.uint32(size)
+            writer.uint32(stride)
+        writer.uint32(data_offset)
+        data = writer.float64_sequence(count)
+        super().__init__(writer, None)
+        self.count = count
+        self._data = self._view(data, count)
+
+    def encode(self, values: Array | Sequence[float]) -> bytes:
+        """The message with ``values`` (``count`` of them) as ``data``."""
+        self._data[:] = values
         return bytes(self.buffer)

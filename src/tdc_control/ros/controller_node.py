@@ -54,7 +54,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray, MultiArrayDimension, MultiArrayLayout
+from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
 from tdc_control import interface, state_layout
@@ -63,7 +63,12 @@ from tdc_control.laws.base import Law
 from tdc_control.loop import ControlLoop, JointMap, Outcome, Rejected, Sample
 from tdc_control.node_specs import CONTROLLER_NODE_SPECS, ON_DEACTIVATE
 from tdc_control.params import ConfigError, check_choice
-from tdc_control.raw_cdr import EffortCommandEncoder, JointStateDecoder, peek_stamp_ns
+from tdc_control.raw_cdr import (
+    EffortCommandEncoder,
+    Float64MultiArrayEncoder,
+    JointStateDecoder,
+    peek_stamp_ns,
+)
 from tdc_control.realtime import CpuLatencyRequest, apply_process_settings
 from tdc_control.reference_stream import make_knot
 from tdc_control.ros import qos
@@ -130,7 +135,7 @@ class ControllerNode(ManagedNode):
         self._encoder = EffortCommandEncoder(self.joints, self.command_type)
         self._state_pub = self.create_lifecycle_publisher(
             Float64MultiArray, interface.CONTROLLER_STATE, qos.STREAM)
-        self._state_msg = _state_message(self.joints)
+        self._state_encoder = _state_encoder(self.joints)
         self._state_every = int(params['state_publish_every'])
         self._since_state = self._state_every - 1       # the first command's state goes out
         # a plain publisher: /diagnostics goes on while inactive
@@ -304,8 +309,8 @@ class ControllerNode(ManagedNode):
         if self._since_state < self._state_every:
             return
         self._since_state = 0
-        self._state_msg.data = state_layout.pack(stamp_ns * 1e-9, law.internals).tolist()
-        self._state_pub.publish(self._state_msg)
+        self._state_pub.publish(self._state_encoder.encode(
+            state_layout.pack(stamp_ns * 1e-9, law.internals)))
 
     def _watchdog(self) -> None:
         with self._lock:   # inactive: no samples are taken, so none are missed
@@ -330,14 +335,14 @@ class ControllerNode(ManagedNode):
                                                 self.get_name()))
 
 
-def _state_message(joints: Sequence[str]) -> Float64MultiArray:
-    """An empty ``~/controller_state`` message with its self-describing layout."""
+def _state_encoder(joints: Sequence[str]) -> Float64MultiArrayEncoder:
+    """The ``~/controller_state`` bytes with their self-describing layout, written in place
+    (raw CDR, as the command: no message object to fill and serialise per tick)."""
     layout = state_layout.layout_for(joints)
-    return Float64MultiArray(layout=MultiArrayLayout(dim=[
-        MultiArrayDimension(label=layout.field_label, size=layout.n_fields,
-                            stride=layout.n_fields * layout.n_joints),
-        MultiArrayDimension(label=layout.joint_label, size=layout.n_joints,
-                            stride=layout.n_joints)], data_offset=0))
+    return Float64MultiArrayEncoder(
+        [(layout.field_label, layout.n_fields, layout.n_fields * layout.n_joints),
+         (layout.joint_label, layout.n_joints, layout.n_joints)],
+        layout.n_fields * layout.n_joints)
 
 
 def main(args: Sequence[str] | None = None) -> int:
