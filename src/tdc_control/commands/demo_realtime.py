@@ -8,6 +8,12 @@ log line), the tracking of both runs, and that of the real-time run replayed in-
 the latencies its plant recorded (``tdc sim --latency bag-sequence:<bag>_realtime``); the plot
 shows both runs and the in-process one.
 
+What runs beside the pair is kept out of its way (:mod:`tdc_control.commands.recorded_run`,
+measured by ``bench/bench_demo_realtime.py``): nothing is collected live during the run (the
+figures and the plot are read from its bag afterwards) and the recorder runs under
+SCHED_IDLE, so on a two-core host the plant and the controller have a core each to
+themselves, the recorder catching up when a core is free.
+
 The real-time settings of the nodes (:mod:`tdc_control.realtime`) are requested:
 SCHED_FIFO priority ``REALTIME_PRIORITY`` for the per-tick threads, ``cpu_dma_latency`` 0,
 and, with two or more cores, the plant and the controller on cores of their own. Each needs
@@ -95,8 +101,8 @@ def run_realtime(args: argparse.Namespace, plant_file: str, lockstep: Any, offli
     with its own live view if the demo has one (``--view``)."""
     from tdc_control.commands.plot import Trace, load_trace
     from tdc_control.commands.plot import plot as plot_traces
+    from tdc_control.commands.recorded_run import run_recorded
     from tdc_control.commands.view import view_beside
-    from tdc_control.live import run_live
     bag = lockstep_bag.with_name(lockstep_bag.name + '_realtime')
     if bag.exists():
         raise ConfigError(f'--bag: {str(bag)!r} exists; a bag is never overwritten')
@@ -106,14 +112,15 @@ def run_realtime(args: argparse.Namespace, plant_file: str, lockstep: Any, offli
     ticks = len(offline.time_s)
     with view_beside(args.view, args.view_host, args.view_port) as env, \
             Progress(ticks, 'tdc demo --realtime', unit='tick') as progress:
-        # The plant runs the whole duration; the collection may end short by the states the
-        # controller skipped (it answers the newest state, as a real-time loop must).
-        live = run_live(args.config, plant_file, COLLECTED_AT_LEAST * args.duration, env=env,
-                        log_dir=args.logs, bag=bag, controller_overrides=controller_settings,
-                        plant_overrides={'mode': 'realtime', 'duration': args.duration,
-                                         **plant_settings,
-                                         'wait_for_subscribers': 4 if env else 3},
-                        prepare=progress.follow_collector())
+        # Nothing collected live (a competitor of the loop): the run is read from its bag,
+        # whose recorder runs under SCHED_IDLE. The bag may hold fewer ticks than periods by
+        # the states the controller skipped (it answers the newest, as a real-time loop must).
+        live = run_recorded(args.config, plant_file, args.duration, bag, COLLECTED_AT_LEAST,
+                            env=env, log_dir=args.logs, controller_overrides=controller_settings,
+                            plant_overrides={'mode': 'realtime', 'duration': args.duration,
+                                             **plant_settings,
+                                             'wait_for_subscribers': 3 if env else 2},
+                            progress=progress.update_to)
     figures = parse_plant_summary(live.logs.get('plant', ''))
     a, b = lockstep.result.summary(), live.result.summary()
     print(f'  {"":<28} {"lockstep":>18} {"real time":>18}')
