@@ -368,9 +368,9 @@ def paced_table(env: dict[str, str], states: int, rounds: int, periods_s: list[f
         joints = [f'joint{i + 1}' for i in range(n_joints)]
 
         def controller(busy: float) -> list[str]:
+            busy_poll = {'realtime.busy_poll': busy} if busy else {}
             return [executable('tdc_controller')] + ros_args(
-                [config], {'state_timeout': 3600.0, 'max_stamp_gap': 0.0,
-                           'realtime.busy_poll': busy})
+                [config], {'state_timeout': 3600.0, 'max_stamp_gap': 0.0, **busy_poll})
         responders = {'raw_echo': echo_command('raw'), 'tdc_controller': controller(0.0)}
         if busy_poll_s > 0:
             responders['raw_echo_busy'] = echo_command('raw', '--busy-poll', str(busy_poll_s))
