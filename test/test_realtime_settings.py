@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 import os
 import struct
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -16,7 +17,9 @@ from tdc_control.realtime import (
     CpuLatencyRequest,
     LatencyHistogram,
     RunningMoments,
+    reception_threads,
     set_cpu_affinity,
+    set_reception_priority,
 )
 
 
@@ -77,6 +80,40 @@ def test_cpu_affinity_of_an_unknown_core_warns_and_changes_nothing() -> None:
     set_cpu_affinity([4096], logger)
     assert os.sched_getaffinity(0) == before
     assert logger.warnings and '[4096] not applied' in logger.warnings[0]
+
+
+def test_reception_threads_get_the_tick_priority_and_no_other_thread_does() -> None:
+    """A thread named as Fast DDS names its shared-memory receiver is found and made
+    SCHED_FIFO (or, without the privilege, a warning says so); this thread is not."""
+    named, release = threading.Event(), threading.Event()
+    tid: list[int] = []
+
+    def receiver() -> None:
+        tid.append(threading.get_native_id())
+        with open(f'/proc/self/task/{tid[0]}/comm', 'w') as comm:
+            comm.write('dds.shm.7411')
+        named.set()
+        release.wait(10.0)
+    thread = threading.Thread(target=receiver, daemon=True)
+    thread.start()
+    try:
+        assert named.wait(10.0)
+        assert reception_threads() == tid
+        logger = Logger()
+        set_reception_priority(7, logger)
+        if logger.warnings:                              # no CAP_SYS_NICE here
+            assert 'not applied' in logger.warnings[0]
+            assert os.sched_getscheduler(tid[0]) == os.SCHED_OTHER
+        else:
+            assert os.sched_getscheduler(tid[0]) == os.SCHED_FIFO
+            assert os.sched_getparam(tid[0]).sched_priority == 7
+        assert os.sched_getscheduler(threading.get_native_id()) == os.SCHED_OTHER
+        before = os.sched_getscheduler(tid[0])
+        set_reception_priority(0, logger)                # 0: left as they are
+        assert os.sched_getscheduler(tid[0]) == before
+    finally:
+        release.set()
+        thread.join(10.0)
 
 
 def test_latency_histogram_percentiles_agree_with_numpy_to_one_bin() -> None:

@@ -3,7 +3,8 @@
 Three read-only parameters that both nodes take, each a standard Linux mechanism:
 
 - ``thread_priority``: SCHED_FIFO for the per-tick threads, as ros2_control gives its
-  update loop;
+  update loop, and for the middleware's reception threads, which hand each message to
+  them (:func:`set_reception_priority`);
 - ``cpu_affinity``: the cores every thread of the process runs on, as ros2_control's
   ``cpu_affinity``;
 - ``cpu_dma_latency``: a PM QoS request on ``/dev/cpu_dma_latency`` held while the node
@@ -90,11 +91,52 @@ def set_cpu_affinity(cpus: Sequence[int], logger: Any) -> None:
         logger.warning(f'cpu_affinity: {list(cpus)} not applied ({exc})')
 
 
+# The middleware's reception threads, by name (/proc/self/task/*/comm): Fast DDS's
+# shared-memory and UDP receivers (``dds.shm.<port>``, ``dds.udp.<port>``), Cyclone DDS's
+# (``recv``, ``recvUC``, ``recvMC``).
+RECEPTION_THREAD_PREFIXES = ('dds.shm.', 'dds.udp.', 'recv')
+
+
+def reception_threads() -> list[int]:
+    """Thread ids of this process's middleware reception threads."""
+    found = []
+    for task in os.listdir('/proc/self/task'):
+        try:
+            with open(f'/proc/self/task/{task}/comm') as comm:
+                name = comm.read().strip()
+        except OSError:
+            continue                        # a thread that just ended
+        if name.startswith(RECEPTION_THREAD_PREFIXES):
+            found.append(int(task))
+    return found
+
+
+def set_reception_priority(priority: int, logger: Any) -> None:
+    """SCHED_FIFO ``priority`` for the middleware's reception threads (0: leave them).
+
+    They take each message off the transport and wake the per-tick thread's wait set, so
+    they are on the tick path: left at the normal priority, any busy process on the core
+    (a recorder, a collector, a build) delays every message by its time slice, however
+    high the per-tick thread's own priority."""
+    if priority <= 0:
+        return
+    threads = reception_threads()
+    try:
+        for task in threads:
+            os.sched_setscheduler(task, os.SCHED_FIFO, os.sched_param(priority))
+    except (OSError, AttributeError) as exc:
+        logger.warning(f"thread_priority: {priority} not applied to the middleware's "
+                       f'reception threads ({exc}); normal scheduling')
+
+
 def apply_process_settings(params: Any, logger: Any) -> CpuLatencyRequest:
     """The process-wide settings of a node, once all its threads exist: pin them to
-    ``cpu_affinity`` and hold the ``cpu_dma_latency`` request, returned for ``close()``.
-    (``thread_priority`` is per thread: each per-tick thread sets its own.)"""
+    ``cpu_affinity``, give the middleware's reception threads ``thread_priority``
+    (:func:`set_reception_priority`) and hold the ``cpu_dma_latency`` request, returned
+    for ``close()``. (``thread_priority`` is per thread: each per-tick thread sets its
+    own.)"""
     set_cpu_affinity(params['cpu_affinity'], logger)
+    set_reception_priority(int(params['thread_priority']), logger)
     return CpuLatencyRequest(params['cpu_dma_latency'], logger)
 
 
