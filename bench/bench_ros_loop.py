@@ -411,8 +411,10 @@ def paced_rows(n_joints: int, period_s: float, results: dict[str, list[np.ndarra
                         for v in (p99, p999))
         ratio = (f'{misses / floor_misses:>11.2f}×' if floor_misses
                  else f'{misses:>6} vs 0' if misses else f'{"0 vs 0":>12}')
+        low, high = (f'{v:.0f}' if np.isfinite(v) else '> L' for v in (min(medians),
+                                                                        max(medians)))
         print(f'    {name:<21}{len(values):>7}{100 * (1 - misses / len(values)):>9.2f}%'
-              f'{p50:>9.0f}{cells}  {min(medians):>5.0f}–{max(medians):<8.0f}'
+              f'{p50:>9.0f}{cells}  {low:>5}–{high:<8}'
               f'{p50 / floor_median:>11.2f}×{ratio}')
 
 
