@@ -1,0 +1,45 @@
+"""The demo's real-time run read back from its bag (commands.recorded_run), and its recorder
+put in the background (SCHED_IDLE), without DDS."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tdc_control.commands.common import load_configs
+from tdc_control.commands.recorded_run import in_background, result_from_bag
+from tdc_control.sim import simulate
+from tdc_control.sim_bag import write_sim_bag
+
+CONFIG = Path(__file__).resolve().parents[2] / 'config'
+
+
+def test_result_from_bag_is_the_recorded_run(tmp_path: Path) -> None:
+    controller, plant = load_configs(str(CONFIG / 'tdcim.yaml'), str(CONFIG / 'arm_1dof.yaml'))
+    run = simulate(controller, plant, 0.3)
+    write_sim_bag(run, tmp_path / 'bag')
+    read = result_from_bag(tmp_path / 'bag', run.law, run.sample_period)
+    assert read.joint_names == run.joint_names and len(read.time_s) == len(run.time_s)
+    np.testing.assert_allclose(read.time_s, run.time_s, rtol=0, atol=1e-9)
+    for name in ('reference', 'position', 'effort', 'effort_unsaturated',
+                 'time_delay_estimate'):
+        np.testing.assert_array_equal(getattr(read, name), getattr(run, name), err_msg=name)
+    np.testing.assert_array_equal(read.velocity, run.velocity)
+    assert read.summary()['rms_error_rad'] == run.summary()['rms_error_rad']
+
+
+@pytest.mark.skipif(not hasattr(os, 'SCHED_IDLE'), reason='no SCHED_IDLE on this host')
+def test_in_background_puts_every_thread_of_a_process_under_sched_idle() -> None:
+    child = subprocess.Popen([sys.executable, '-c', 'import sys; sys.stdin.read()'],
+                             stdin=subprocess.PIPE)
+    try:
+        assert in_background(child.pid)
+        for task in os.listdir(f'/proc/{child.pid}/task'):
+            assert os.sched_getscheduler(int(task)) == os.SCHED_IDLE
+    finally:
+        child.communicate(b'', timeout=10)
