@@ -12,8 +12,10 @@ threads, ``cpu_dma_latency`` 0, a core each where there are two), in alternating
   live collection does), both at the normal priority: the demo as it ran before;
 - ``recorder + collector, SCHED_IDLE``: the same two processes under SCHED_IDLE (they run
   only when no other task wants the core);
-- ``recorder, SCHED_IDLE``: the recorder alone under SCHED_IDLE, the run read from its bag
-  afterwards (what the demo does now).
+- ``recorder``: the recorder alone at the normal priority, the run read from its bag
+  afterwards (what the demo does now: under SCHED_IDLE it was no better here, and on a
+  fully loaded host it was starved before it had subscribed);
+- ``recorder, SCHED_IDLE``: the same under SCHED_IDLE.
 
 Per row: the plant's own share of states answered before its next tick and its answer
 p50/p99 (its final log line), the load average and the CPU time the helpers took. Note
@@ -53,10 +55,16 @@ def collector_main() -> None:
         collector.close()
 
 
+def in_background(pid: int) -> None:
+    """SCHED_IDLE for every thread the process ``pid`` has now (the threads it creates
+    later inherit it: called right after the start). No privileges needed."""
+    for task in os.listdir(f'/proc/{pid}/task'):
+        os.sched_setscheduler(int(task), os.SCHED_IDLE, os.sched_param(0))
+
+
 def run_round(env: dict[str, str], helpers: list[str], idle_helpers: bool, seconds: float,
               logs: Path) -> dict[str, float]:
     from tdc_control.commands.demo_realtime import realtime_overrides
-    from tdc_control.commands.recorded_run import in_background
     from tdc_control.live import RECORDED_TOPICS, executable, ros_args
     controller_settings, plant_settings = realtime_overrides()
     processes: list[subprocess.Popen[bytes]] = []
@@ -110,6 +118,7 @@ ROWS: dict[str, tuple[list[str], bool]] = {
     'bare': ([], False),
     'recorder + collector': (['recorder', 'collector'], False),
     'recorder + collector, SCHED_IDLE': (['recorder', 'collector'], True),
+    'recorder': (['recorder'], False),
     'recorder, SCHED_IDLE': (['recorder'], True),
 }
 

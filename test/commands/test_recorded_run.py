@@ -1,18 +1,13 @@
-"""The demo's real-time run read back from its bag (commands.recorded_run), and its recorder
-put in the background (SCHED_IDLE), without DDS."""
+"""The demo's real-time run read back from its bag (commands.recorded_run), without DDS."""
 
 from __future__ import annotations
 
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
-import pytest
 
 from tdc_control.commands.common import load_configs
-from tdc_control.commands.recorded_run import in_background, result_from_bag
+from tdc_control.commands.recorded_run import result_from_bag
 from tdc_control.sim import simulate
 from tdc_control.sim_bag import write_sim_bag
 
@@ -31,15 +26,3 @@ def test_result_from_bag_is_the_recorded_run(tmp_path: Path) -> None:
         np.testing.assert_array_equal(getattr(read, name), getattr(run, name), err_msg=name)
     np.testing.assert_array_equal(read.velocity, run.velocity)
     assert read.summary()['rms_error_rad'] == run.summary()['rms_error_rad']
-
-
-@pytest.mark.skipif(not hasattr(os, 'SCHED_IDLE'), reason='no SCHED_IDLE on this host')
-def test_in_background_puts_every_thread_of_a_process_under_sched_idle() -> None:
-    child = subprocess.Popen([sys.executable, '-c', 'import sys; sys.stdin.read()'],
-                             stdin=subprocess.PIPE)
-    try:
-        assert in_background(child.pid)
-        for task in os.listdir(f'/proc/{child.pid}/task'):
-            assert os.sched_getscheduler(int(task)) == os.SCHED_IDLE
-    finally:
-        child.communicate(b'', timeout=10)

@@ -8,11 +8,10 @@ log line), the tracking of both runs, and that of the real-time run replayed in-
 the latencies its plant recorded (``tdc sim --latency bag-sequence:<bag>_realtime``); the plot
 shows both runs and the in-process one.
 
-What runs beside the pair is kept out of its way (:mod:`tdc_control.commands.recorded_run`,
+What runs beside the pair is the recorder only (:mod:`tdc_control.commands.recorded_run`,
 measured by ``bench/bench_demo_realtime.py``): nothing is collected live during the run (the
-figures and the plot are read from its bag afterwards) and the recorder runs under
-SCHED_IDLE, so on a two-core host the plant and the controller have a core each to
-themselves, the recorder catching up when a core is free.
+figures and the plot are read from its bag afterwards), and with ``thread_priority`` the
+nodes' per-tick and middleware reception threads run above the recorder.
 
 The real-time settings of the nodes (:mod:`tdc_control.realtime`) are requested:
 SCHED_FIFO priority ``REALTIME_PRIORITY`` for the per-tick threads, ``cpu_dma_latency`` 0,
@@ -112,8 +111,8 @@ def run_realtime(args: argparse.Namespace, plant_file: str, lockstep: Any, offli
     ticks = len(offline.time_s)
     with view_beside(args.view, args.view_host, args.view_port) as env, \
             Progress(ticks, 'tdc demo --realtime', unit='tick') as progress:
-        # Nothing collected live (a competitor of the loop): the run is read from its bag,
-        # whose recorder runs under SCHED_IDLE. The bag may hold fewer ticks than periods by
+        # Nothing collected live (a competitor of the loop): the run is read from its bag.
+        # The bag may hold fewer ticks than periods by
         # the states the controller skipped (it answers the newest, as a real-time loop must).
         live = run_recorded(args.config, plant_file, args.duration, bag, COLLECTED_AT_LEAST,
                             env=env, log_dir=args.logs, controller_overrides=controller_settings,

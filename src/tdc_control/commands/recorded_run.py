@@ -1,17 +1,14 @@
 """A real-time run of plant and controller, recorded, and read back from its bag afterwards.
 
 On a host with few cores everything else that runs during a real-time run competes with
-the loop: the nodes' per-tick threads may hold SCHED_FIFO, but their DDS threads, which
-hand each message to the per-tick thread, run at the normal priority beside whatever else
-runs. A live collection in the calling process (an executor-spun node taking the 1 kHz
-``~/controller_state`` and ``joint_states``: most of a core on its own) and the recorder
-are such competitors (``bench/bench_demo_realtime.py`` measures them). So here:
-
-- nothing is collected live: the run is read from the bag after the plant is done
-  (:func:`result_from_bag`: ``~/controller_state`` and ``joint_states`` as recorded);
-- the recorder runs under SCHED_IDLE (:func:`in_background`): it takes a core only when
-  no other task wants it, and catches up from its reliable, deep subscriptions; no
-  privileges are needed for it.
+the loop. A live collection in the calling process (an executor-spun node taking the 1 kHz
+``~/controller_state`` and ``joint_states``: most of a core on its own) is one competitor
+too many: here nothing is collected live, and the run is read from the bag after the plant
+is done (:func:`result_from_bag`: ``~/controller_state`` and ``joint_states`` as recorded).
+The recorder runs at the normal priority: under SCHED_IDLE it answered no better on the
+loaded 2-core host and was starved outright there (it did not subscribe within 30 s);
+with ``thread_priority`` the nodes' per-tick and reception threads run above it anyway
+(``bench/bench_demo_realtime.py`` measures the arrangements).
 
 The figures printed are then those of the pair with its recorder, as a user's recorded
 real-time run sees them.
@@ -19,7 +16,6 @@ real-time run sees them.
 
 from __future__ import annotations
 
-import os
 import tempfile
 import time
 from collections.abc import Callable, Mapping
@@ -32,25 +28,6 @@ from tdc_control import interface
 from tdc_control.commands.common import load_configs
 from tdc_control.params import period_count
 from tdc_control.sim import SimResult
-
-
-def in_background(pid: int) -> bool:
-    """SCHED_IDLE for every thread the process ``pid`` has now (the threads it creates
-    later inherit it: called right after the start, before its DDS threads exist). False
-    where the host has no SCHED_IDLE or refuses it (the process runs as it is)."""
-    policy = getattr(os, 'SCHED_IDLE', None)
-    if policy is None:
-        return False
-    try:
-        tasks = [int(task) for task in os.listdir(f'/proc/{pid}/task')]
-    except OSError:
-        tasks = [pid]
-    try:
-        for task in tasks:
-            os.sched_setscheduler(task, policy, os.sched_param(0))
-    except OSError:
-        return False
-    return True
 
 
 def result_from_bag(bag: str | Path, law: str, sample_period: float) -> SimResult:
@@ -88,7 +65,7 @@ def run_recorded(controller_file: str | Path, plant_file: str | Path, duration_s
                  timeout: float = 120.0) -> Any:
     """Run the plant (``plant_overrides``: its mode, duration, subscribers to wait for;
     the recorder is one of them) answered by the controller for ``duration_s``, recorded
-    to ``bag`` by a recorder under SCHED_IDLE; the :class:`~tdc_control.live.LiveRun` read
+    to ``bag``; the :class:`~tdc_control.live.LiveRun` read
     from the bag, which must hold ``collected_at_least`` of the ticks. ``progress`` gets the
     ticks elapsed by the wall clock, ten times a second."""
     from tdc_control.live import (
@@ -110,10 +87,8 @@ def run_recorded(controller_file: str | Path, plant_file: str | Path, duration_s
         nodes = Nodes()
         started = time.monotonic()
         try:
-            recorder = nodes.start('recorder', [executable('tdc'), 'bag', 'record', '-o',
-                                                str(bag), *RECORDED_TOPICS],
-                                   environment, logs_at)
-            in_background(recorder.pid)
+            nodes.start('recorder', [executable('tdc'), 'bag', 'record', '-o', str(bag),
+                                     *RECORDED_TOPICS], environment, logs_at)
             nodes.start('controller', [executable(interface.CONTROLLER_NODE)]
                         + ros_args([controller_file], controller_overrides or {}),
                         environment, logs_at)
