@@ -89,7 +89,7 @@ from tdc_control.ros.params import (
 )
 from tdc_control.ros.raw_cdr.decode import EffortCommandDecoder
 from tdc_control.ros.raw_cdr.encode import JointStateEncoder, TimeReferenceEncoder, encode_clock
-from tdc_control.ros.realtime import apply_process_settings, set_thread_priority
+from tdc_control.ros.realtime import apply_process_settings, freeze_heap, set_thread_priority
 from tdc_control.ros.stamps import set_stamp
 from tdc_plant_sim import build_plant, plant_specs
 from tdc_plant_sim.drivers import (
@@ -296,6 +296,7 @@ class PlantNode(CheckedParameters):
         set_thread_priority(int(self.params['thread_priority']), self.get_logger())
         while not self._stopping and self.context.ok() and not self._ready():
             time.sleep(0.005)
+        freeze_heap()              # start-up done: no full collection walks it again
         self.get_logger().info('realtime: starting')
         deadline = time.perf_counter()
         while not self._stopping and self.context.ok():

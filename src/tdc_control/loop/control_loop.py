@@ -41,8 +41,7 @@ import enum
 import logging
 import time
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -77,8 +76,7 @@ class Outcome(enum.Enum):
     FAULT = 'fault'          # the law produced a non-finite effort: no effort
 
 
-@dataclass(frozen=True)
-class TickResult:
+class TickResult(NamedTuple):
     """The answer to one sample: the effort to command (None: command nothing)."""
 
     effort: np.ndarray | None

@@ -7,6 +7,7 @@ from __future__ import annotations
 import operator
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
@@ -21,10 +22,10 @@ from tdc_control.params import (
 INF = float('inf')
 
 
-@dataclass(frozen=True)
-class Sample:
+class Sample(NamedTuple):
     """One accepted joint_states message, in the controller's ``joints`` order: position
-    (rad), velocity (rad/s) and the applied effort where the message has them."""
+    (rad), velocity (rad/s) and the applied effort where the message has them. (A
+    NamedTuple: built once per tick, a quarter of a frozen dataclass's cost.)"""
 
     stamp_ns: int
     position: np.ndarray

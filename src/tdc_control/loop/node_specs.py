@@ -10,7 +10,7 @@ everywhere.
 from __future__ import annotations
 
 from tdc_control import interface
-from tdc_control.loop.realtime_specs import REALTIME_SPECS
+from tdc_control.loop.realtime_specs import BUSY_POLL_SPEC, REALTIME_SPECS
 from tdc_control.params import ParamSpec
 
 COMMAND_TYPES = interface.COMMAND_TYPES
@@ -129,4 +129,5 @@ CONTROLLER_NODE_SPECS: tuple[ParamSpec, ...] = (
               'the reason as error_string).', choices=INVALID_GOAL_RESPONSES),
     *LOOP_SPECS,
     *REALTIME_SPECS,
+    BUSY_POLL_SPEC,
 )

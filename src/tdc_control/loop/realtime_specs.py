@@ -1,6 +1,8 @@
 """The real-time parameters both nodes take (``thread_priority``, ``cpu_affinity``,
-``cpu_dma_latency``), declared once; :mod:`tdc_control.ros.realtime` applies them.
-"""
+``cpu_dma_latency``) and the controller's input busy poll (``realtime.busy_poll``: its input
+thread polls for the next state for that long after each command instead of sleeping, trading
+one core for the wake-up from idle), declared once; :mod:`tdc_control.ros.realtime` applies
+them."""
 
 from __future__ import annotations
 
@@ -31,3 +33,11 @@ CPU_DMA_LATENCY_SPEC = ParamSpec(
 
 REALTIME_SPECS: tuple[ParamSpec, ...] = (THREAD_PRIORITY_SPEC, CPU_AFFINITY_SPEC,
                                          CPU_DMA_LATENCY_SPEC)
+
+BUSY_POLL_SPEC = ParamSpec(
+    'realtime.busy_poll', 0.0, 'double',
+    'After each command the input thread polls for the next state without sleeping for up '
+    'to this long (s), or until the state comes, so its core never idles (and never pays '
+    'the idle-exit delay) between states. Costs one core: the thread spins at 100 % for '
+    'that long after every command (busy_poll ≥ the period: the whole time). 0: wait '
+    'sleeping (the default).', ge=0.0, le=1.0, read_only=True)

@@ -12,7 +12,6 @@ name (``non_finite.position``, ``non_finite.effort``).
 
 from __future__ import annotations
 
-import dataclasses
 from typing import Any
 
 import numpy as np
@@ -36,4 +35,4 @@ def apply_field_rules(sample: Any, reads_effort: bool) -> tuple[Any, str]:
         if reads_effort:
             return sample, 'effort'
         changes['effort'] = None
-    return (dataclasses.replace(sample, **changes) if changes else sample), ''
+    return (sample._replace(**changes) if changes else sample), ''

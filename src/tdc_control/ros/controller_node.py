@@ -60,7 +60,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray, MultiArrayDimension, MultiArrayLayout, String
+from std_msgs.msg import Float64MultiArray, String
 from trajectory_msgs.msg import JointTrajectory
 
 from tdc_control import interface
@@ -81,7 +81,7 @@ from tdc_control.ros.input import DedicatedSubscription
 from tdc_control.ros.lifecycle import ManagedNode
 from tdc_control.ros.params import check_types, node_params, parameters_to_dict, run_node
 from tdc_control.ros.raw_cdr.decode import JointStateDecoder, peek_stamp_ns
-from tdc_control.ros.raw_cdr.encode import EffortCommandEncoder
+from tdc_control.ros.raw_cdr.encode import EffortCommandEncoder, Float64MultiArrayEncoder
 from tdc_control.ros.realtime import CpuLatencyRequest, apply_process_settings
 from tdc_control.ros.stamps import stamp_to_ns
 from tdc_control.ros.trajectory_msg import from_msg
@@ -166,7 +166,7 @@ class ControllerNode(ManagedNode):
             interface.CONTROLLER_STATE, qos.STREAM)
         self._law_pub = self.create_lifecycle_publisher(
             Float64MultiArray, interface.LAW_STATE, qos.STREAM)
-        self._state_msg = _state_message(self.joints)
+        self._state_encoder = _state_encoder(self.joints)
         self._state_every = int(params['state_publish_every'])
         self._since_state = self._state_every - 1       # the first command's state goes out
         # a plain publisher: /diagnostics goes on while inactive
@@ -198,7 +198,8 @@ class ControllerNode(ManagedNode):
                                             self._on_joint_states, qos.SENSOR,
                                             int(params['thread_priority']),
                                             (self._watchdog_period(loop), self._watchdog),
-                                            raw=True)
+                                            raw=True,
+                                            busy_poll_s=float(params['realtime.busy_poll']))
         # every thread exists now
         self._cpu_latency = apply_process_settings(params, self.get_logger())
         config = loop.config
@@ -365,14 +366,15 @@ class ControllerNode(ManagedNode):
         if self._since_state < self._state_every:
             return
         self._since_state = 0
-        self._state_msg.data = state_layout.pack(stamp_ns * 1e-9, loop.law.internals).tolist()
-        self._law_pub.publish(self._state_msg)
-        reference = loop.reference.last
-        if self._jtc_state is None or reference is None:
-            self._state_pub.publish(self._state_msg)
-        else:
-            self._state_pub.publish(self._jtc_state.fill(stamp_ns, reference, sample.position,
-                                                         sample.velocity, effort))
+        law_state = self._state_encoder.encode(state_layout.pack(stamp_ns * 1e-9,
+                                                                  loop.law.internals))
+        self._law_pub.publish(law_state)
+        if self._jtc_state is None:
+            self._state_pub.publish(law_state)
+        elif loop.reference.last is not None:
+            self._state_pub.publish(self._jtc_state.fill(stamp_ns, loop.reference.last,
+                                                         sample.position, sample.velocity,
+                                                         effort))
 
     def _watchdog(self) -> None:
         with self._lock:   # inactive: no samples are taken, so none are missed
@@ -397,14 +399,14 @@ class ControllerNode(ManagedNode):
                                                 self.get_name()))
 
 
-def _state_message(joints: Sequence[str]) -> Float64MultiArray:
-    """An empty ``~/controller_state`` message with its self-describing layout."""
+def _state_encoder(joints: Sequence[str]) -> Float64MultiArrayEncoder:
+    """The ``~/controller_state`` bytes with their self-describing layout, written in place
+    (raw CDR, as the command: no message object to fill and serialise per tick)."""
     layout = state_layout.layout_for(joints)
-    return Float64MultiArray(layout=MultiArrayLayout(dim=[
-        MultiArrayDimension(label=layout.field_label, size=layout.n_fields,
-                            stride=layout.n_fields * layout.n_joints),
-        MultiArrayDimension(label=layout.joint_label, size=layout.n_joints,
-                            stride=layout.n_joints)], data_offset=0))
+    return Float64MultiArrayEncoder(
+        [(layout.field_label, layout.n_fields, layout.n_fields * layout.n_joints),
+         (layout.joint_label, layout.n_joints, layout.n_joints)],
+        layout.n_fields * layout.n_joints)
 
 
 def main(args: Sequence[str] | None = None) -> int:

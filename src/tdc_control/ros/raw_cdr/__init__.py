@@ -15,7 +15,8 @@ node can skip both. This module is what it needs, pure (no rclpy import):
   reasons (``unknown_joint``, ``missing_joint``, ...).
 * Encoders writing into one preallocated buffer: :class:`EffortCommandEncoder` (JointState
   with name + effort + stamp, or Float64MultiArray), :class:`JointStateEncoder` (name,
-  position, velocity, effort, stamp) and :func:`encode_clock` (``rosgraph_msgs/Clock``).
+  position, velocity, effort, stamp), :class:`Float64MultiArrayEncoder` (a fixed layout:
+  ``~/law_state``) and :func:`encode_clock` (``rosgraph_msgs/Clock``).
 
 Wire format (OMG XCDR1 "plain CDR", what Fast DDS sends for ROS 2 types): a 4-byte
 encapsulation header (``00 01`` little endian, ``00 00`` big endian, 2 option bytes), then
