@@ -12,8 +12,9 @@ the tracking error e(k) and, where known, the effort limit or which ticks were s
   ``cutoff_hz``, default 5 Hz: above the motions an arm tracks, below the 17–22 Hz at which
   TDC chatters on real arms); ``effort_lf_rms`` the RMS of the rest (load, gravity, motion).
 - ``oscillation_hz``: the dominant frequency of that high-frequency part (peak of its
-  Hann-windowed periodogram above the cutoff, refined by a parabola through the peak bin and
-  its neighbours); NaN without one.
+  Hann-windowed periodogram above the cutoff, refined by a parabola through the log power of
+  the peak bin and its neighbours when both are in the band); never outside the band, NaN
+  without a peak (flat, constant or non-finite trace).
 - ``chatter``: ``effort_hf_rms`` above ``CHATTER_LIMIT_SHARE`` (5 %) of the effort limit or
   above ``CHATTER_LOW_SHARE`` (25 %) of ``effort_lf_rms`` — a clean TDC run on an arm has a
   high-frequency share of a few percent (friction reversals), a chattering one tens of
@@ -46,6 +47,8 @@ CHATTER_LOW_SHARE = 0.25
 # The text summary says SATURATED above this share of the settled ticks.
 SATURATED_REPORT_FRACTION = 0.05
 FILTER_ORDER = 4
+# A band whose bins differ by less than this share of its peak is flat (rounding only).
+FLAT_TOLERANCE = 1e-9
 
 
 @dataclass(frozen=True)
@@ -100,21 +103,44 @@ def _max_abs(values: Array) -> Array:
 
 
 def dominant_frequency(values: Array, sample_period: float, above_hz: float) -> float:
-    """The periodogram peak of ``values`` above ``above_hz`` (Hz); NaN if flat or empty."""
-    if len(values) < 8 or not np.any(values):
+    """The periodogram peak of ``values`` above ``above_hz`` (Hz), in the band.
+
+    The band is the periodogram's bins above ``above_hz`` up to Nyquist. The peak bin is
+    refined by a parabola through the log power of it and its two neighbours only when both
+    neighbours are in the band and the peak is a strict maximum of the three, and then by at
+    most half a bin, so the result is never outside the band (a neighbour below the band,
+    holding the low-frequency motion, would drag the vertex anywhere, negative frequencies
+    included). NaN for fewer than 8 samples, a non-finite sample, a constant trace, and a
+    flat band (no bin above the others by more than rounding).
+    """
+    values = np.asarray(values, dtype=float)
+    if len(values) < 8 or not np.isfinite(values).all():
+        return math.nan
+    scale = float(np.max(np.abs(values)))
+    if scale == 0.0 or float(np.ptp(values)) <= 1e-12 * scale:
         return math.nan
     freqs, power = signal.periodogram(values, fs=1.0 / sample_period, window='hann',
                                       detrend='constant')
+    if len(values) % 2 == 0:
+        # the one-sided periodogram doubles every bin but DC and Nyquist: undo that at
+        # Nyquist so that bins compare as |X(f)|² (an impulse's spectrum is flat)
+        power[-1] *= 2.0
     band = np.flatnonzero(freqs > above_hz)
-    if band.size == 0 or not np.any(power[band]):
+    if band.size == 0:
         return math.nan
-    peak = int(band[np.argmax(power[band])])
-    if 0 < peak < len(power) - 1:
-        left, mid, right = power[peak - 1], power[peak], power[peak + 1]
-        curvature = left - 2.0 * mid + right
-        offset = 0.5 * (left - right) / curvature if curvature != 0 else 0.0
-        return float(freqs[peak] + offset * (freqs[1] - freqs[0]))
-    return float(freqs[peak])
+    in_band = power[band]
+    top = float(np.max(in_band))
+    if not top > 0.0 or top - float(np.min(in_band)) <= FLAT_TOLERANCE * top:
+        return math.nan
+    index = int(np.argmax(in_band))
+    frequency = float(freqs[band[index]])
+    if 0 < index < band.size - 1:
+        left, mid, right = in_band[index - 1], in_band[index], in_band[index + 1]
+        if left > 0.0 and right > 0.0 and mid > left and mid > right:
+            a, b, c = math.log(left), math.log(mid), math.log(right)
+            offset = 0.5 * (a - c) / (a - 2.0 * b + c)
+            frequency += min(max(offset, -0.5), 0.5) * float(freqs[1] - freqs[0])
+    return frequency
 
 
 def run_metrics(time_s: Array, error: Array, effort: Array, joints: Sequence[str],
