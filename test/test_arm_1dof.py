@@ -10,6 +10,7 @@ from scipy.integrate import solve_ivp
 
 from tdc_plant_sim import build_plant
 from tdc_plant_sim.arm_1dof import (
+    COMPILE_FROM_STEPS,
     Arm1Dof,
     Arm1DofParams,
     Arm1DofState,
@@ -153,9 +154,16 @@ def test_the_compiled_substeps_give_the_python_function_s_bits() -> None:
     """numba compiles ``substeps`` as written (no fast-math, libm's cos): on stuck, breaking
     away, moving, reversing and stopping arms, any sub-step count, the compiled loop and
     the Python function (``py_func``) return the same floats, bit for bit; the plant steps
-    through the compiled one."""
+    through the compiled one, but for a short run (``expect_steps``) through the Python one."""
     compiled = compiled_substeps()
-    assert compiled.py_func is substeps and Arm1Dof()._substeps is compiled
+    arm = Arm1Dof()
+    arm.step([1.0], 0.001)
+    assert compiled.py_func is substeps and arm._substeps is compiled
+    for count, kernel in ((COMPILE_FROM_STEPS - 1, substeps), (COMPILE_FROM_STEPS, compiled),
+                          (None, compiled)):
+        arm = Arm1Dof()
+        arm.expect_steps(count)
+        assert arm._substeps is kernel, count
     rng = np.random.default_rng(11)
     regimes = {'stuck': 0, 'moving': 0}
     for trial in range(4000):

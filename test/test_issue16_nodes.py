@@ -37,7 +37,8 @@ def start_up(env: dict[str, str], module: str, *ros_args: str) -> tuple[int, lis
 @pytest.fixture
 def bad_files(tmp_path: Path) -> dict[str, Path]:
     typo = tmp_path / 'typo.yaml'
-    typo.write_text((CONFIG / 'tdcim.yaml').read_text().replace('m_bar:', 'm_barr:'))
+    typo.write_text((CONFIG / 'tdcim.yaml').read_text().replace('m_bar:', 'm_barr:')
+                    .replace('/**:', 'tdc_controller:'))  # own section: refused
     broken = tmp_path / 'broken.yaml'
     broken.write_text('/**:\n  ros__parameters:\n    m_bar: [1, \n')
     return {'typo': typo, 'broken': broken, 'missing': tmp_path / 'missing.yaml'}

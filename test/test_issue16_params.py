@@ -81,13 +81,16 @@ def test_item8_tdc_sim_set_nan_b_hat_exits_2(capsys: Any) -> None:
 def test_item11_unknown_names_in_files_and_set_are_refused(tmp_path: Path,
                                                            capsys: Any) -> None:
     typo = tmp_path / 'typo.yaml'
-    typo.write_text(Path(CONTROLLER).read_text().replace('m_bar:', 'm_barr:'))
+    # in the node's own section: a typo there is refused (under /** it is a warning)
+    typo.write_text(Path(CONTROLLER).read_text().replace('m_bar:', 'm_barr:')
+                    .replace('/**:', 'tdc_controller:'))
     with pytest.raises(ConfigError, match=r"unknown parameter 'm_barr' \(did you mean 'm_bar'"):
         load_configs(str(typo), PLANT)
     with pytest.raises(ConfigError, match="unknown parameter 'm_barr'"):
         load_controller(str(typo))
     plant_typo = tmp_path / 'plant.yaml'
-    plant_typo.write_text(Path(PLANT).read_text().replace('mass:', 'masss:'))
+    plant_typo.write_text(Path(PLANT).read_text().replace('mass:', 'masss:')
+                          .replace('/**:', 'tdc_plant_sim:'))
     with pytest.raises(ConfigError, match="unknown parameter 'masss'"):
         load_plant(str(plant_typo))
     line = one_line_error(capsys, 'sim', '--controller', str(typo), '--plant', PLANT)

@@ -1,8 +1,11 @@
 """``tdc``: the package's command-line tool (``ros2 run tdc_control tdc …`` on a ROS install).
 
 Each sub-command lives in ``tdc_control.commands.<name>`` and offers ``register(subparsers)``
-(adds its parser, sets ``func``) so this module stays a thin dispatcher. Errors that the user
-can fix (bad config, bad file, bad value) print one line and exit 2; no traceback.
+(adds its parser, sets ``func``) so this module stays a thin dispatcher. Registering is
+cheap: a commands module imports at its top only what its arguments need and the heavy
+libraries (scipy, matplotlib, rclpy, MuJoCo, numba, the plant models) inside the function that
+runs the command, so ``tdc --help`` and ``tdc <cmd> --help`` answer at once. Errors that the
+user can fix (bad config, bad file, bad value) print one line and exit 2; no traceback.
 """
 
 from __future__ import annotations
@@ -11,9 +14,10 @@ import argparse
 import importlib
 import sys
 from collections.abc import Sequence
-from typing import NoReturn
+from typing import TYPE_CHECKING, NoReturn
 
-from tdc_control.params import ConfigError, UserError
+if TYPE_CHECKING:
+    from tdc_control.params import ConfigError, UserError
 
 COMMANDS = ('sim', 'gains', 'bag', 'plot', 'rerun', 'analyze', 'tune', 'demo', 'view')
 
@@ -44,6 +48,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if '--ros-args' in args_in and args_in[:2] != ['bag', 'record']:
         args_in = args_in[:args_in.index('--ros-args')]
     args = build_parser().parse_args(args_in)
+    from tdc_control.params import UserError
     try:
         return int(args.func(args) or 0)
     except (UserError, OSError) as exc:
@@ -60,6 +65,14 @@ def one_line(exc: BaseException) -> str:
     else:
         text = str(exc) or type(exc).__name__
     return ' '.join(text.split())
+
+
+def __getattr__(name: str) -> object:
+    # the error classes stay importable from here without loading params (numpy) up front
+    if name in ('ConfigError', 'UserError'):
+        from tdc_control import params
+        return getattr(params, name)
+    raise AttributeError(f'module {__name__!r} has no attribute {name!r}')
 
 
 __all__ = ['ConfigError', 'UserError', 'build_parser', 'main']

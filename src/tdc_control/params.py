@@ -17,7 +17,9 @@ from __future__ import annotations
 import array
 import difflib
 import math
+import os
 import re
+import stat
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -247,6 +249,35 @@ def yaml_load(text: str) -> Any:
     return yaml.load(text, Loader=_ParamsLoader)
 
 
+def read_text_file(path: str | Path, what: str, *, allow_empty: bool = False) -> str:
+    """The UTF-8 text of a file the user named (``what``: 'params file', 'bag metadata', …),
+    or one :class:`ConfigError` naming the file and what is wrong with it: missing,
+    unreadable, a directory, not a regular file (a FIFO, socket or device: never opened, as
+    reading one can block for ever), empty (only whitespace; unless ``allow_empty``), not
+    UTF-8 (a binary file)."""
+    path = Path(path)
+    try:
+        mode = os.stat(path).st_mode
+    except OSError as exc:
+        raise ConfigError(f'{path}: cannot read {what} ({exc.strerror})') from None
+    if stat.S_ISDIR(mode):
+        raise ConfigError(f'{path}: {what} is a directory, expected a file')
+    if not stat.S_ISREG(mode):
+        raise ConfigError(f'{path}: {what} is not a regular file (a FIFO, socket or device)')
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise ConfigError(f'{path}: cannot read {what} ({exc.strerror})') from None
+    try:
+        text = data.decode('utf-8')
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f'{path}: {what} is not UTF-8 text (byte {exc.start}: '
+                          f'{data[exc.start:exc.start + 1]!r}; a binary file?)') from None
+    if not allow_empty and not text.strip():
+        raise ConfigError(f'{path}: {what} is empty')
+    return text
+
+
 def flatten(tree: Mapping[str, Any], prefix: str = '') -> Params:
     """Flatten nested maps to dotted parameter names, as rcl's params-file parser does."""
     flat: Params = {}
@@ -266,10 +297,7 @@ def load_params_file(path: str | Path, node_name: str | None = None) -> Params:
     given, so node-specific values win, as with ``--params-file``.
     """
     path = Path(path)
-    try:
-        text = path.read_text(encoding='utf-8')
-    except OSError as exc:
-        raise ConfigError(f'{path}: cannot read params file ({exc.strerror})') from None
+    text = read_text_file(path, 'params file')
     try:
         document = yaml_load(text)
     except yaml.YAMLError as exc:

@@ -21,7 +21,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from scipy.stats import qmc
 
 from tdc_control.params import ConfigError, positive_int, yaml_load
 from tdc_control.reference import Reference
@@ -44,6 +43,7 @@ def box_samples(lower: Any, upper: Any, count: int) -> Array:
     if (hi < lo).any():
         raise ConfigError(f'joint ranges: lower {lo.tolist()!r} must be <= upper '
                           f'{hi.tolist()!r}')
+    from scipy.stats import qmc  # scipy.stats loads in a second: only when sampling
     unit = qmc.Halton(d=lo.size, scramble=False).random(max(count - 1, 1))[:count - 1]
     centre = np.full((1, lo.size), 0.5)
     return lo + np.vstack([unit, centre]) * (hi - lo)

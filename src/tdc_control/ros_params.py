@@ -42,6 +42,12 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+from tdc_control.param_sections import (
+    name_origins,
+    package_parameter_names,
+    params_files,
+    sort_unknown,
+)
 from tdc_control.params import ConfigError, Params, ParamSpec, check_names
 
 # moved to tdc_control.ros.input; the name stays importable from here
@@ -107,14 +113,30 @@ _FRAMEWORK_PREFIXES = ('qos_overrides.',)
 _FRAMEWORK_NAMES = ('use_sim_time', 'start_type_description_service')
 
 
+# The arguments rclpy was initialised with by run_node (None: sys.argv's), for the paths of
+# the params files: rclpy keeps only the parameters they gave, not which section gave them.
+_init_args: list[str] | None = None
+
+
 def check_overrides(node: Node, specs: Iterable[ParamSpec]) -> None:
     """Refuse overrides (``-p NAME:=…``, params file entries) that name no parameter of
-    the node: a typo such as ``m_barr`` would otherwise be ignored in silence."""
+    the node: a typo such as ``m_barr`` would otherwise be ignored in silence. A name that
+    only a wildcard section (``/**``) of a params file gives is another node's there: one of
+    this package's other node is skipped, any other one logged as a warning
+    (:mod:`tdc_control.param_sections`)."""
     overrides: Mapping[str, Parameter] = getattr(node, '_parameter_overrides', {})
     names = [name for name in overrides if not name.startswith(_FRAMEWORK_PREFIXES)
              and name not in _FRAMEWORK_NAMES]
-    check_names(names, {spec.name for spec in specs} | set(node._parameters),
-                'parameter overrides (--ros-args -p, --params-file)')
+    known = {spec.name for spec in specs} | set(node._parameters)
+    where = 'parameter overrides (--ros-args -p, --params-file)'
+    if all(name in known for name in names):
+        return
+    files = params_files(sys.argv if _init_args is None else _init_args)
+    origins = name_origins(files, node.get_fully_qualified_name())
+    _, warnings = sort_unknown(names, known, package_parameter_names(node.get_name()),
+                               origins, where)
+    for line in warnings:
+        node.get_logger().warning(line)
 
 
 def declare_specs(node: Node, specs: Iterable[ParamSpec],
@@ -231,9 +253,11 @@ def run_node(factory: Callable[[], Node], name: str, args: Sequence[str] | None 
     :class:`ConfigError` from the node's constructor (a value breaking its rule, an unknown
     parameter name). Anything else is a bug and keeps its traceback.
     """
+    global _init_args
+    _init_args = None if args is None else list(args)
     try:
         with _stderr_kept_on_success():
-            rclpy.init(args=None if args is None else list(args))
+            rclpy.init(args=_init_args)
     except (RuntimeError, ValueError) as exc:  # rcl refuses the arguments (RCLError)
         print(f'{name}: error: {rcl_error_line(exc)}', file=sys.stderr)
         return 2

@@ -1,4 +1,4 @@
-"""Per-joint metrics that catch a bad run at a glance (pure numpy/scipy, no ROS).
+"""Per-joint metrics that catch a bad run at a glance (numpy only, no ROS).
 
 An RMS error of a millirad and a max effort at the limit say nothing about a loop whose
 effort oscillates between the torque limits; these do. From the effort τ(k) (the command),
@@ -8,9 +8,10 @@ the tracking error e(k) and, where known, the effort limit or which ticks were s
   (τ ≠ its unsaturated value where that is known, else |τ| ≥ limit·(1 − 1e-9)); NaN when
   neither is known.
 - ``effort_hf_rms``: the RMS after the settling window of the effort's high-frequency part,
-  τ minus its zero-phase low-pass (4th-order Butterworth ``sosfiltfilt``, cutoff
+  τ's zero-phase 4th-order Butterworth high-pass (:mod:`tdc_control.spectrum`, cutoff
   ``cutoff_hz``, default 5 Hz: above the motions an arm tracks, below the 17–22 Hz at which
-  TDC chatters on real arms); ``effort_lf_rms`` the RMS of the rest (load, gravity, motion).
+  TDC chatters on real arms); ``effort_lf_rms`` the RMS of the rest, τ minus it (load,
+  gravity, motion).
 - ``oscillation_hz``: the dominant frequency of that high-frequency part (peak of its
   Hann-windowed periodogram above the cutoff, refined by a parabola through the log power of
   the peak bin and its neighbours when both are in the band); never outside the band, NaN
@@ -22,7 +23,7 @@ the tracking error e(k) and, where known, the effort limit or which ticks were s
 - the error and effort maxima (and the RMS error) over the whole run and after the settling
   window ``settle_s`` (default 0.2 s), so a start transient does not hide the rest.
 
-Short runs (the settled part shorter than the filter's padding) get NaN for the
+Short runs (the settled part shorter than 27 ticks, ``sosfiltfilt``'s padding) get NaN for the
 high-frequency metrics and no chatter verdict.
 """
 
@@ -34,9 +35,9 @@ from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
-from scipy import signal
 
 from tdc_control.params import ConfigError
+from tdc_control.spectrum import hann_power, zero_phase_highpass
 
 Array = np.ndarray
 
@@ -119,12 +120,7 @@ def dominant_frequency(values: Array, sample_period: float, above_hz: float) -> 
     scale = float(np.max(np.abs(values)))
     if scale == 0.0 or float(np.ptp(values)) <= 1e-12 * scale:
         return math.nan
-    freqs, power = signal.periodogram(values, fs=1.0 / sample_period, window='hann',
-                                      detrend='constant')
-    if len(values) % 2 == 0:
-        # the one-sided periodogram doubles every bin but DC and Nyquist: undo that at
-        # Nyquist so that bins compare as |X(f)|² (an impulse's spectrum is flat)
-        power[-1] *= 2.0
+    freqs, power = hann_power(values, sample_period)
     band = np.flatnonzero(freqs > above_hz)
     if band.size == 0:
         return math.nan
@@ -179,11 +175,9 @@ def run_metrics(time_s: Array, error: Array, effort: Array, joints: Sequence[str
     frequency = np.full(n, math.nan)
     chatter = np.zeros(n, dtype=bool)
     nyquist = 0.5 / period if math.isfinite(period) and period > 0 else 0.0
-    sos = (signal.butter(FILTER_ORDER, cutoff_hz, 'highpass', fs=1.0 / period, output='sos')
-           if cutoff_hz < nyquist else None)
     padding = 3 * (2 * FILTER_ORDER + 1)
-    if sos is not None and count > padding and np.isfinite(effort).all():
-        high = signal.sosfiltfilt(sos, effort, axis=0)
+    if cutoff_hz < nyquist and count > padding and np.isfinite(effort).all():
+        high = zero_phase_highpass(effort, period, cutoff_hz, FILTER_ORDER)
         hf, lf = high[settled], (effort - high)[settled]
         hf_rms, lf_rms = _rms(hf), _rms(lf)
         frequency = np.array([dominant_frequency(hf[:, j], period, cutoff_hz)

@@ -329,6 +329,7 @@ def simulate(controller: Mapping[str, Any], plant_params: Mapping[str, Any],
     law = build_law(controller, plant.n_joints)
     reference = Reference.from_params(controller, plant.n_joints)
     ticks = period_count(duration_s, law.sample_period)
+    plant.expect_steps(ticks)
     schedule = EventSchedule(events, controller, plant, law.sample_period, ticks)
     result = run_closed_loop(law, plant, reference, duration_s, start='plant',
                              events=schedule, latency=latency,

@@ -41,9 +41,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from typing import Any
 
-import control
 import numpy as np
-from scipy.optimize import brentq
 
 from tdc_control.laws.filtered_tdc import FILTER_PLACEMENTS, filter_coefficients
 from tdc_control.params import ConfigError, check_choice, positive_float
@@ -74,6 +72,7 @@ def stable_intervals(radius: Callable[[float], float], grid: Sequence[float] | A
         lo, hi = points[i], points[i + 1]
         if not (math.isfinite(values[i]) and math.isfinite(values[i + 1])):
             return lo if values[i] < 0 else hi
+        from scipy.optimize import brentq
         return float(brentq(lambda x: radius(x) - threshold, lo, hi,
                             xtol=xtol_relative * abs(hi) + 1e-300,
                             rtol=4.0 * np.finfo(float).eps))
@@ -133,6 +132,7 @@ def _spectral_radius(poly: Array) -> float:
 # ------------------------------------------------------------------ paper 000
 def inertia_plant(inertia: float, sample_period: float) -> Any:
     """ZOH discretisation of 1/(M s²) at period L (``control.c2d``)."""
+    import control  # python-control (and scipy) load in a second: at first use
     inertia = positive_float('inertia', inertia)
     period = positive_float('sample_period', sample_period)
     return control.c2d(control.tf([1.0], [inertia, 0.0, 0.0]), period, method='zoh')
@@ -309,12 +309,14 @@ class FilteredTdcLoop:
 
 def azimuth_plant_tf(b: float, omega_n: float, zeta_n: float, sample_period: float) -> Any:
     """G_p(z): ``control.c2d`` (ZOH) of b/(s² + 2ζ_nω_n·s + ω_n²), 001-eqs. (1), (12)."""
+    import control  # python-control (and scipy) load in a second: at first use
     continuous = control.tf([b], [1.0, 2.0 * zeta_n * omega_n, omega_n**2])
     return control.c2d(continuous, sample_period, method='zoh')
 
 
 def filtered_tdc_open_loop(loop: FilteredTdcLoop) -> Any:
     """G(z) of 001-eq. (14) from the block diagram (module docstring), minimal form."""
+    import control  # python-control (and scipy) load in a second: at first use
     period = loop.sample_period
     plant = azimuth_plant_tf(loop.b, loop.omega_n, loop.zeta_n, period)
     delay = control.tf([1.0], [1.0, 0.0], period)                   # z⁻¹
@@ -341,6 +343,7 @@ def paper_open_loop(loop: FilteredTdcLoop) -> Any:
     Eq. (12) with b₁ = 1 − e^(−α)cos β − (α/β)e^(−α)sin β (README: sin, not cos), eq. (13)
     with c = b/ω_n², eq. (14) with the filter factor (z − 1)/a_f1. Needs 0 < ζ_n < 1.
     """
+    import control  # python-control (and scipy) load in a second: at first use
     if loop.filter_placement != 'tde_loop':
         raise ConfigError(f'filter_placement: {loop.filter_placement!r}: the closed form of '
                           'eq. (14) is for tde_loop')
@@ -398,6 +401,7 @@ def analyze_filtered_tdc(loop: FilteredTdcLoop) -> LoopAnalysis:
     Margins are those of the Nyquist curve of G(z) (001-eq. 14, Fig. 4); they are only
     meaningful when ``stable`` (the closed loop's poles are all inside the unit circle).
     """
+    import control  # python-control (and scipy) load in a second: at first use
     g = filtered_tdc_open_loop(loop)
     gm, pm, _, w_pc, w_gc, _ = control.stability_margins(g)
     poles = closed_loop_poles(g)

@@ -133,6 +133,11 @@ def substeps(theta: float, omega: float, effort_nm: float, h: float, inertia: fl
     return theta, omega
 
 
+# Runs shorter than this many steps are integrated in Python: numba's import and cache load
+# (about 1 s) cost more than the compiled sub-steps save (~80 µs a step).
+COMPILE_FROM_STEPS = 10_000
+
+
 @functools.cache
 def compiled_substeps() -> Callable[..., tuple[float, float]]:
     """:func:`substeps` compiled by numba (cached on disk next to this module, or in the
@@ -180,7 +185,8 @@ class Arm1Dof(Plant):
                              'for model arm_1dof')
         self.params = params
         self.joint_names = tuple(joint_names)
-        self._substeps = compiled_substeps()
+        # compiled at the first step unless expect_steps chose (a short run stays in Python)
+        self._substeps: Callable[..., tuple[float, float]] | None = None
         # ((params, period), substep_constants of them): kept while both stay
         self._constants: tuple[tuple[Arm1DofParams, float], tuple[Any, ...]] | None = None
         self.reset([initial_position])
@@ -215,6 +221,13 @@ class Arm1Dof(Plant):
         super().set_runtime_params(params)
         self.params = self._physical(params, self.params)
 
+    def expect_steps(self, count: int | None) -> None:
+        """Below ``COMPILE_FROM_STEPS`` steps the Python sub-steps (the same bits, ~80 µs a
+        step) finish before numba would have loaded its compiled one (about a second);
+        otherwise, or open-ended, compiled now rather than at the first step."""
+        short = count is not None and count < COMPILE_FROM_STEPS
+        self._substeps = substeps if short else compiled_substeps()
+
     def reset(self, position: Any) -> None:
         theta = finite_float('position', np.asarray(position, dtype=float).reshape(-1)[0])
         self.state = Arm1DofState(theta, 0.0, float(self.holding_effort([theta])[0]))
@@ -235,6 +248,8 @@ class Arm1Dof(Plant):
         if cached is None or cached[0] != key:
             cached = self._constants = (key, substep_constants(*key))
         state = self.state
+        if self._substeps is None:
+            self._substeps = compiled_substeps()
         theta, omega = self._substeps(state.position_rad, state.velocity_rad_s, value,
                                       *cached[1])
         self.state = Arm1DofState(theta, omega, value)

@@ -32,7 +32,6 @@ from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
-import scipy.linalg
 
 from tdc_control.azimuth_nominal import DEG, NOMINAL_B_RAD, NOMINAL_OMEGA_N, NOMINAL_ZETA_N
 from tdc_control.params import ParamSpec, finite_float, positive_float
@@ -99,6 +98,7 @@ def zoh_discretise(a: Array, b: Array, period: float) -> tuple[Array, Array]:
     block = np.zeros((n + m, n + m))
     block[:n, :n] = a
     block[:n, n:] = b
+    import scipy.linalg  # a second of import for the one model that needs it
     expm = scipy.linalg.expm(block * period)
     return expm[:n, :n], expm[:n, n:]
 

@@ -60,6 +60,11 @@ class Plant(abc.ABC):
     def measure(self) -> Measurement:
         """The sensors' reading now."""
 
+    def expect_steps(self, count: int | None) -> None:
+        """A hint before the first step: about ``count`` steps follow (None: open-ended, a
+        node's run). A model whose integrator can be compiled decides here whether compiling
+        pays for the run; by default nothing."""
+
     def set_runtime_params(self, params: Mapping[str, Any]) -> None:
         """Change run-time parameters (e.g. a payload); the state is kept."""
         unknown = set(params) - set(self.RUNTIME_PARAMS)

@@ -116,6 +116,7 @@ class PlantNode(CheckedParameters):
         self._specs = specs
         self.params = declare_specs(self, specs.values())
         self.plant = build_plant(self.params)
+        self.plant.expect_steps(None)  # any compiling before the first state, not during
         self.joints = self.plant.joint_names
         self.n = self.plant.n_joints
         self.period = positive_float('sample_period', self.params['sample_period'])

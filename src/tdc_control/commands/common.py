@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import difflib
 import json
+import sys
 from collections.abc import Iterable, Sequence
 from typing import Any
 
@@ -12,6 +13,7 @@ import numpy as np
 
 from tdc_control import interface
 from tdc_control.node_specs import PLANT_NODE_SPECS
+from tdc_control.param_sections import name_origins, package_parameter_names, sort_unknown
 from tdc_control.params import (
     ConfigError,
     Params,
@@ -22,23 +24,41 @@ from tdc_control.params import (
     period_count,
 )
 from tdc_control.validation import controller_specs, validate_params
-from tdc_plant_sim import plant_specs
-from tdc_plant_sim.registry import MODEL_SPEC, check_plant_params
+
+# The plant models (and what they import) load when a plant is checked, not when a command
+# registers its arguments: tdc_plant_sim is imported inside the functions below.
 
 CONTROLLER_NODE = interface.CONTROLLER_NODE
 PLANT_NODE = interface.PLANT_NODE
 
 
 def _plant_names(model: Any) -> set[str]:
+    from tdc_plant_sim import plant_specs
     return {s.name for s in plant_specs(model) + PLANT_NODE_SPECS}
+
+
+def _default_model() -> Any:
+    from tdc_plant_sim.registry import MODEL_SPEC
+    return MODEL_SPEC.default
 
 
 def _controller_names() -> set[str]:
     return {s.name for s in controller_specs()}
 
 
-def _check_file_names(params: Params, known: set[str], path: str) -> None:
-    check_names(params, known, f'{path}')
+def _check_file_names(params: Params, known: set[str], path: str, node: str) -> Params:
+    """``params`` of file ``path`` for ``node`` without the names its wildcard sections give
+    for other nodes (:mod:`tdc_control.param_sections`: another node's of this package
+    silently, any other with a warning on stderr); an unknown name of the node's own section
+    is a ConfigError."""
+    if all(name in known for name in params):
+        return params
+    origins = name_origins([path], f'/{node}')
+    dropped, warnings = sort_unknown(params, known, package_parameter_names(node), origins,
+                                     path)
+    for line in warnings:
+        print(f'warning: {line}', file=sys.stderr)
+    return {name: value for name, value in params.items() if name not in dropped}
 
 
 def load_controller(path: str, overrides: Sequence[str] = (),
@@ -47,8 +67,8 @@ def load_controller(path: str, overrides: Sequence[str] = (),
     it: unknown names refused, every value by its spec's rule, and (given ``n_joints``,
     else from its ``joints``) the whole set by :func:`validate_params`. The values as given
     (ints as floats for doubles); defaults are not filled in."""
-    params = load_params_file(path, CONTROLLER_NODE)
-    _check_file_names(params, _controller_names(), path)
+    params = _check_file_names(load_params_file(path, CONTROLLER_NODE), _controller_names(),
+                               path, CONTROLLER_NODE)
     for text in overrides:
         name, value = parse_override(text)
         check_names([name], _controller_names(), f'--set {name}')
@@ -73,6 +93,8 @@ def load_plant(path: str, overrides: Sequence[str] = ()) -> Params:
     """A plant params file with ``NAME=VALUE`` overrides: names checked against the model's
     and the plant node's specs, values by their rules."""
     params = load_params_file(path, PLANT_NODE)
+    params = _check_file_names(params, _plant_names(params.get('model', _default_model())),
+                               path, PLANT_NODE)
     for text in overrides:
         name, value = parse_override(text)
         params[name] = value
@@ -80,6 +102,7 @@ def load_plant(path: str, overrides: Sequence[str] = ()) -> Params:
 
 
 def check_plant(params: Params, where: str) -> Params:
+    from tdc_plant_sim.registry import MODEL_SPEC, check_plant_params
     check_names(params, _plant_names(params.get('model', MODEL_SPEC.default)), where)
     checked = check_plant_params(params)
     return check_specs(checked, PLANT_NODE_SPECS)
@@ -94,13 +117,15 @@ def load_configs(controller_path: str, plant_path: str,
     An override goes to every file that has the name; a name neither has goes to the file
     whose law/model declares it; a name nobody declares is an error.
     """
+    from tdc_plant_sim.registry import MODEL_SPEC
     controller = load_params_file(controller_path, CONTROLLER_NODE)
     plant = load_params_file(plant_path, PLANT_NODE)
     controller_names = _controller_names()
-    _check_file_names(controller, controller_names, controller_path)
+    controller = _check_file_names(controller, controller_names, controller_path,
+                                   CONTROLLER_NODE)
     model = plant.get('model', MODEL_SPEC.default)
     plant_names = _plant_names(model)
-    _check_file_names(plant, plant_names, plant_path)
+    plant = _check_file_names(plant, plant_names, plant_path, PLANT_NODE)
     for text in overrides:
         name, value = parse_override(text)
         targets = [params for params in (controller, plant) if name in params]
