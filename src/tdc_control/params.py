@@ -290,6 +290,27 @@ def flatten(tree: Mapping[str, Any], prefix: str = '') -> Params:
     return flat
 
 
+def write_text_file(path: str | Path, text: str, what: str) -> None:
+    """Write ``text`` (UTF-8) to a file the user named, replacing a regular file; a
+    :class:`ConfigError` naming it for a directory or anything not a regular file (a FIFO
+    would block until someone reads it) and for what the system refuses."""
+    path = Path(path)
+    try:
+        mode = os.stat(path).st_mode
+    except FileNotFoundError:
+        mode = None
+    except OSError as exc:
+        raise ConfigError(f'{path}: cannot write {what} ({exc.strerror})') from None
+    if mode is not None and stat.S_ISDIR(mode):
+        raise ConfigError(f'{path}: {what} is a directory, expected a file name')
+    if mode is not None and not stat.S_ISREG(mode):
+        raise ConfigError(f'{path}: {what} is not a regular file (a FIFO, socket or device)')
+    try:
+        path.write_text(text, encoding='utf-8')
+    except OSError as exc:
+        raise ConfigError(f'{path}: cannot write {what} ({exc.strerror})') from None
+
+
 def load_params_file(path: str | Path, node_name: str | None = None) -> Params:
     """Read a ROS 2 params file and return its parameters as a flat ``{name: value}`` map.
 

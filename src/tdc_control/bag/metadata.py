@@ -51,7 +51,7 @@ from typing import Any
 
 import yaml
 
-from tdc_control.params import UserError
+from tdc_control.params import ConfigError, UserError, read_text_file
 
 VERSION = 9
 STORAGE = 'mcap'
@@ -376,12 +376,11 @@ def load_metadata_text(text: str, where: str) -> BagMetadata:
 def read_metadata(directory: Path) -> BagMetadata:
     """Parse and check ``DIR/metadata.yaml``; BagError names the file and the field."""
     path = Path(directory) / METADATA_FILE
-    try:
-        text = path.read_text('utf-8')
-    except FileNotFoundError:
+    if not os.path.lexists(path):
         raise BagError(f'{path}: no such file (not a rosbag2 bag directory; '
-                       f'`tdc bag recover {directory}` rebuilds it from the bag files)'
-                       ) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise BagError(f'{path}: cannot read ({exc})') from None
+                       f'`tdc bag recover {directory}` rebuilds it from the bag files)')
+    try:
+        text = read_text_file(path, 'bag metadata')
+    except ConfigError as exc:
+        raise BagError(str(exc)) from None
     return load_metadata_text(text, str(path))

@@ -51,6 +51,7 @@ from tdc_control.bag.storage import (
     open_file,
     storage_of,
 )
+from tdc_control.params import ConfigError, read_text_file
 
 STAGING = '.tdc_recover'
 ORIGINAL_SUFFIX = '.orig'
@@ -174,9 +175,9 @@ def _aside(path: Path) -> Path:
 
 def _previous_metadata(directory: Path) -> BagMetadata | None:
     try:
-        return load_metadata_text((directory / METADATA_FILE).read_text('utf-8'),
+        return load_metadata_text(read_text_file(directory / METADATA_FILE, 'bag metadata'),
                                   str(directory / METADATA_FILE))
-    except (BagError, OSError, UnicodeDecodeError):
+    except (BagError, ConfigError):
         return None
 
 

@@ -16,10 +16,9 @@ import subprocess
 import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
-from pathlib import Path
 from typing import Any
 
-from tdc_control.params import ConfigError
+from tdc_control.params import ConfigError, write_text_file
 
 DEFAULT_PORT = 8765
 DEFAULT_HOST = '127.0.0.1'
@@ -63,7 +62,7 @@ def run(args: argparse.Namespace) -> int:
     from tdc_control.view.layout import dumps, layout
     if args.layout is not None:
         joints = [name.strip() for name in args.joints.split(',') if name.strip()]
-        Path(args.layout).write_text(dumps(layout(joints)), encoding='utf-8')
+        write_text_file(args.layout, dumps(layout(joints)), 'layout')
         print(f'tdc view: layout for {", ".join(joints)} written to {args.layout}')
         return 0
     serve(args.host, check_port(args.port))
