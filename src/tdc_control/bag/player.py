@@ -7,6 +7,11 @@ carrying the bag time is published at that rate, for nodes on ``use_sim_time``.
 Timing: each message is due at ``start + (log_time − first − start_offset) / rate`` on the
 monotonic clock; the player sleeps until then (no busy wait) and never publishes early.
 Pausing (``start_paused``, SIGUSR1 toggles) shifts the schedule by the time paused.
+
+Before the first message the player waits, by default, until discovery has matched the
+subscribers already running (the publishers' matched-subscription counts unchanged for
+``SETTLE_QUIET_S``, at most ``SETTLE_MAX_S``): a volatile publisher's first messages are
+otherwise lost to them. ``delay_s`` 0 publishes at once, S > 0 waits S seconds instead.
 """
 
 from __future__ import annotations
@@ -44,7 +49,9 @@ class PlayOptions:
     remaps: dict[str, str] = field(default_factory=dict)
     clock_hz: float = 0.0
     start_paused: bool = False
-    delay_s: float = 0.0
+    # None: wait until the publishers' matched subscriptions settle (at most SETTLE_MAX_S);
+    # 0: publish at once; S > 0: wait S seconds.
+    delay_s: float | None = None
     # Start only when every topic's publisher has matched this many subscriptions (a
     # volatile subscriber misses what is published before the match); 0: do not wait.
     wait_for_subscribers: int = 0
@@ -57,7 +64,7 @@ class PlayOptions:
             raise BagError(f'--start-offset: {self.start_offset_s!r} must be >= 0')
         if self.clock_hz < 0.0:
             raise BagError(f'--clock: {self.clock_hz!r} must be >= 0 (Hz)')
-        if self.delay_s < 0.0:
+        if self.delay_s is not None and not self.delay_s >= 0.0:
             raise BagError(f'--delay: {self.delay_s!r} must be >= 0')
         if self.wait_for_subscribers < 0:
             raise BagError(f'--wait-for-subscribers: {self.wait_for_subscribers!r} must be '
@@ -65,6 +72,13 @@ class PlayOptions:
 
 
 ACK_TIMEOUT_S = 5.0
+# The default wait before the first message: until no publisher's matched-subscription count
+# has changed for SETTLE_QUIET_S after the first match, at most SETTLE_MAX_S in all (what
+# nobody listens to costs that long). Fast DDS announces a new participant five times in its
+# first 0.5 s, then every 3 s: on a loaded 2-core host, running subscribers matched the
+# player's publishers after 0.7-2.8 s (a missed first round waits for the next), hence 4 s.
+SETTLE_QUIET_S = 0.25
+SETTLE_MAX_S = 4.0
 
 
 def play(directory: str, options: PlayOptions, announce: Any = print) -> int:
@@ -109,7 +123,9 @@ def play(directory: str, options: PlayOptions, announce: Any = print) -> int:
         offset_ns = int(options.start_offset_s * 1e9)
         rate = options.rate
         clock_period = 1.0 / options.clock_hz if options.clock_hz else 0.0
-        if options.delay_s:
+        if options.delay_s is None:
+            _wait_until_matches_settle(publishers, state)
+        elif options.delay_s:
             _sleep_until(time.monotonic() + options.delay_s, state)
         if options.wait_for_subscribers:
             _wait_for_subscribers(publishers, options.wait_for_subscribers,
@@ -142,6 +158,25 @@ def play(directory: str, options: PlayOptions, announce: Any = print) -> int:
         for publisher in publishers.values():
             publisher.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S))
     return published
+
+
+def _wait_until_matches_settle(publishers: dict[str, Any], state: dict[str, bool],
+                               quiet_s: float = SETTLE_QUIET_S,
+                               limit_s: float = SETTLE_MAX_S) -> None:
+    """Return once every publisher's matched subscriptions stopped changing: discovery
+    matches the subscribers already running some time after a publisher appears, and what a
+    volatile publisher sends before the match is lost to them. Nothing matched: the limit."""
+    start = time.monotonic()
+    counts = [p.get_subscription_count() for p in publishers.values()]
+    changed = start if any(counts) else None
+    while not state['stop']:
+        now = time.monotonic()
+        if now - start >= limit_s or (changed is not None and now - changed >= quiet_s):
+            return
+        time.sleep(0.01)
+        latest = [p.get_subscription_count() for p in publishers.values()]
+        if latest != counts:
+            counts, changed = latest, time.monotonic()
 
 
 def _wait_for_subscribers(publishers: dict[str, Any], count: int, timeout_s: float,

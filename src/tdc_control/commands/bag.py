@@ -50,8 +50,10 @@ def register(subparsers: Any) -> None:
                       help='publish /clock with the bag time at HZ (default 40)')
     play.add_argument('-p', '--start-paused', action='store_true',
                       help='wait for SIGUSR1 before playing (SIGUSR1 toggles pause)')
-    play.add_argument('-d', '--delay', type=float, default=0.0, metavar='S',
-                      help='wait S seconds after creating the publishers (discovery)')
+    play.add_argument('-d', '--delay', type=float, default=None, metavar='S',
+                      help='wait S seconds after creating the publishers, 0: publish at once '
+                      '(default: until discovery has matched the subscribers already running '
+                      '- their count unchanged for 0.25 s - at most 4 s)')
     play.add_argument('--wait-for-subscribers', type=int, default=0, metavar='N',
                       help='start only when every topic has N matched subscriptions (a '
                       'volatile subscriber misses what is sent before the match; max 30 s)')
