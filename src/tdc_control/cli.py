@@ -44,8 +44,9 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     args_in = list(sys.argv[1:] if argv is None else argv)
     # `ros2 run` appends --ros-args …; the offline tool takes none of them (but the recorder
-    # node of `tdc bag record` does: namespace and remapping rules, as rosbag2's).
-    if '--ros-args' in args_in and args_in[:2] != ['bag', 'record']:
+    # node of `tdc bag record` and the view's node do: namespace and remapping rules).
+    if '--ros-args' in args_in and args_in[:2] != ['bag', 'record'] and args_in[:1] != [
+            'view']:
         args_in = args_in[:args_in.index('--ros-args')]
     args = build_parser().parse_args(args_in)
     from tdc_control.params import UserError

@@ -49,7 +49,22 @@ def register(subparsers: Any) -> None:
                         help='write the Foxglove layout for --joints to FILE and exit')
     parser.add_argument('--joints', default='joint1', metavar='NAME[,NAME...]',
                         help='joint names of the layout (default joint1)')
+    parser.add_argument('--namespace', default=None, metavar='NS',
+                        help='view the loop whose nodes run in namespace NS (as -r __ns:=NS)')
+    parser.add_argument('--ros-args', nargs=argparse.REMAINDER, default=[], dest='ros_args',
+                        metavar='ARG', help='ROS arguments of the view node, as the nodes '
+                        'take them: -r __ns:=/robot -r joint_states:=/arm/joint_states '
+                        '(must come last)')
     parser.set_defaults(func=run)
+
+
+def view_ros_args(namespace: str | None, ros_args: list[str]) -> list[str]:
+    """The view node's ROS arguments: ``--namespace`` as ``-r __ns:=NS`` before the rest."""
+    if namespace is None:
+        return list(ros_args)
+    if not namespace.startswith('/'):
+        namespace = '/' + namespace
+    return ['-r', f'__ns:={namespace}', *ros_args]
 
 
 def check_port(port: int, name: str = '--port') -> int:
@@ -65,12 +80,13 @@ def run(args: argparse.Namespace) -> int:
         write_text_file(args.layout, dumps(layout(joints)), 'layout')
         print(f'tdc view: layout for {", ".join(joints)} written to {args.layout}')
         return 0
-    serve(args.host, check_port(args.port))
+    serve(args.host, check_port(args.port), view_ros_args(args.namespace, args.ros_args))
     return 0
 
 
-def serve(host: str, port: int) -> None:
-    """Run the bridge until SIGINT/SIGTERM."""
+def serve(host: str, port: int, ros_args: list[str] | None = None) -> None:
+    """Run the bridge until SIGINT/SIGTERM; ``ros_args``: the node's (after ``--ros-args``:
+    namespace, remapping rules), so that its topics resolve as the loop's nodes' do."""
     import foxglove
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
@@ -90,7 +106,13 @@ def serve(host: str, port: int) -> None:
                                        context=context)
     except RuntimeError as exc:
         raise OSError(f'--host/--port: cannot serve on {host}:{port} ({exc})') from None
-    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        rclpy.init(args=['tdc_view', '--ros-args', *ros_args] if ros_args else None,
+                   signal_handler_options=SignalHandlerOptions.NO)
+    except (RuntimeError, ValueError) as exc:  # rcl refuses the arguments
+        server.stop()
+        from tdc_control.ros_params import rcl_error_line
+        raise ConfigError(f'--ros-args: {rcl_error_line(exc)}') from None
     node = None
     try:
         node = rclpy.create_node('tdc_view', start_parameter_services=False,

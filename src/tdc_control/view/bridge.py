@@ -22,7 +22,7 @@ from rclpy.serialization import deserialize_message
 
 from tdc_control.bag import schema
 from tdc_control.ros.input import RawTaker, take_all
-from tdc_control.view.channels import STATE_TOPIC, VIEW_TOPICS, named_state, state_schema
+from tdc_control.view.channels import STATE_NAME, VIEW_NAMES, named_state, state_schema
 
 DEPTH = 100
 STATE_TYPE = 'std_msgs/msg/Float64MultiArray'
@@ -31,13 +31,15 @@ STATE_TYPE = 'std_msgs/msg/Float64MultiArray'
 class ViewBridge:
     """Bridge ``topics`` of ``node``'s graph onto the Foxglove ``context`` (its server)."""
 
-    def __init__(self, node: Node, context: Any, topics: Sequence[str] = VIEW_TOPICS,
+    def __init__(self, node: Node, context: Any, topics: Sequence[str] = VIEW_NAMES,
                  poll_s: float = 0.2, announce: Callable[[str], None] | None = None) -> None:
         import foxglove
         self._foxglove = foxglove
         self.node = node
         self.context = context
-        self.topics = tuple(topics)
+        # resolved as the loop's nodes resolve theirs: the node's namespace, remapping rules
+        self.topics = tuple(node.resolve_topic_name(name) for name in topics)
+        self.state_topic = node.resolve_topic_name(STATE_NAME)
         self.channels: dict[str, Any] = {}
         self.received: dict[str, int] = {topic: 0 for topic in self.topics}
         self._subscriptions: dict[str, Any] = {}
@@ -70,7 +72,7 @@ class ViewBridge:
             self.node.get_logger().warning(f'not viewing {name}: {exc}')
             self._subscriptions[name] = None
             return
-        if name == STATE_TOPIC and type_name == STATE_TYPE:
+        if name == self.state_topic and type_name == STATE_TYPE:
             # Advertised now, before the first tick, so that a client is subscribed by then.
             self.channels[name] = self._foxglove.Channel(name, schema=state_schema(),
                                                          context=self.context)
@@ -98,8 +100,8 @@ class ViewBridge:
 
     def _on_state(self, data: bytes, info: dict[str, Any]) -> None:
         from std_msgs.msg import Float64MultiArray
-        self.received[STATE_TOPIC] += 1
-        channel = self.channels[STATE_TOPIC]
+        self.received[self.state_topic] += 1
+        channel = self.channels[self.state_topic]
         if not channel.has_sinks():     # nobody watches: skip the decoding
             return
         msg = deserialize_message(data, Float64MultiArray)
@@ -110,7 +112,7 @@ class ViewBridge:
                                  'expected 2 (fields, joints)')
             _, message = named_state(labels[0], labels[1], msg.data)
         except ValueError as exc:
-            self.node.get_logger().warning(f'{STATE_TOPIC}: not shown: {exc}',
+            self.node.get_logger().warning(f'{self.state_topic}: not shown: {exc}',
                                            throttle_duration_sec=5.0)
             return
         channel.log(json.dumps(message, allow_nan=False),

@@ -21,6 +21,11 @@ STATE_TOPIC = f'/{CONTROLLER_NODE}/controller_state'
 # The ROS topics the view forwards as they are (CDR, ros2msg schema).
 PASSTHROUGH_TOPICS = ('/joint_states', '/effort_commands', '/diagnostics')
 VIEW_TOPICS = (*PASSTHROUGH_TOPICS, STATE_TOPIC)
+# The same as the view node resolves them in its namespace, with its remapping rules, as the
+# loop's nodes resolve theirs (the controller's ``~/controller_state`` is ``NS/tdc_controller/
+# controller_state``); in the root namespace without rules they are VIEW_TOPICS.
+STATE_NAME = f'{CONTROLLER_NODE}/controller_state'
+VIEW_NAMES = ('joint_states', 'effort_commands', '/diagnostics', STATE_NAME)
 STATE_SCHEMA_NAME = 'tdc_control/ControllerState'
 # Per joint: every field of the state layout but the stamp, which is the message's own.
 JOINT_FIELDS = tuple(name for name in FIELDS if name != 'stamp')
