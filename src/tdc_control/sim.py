@@ -32,6 +32,7 @@ from tdc_control.latency import DelayLine, LatencyModel
 from tdc_control.laws import Law, build_law, law_specs
 from tdc_control.params import ConfigError, parse_override, period_count, positive_float
 from tdc_control.reference import REFERENCE_SPECS, Reference
+from tdc_control.reference_blend import BlendedReference, blended, start_gap_warning
 from tdc_control.run_metrics import DEFAULT_CUTOFF_HZ, DEFAULT_SETTLE_S, RunMetrics, run_metrics
 from tdc_control.validation import validate_params
 from tdc_plant_sim import build_plant
@@ -327,7 +328,10 @@ def simulate(controller: Mapping[str, Any], plant_params: Mapping[str, Any],
     notes = effort_limit_notes(controller, plant)
     controller = plant_effort_limit(controller, plant)
     law = build_law(controller, plant.n_joints)
-    reference = Reference.from_params(controller, plant.n_joints)
+    reference: Any = Reference.from_params(controller, plant.n_joints)
+    start = plant.measure().position
+    gap = start_gap_warning(plant.joint_names, start, reference.sample(0.0).position)
+    reference = blended(reference, controller, start)
     ticks = period_count(duration_s, law.sample_period)
     plant.expect_steps(ticks)
     schedule = EventSchedule(events, controller, plant, law.sample_period, ticks)
@@ -339,4 +343,7 @@ def simulate(controller: Mapping[str, Any], plant_params: Mapping[str, Any],
     result.meta['events'] = [{'time_s': e.time_s, 'name': e.name, 'value': e.value}
                              for e in events]
     result.meta['plant_notes'] = list(getattr(plant, 'notes', ())) + notes
+    # said unless the blend takes the gap away
+    result.meta['start_notes'] = ([gap] if gap and not isinstance(reference, BlendedReference)
+                                  else [])
     return result

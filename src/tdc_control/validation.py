@@ -17,12 +17,13 @@ from tdc_control.laws import LAW_SPEC, LAWS, law_specs
 from tdc_control.node_specs import CONTROLLER_NODE_SPECS
 from tdc_control.params import Params, ParamSpec, check_names, check_specs
 from tdc_control.reference import REFERENCE_SPECS, Reference
+from tdc_control.reference_blend import BLEND_SPECS
 
 
 def controller_specs() -> tuple[ParamSpec, ...]:
     """Every parameter of the controller: laws, reference and the node's own, once each."""
     specs: dict[str, ParamSpec] = {}
-    for spec in CONTROLLER_NODE_SPECS + law_specs() + REFERENCE_SPECS:
+    for spec in CONTROLLER_NODE_SPECS + law_specs() + REFERENCE_SPECS + BLEND_SPECS:
         specs.setdefault(spec.name, spec)
     return tuple(specs.values())
 

@@ -77,7 +77,8 @@ def summarise(result: SimResult, settle_s: float = DEFAULT_SETTLE_S,
     summary = result.summary()
     metrics = result.metrics(settle_s, cutoff_hz)
     summary['metrics'] = metrics.as_dict()
-    summary['warnings'] = metrics.warnings()
+    summary['warnings'] = [f'start: {note}' for note in result.meta.get('start_notes', [])
+                           ] + metrics.warnings()
     summary['events'] = result.meta.get('events', [])
     step = step_metrics(result.time_s, result.reference, result.position)
     if step is not None:
@@ -97,6 +98,8 @@ def run(args: argparse.Namespace) -> int:
                           progress=progress.update_to)
     for note in result.meta.get('plant_notes', []):
         print(f'plant: {note}', file=sys.stderr)
+    for note in result.meta.get('start_notes', []):
+        print(f'start: {note}', file=sys.stderr)
     if args.output:
         from tdc_control.sim_bag import write_sim_bag
         write_sim_bag(result, args.output)

@@ -1,0 +1,96 @@
+"""A 7-joint arm left at its model's qpos0 while the reference oscillates about another pose
+(Franka's ready pose, as in a Menagerie Panda run): `tdc sim` names every joint that starts
+far from θ_d(0); ``reference.start_from_state`` starts θ_d at the plant and joins the
+configured reference within ``reference.blend_time``."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tdc_control import cli
+from tdc_control.commands.common import load_configs
+from tdc_control.sim import simulate
+
+READY = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]   # Franka's ready pose (rad)
+FAR = ('joint2', 'joint4', 'joint6', 'joint7')
+JOINTS = [f'joint{i + 1}' for i in range(7)]
+
+
+def arm7(directory: Path) -> Path:
+    """A 7-hinge chain (z y z y z y z axes), light links, qpos0 = 0, ranges ±2.9 rad."""
+    body = ''
+    for i in reversed(range(7)):
+        axis = '0 0 1' if i % 2 == 0 else '0 1 0'
+        body = (f'<body name="link{i + 1}" pos="0 0 0.1"><joint name="joint{i + 1}" '
+                f'axis="{axis}" range="-2.9 2.9" armature="0.1" damping="0.5"/>'
+                f'<inertial pos="0 0 0.05" mass="{1.0 - 0.1 * i:g}" '
+                f'diaginertia="0.01 0.01 0.005"/>{body}</body>')
+    model = directory / 'arm7.xml'
+    model.write_text('<mujoco model="arm7"><compiler angle="radian" inertiafromgeom="false"/>'
+                     '<option timestep="0.0005" gravity="0 0 -9.81"><flag contact="disable"/>'
+                     '</option><default><joint type="hinge" limited="true"/></default>'
+                     f'<worldbody>{body}</worldbody></mujoco>')
+    return model
+
+
+def configs(tmp_path: Path) -> tuple[Path, Path]:
+    n = 7
+    controller = tmp_path / 'controller.yaml'
+    controller.write_text(
+        '/**:\n  ros__parameters:\n    law: tdcim\n'
+        f'    joints: {JOINTS}\n    sample_period: 0.001\n'
+        f'    m_bar: {[0.05] * n}\n    k_d: {[20.0] * n}\n    k_p: {[100.0] * n}\n'
+        f'    effort_limit: {[80.0] * n}\n'
+        '    reference:\n      generator: sine\n'
+        f'      amplitude: {[0.1] * n}\n      frequency: {[0.5] * n}\n'
+        f'      offset: {READY}\n')
+    plant = tmp_path / 'plant.yaml'
+    plant.write_text('/**:\n  ros__parameters:\n    model: mujoco\n'
+                     f'    mujoco.model: {arm7(tmp_path)}\n    sample_period: 0.001\n')
+    return controller, plant
+
+
+def test_tdc_sim_names_every_joint_that_starts_far_from_the_reference(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    controller, plant = configs(tmp_path)
+    assert cli.main(['sim', '--controller', str(controller), '--plant', str(plant),
+                     '--duration', '0.2', '--json']) == 0
+    captured = capsys.readouterr()
+    start_lines = [line for line in captured.err.splitlines() if line.startswith('start: ')]
+    assert len(start_lines) == 1, captured.err
+    line = start_lines[0]
+    for joint, target in zip(JOINTS, READY):
+        named = f'{joint} at 0 rad, θ_d(0) = {target:.4g} rad'
+        assert (named in line) is (joint in FAR), (joint, line)
+    summary = json.loads(captured.out)
+    assert summary['warnings'][0] == line
+
+
+def test_start_from_state_starts_at_the_plant_and_joins_the_reference_at_the_blend_time(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    controller, plant = configs(tmp_path)
+    blend_s = 0.5
+    c, p = load_configs(str(controller), str(plant),
+                        ['reference.start_from_state=true', f'reference.blend_time={blend_s}'])
+    plain_c, plain_p = load_configs(str(controller), str(plant))
+    blended = simulate(c, p, 1.0)
+    plain = simulate(plain_c, plain_p, 1.0)
+    assert blended.meta['start_notes'] == [] and plain.meta['start_notes']
+    np.testing.assert_array_equal(blended.reference[0], np.zeros(7))    # where the plant is
+    after = blended.time_s >= blend_s
+    np.testing.assert_array_equal(blended.reference[after], plain.reference[after])
+    # smooth in between: no step larger than the configured motion's own plus the blend's
+    # peak rate (15/8 · gap / T per second)
+    steps = np.abs(np.diff(blended.reference, axis=0)).max(axis=0)
+    gap = np.abs(np.array(READY))          # θ_d(0) − θ(0): the plant starts at 0
+    bound = (1.875 * gap / blend_s + 2 * math.pi * 0.5 * 0.1) * 1e-3 * 1.01
+    assert (steps <= bound + 1e-12).all(), (steps, bound)
+    # and the start is tracked: no error near the gap, unlike the plain start
+    far = [JOINTS.index(j) for j in FAR]
+    assert np.abs(plain.position[0, far] - plain.reference[0, far]).min() > 0.7
+    assert np.abs(blended.position - blended.reference)[:, far].max() < 0.1
