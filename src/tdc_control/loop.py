@@ -65,6 +65,7 @@ from tdc_control.params import (
 )
 from tdc_control.realtime import LatencyHistogram, RunningMoments
 from tdc_control.reference import REFERENCE_SPECS, Reference, ReferenceSample, tick_time_s
+from tdc_control.reference_blend import start_gap_warning
 from tdc_control.reference_stream import Knot, ReferenceStream
 from tdc_control.trajectory import (
     JointTrajectoryReference,
@@ -541,6 +542,7 @@ class ControlLoop:
             raise ValueError(f'joint_names: {list(joint_names)!r} name {len(joint_names)} '
                              f'joints; expected n_joints = {n_joints}')
         self.n = n_joints
+        self.joint_names = tuple(joint_names)
         self.config = build_config(params, n_joints)
         self.law = self.config.law
         self._pending: Config | None = None     # applied at the next tick
@@ -741,6 +743,11 @@ class ControlLoop:
             reference.start(sample)
             previous = reference.sample(self.config, sample.stamp_ns - self.period_ns,
                                         sample).position
+        else:
+            gap = start_gap_warning(self.joint_names, sample.position,
+                                    self.config.generator.sample(0.0).position)
+            if gap:
+                self._log(logging.WARNING, gap, None)
         self.law.reset(sample.position, self._initial_effort(sample), reference=previous)
         self._clear_fault()
 

@@ -94,3 +94,24 @@ def test_start_from_state_starts_at_the_plant_and_joins_the_reference_at_the_ble
     far = [JOINTS.index(j) for j in FAR]
     assert np.abs(plain.position[0, far] - plain.reference[0, far]).min() > 0.7
     assert np.abs(blended.position - blended.reference)[:, far].max() < 0.1
+
+
+def test_the_live_loop_warns_at_its_first_sample(tmp_path: Path) -> None:
+    import logging
+
+    from tdc_control.loop import ControlLoop, Sample, loop_specs
+    from tdc_control.params import apply_defaults, load_params_file
+    controller, _ = configs(tmp_path)
+    params = apply_defaults(load_params_file(controller, 'tdc_controller'), loop_specs())
+    said: list[tuple[int, str]] = []
+    loop = ControlLoop(params, 7, log=lambda level, text, key: said.append((level, text)),
+                       joint_names=JOINTS)
+    zeros = np.zeros(7)
+    for k in range(3):
+        loop.tick(Sample(k * 1_000_000, zeros, None, zeros))
+    warnings = [text for level, text in said if level == logging.WARNING
+                and 'far from the reference' in text]
+    assert len(warnings) == 1, said                     # once, at the first sample
+    for joint, target in zip(JOINTS, READY):
+        assert (f'{joint} at 0 rad, θ_d(0) = {target:.4g} rad' in warnings[0]) is (
+            joint in FAR), warnings[0]
