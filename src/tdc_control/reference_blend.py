@@ -56,6 +56,20 @@ def start_gap_warning(joints: Sequence[str], start_rad: Any, reference_start_rad
             'into the reference within reference.blend_time')
 
 
+def region_start_warning(region: str | None, controller: Mapping[str, Any], plant: Any
+                         ) -> str | None:
+    """For ``--region reference`` (``tdc analyze``, ``tdc tune``): the plant's start gap
+    (:func:`start_gap_warning`), whose transient passes through poses that region leaves
+    out; None for another region or a start near θ_d(0)."""
+    if region != 'reference':
+        return None
+    reference = Reference.from_params(controller, plant.n_joints)
+    gap = start_gap_warning(plant.joint_names, plant.measure().position,
+                            reference.sample(0.0).position)
+    return None if gap is None else (f'{gap}; the run passes through poses between the start '
+                                     'and θ_d(0), which --region reference leaves out')
+
+
 def _smoothstep(u: Array) -> tuple[Array, Array, Array]:
     """σ(u), σ′(u), σ″(u) of the quintic smoothstep, u clipped to [0, 1]."""
     u = np.clip(u, 0.0, 1.0)

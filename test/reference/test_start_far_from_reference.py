@@ -115,3 +115,17 @@ def test_the_live_loop_warns_at_its_first_sample(tmp_path: Path) -> None:
     for joint, target in zip(JOINTS, READY):
         assert (f'{joint} at 0 rad, θ_d(0) = {target:.4g} rad' in warnings[0]) is (
             joint in FAR), warnings[0]
+
+
+@pytest.mark.slow        # a 7-joint linearised loop at each pose: a minute each
+@pytest.mark.parametrize('command', ['analyze', 'tune'])
+def test_region_reference_says_the_start_lies_outside_it(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str], command: str) -> None:
+    controller, plant = configs(tmp_path)
+    code = cli.main([command, '--controller', str(controller), '--plant', str(plant),
+                     '--region', 'reference', '--duration', '0.5', '--samples', '2', '--json'])
+    err = capsys.readouterr().err
+    assert code == 0, err
+    lines = [line for line in err.splitlines() if line.startswith('start: ')]
+    assert len(lines) == 1 and '--region reference leaves out' in lines[0], err
+    assert all(f'{joint} at 0 rad' in lines[0] for joint in FAR), lines[0]

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 from collections.abc import Callable
 from typing import Any
 
@@ -334,7 +335,16 @@ def analyze_loop(args: argparse.Namespace, law_name: str, controller: Params,
     spec = loop_spec_from_params(law, params, check_latency(args.latency))
     poses, _ = region_poses(args.region, params, plant.joint_names, args.samples,
                             positive_float('--duration', args.duration))
+    warn_start(args.region, params, plant)
     return analyze_region(plant, spec, poses, parse_payload(args.payload))
+
+
+def warn_start(region: str | None, controller: Params, plant: Any) -> None:
+    """The start gap of ``--region reference`` on stderr (``tdc analyze``, ``tdc tune``)."""
+    from tdc_control.reference_blend import region_start_warning
+    warning = region_start_warning(region, controller, plant)
+    if warning:
+        print(f'start: {warning}', file=sys.stderr)
 
 
 def _window_text(window: dict[str, Any]) -> str:

@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from tdc_control.commands.analyze import warn_start
 from tdc_control.commands.common import (
     CONTROLLER_NODE,
     PLANT_NODE,
@@ -129,6 +130,7 @@ def tune_command(args: argparse.Namespace) -> tuple[LoopTuneResult, dict[str, An
     else:
         poses, where = region_poses(args.region, controller, plant.joint_names, args.samples,
                                     positive_float('--duration', args.duration))
+        warn_start(args.region, controller, plant)
         box = parse_box(args.region, plant.n_joints)
     payloads = parse_payload(args.payload)
     # one step per pose analysed for a set of gains (7 sets with --gains; the remedies, if
