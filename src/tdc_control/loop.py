@@ -65,7 +65,7 @@ from tdc_control.params import (
 )
 from tdc_control.realtime import LatencyHistogram, RunningMoments
 from tdc_control.reference import REFERENCE_SPECS, Reference, ReferenceSample, tick_time_s
-from tdc_control.reference_blend import start_gap_warning
+from tdc_control.reference_blend import BLEND_SPECS, BlendedReference, blended, start_gap_warning
 from tdc_control.reference_stream import Knot, ReferenceStream
 from tdc_control.trajectory import (
     JointTrajectoryReference,
@@ -236,7 +236,7 @@ class Config:
 
 def loop_specs() -> tuple[ParamSpec, ...]:
     """Every parameter a :class:`ControlLoop` reads: the loop's, the laws', the reference's."""
-    return LOOP_SPECS + law_specs() + REFERENCE_SPECS
+    return LOOP_SPECS + law_specs() + REFERENCE_SPECS + BLEND_SPECS
 
 
 def default_params(**overrides: Any) -> Params:
@@ -425,6 +425,8 @@ class ReferenceSource:
         self.stream = ReferenceStream(self.n, config.reference_timeout)
         self.trajectory = JointTrajectoryReference(joints, config.trajectory, period_ns)
         self.origin_ns: int | None = None
+        # reference.start_from_state: the generator blended from the first sample's position
+        self.blend: BlendedReference | None = None
         self.last: ReferenceSample | None = None     # θ_d of the last answered tick
         # (stamp, config, origin, θ_d) made by prepare() for the tick of that stamp
         self._prepared: tuple[int, Config, int, ReferenceSample] | None = None
@@ -494,7 +496,10 @@ class ReferenceSource:
 
     def _generate(self, config: Config, stamp_ns: int) -> ReferenceSample:
         assert self.origin_ns is not None
-        return config.generator.sample(
+        blend = self.blend      # (a new configuration's generator starts unblended)
+        generator = blend if blend is not None and blend.reference is config.generator else (
+            config.generator)
+        return generator.sample(
             tick_time_s(stamp_ns - self.origin_ns, config.law.sample_period))
 
     def sample(self, config: Config, stamp_ns: int, sample: Sample) -> ReferenceSample:
@@ -744,9 +749,11 @@ class ControlLoop:
             previous = reference.sample(self.config, sample.stamp_ns - self.period_ns,
                                         sample).position
         else:
+            source = blended(self.config.generator, self.config.params, sample.position)
+            reference.blend = source if isinstance(source, BlendedReference) else None
             gap = start_gap_warning(self.joint_names, sample.position,
                                     self.config.generator.sample(0.0).position)
-            if gap:
+            if gap and reference.blend is None:
                 self._log(logging.WARNING, gap, None)
         self.law.reset(sample.position, self._initial_effort(sample), reference=previous)
         self._clear_fault()

@@ -129,3 +129,26 @@ def test_region_reference_says_the_start_lies_outside_it(
     lines = [line for line in err.splitlines() if line.startswith('start: ')]
     assert len(lines) == 1 and '--region reference leaves out' in lines[0], err
     assert all(f'{joint} at 0 rad' in lines[0] for joint in FAR), lines[0]
+
+
+def test_the_live_loop_blends_from_its_first_sample(tmp_path: Path) -> None:
+    from tdc_control.loop import ControlLoop, Sample, loop_specs
+    from tdc_control.params import apply_defaults, load_params_file
+    from tdc_control.reference import Reference
+    controller, _ = configs(tmp_path)
+    params = apply_defaults(load_params_file(controller, 'tdc_controller'), loop_specs())
+    params.update({'reference.start_from_state': True, 'reference.blend_time': 0.01})
+    said: list[str] = []
+    loop = ControlLoop(params, 7, log=lambda level, text, key: said.append(text),
+                       joint_names=JOINTS)
+    start = np.linspace(-0.3, 0.3, 7)
+    generator = Reference.from_params(params, 7)
+    seen = []
+    for k in range(15):
+        loop.tick(Sample(k * 1_000_000, start, None, np.zeros(7)))
+        assert loop.reference.last is not None
+        seen.append(loop.reference.last.position.copy())
+    np.testing.assert_allclose(seen[0], start, rtol=0, atol=1e-15)  # where the plant is
+    for k in range(10, 15):                                       # joined at 10 ms
+        np.testing.assert_allclose(seen[k], generator.sample(k * 1e-3).position, atol=1e-15)
+    assert not any('far from the reference' in text for text in said), said
