@@ -16,6 +16,8 @@ import sys
 from collections.abc import Sequence
 from typing import TYPE_CHECKING, NoReturn
 
+from tdc_control.commands.summaries import SUMMARIES
+
 if TYPE_CHECKING:
     from tdc_control.params import ConfigError, UserError
 
@@ -30,14 +32,22 @@ class _OneLineParser(argparse.ArgumentParser):
         self.exit(2, f'{self.prog}: error: {" ".join(message.split())}\n')
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
+    """The parser of ``tdc``. Given the command line ``argv``, only the command it names
+    is registered in full (its module imported); the others are listed with their summary
+    (:mod:`tdc_control.commands.summaries`), enough for ``tdc --help`` and for argparse's
+    choice check. Without ``argv``: every command in full."""
     parser = _OneLineParser(
         prog='tdc', description='Time-delay control (TDC, TDCIM, iPID, ...): simulate, '
         'analyse, record and replay.')
     subparsers = parser.add_subparsers(dest='command', required=True, metavar='COMMAND',
                                        parser_class=_OneLineParser)
+    named = None if argv is None else next((a for a in argv if not a.startswith('-')), '')
     for name in COMMANDS:
-        importlib.import_module(f'tdc_control.commands.{name}').register(subparsers)
+        if named is None or name == named:
+            importlib.import_module(f'tdc_control.commands.{name}').register(subparsers)
+        else:
+            subparsers.add_parser(name, help=SUMMARIES[name])
     return parser
 
 
@@ -48,7 +58,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if '--ros-args' in args_in and args_in[:2] != ['bag', 'record'] and args_in[:1] != [
             'view']:
         args_in = args_in[:args_in.index('--ros-args')]
-    args = build_parser().parse_args(args_in)
+    args = build_parser(args_in).parse_args(args_in)
     from tdc_control.params import UserError
     try:
         return int(args.func(args) or 0)

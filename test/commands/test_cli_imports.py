@@ -28,7 +28,7 @@ argv = json.loads(sys.argv[1])
 out = io.StringIO()
 with contextlib.redirect_stdout(out), contextlib.redirect_stderr(out):
     try:
-        main(argv) if argv[-1:] != ['--help'] else build_parser().parse_args(argv)
+        main(argv) if argv[-1:] != ['--help'] else build_parser(argv).parse_args(argv)
     except SystemExit:
         pass
 print(json.dumps(sorted(sys.modules)))
@@ -48,7 +48,19 @@ def heavy_in(modules: set[str]) -> list[str]:
 
 
 def test_tdc_help_imports_no_heavy_library() -> None:
-    assert heavy_in(loaded_modules(['--help'])) == []
+    modules = loaded_modules(['--help'])
+    assert heavy_in(modules) == []
+    # the list of commands needs none of their modules, nor numpy
+    assert {m for m in modules if m.startswith('tdc_control.commands.')} == {
+        'tdc_control.commands.summaries'}
+    assert 'numpy' not in modules
+
+
+def test_a_command_s_help_imports_no_other_command() -> None:
+    commands = {m for m in loaded_modules(['gains', '--help'])
+                if m.startswith('tdc_control.commands.')}
+    assert commands <= {'tdc_control.commands.gains', 'tdc_control.commands.common',
+                        'tdc_control.commands.summaries'}, commands
 
 
 @pytest.mark.parametrize('argv', [[name, '--help'] for name in COMMANDS]

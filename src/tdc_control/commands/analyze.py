@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from tdc_control.commands.common import add_config_arguments, load_configs, print_json
+from tdc_control.commands.summaries import SUMMARIES
 from tdc_control.latency import check_latency
 from tdc_control.laws import LAWS, build_law
 from tdc_control.laws.filtered_tdc import FilteredTdc
@@ -62,8 +63,7 @@ INERTIA_SWEEPS = ('m_bar', 'k_d', 'k_p', 'inertia')
 
 def register(subparsers: Any) -> None:
     parser = subparsers.add_parser(
-        'analyze', help='discrete stability of a configured loop: margins, critical b̂ or '
-        'M̄/M, closed-loop poles, sweeps, Nyquist plot')
+        'analyze', help=SUMMARIES['analyze'])
     add_config_arguments(parser, 'config/filtered_tdc.yaml', 'config/azimuth_stage.yaml')
     parser.add_argument('--law', choices=ANALYZED_LAWS,
                         help="analyse this law instead of the controller config's `law`")

@@ -6,10 +6,12 @@ import argparse
 import sys
 from typing import Any
 
+from tdc_control.commands.summaries import SUMMARIES
+
 
 def register(subparsers: Any) -> None:
     parser = subparsers.add_parser(
-        'bag', help='record, play, inspect and recover rosbag2 (MCAP) bags')
+        'bag', help=SUMMARIES['bag'])
     sub = parser.add_subparsers(dest='bag_command', required=True, metavar='ACTION')
 
     rec = sub.add_parser('record', help='record topics to a new bag directory (stop with '

@@ -18,6 +18,7 @@ from typing import Any
 from tdc_control.commands.common import check_duration, format_joint_values, load_configs
 from tdc_control.commands.demo_realtime import add_arguments as add_realtime_arguments
 from tdc_control.commands.demo_realtime import run_realtime
+from tdc_control.commands.summaries import SUMMARIES
 from tdc_control.commands.view import add_demo_arguments, view_beside
 
 # run_live and its pieces moved to tdc_control.live; these names stay importable from here
@@ -49,8 +50,7 @@ def default_bag(config: str) -> Path:
 
 def register(subparsers: Any) -> None:
     parser = subparsers.add_parser(
-        'demo', help='run plant and controller as ROS 2 processes in lockstep, compare with '
-        'the in-process simulation and plot')
+        'demo', help=SUMMARIES['demo'])
     parser.add_argument('--config', default='config/tdcim.yaml', metavar='CONFIG',
                         help='controller params file (default config/tdcim.yaml)')
     parser.add_argument('--plant', default=None, metavar='CONFIG',

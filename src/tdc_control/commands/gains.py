@@ -8,6 +8,7 @@ from typing import Any
 import yaml
 
 from tdc_control.commands.common import print_json
+from tdc_control.commands.summaries import SUMMARIES
 from tdc_control.laws import ipid_gains_from_tdcim, tdcim_gains_from_ipid
 from tdc_control.params import ConfigError, dump_params_yaml, yaml_load
 
@@ -26,8 +27,7 @@ def _floats(text: str) -> list[float]:
 
 def register(subparsers: Any) -> None:
     parser = subparsers.add_parser(
-        'gains', help='convert TDCIM gains (M̄, K_D, K_P) to iPID gains (K, T_D, T_I) by '
-        'Table 1, or back with --from-ipid')
+        'gains', help=SUMMARIES['gains'])
     parser.add_argument('--sample-period', type=float, default=0.001, metavar='L',
                         help='sample period L in seconds (default 0.001)')
     parser.add_argument('--m-bar', type=_floats, help='M̄ per joint, e.g. 0.5 or [0.5, 1.2]')

@@ -16,12 +16,13 @@ from typing import Any
 
 import numpy as np
 
+from tdc_control.commands.summaries import SUMMARIES
 from tdc_control.params import ConfigError
 
 
 def register(subparsers: Any) -> None:
     parser = subparsers.add_parser(
-        'plot', help='plot reference/position, tracking error and effort from one or more bags')
+        'plot', help=SUMMARIES['plot'])
     parser.add_argument('bags', nargs='+', metavar='BAG', help='bag directories')
     parser.add_argument('-o', '--output', required=True, metavar='FILE.png',
                         help='image to write (png, pdf or svg by extension)')

@@ -22,14 +22,14 @@ import numpy as np
 
 from tdc_control.commands.common import load_controller, print_json
 from tdc_control.commands.plot import add_topic_arguments
+from tdc_control.commands.summaries import SUMMARIES
 from tdc_control.params import ConfigError
 from tdc_control.run_metrics import run_metrics
 
 
 def register(subparsers: Any) -> None:
     parser = subparsers.add_parser(
-        'rerun', help="feed a bag's joint_states through a law in-process and compare its "
-        'efforts with the recorded ones')
+        'rerun', help=SUMMARIES['rerun'])
     parser.add_argument('bag', metavar='BAG', help='bag directory')
     parser.add_argument('--params-file', required=True, metavar='CONFIG',
                         help='controller params file (e.g. config/ipid.yaml)')

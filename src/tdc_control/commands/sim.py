@@ -14,6 +14,7 @@ from tdc_control.commands.common import (
     load_configs,
     print_json,
 )
+from tdc_control.commands.summaries import SUMMARIES
 from tdc_control.latency import add_latency_arguments, latency_from_arguments
 from tdc_control.progress import Progress
 from tdc_control.run_metrics import DEFAULT_CUTOFF_HZ, DEFAULT_SETTLE_S, RunMetrics
@@ -23,8 +24,7 @@ from tdc_control.step_metrics import step_metrics
 
 def register(subparsers: Any) -> None:
     parser = subparsers.add_parser(
-        'sim', help='run a law on a plant in-process (deterministic) and print the tracking '
-        'summary')
+        'sim', help=SUMMARIES['sim'])
     add_config_arguments(parser, 'config/tdcim.yaml', 'config/arm_1dof.yaml')
     parser.add_argument('--duration', type=float, default=10.0, metavar='S',
                         help='simulated time in seconds (default 10)')

@@ -25,6 +25,7 @@ from tdc_control.commands.common import (
     print_json,
 )
 from tdc_control.commands.gains import _floats
+from tdc_control.commands.summaries import SUMMARIES
 from tdc_control.latency import check_latency
 from tdc_control.params import (
     ConfigError,
@@ -71,8 +72,7 @@ def tune_plant(plant_params: dict[str, Any], law: str = 'tdcim', k_d: Any = 20.0
 
 def register(subparsers: Any) -> None:
     parser = subparsers.add_parser(
-        'tune', help='choose a diagonal M̄ that keeps the linearised coupled loop stable with a '
-        'margin over a region, a payload range and a latency; print a params YAML')
+        'tune', help=SUMMARIES['tune'])
     add_config_arguments(parser, None, 'config/arm6.yaml')
     parser.add_argument('--controller', metavar='CONFIG',
                         help='controller params file: law, k_d, k_p, sample_period, '

@@ -18,6 +18,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from typing import Any
 
+from tdc_control.commands.summaries import SUMMARIES
 from tdc_control.params import ConfigError, write_text_file
 
 DEFAULT_PORT = 8765
@@ -43,7 +44,7 @@ def add_demo_arguments(parser: argparse.ArgumentParser) -> None:
 
 def register(subparsers: Any) -> None:
     parser = subparsers.add_parser(
-        'view', help='live view: bridge the topics of the loop onto a Foxglove WebSocket server')
+        'view', help=SUMMARIES['view'])
     add_server_arguments(parser)
     parser.add_argument('--layout', default=None, metavar='FILE.json',
                         help='write the Foxglove layout for --joints to FILE and exit')
