@@ -47,6 +47,16 @@ def test_one_file_for_both_nodes_runs_without_a_word(
     assert err == ''
 
 
+@pytest.mark.parametrize('command', [['analyze'], ['tune']])
+def test_the_other_offline_tools_take_the_file_for_both_too(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str], command: list[str]) -> None:
+    path = shared(tmp_path)
+    code = cli.main([*command, '--controller', str(path), '--plant', str(path), '--json'])
+    err = capsys.readouterr().err
+    assert code == 0, err
+    assert 'unknown' not in err and 'warning' not in err, err
+
+
 def test_a_name_of_no_node_under_the_wildcard_is_a_warning_with_its_did_you_mean(
         tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     code, _, err = sim(shared(tmp_path, {'k_dd': [3.0]}), capsys)

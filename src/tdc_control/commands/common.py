@@ -61,6 +61,16 @@ def _check_file_names(params: Params, known: set[str], path: str, node: str) -> 
     return {name: value for name, value in params.items() if name not in dropped}
 
 
+def load_node_params(path: str, node: str) -> Params:
+    """The parameters of params file ``path`` for ``node`` (the controller's or the plant's
+    name), without the names its wildcard sections hold for the other node
+    (:func:`_check_file_names`); values not yet checked."""
+    params = load_params_file(path, node)
+    known = (_plant_names(params.get('model', _default_model())) if node == PLANT_NODE
+             else _controller_names())
+    return _check_file_names(params, known, path, node)
+
+
 def load_controller(path: str, overrides: Sequence[str] = (),
                     n_joints: int | None = None) -> Params:
     """A controller params file with ``NAME=VALUE`` overrides, checked as the node checks

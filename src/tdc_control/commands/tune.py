@@ -22,6 +22,7 @@ from tdc_control.commands.common import (
     check_controller,
     check_plant,
     format_joint_values,
+    load_node_params,
     print_json,
 )
 from tdc_control.commands.gains import _floats
@@ -30,7 +31,6 @@ from tdc_control.latency import check_latency
 from tdc_control.params import (
     ConfigError,
     dump_params_yaml,
-    load_params_file,
     parse_override,
     positive_float,
 )
@@ -102,8 +102,8 @@ def register(subparsers: Any) -> None:
 
 def tune_command(args: argparse.Namespace) -> tuple[LoopTuneResult, dict[str, Any]]:
     """Everything ``tdc tune`` decides, from its arguments (for tests and the CLI)."""
-    plant_params = load_params_file(args.plant, PLANT_NODE)
-    controller: dict[str, Any] = (load_params_file(args.controller, CONTROLLER_NODE)
+    plant_params = load_node_params(args.plant, PLANT_NODE)
+    controller: dict[str, Any] = (load_node_params(args.controller, CONTROLLER_NODE)
                                   if args.controller else {})
     for text in args.overrides:
         name, value = parse_override(text)
