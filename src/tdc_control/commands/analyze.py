@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 from collections.abc import Callable
 from typing import Any
 
@@ -41,6 +42,7 @@ from tdc_control.analysis.stability import (
 )
 from tdc_control.analysis.tde_model import describe_estimate, with_effort_argument
 from tdc_control.commands.common import add_config_arguments, load_configs, print_json
+from tdc_control.commands.summaries import SUMMARIES
 from tdc_control.latency.model import check_latency
 from tdc_control.laws import LAWS, build_law
 from tdc_control.laws.filtered_tdc import FilteredTdc
@@ -59,8 +61,7 @@ INERTIA_SWEEPS = ('m_bar', 'k_d', 'k_p', 'inertia')
 
 def register(subparsers: Any) -> None:
     parser = subparsers.add_parser(
-        'analyze', help='discrete stability of a configured loop: margins, critical b̂ or '
-        'M̄/M, closed-loop poles, sweeps, Nyquist plot')
+        'analyze', help=SUMMARIES['analyze'])
     add_config_arguments(parser, 'config/filtered_tdc.yaml', 'config/azimuth_stage.yaml')
     parser.add_argument('--law', choices=ANALYZED_LAWS,
                         help="analyse this law instead of the controller config's `law`")
@@ -332,7 +333,16 @@ def analyze_loop(args: argparse.Namespace, law_name: str, controller: Params,
     spec = loop_spec_from_params(law, params, latency)
     poses, _ = region_poses(args.region, params, plant.joint_names, args.samples,
                             positive_float('--duration', args.duration))
+    warn_start(args.region, params, plant)
     return analyze_region(plant, spec, poses, parse_payload(args.payload))
+
+
+def warn_start(region: str | None, controller: Params, plant: Any) -> None:
+    """The start gap of ``--region reference`` on stderr (``tdc analyze``, ``tdc tune``)."""
+    from tdc_control.reference.blend import region_start_warning
+    warning = region_start_warning(region, controller, plant)
+    if warning:
+        print(f'start: {warning}', file=sys.stderr)
 
 
 def _window_text(window: dict[str, Any]) -> str:

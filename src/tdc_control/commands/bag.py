@@ -6,10 +6,12 @@ import argparse
 import sys
 from typing import Any
 
+from tdc_control.commands.summaries import SUMMARIES
+
 
 def register(subparsers: Any) -> None:
     parser = subparsers.add_parser(
-        'bag', help='record, play, inspect and recover rosbag2 (MCAP) bags')
+        'bag', help=SUMMARIES['bag'])
     sub = parser.add_subparsers(dest='bag_command', required=True, metavar='ACTION')
 
     rec = sub.add_parser('record', help='record topics to a new bag directory (stop with '
@@ -50,8 +52,10 @@ def register(subparsers: Any) -> None:
                       help='publish /clock with the bag time at HZ (default 40)')
     play.add_argument('-p', '--start-paused', action='store_true',
                       help='wait for SIGUSR1 before playing (SIGUSR1 toggles pause)')
-    play.add_argument('-d', '--delay', type=float, default=0.0, metavar='S',
-                      help='wait S seconds after creating the publishers (discovery)')
+    play.add_argument('-d', '--delay', type=float, default=None, metavar='S',
+                      help='wait S seconds after creating the publishers, 0: publish at once '
+                      '(default: until discovery has matched the subscribers already running '
+                      '- their count unchanged for 0.25 s - at most 4 s)')
     play.add_argument('--wait-for-subscribers', type=int, default=0, metavar='N',
                       help='start only when every topic has N matched subscriptions (a '
                       'volatile subscriber misses what is sent before the match; max 30 s)')

@@ -14,6 +14,7 @@ from tdc_control.commands.common import (
     load_configs,
     print_json,
 )
+from tdc_control.commands.summaries import SUMMARIES
 from tdc_control.latency.model import add_latency_arguments, latency_from_arguments
 from tdc_control.metrics.run import DEFAULT_CUTOFF_HZ, DEFAULT_SETTLE_S, RunMetrics
 from tdc_control.metrics.step import step_metrics
@@ -23,8 +24,7 @@ from tdc_control.sim.simulate import Event, SimResult, simulate
 
 def register(subparsers: Any) -> None:
     parser = subparsers.add_parser(
-        'sim', help='run a law on a plant in-process (deterministic) and print the tracking '
-        'summary')
+        'sim', help=SUMMARIES['sim'])
     add_config_arguments(parser, 'config/tdcim.yaml', 'config/arm_1dof.yaml')
     parser.add_argument('--duration', type=float, default=10.0, metavar='S',
                         help='simulated time in seconds (default 10)')
@@ -77,7 +77,8 @@ def summarise(result: SimResult, settle_s: float = DEFAULT_SETTLE_S,
     summary = result.summary()
     metrics = result.metrics(settle_s, cutoff_hz)
     summary['metrics'] = metrics.as_dict()
-    summary['warnings'] = metrics.warnings()
+    summary['warnings'] = [f'start: {note}' for note in result.meta.get('start_notes', [])
+                           ] + metrics.warnings()
     summary['events'] = result.meta.get('events', [])
     step = step_metrics(result.time_s, result.reference, result.position)
     if step is not None:
@@ -97,6 +98,8 @@ def run(args: argparse.Namespace) -> int:
                           progress=progress.update_to)
     for note in result.meta.get('plant_notes', []):
         print(f'plant: {note}', file=sys.stderr)
+    for note in result.meta.get('start_notes', []):
+        print(f'start: {note}', file=sys.stderr)
     if args.output:
         from tdc_control.sim.bag_output import write_sim_bag
         write_sim_bag(result, args.output)

@@ -24,6 +24,7 @@ from tdc_control.analysis.stability import INERTIA_LAWS
 from tdc_control.analysis.tde_model import describe_estimate, with_effort_argument
 from tdc_control.analysis.tune import LoopTuneResult, tune_loop, workspace_samples
 from tdc_control.analysis.tune_estimate import CANDIDATES, choose_estimate, wants_choice
+from tdc_control.commands.analyze import warn_start
 from tdc_control.commands.common import (
     CONTROLLER_NODE,
     PLANT_NODE,
@@ -31,15 +32,16 @@ from tdc_control.commands.common import (
     check_controller,
     check_plant,
     format_joint_values,
+    load_node_params,
     print_json,
 )
 from tdc_control.commands.gains import _floats
+from tdc_control.commands.summaries import SUMMARIES
 from tdc_control.latency.model import check_latency
 from tdc_control.laws.tde_effort import resolve_tde_effort
 from tdc_control.params import (
     ConfigError,
     dump_params_yaml,
-    load_params_file,
     parse_override,
     positive_float,
 )
@@ -64,8 +66,7 @@ def plant_inertia_model(plant: Plant) -> tuple[Callable[[Array], Array], Array, 
 
 def register(subparsers: Any) -> None:
     parser = subparsers.add_parser(
-        'tune', help='choose a diagonal M̄ that keeps the linearised coupled loop stable with a '
-        'margin over a region, a payload range and a latency; print a params YAML')
+        'tune', help=SUMMARIES['tune'])
     add_config_arguments(parser, None, 'config/arm6.yaml')
     parser.add_argument('--controller', metavar='CONFIG',
                         help='controller params file: law, k_d, k_p, sample_period, '
@@ -95,8 +96,8 @@ def register(subparsers: Any) -> None:
 
 def tune_command(args: argparse.Namespace) -> tuple[LoopTuneResult, dict[str, Any]]:
     """Everything ``tdc tune`` decides, from its arguments (for tests and the CLI)."""
-    plant_params = load_params_file(args.plant, PLANT_NODE)
-    controller: dict[str, Any] = (load_params_file(args.controller, CONTROLLER_NODE)
+    plant_params = load_node_params(args.plant, PLANT_NODE)
+    controller: dict[str, Any] = (load_node_params(args.controller, CONTROLLER_NODE)
                                   if args.controller else {})
     for text in args.overrides:
         name, value = parse_override(text)
@@ -130,6 +131,7 @@ def tune_command(args: argparse.Namespace) -> tuple[LoopTuneResult, dict[str, An
     else:
         poses, where = region_poses(args.region, controller, plant.joint_names, args.samples,
                                     positive_float('--duration', args.duration))
+        warn_start(args.region, controller, plant)
         box = parse_box(args.region, plant.n_joints)
     payloads = parse_payload(args.payload)
     # one step per pose analysed for a set of gains (7 sets with --gains; the remedies, if

@@ -20,6 +20,7 @@ from tdc_control.params import (
     finite_float,
     positive_float,
 )
+from tdc_control.reference.blend import BLEND_SPECS
 from tdc_control.reference.generators import (
     REFERENCE_SPECS,
     Reference,
@@ -48,7 +49,7 @@ class Config:
 
 def loop_specs() -> tuple[ParamSpec, ...]:
     """Every parameter a :class:`ControlLoop` reads: the loop's, the laws', the reference's."""
-    return LOOP_SPECS + law_specs() + REFERENCE_SPECS
+    return LOOP_SPECS + law_specs() + REFERENCE_SPECS + BLEND_SPECS
 
 
 def build_config(params: Params, n_joints: int) -> Config:

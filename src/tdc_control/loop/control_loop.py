@@ -108,6 +108,7 @@ class ControlLoop:
             raise ValueError(f'joint_names: {list(joint_names)!r} name {len(joint_names)} '
                              f'joints; expected n_joints = {n_joints}')
         self.n = n_joints
+        self.joint_names = tuple(joint_names)
         self.config = build_config(params, n_joints)
         self.law = self.config.law
         self._queue = ConfigQueue()
@@ -122,7 +123,7 @@ class ControlLoop:
         self._activating = False           # activate() called, its first sample not yet taken
         self._report = HealthReport()
         self._transitions = HistoryTransitions(self.reference, self.stats, self.supervisor,
-                                               log)
+                                               log, joint_names)
         self._clock = clock
         self._log = log
         self.period_monitor = PeriodMonitor(self.law.sample_period)

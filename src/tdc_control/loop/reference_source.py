@@ -13,6 +13,7 @@ from tdc_control.loop.config import Config
 from tdc_control.loop.envelope import Sample
 from tdc_control.loop.health import EventLog
 from tdc_control.loop.stats import TickCounters
+from tdc_control.reference.blend import BlendedReference
 from tdc_control.reference.generators import (
     ReferenceSample,
     tick_time_s,
@@ -43,6 +44,8 @@ class ReferenceSource:
         self.stream = ReferenceStream(self.n, config.reference_timeout)
         self.trajectory = JointTrajectoryReference(joints, config.trajectory, period_ns)
         self.origin_ns: int | None = None
+        # reference.start_from_state: the generator blended from the first sample's position
+        self.blend: BlendedReference | None = None
         self.last: ReferenceSample | None = None     # θ_d of the last answered tick
         # (stamp, config, origin, θ_d) made by prepare() for the tick of that stamp
         self._prepared: tuple[int, Config, int, ReferenceSample] | None = None
@@ -112,7 +115,10 @@ class ReferenceSource:
 
     def _generate(self, config: Config, stamp_ns: int) -> ReferenceSample:
         assert self.origin_ns is not None
-        return config.generator.sample(
+        blend = self.blend      # (a new configuration's generator starts unblended)
+        generator = blend if blend is not None and blend.reference is config.generator else (
+            config.generator)
+        return generator.sample(
             tick_time_s(stamp_ns - self.origin_ns, config.law.sample_period))
 
     def sample(self, config: Config, stamp_ns: int, sample: Sample) -> ReferenceSample:

@@ -6,7 +6,7 @@ a pause the law starts again from the sample (:class:`HistoryTransitions`)."""
 from __future__ import annotations
 
 import logging
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -18,6 +18,7 @@ from tdc_control.loop.health import EventLog
 from tdc_control.loop.reference_source import ReferenceSource
 from tdc_control.loop.stats import TickCounters, TrackingStats
 from tdc_control.loop.supervisor import Supervisor, Transition
+from tdc_control.reference.blend import BlendedReference, blended, start_gap_warning
 
 
 def resumed_history(law: Law, sample: Sample,
@@ -54,8 +55,9 @@ class HistoryTransitions:
     after a pause."""
 
     def __init__(self, reference: ReferenceSource, stats: TickCounters,
-                 supervisor: Supervisor, log: EventLog) -> None:
+                 supervisor: Supervisor, log: EventLog, joint_names: Sequence[str]) -> None:
         self._reference = reference
+        self._joint_names = tuple(joint_names)
         self._stats = stats
         self._supervisor = supervisor
         self._log = log
@@ -100,6 +102,13 @@ class HistoryTransitions:
             reference.start(sample)
             previous = reference.sample(config, sample.stamp_ns - period_ns,
                                         sample).position
+        else:
+            source = blended(config.generator, config.params, sample.position)
+            reference.blend = source if isinstance(source, BlendedReference) else None
+            gap = start_gap_warning(self._joint_names, sample.position,
+                                    config.generator.sample(0.0).position)
+            if gap and reference.blend is None:
+                self._log(logging.WARNING, gap, None)
         law.reset(sample.position, initial_effort(sample), reference=previous)
         self._supervisor.clear_fault()
 

@@ -16,13 +16,14 @@ from typing import Any
 from tdc_control.laws import LAW_SPEC, LAWS, law_specs
 from tdc_control.loop.node_specs import CONTROLLER_NODE_SPECS
 from tdc_control.params import Params, ParamSpec, check_names, check_specs
+from tdc_control.reference.blend import BLEND_SPECS
 from tdc_control.reference.generators import REFERENCE_SPECS, Reference
 
 
 def controller_specs() -> tuple[ParamSpec, ...]:
     """Every parameter of the controller: laws, reference and the node's own, once each."""
     specs: dict[str, ParamSpec] = {}
-    for spec in CONTROLLER_NODE_SPECS + law_specs() + REFERENCE_SPECS:
+    for spec in CONTROLLER_NODE_SPECS + law_specs() + REFERENCE_SPECS + BLEND_SPECS:
         specs.setdefault(spec.name, spec)
     return tuple(specs.values())
 

@@ -34,6 +34,7 @@ from tdc_control.laws import Law, build_law, law_specs
 from tdc_control.loop.validation import validate_params
 from tdc_control.metrics.run import DEFAULT_CUTOFF_HZ, DEFAULT_SETTLE_S, RunMetrics, run_metrics
 from tdc_control.params import ConfigError, parse_override, period_count, positive_float
+from tdc_control.reference.blend import BlendedReference, blended, start_gap_warning
 from tdc_control.reference.generators import REFERENCE_SPECS, Reference
 from tdc_plant_sim import build_plant
 from tdc_plant_sim.plant import Measurement, Plant
@@ -328,8 +329,12 @@ def simulate(controller: Mapping[str, Any], plant_params: Mapping[str, Any],
     notes = effort_limit_notes(controller, plant)
     controller = plant_effort_limit(controller, plant)
     law = build_law(controller, plant.n_joints)
-    reference = Reference.from_params(controller, plant.n_joints)
+    reference: Any = Reference.from_params(controller, plant.n_joints)
+    start = plant.measure().position
+    gap = start_gap_warning(plant.joint_names, start, reference.sample(0.0).position)
+    reference = blended(reference, controller, start)
     ticks = period_count(duration_s, law.sample_period)
+    plant.expect_steps(ticks)
     schedule = EventSchedule(events, controller, plant, law.sample_period, ticks)
     result = run_closed_loop(law, plant, reference, duration_s, start='plant',
                              events=schedule, latency=latency,
@@ -339,4 +344,7 @@ def simulate(controller: Mapping[str, Any], plant_params: Mapping[str, Any],
     result.meta['events'] = [{'time_s': e.time_s, 'name': e.name, 'value': e.value}
                              for e in events]
     result.meta['plant_notes'] = list(getattr(plant, 'notes', ())) + notes
+    # said unless the blend takes the gap away
+    result.meta['start_notes'] = ([gap] if gap and not isinstance(reference, BlendedReference)
+                                  else [])
     return result

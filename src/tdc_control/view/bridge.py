@@ -26,9 +26,9 @@ from tdc_control.bag import schema
 from tdc_control.optional import FOXGLOVE, require
 from tdc_control.ros.input import RawTaker, take_all
 from tdc_control.view.channels import (
-    CONTROLLER_STATE_TOPIC,
-    STATE_TOPIC,
-    SUBSCRIBED_TOPICS,
+    CONTROLLER_STATE_NAME,
+    LAW_STATE_NAME,
+    VIEW_NAMES,
     named_state,
     state_schema,
 )
@@ -40,15 +40,20 @@ STATE_TYPE = 'std_msgs/msg/Float64MultiArray'
 class ViewBridge:
     """Bridge ``topics`` of ``node``'s graph onto the Foxglove ``context`` (its server)."""
 
-    def __init__(self, node: Node, context: Any, topics: Sequence[str] = SUBSCRIBED_TOPICS,
+    def __init__(self, node: Node, context: Any, topics: Sequence[str] = VIEW_NAMES,
                  poll_s: float = 0.2, announce: Callable[[str], None] | None = None) -> None:
         foxglove = require(FOXGLOVE)
         self._foxglove = foxglove
         self.node = node
         self.context = context
-        self.topics = tuple(topics)
+        # resolved as the loop's nodes resolve theirs: the node's namespace, remapping rules
+        self.topics = tuple(node.resolve_topic_name(name) for name in topics)
+        self.law_state_topic = node.resolve_topic_name(LAW_STATE_NAME)
+        self.controller_state_topic = node.resolve_topic_name(CONTROLLER_STATE_NAME)
+        self._state_topics = (self.law_state_topic, self.controller_state_topic)
         self.channels: dict[str, Any] = {}
-        self.received: dict[str, int] = {topic: 0 for topic in (*self.topics, STATE_TOPIC)}
+        self.received: dict[str, int] = {topic: 0
+                                         for topic in (*self.topics, self.law_state_topic)}
         self._subscriptions: dict[str, Any] = {}
         self._takers: list[RawTaker] = []
         self._announce = announce
@@ -71,8 +76,8 @@ class ViewBridge:
                     f'({", ".join(types)})', throttle_duration_sec=5.0)
                 continue
             if name in published:
-                if (name == CONTROLLER_STATE_TOPIC and types[0] == STATE_TYPE
-                        and STATE_TOPIC in published):
+                if (name == self.controller_state_topic and types[0] == STATE_TYPE
+                        and self.law_state_topic in published):
                     self._subscriptions[name] = None     # the layout again: ~/law_state has it
                     continue
                 self._subscribe(name, types[0])
@@ -85,13 +90,14 @@ class ViewBridge:
             self.node.get_logger().warning(f'not viewing {name}: {exc}')
             self._subscriptions[name] = None
             return
-        if name in (STATE_TOPIC, CONTROLLER_STATE_TOPIC) and type_name == STATE_TYPE:
-            if STATE_TOPIC in self.channels:      # fed already (one layout topic at a time)
+        if name in self._state_topics and type_name == STATE_TYPE:
+            if self.law_state_topic in self.channels:    # fed already (one layout at a time)
                 self._subscriptions[name] = None
                 return
             # Advertised now, before the first tick, so that a client is subscribed by then.
-            self.channels[STATE_TOPIC] = self._foxglove.Channel(
-                STATE_TOPIC, schema=state_schema(), context=self.context)
+            # the named channel: ~/law_state's name, whichever topic carries the layout
+            self.channels[self.law_state_topic] = self._foxglove.Channel(
+                self.law_state_topic, schema=state_schema(), context=self.context)
             callback = self._on_state
         else:
             channel = self._foxglove.Channel(
@@ -116,8 +122,8 @@ class ViewBridge:
 
     def _on_state(self, data: bytes, info: dict[str, Any]) -> None:
         from std_msgs.msg import Float64MultiArray
-        self.received[STATE_TOPIC] += 1
-        channel = self.channels[STATE_TOPIC]
+        self.received[self.law_state_topic] += 1
+        channel = self.channels[self.law_state_topic]
         if not channel.has_sinks():     # nobody watches: skip the decoding
             return
         msg = deserialize_message(data, Float64MultiArray)
@@ -128,7 +134,7 @@ class ViewBridge:
                                  'expected 2 (fields, joints)')
             _, message = named_state(labels[0], labels[1], msg.data)
         except ValueError as exc:
-            self.node.get_logger().warning(f'{STATE_TOPIC}: not shown: {exc}',
+            self.node.get_logger().warning(f'{self.law_state_topic}: not shown: {exc}',
                                            throttle_duration_sec=5.0)
             return
         channel.log(json.dumps(message, allow_nan=False),

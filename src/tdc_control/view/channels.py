@@ -26,9 +26,15 @@ CONTROLLER_STATE_TOPIC = interface.CONTROLLER_STATE_TOPIC
 # The ROS topics the view forwards as they are (CDR, ros2msg schema).
 PASSTHROUGH_TOPICS = ('/joint_states', '/effort_commands', '/diagnostics')
 VIEW_TOPICS = (*PASSTHROUGH_TOPICS, STATE_TOPIC)
-# what the view subscribes to: those, and ~/controller_state (control_msgs' type: forwarded
-# too; the layout of an older controller: shown on the named channel)
-SUBSCRIBED_TOPICS = (*VIEW_TOPICS, CONTROLLER_STATE_TOPIC)
+# The names the view node resolves in its namespace, with its remapping rules, as the loop's
+# nodes resolve theirs (the controller's ``~/law_state`` is ``NS/tdc_controller/law_state``);
+# in the root namespace without rules they are VIEW_TOPICS and ~/controller_state
+# (control_msgs' type: forwarded too; the layout of an older controller: shown on the named
+# channel).
+LAW_STATE_NAME = f'{interface.CONTROLLER_NODE}/law_state'
+CONTROLLER_STATE_NAME = f'{interface.CONTROLLER_NODE}/controller_state'
+VIEW_NAMES = ('joint_states', 'effort_commands', '/diagnostics', LAW_STATE_NAME,
+              CONTROLLER_STATE_NAME)
 STATE_SCHEMA_NAME = 'tdc_control/ControllerState'
 # Per joint: every field of the state layout but the stamp, which is the message's own.
 JOINT_FIELDS = tuple(name for name in FIELDS if name != 'stamp')
