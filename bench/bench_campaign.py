@@ -185,7 +185,8 @@ def main() -> int:
             args.repeats)
         print(f'1. overhead, {small.run_count} runs of {args.duration:g} s, 1 worker: '
               f'campaign {campaign_s:.3f} s, bare simulate {bare_s:.3f} s -> '
-              f'{campaign_s / bare_s:.3f}x (target <= 1.05)')
+              f'{campaign_s / bare_s:.3f}x (target <= 1.05); '
+              f'{(campaign_s - bare_s) / small.run_count * 1e3:+.1f} ms per run')
 
         big = arm_1dof_spec(scratch, args.runs, args.duration)
         one_s, two_s = best_of_each([campaign_once(big, InProcess(), scratch),

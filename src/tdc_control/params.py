@@ -15,7 +15,9 @@ unknown names and checks every value against them: one rule per parameter, so wh
 from __future__ import annotations
 
 import array
+import copy
 import difflib
+import functools
 import math
 import re
 from collections.abc import Iterable, Mapping, Sequence
@@ -243,7 +245,14 @@ def yaml_error_line(exc: yaml.YAMLError) -> str:
 
 
 def yaml_load(text: str) -> Any:
-    """Parse YAML text with the params-file number rules."""
+    """Parse YAML text with the params-file number rules (a copy of the parse: the same
+    text, parsed once per process, e.g. a campaign's params files and overrides)."""
+    return copy.deepcopy(_parsed(text))
+
+
+@functools.lru_cache(maxsize=256)
+def _parsed(text: str) -> Any:
+    # PyYAML's pure-Python parser costs milliseconds per params file; errors are not cached
     return yaml.load(text, Loader=_ParamsLoader)
 
 

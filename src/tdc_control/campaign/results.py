@@ -1,7 +1,8 @@
 """``DIR/results.parquet``: one row per run, written as runs finish, never left unreadable.
 
 Each finished run is written at once as its own small part file (``DIR/results.parts/``,
-written to a temporary name and renamed into place, so a part is whole or absent). Every
+an Arrow IPC file, a fifth of a parquet file's writing cost; written to a temporary name
+and renamed into place, so a part is whole or absent). Every
 few seconds and at the end the parts are folded into ``results.parquet`` (a new file renamed
 over the old one, rows in run order, one per ``run_id``) and then removed. A campaign killed
 at any instant thus leaves a readable table and parts that hold every finished run: what is
@@ -21,6 +22,7 @@ from pathlib import Path
 from typing import Any
 
 import pyarrow as pa
+import pyarrow.feather as feather
 import pyarrow.parquet as pq
 
 from tdc_control.campaign.errors import ResultsError
@@ -102,8 +104,13 @@ def full_row(spec: CampaignSpec, run: Run, result: Mapping[str, Any],
 
 
 def _write_atomic(table: pa.Table, path: Path) -> None:
+    """``table`` to ``path`` (parquet, or Arrow IPC for a ``.arrow`` part), renamed into
+    place: whole or absent."""
     temporary = path.with_name(f'.{path.name}.{uuid.uuid4().hex}.tmp')
-    pq.write_table(table, temporary)
+    if path.suffix == '.arrow':
+        feather.write_feather(table, str(temporary), compression='uncompressed')
+    else:
+        pq.write_table(table, temporary)
     os.replace(temporary, path)
 
 
@@ -122,14 +129,15 @@ def _deduplicated(table: pa.Table) -> pa.Table:
 
 def _parts(directory: Path) -> list[Path]:
     folder = directory / PARTS
-    return sorted(folder.glob('part-*.parquet')) if folder.is_dir() else []
+    return sorted(folder.glob('part-*.arrow')) if folder.is_dir() else []
 
 
 def _read(paths: Iterable[Path]) -> list[pa.Table]:
     tables = []
     for path in paths:
         try:
-            tables.append(pq.read_table(path))
+            tables.append(feather.read_table(str(path)) if path.suffix == '.arrow'
+                          else pq.read_table(path))
         except FileNotFoundError:      # folded and removed meanwhile
             continue
     return tables
@@ -174,7 +182,7 @@ class ResultsWriter:
     def add(self, row: Mapping[str, Any]) -> None:
         table = pa.Table.from_pylist([dict(row)], schema=self.schema)
         self._written += 1
-        name = f'part-{time.time_ns():020d}-{os.getpid()}-{self._written:07d}.parquet'
+        name = f'part-{time.time_ns():020d}-{os.getpid()}-{self._written:07d}.arrow'
         _write_atomic(table, self.directory / PARTS / name)
         if time.monotonic() - self._folded_at >= self.fold_every_s:
             self.fold()
