@@ -55,6 +55,21 @@ from tdc_control.sim import simulate  # noqa: E402
 MJ_DURATION_S = 10.0
 
 
+def best_wall_and_cpu(fns: list[Callable[[], object]], repeats: int
+                      ) -> list[tuple[float, float]]:
+    """Per callable, the shortest wall time and the shortest CPU time of this process over
+    ``repeats`` rounds in alternation: on a host shared with other work the CPU time is the
+    steadier figure of in-process work (it leaves out the time others ran)."""
+    best = [(float('inf'), float('inf'))] * len(fns)
+    for _ in range(repeats):
+        for index, fn in enumerate(fns):
+            wall, cpu = time.perf_counter(), time.process_time()
+            fn()
+            wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
+            best[index] = (min(best[index][0], wall), min(best[index][1], cpu))
+    return best
+
+
 def arm_1dof_spec(directory: Path, runs: int, duration_s: float) -> CampaignSpec:
     """``runs`` arm_1dof runs: 4 M̄ × 2 latencies × runs/8 samples of mass and friction."""
     spec = {
@@ -167,53 +182,76 @@ def mujoco_pair(scratch: Path) -> tuple[Callable[[], None], Callable[[], None]]:
     return tdc_sim, bare
 
 
+def overhead_figure(args: argparse.Namespace, small: CampaignSpec, scratch: Path) -> None:
+    (campaign_s, campaign_cpu), (bare_s, bare_cpu) = best_wall_and_cpu(
+        [campaign_once(small, InProcess(), scratch), bare_simulations(small)], args.repeats)
+    print(f'1. overhead, {small.run_count} runs of {args.duration:g} s, 1 worker: campaign '
+          f'{campaign_s:.3f} s, bare simulate {bare_s:.3f} s -> {campaign_s / bare_s:.3f}x '
+          f'wall (target <= 1.05); CPU {campaign_cpu:.3f} s vs {bare_cpu:.3f} s -> '
+          f'{campaign_cpu / bare_cpu:.3f}x, '
+          f'{(campaign_cpu - bare_cpu) / small.run_count * 1e3:+.1f} ms per run')
+
+
+def pool_figure(args: argparse.Namespace, big: CampaignSpec, scratch: Path) -> None:
+    one_s, two_s = best_of_each([campaign_once(big, InProcess(), scratch),
+                                 campaign_once(big, LocalPool(2), scratch)], args.repeats)
+    print(f'2. {big.run_count} runs: 1 worker {one_s:.2f} s, local pool of 2 {two_s:.2f} s '
+          f'-> speed-up {one_s / two_s:.2f}x (target >= 1.7)')
+
+
+def dask_figure(args: argparse.Namespace, small: CampaignSpec, big: CampaignSpec,
+                scratch: Path) -> None:
+    address, processes = start_dask(scratch)
+    try:
+        dask = DaskCluster(address)
+        campaign_once(small, dask, scratch)()        # the workers import and warm up
+        dask_s, pool_s = best_of_each([campaign_once(big, dask, scratch),
+                                       campaign_once(big, LocalPool(2), scratch)],
+                                      args.repeats)
+    finally:
+        stop(processes)
+    print(f'3. {big.run_count} runs: Dask scheduler + 2 workers {dask_s:.2f} s, local pool '
+          f'of 2 {pool_s:.2f} s -> throughput {pool_s / dask_s:.2f}x (target >= 0.9)')
+
+
+def mujoco_figure(args: argparse.Namespace, scratch: Path) -> None:
+    tdc_sim, bare = mujoco_pair(scratch)
+    tdc_sim()
+    bare()
+    (sim_s, sim_cpu), (bare_s, bare_cpu) = best_wall_and_cpu([tdc_sim, bare], args.repeats)
+    print(f'4. MuJoCo 7-joint arm, {MJ_DURATION_S:g} s: simulate {sim_s:.3f} s, bare mj_step '
+          f'+ numpy PD {bare_s:.3f} s -> {sim_s / bare_s:.2f}x wall (target <= 1.5); CPU '
+          f'{sim_cpu:.3f} s vs {bare_cpu:.3f} s -> {sim_cpu / bare_cpu:.2f}x')
+
+
+FIGURES = ('overhead', 'pool', 'dask', 'mujoco')
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--runs', type=int, default=200)
     parser.add_argument('--duration', type=float, default=2.0, help='s per arm_1dof run')
     parser.add_argument('--overhead-runs', type=int, default=40)
     parser.add_argument('--repeats', type=int, default=3)
+    parser.add_argument('--only', choices=FIGURES, action='append',
+                        help='run only this figure (repeatable)')
     parser.add_argument('--skip-dask', action='store_true')
     args = parser.parse_args()
+    wanted = set(args.only or FIGURES) - ({'dask'} if args.skip_dask else set())
     scratch = Path(tempfile.mkdtemp(prefix='bench_campaign_'))
     try:
         print(f'host: {os.cpu_count()} cores, load {os.getloadavg()[0]:.2f} at start')
         small = arm_1dof_spec(scratch, args.overhead_runs, args.duration)
-        simulate_run(Task(small, expand(small)[0]))         # compile / warm up
-        campaign_s, bare_s = best_of_each(
-            [campaign_once(small, InProcess(), scratch), bare_simulations(small)],
-            args.repeats)
-        print(f'1. overhead, {small.run_count} runs of {args.duration:g} s, 1 worker: '
-              f'campaign {campaign_s:.3f} s, bare simulate {bare_s:.3f} s -> '
-              f'{campaign_s / bare_s:.3f}x (target <= 1.05); '
-              f'{(campaign_s - bare_s) / small.run_count * 1e3:+.1f} ms per run')
-
         big = arm_1dof_spec(scratch, args.runs, args.duration)
-        one_s, two_s = best_of_each([campaign_once(big, InProcess(), scratch),
-                                     campaign_once(big, LocalPool(2), scratch)], args.repeats)
-        print(f'2. {big.run_count} runs: 1 worker {one_s:.2f} s, local pool of 2 {two_s:.2f} '
-              f's -> speed-up {one_s / two_s:.2f}x (target >= 1.7)')
-
-        if not args.skip_dask:
-            address, processes = start_dask(scratch)
-            try:
-                dask = DaskCluster(address)
-                campaign_once(small, dask, scratch)()        # workers import and warm up
-                dask_s, pool_s = best_of_each([campaign_once(big, dask, scratch),
-                                               campaign_once(big, LocalPool(2), scratch)],
-                                              args.repeats)
-            finally:
-                stop(processes)
-            print(f'3. {big.run_count} runs: Dask scheduler + 2 workers {dask_s:.2f} s, local '
-                  f'pool of 2 {pool_s:.2f} s -> throughput {pool_s / dask_s:.2f}x '
-                  '(target >= 0.9)')
-
-        tdc_sim, bare = mujoco_pair(scratch)
-        tdc_sim()
-        bare()
-        sim_s, bare_s = best_of_each([tdc_sim, bare], args.repeats)
-        print(f'4. MuJoCo 7-joint arm, {MJ_DURATION_S:g} s: simulate {sim_s:.3f} s, bare '
-              f'mj_step + numpy PD {bare_s:.3f} s -> {sim_s / bare_s:.2f}x (target <= 1.5)')
+        simulate_run(Task(small, expand(small)[0]))         # compile / warm up
+        if 'overhead' in wanted:
+            overhead_figure(args, small, scratch)
+        if 'pool' in wanted:
+            pool_figure(args, big, scratch)
+        if 'dask' in wanted:
+            dask_figure(args, small, big, scratch)
+        if 'mujoco' in wanted:
+            mujoco_figure(args, scratch)
         print(f'host load {os.getloadavg()[0]:.2f} at the end')
     finally:
         shutil.rmtree(scratch, ignore_errors=True)
