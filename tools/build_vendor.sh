@@ -26,7 +26,7 @@ vendor=$(cd "$vendor" && pwd)
 python=$venv/bin/python
 work=$venv/vendor-build
 start=$(date +%s)
-echo "tdc_control: building launch, launch_ros, control_msgs from $vendor (once, ~3-5 min)"
+echo "tdc_control: building launch, launch_ros, control_msgs from $vendor (once: ~3 min on 2 idle cores, more under load)"
 
 # the source trees are read-only (CI): copy them where pip and colcon may write
 rm -rf "$work"
