@@ -22,8 +22,9 @@ $(STAMP): requirements.txt setup.py setup.cfg package.xml
 	$(BIN)/pip install -q --no-deps -e .
 	touch $@
 
-# order-only on the venv: reinstalling requirements.txt does not rebuild these
-$(VENDOR_STAMP): requirements-vendor.txt tools/build_vendor.sh $(wildcard $(VENDOR)/README.md) | $(STAMP)
+# Order-only on the venv: reinstalling requirements.txt does not rebuild these; nor does an
+# edit of the script (a ~20 min rebuild on a busy host): its header says how to ask for one.
+$(VENDOR_STAMP): requirements-vendor.txt $(wildcard $(VENDOR)/README.md) | $(STAMP)
 	tools/build_vendor.sh $(VENV) $(VENDOR) $@
 
 demo: venv

@@ -9,7 +9,9 @@
 #                                                 <venv>/lib with no PYTHONPATH/LD_LIBRARY_PATH
 # Usage: tools/build_vendor.sh VENV VENDOR_DIR STAMP
 # Without VENDOR_DIR: one line saying so, exit 0 (the package runs without these pieces).
-# The stamp is written only after everything installed and imported.
+# The stamp is written only after everything installed and imported. make rebuilds when
+# requirements-vendor.txt or the vendor README changes: after a change to this script that
+# needs a rebuild, bump the build number in requirements-vendor.txt's first line.
 set -euo pipefail
 
 venv=$(cd "$1" && pwd)
