@@ -9,7 +9,9 @@
 #                                                 <venv>/lib with no PYTHONPATH/LD_LIBRARY_PATH
 # Usage: tools/build_vendor.sh VENV VENDOR_DIR STAMP
 # Without VENDOR_DIR: one line saying so, exit 0 (the package runs without these pieces).
-# The stamp is written only after everything installed and imported.
+# The stamp is written only after everything installed and imported. make rebuilds when
+# requirements-vendor.txt or the vendor README changes: after a change to this script that
+# needs a rebuild, bump the build number in requirements-vendor.txt's first line.
 set -euo pipefail
 
 venv=$(cd "$1" && pwd)
@@ -26,7 +28,7 @@ vendor=$(cd "$vendor" && pwd)
 python=$venv/bin/python
 work=$venv/vendor-build
 start=$(date +%s)
-echo "tdc_control: building launch, launch_ros, control_msgs from $vendor (once, ~3-5 min)"
+echo "tdc_control: building launch, launch_ros, control_msgs from $vendor (once: ~3 min on 2 idle cores, more under load)"
 
 # the source trees are read-only (CI): copy them where pip and colcon may write
 rm -rf "$work"
