@@ -98,8 +98,8 @@ def campaign_once(spec: CampaignSpec, engine: Any, scratch: Path) -> Callable[[]
 def bare_simulations(spec: CampaignSpec) -> Callable[[], None]:
     """``simulate`` of each of the spec's runs, configs and latency models resolved first."""
     from tdc_control.campaign.execute import _local_file
-    from tdc_control.commands.common import load_configs
     from tdc_control.latency.model import LatencyModel
+    from tdc_control.sim.configs import load_configs
     resolved = []
     for run in expand(spec):
         controller, plant = load_configs(_local_file(spec.controller_text, 'c.yaml'),

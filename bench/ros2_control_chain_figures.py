@@ -12,9 +12,9 @@ import numpy as np
 
 from tdc_control.analysis.closed_loop import ClosedLoop, loop_spec_from_params
 from tdc_control.analysis.linear_plant import linearise
-from tdc_control.commands.common import load_configs
 from tdc_control.latency.model import LatencyModel
 from tdc_control.laws import build_law
+from tdc_control.sim.configs import load_configs
 from tdc_control.sim.simulate import simulate
 from tdc_plant_sim import build_plant
 

@@ -5,7 +5,6 @@ from __future__ import annotations
 import pytest
 import yaml
 
-from tdc_control.commands.common import load_configs
 from tdc_control.params import (
     ConfigError,
     dump_params_yaml,
@@ -13,6 +12,7 @@ from tdc_control.params import (
     load_params_file,
     parse_override,
 )
+from tdc_control.sim.configs import load_configs
 
 
 def test_nested_maps_flatten_to_dotted_names(tmp_path):

@@ -24,8 +24,8 @@ from tdc_control.bag.player import PlayOptions, play
 from tdc_control.bag.reader import BagReader
 from tdc_control.bag.series import joint_series
 from tdc_control.bag.writer import BagWriter
-from tdc_control.commands.common import load_configs
 from tdc_control.sim.bag_output import write_sim_bag
+from tdc_control.sim.configs import load_configs
 from tdc_control.sim.simulate import simulate
 
 CONFIG = Path(__file__).resolve().parents[2] / 'config'

@@ -21,11 +21,11 @@ from tdc_control.bag.series import (
 )
 from tdc_control.bag.writer import BagWriter
 from tdc_control.commands.bag_stats import bag_metrics
-from tdc_control.commands.common import load_configs
 from tdc_control.commands.plot import load_trace
 from tdc_control.commands.rerun import rerun_bag
 from tdc_control.loop.state_layout import FIELDS
 from tdc_control.sim.bag_output import write_sim_bag
+from tdc_control.sim.configs import load_configs
 from tdc_control.sim.simulate import simulate
 
 REPO = Path(__file__).resolve().parents[2]

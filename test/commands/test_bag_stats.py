@@ -15,8 +15,8 @@ from tdc_control.bag.cdr import typestore
 from tdc_control.bag.metadata import default_qos
 from tdc_control.bag.writer import BagWriter
 from tdc_control.commands.bag_stats import bag_metrics
-from tdc_control.commands.common import load_configs
 from tdc_control.sim.bag_output import write_sim_bag
+from tdc_control.sim.configs import load_configs
 from tdc_control.sim.simulate import SimResult, simulate
 
 CONFIG = Path(__file__).resolve().parents[2] / 'config'

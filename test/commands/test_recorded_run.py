@@ -6,9 +6,9 @@ from pathlib import Path
 
 import numpy as np
 
-from tdc_control.commands.common import load_configs
 from tdc_control.commands.recorded_run import result_from_bag
 from tdc_control.sim.bag_output import write_sim_bag
+from tdc_control.sim.configs import load_configs
 from tdc_control.sim.simulate import simulate
 
 CONFIG = Path(__file__).resolve().parents[2] / 'config'

@@ -36,10 +36,10 @@ def test_bag_sequence_is_the_plants_record_late_and_stale_commands_too(tmp_path)
     latency to the nanosecond, a dropped command as never arrived, and the replay is the run.
     """
     from tdc_control.bag.reader import BagReader
-    from tdc_control.commands.common import load_configs
     from tdc_control.latency.from_bag import APPLIED_TOPIC
     from tdc_control.latency.model import NEVER_ARRIVED_S
     from tdc_control.sim.bag_output import write_sim_bag
+    from tdc_control.sim.configs import load_configs
     from tdc_control.sim.simulate import simulate
     controller, plant = load_configs(str(CONFIG / 'tdcim.yaml'), str(CONFIG / 'arm_1dof.yaml'))
     known = LatencyModel.parse('uniform:0.0001:0.0025', seed=4)
@@ -78,9 +78,9 @@ def test_bag_latency_without_the_plants_record_is_read_from_its_efforts(tmp_path
     equal to the stamps): bag-sequence:DIR gives back each tick's latency, and replaying it
     gives the same run."""
     from tdc_control.bag.reader import BagReader
-    from tdc_control.commands.common import load_configs
     from tdc_control.latency.from_bag import APPLIED_TOPIC
     from tdc_control.sim.bag_output import write_sim_bag
+    from tdc_control.sim.configs import load_configs
     from tdc_control.sim.simulate import simulate
     controller, plant = load_configs(str(CONFIG / 'tdcim.yaml'), str(CONFIG / 'arm_1dof.yaml'))
     known = LatencyModel.parse('uniform:0.0001:0.0009', seed=4)

@@ -13,9 +13,9 @@ import itertools
 import numpy as np
 import pytest
 
-from tdc_control.commands.common import load_configs
 from tdc_control.laws import LAWS, Law, build_law
 from tdc_control.reference.generators import Reference
+from tdc_control.sim.configs import load_configs
 from tdc_plant_sim import build_plant
 
 SWAP_TICK = 400

@@ -18,7 +18,6 @@ from support.loop_params import (
     sample,
 )
 
-from tdc_control.commands.common import load_configs
 from tdc_control.loop.control_loop import ControlLoop, Outcome
 from tdc_control.loop.envelope import JointMap, Rejected, Sample
 from tdc_control.loop.health import Level, silent
@@ -32,6 +31,7 @@ from tdc_control.reference.trajectory import (
     TrajectoryOptions,
     TrajectoryPoint,
 )
+from tdc_control.sim.configs import load_configs
 from tdc_control.sim.simulate import simulate
 from tdc_plant_sim import build_plant
 

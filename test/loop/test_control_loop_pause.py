@@ -16,11 +16,11 @@ import numpy as np
 import pytest
 from support.loop_params import default_params
 
-from tdc_control.commands.common import load_configs
 from tdc_control.loop.control_loop import ControlLoop, Outcome
 from tdc_control.loop.envelope import Sample
 from tdc_control.loop.health import Level
 from tdc_control.loop.supervisor import LoopState
+from tdc_control.sim.configs import load_configs
 from tdc_control.sim.simulate import simulate
 from tdc_plant_sim import build_plant
 

@@ -14,9 +14,9 @@ from typing import Any
 import pytest
 
 from tdc_control.cli import main
-from tdc_control.commands.common import load_configs, load_controller, load_plant
 from tdc_control.loop.validation import validate_params
 from tdc_control.params import MAX_PERIODS, ConfigError, ParamSpec, parse_override
+from tdc_control.sim.configs import load_configs, load_controller, load_plant
 
 CONTROLLER = 'config/tdcim.yaml'
 PLANT = 'config/arm_1dof.yaml'

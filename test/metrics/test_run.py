@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from tdc_control import cli
-from tdc_control.commands.common import load_configs
 from tdc_control.metrics.run import CHATTER_LIMIT_SHARE, run_metrics
 from tdc_control.params import ConfigError
+from tdc_control.sim.configs import load_configs
 from tdc_control.sim.simulate import Event, SimResult, simulate
 from tdc_plant_sim import build_plant
 

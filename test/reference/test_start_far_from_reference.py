@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from tdc_control import cli
-from tdc_control.commands.common import load_configs
+from tdc_control.sim.configs import load_configs
 from tdc_control.sim.simulate import simulate
 
 READY = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]   # Franka's ready pose (rad)

@@ -19,8 +19,8 @@ import numpy as np
 import pytest
 from support.ros import CONFIG, Client, Processes, module_ros_env, stamp_ns, values
 
-from tdc_control.commands.common import load_configs
 from tdc_control.commands.live_run import compare, run_live
+from tdc_control.sim.configs import load_configs
 from tdc_control.sim.simulate import simulate
 
 __all__ = ['module_ros_env']

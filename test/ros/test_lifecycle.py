@@ -23,7 +23,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from support.ros import CONFIG, Client, Lifecycle, Processes, joint_state, stamp_ns, values
 
-from tdc_control.commands.common import load_configs
+from tdc_control.sim.configs import load_configs
 from tdc_control.sim.simulate import simulate
 
 pytestmark = pytest.mark.ros

@@ -14,11 +14,11 @@ from support.ros import CONFIG, Client, Processes, module_ros_env, values
 
 from tdc_control.analysis.closed_loop import ClosedLoop, loop_spec_from_params
 from tdc_control.analysis.linear_plant import linearise
-from tdc_control.commands.common import load_configs
 from tdc_control.commands.live_run import run_live
 from tdc_control.latency.model import LatencyModel
 from tdc_control.laws import build_law
 from tdc_control.ros.processes import executable
+from tdc_control.sim.configs import load_configs
 from tdc_control.sim.simulate import simulate
 from tdc_plant_sim import build_plant
 

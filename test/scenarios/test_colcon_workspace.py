@@ -19,10 +19,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tdc_control.commands.common import load_configs
 from tdc_control.laws import build_law
 from tdc_control.reference.generators import Reference
 from tdc_control.ros.processes import ros_args
+from tdc_control.sim.configs import load_configs
 from tdc_control.sim.simulate import run_closed_loop
 from tdc_plant_sim import build_plant
 

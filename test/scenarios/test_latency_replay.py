@@ -40,10 +40,10 @@ from tdc_control import interface
 from tdc_control.bag.cdr import deserialize
 from tdc_control.bag.reader import BagReader
 from tdc_control.bag.series import controller_state_series
-from tdc_control.commands.common import load_configs
 from tdc_control.latency.from_bag import bag_delays, bag_round_trips
 from tdc_control.latency.model import LatencyModel
 from tdc_control.ros.stamps import stamp_to_ns
+from tdc_control.sim.configs import load_configs
 from tdc_control.sim.simulate import SimResult, simulate
 
 pytestmark = pytest.mark.ros

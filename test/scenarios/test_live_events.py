@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from support.ros import CONFIG, Client, Processes, module_ros_env
 
-from tdc_control.commands.common import load_configs
+from tdc_control.sim.configs import load_configs
 from tdc_control.sim.simulate import Event, SimResult, simulate
 
 __all__ = ['module_ros_env']

@@ -17,11 +17,11 @@ from sensor_msgs.msg import JointState
 from support.ros import CONFIG, Client, Processes, module_ros_env
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from tdc_control.commands.common import load_configs
 from tdc_control.commands.live_run import compare, run_live
 from tdc_control.latency.from_bag import bag_delays
 from tdc_control.latency.model import LatencyModel
 from tdc_control.reference.generators import Reference
+from tdc_control.sim.configs import load_configs
 from tdc_control.sim.simulate import SimResult, simulate
 
 __all__ = ['module_ros_env']

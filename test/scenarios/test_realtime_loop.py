@@ -20,7 +20,7 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from support.realtime_rig import COMMAND_TIMEOUT, CONTROLLER_RT, M_BAR, PLANT_RT, REALTIME
 from support.ros import CONFIG, Client, Processes, module_ros_env, values
 
-from tdc_control.commands.common import load_configs
+from tdc_control.sim.configs import load_configs
 from tdc_control.sim.simulate import run_closed_loop, simulate
 
 __all__ = ['module_ros_env']

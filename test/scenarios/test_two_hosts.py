@@ -28,9 +28,9 @@ from support.ros import CONFIG, Processes
 
 from tdc_control.bag.reader import BagReader
 from tdc_control.bag.series import controller_state_series
-from tdc_control.commands.common import load_configs
 from tdc_control.commands.demo_realtime import parse_plant_summary
 from tdc_control.ros.processes import executable
+from tdc_control.sim.configs import load_configs
 from tdc_control.sim.simulate import simulate
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]

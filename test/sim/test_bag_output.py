@@ -13,9 +13,9 @@ from support.bags import check_third_party_readers
 from tdc_control import interface
 from tdc_control.bag.reader import BagReader
 from tdc_control.bag.series import joint_series
-from tdc_control.commands.common import load_configs
 from tdc_control.latency.model import LatencyModel
 from tdc_control.sim.bag_output import TOPICS, write_sim_bag
+from tdc_control.sim.configs import load_configs
 from tdc_control.sim.simulate import SimResult, simulate
 
 CONFIG = Path(__file__).resolve().parents[2] / 'config'

@@ -8,12 +8,12 @@ from typing import Any
 
 import numpy as np
 
-from tdc_control.commands.common import load_configs
 from tdc_control.loop.config import loop_specs
 from tdc_control.loop.control_loop import ControlLoop, Outcome
 from tdc_control.loop.envelope import Sample
 from tdc_control.params import Params
 from tdc_control.reference.generators import Reference
+from tdc_control.sim.configs import load_configs
 
 
 def default_params(**overrides: Any) -> Params:

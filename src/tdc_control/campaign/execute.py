@@ -62,8 +62,8 @@ def simulate_overrides(spec: CampaignSpec, overrides: list[str], latency_text: s
                        latency_seed: int) -> Any:
     """``tdc sim`` of the spec's params files with ``--set`` ``overrides``, ``--latency``
     ``latency_text`` and ``--latency-seed`` ``latency_seed``: its SimResult."""
-    from tdc_control.commands.common import load_configs
     from tdc_control.latency.model import LatencyModel
+    from tdc_control.sim.configs import load_configs
     from tdc_control.sim.simulate import Event, simulate
     controller_path = _local_file(spec.controller_text, Path(spec.controller).name)
     plant_path = _local_file(spec.plant_text, Path(spec.plant).name)
@@ -80,7 +80,7 @@ def check_grid_points(spec: CampaignSpec) -> None:
     refuses is a SpecError naming it, not a column of failed rows."""
     from tdc_control.campaign.runs import grid_points
     from tdc_control.campaign.spec import LATENCY
-    from tdc_control.commands.common import load_configs
+    from tdc_control.sim.configs import load_configs
     controller_path = _local_file(spec.controller_text, Path(spec.controller).name)
     plant_path = _local_file(spec.plant_text, Path(spec.plant).name)
     fixed = [f'{name}={json.dumps(value)}' for name, value in spec.fixed.items()]
@@ -116,7 +116,7 @@ def summary_row(summary: dict[str, Any]) -> dict[str, Any]:
 
 def execute(task: Task) -> dict[str, Any]:
     """Run ``task`` and return its row (never raises for the run's own failure)."""
-    from tdc_control.commands.sim import summarise
+    from tdc_control.sim.summary import summarise
     start = time.perf_counter()
     row: dict[str, Any] = {'run_id': task.run.run_id}
     try:

@@ -35,10 +35,10 @@ import yaml
 
 from tdc_control import interface
 from tdc_control.campaign.errors import SpecError
-from tdc_control.commands.common import _controller_names, _plant_names
 from tdc_control.latency.model import LatencyModel
 from tdc_control.metrics.run import DEFAULT_CUTOFF_HZ, DEFAULT_SETTLE_S
 from tdc_control.params import ConfigError, load_params_file
+from tdc_control.sim.configs import controller_parameter_names, plant_parameter_names
 from tdc_control.sim.simulate import Event
 from tdc_plant_sim.registry import MODEL_SPEC
 
@@ -239,8 +239,8 @@ def parse_spec(document: Any, where: str, base: Path | None = None) -> CampaignS
     controller, controller_text = _read(where, 'controller', document['controller'], base)
     plant, plant_text = _read(where, 'plant', document['plant'], base)
     plant_params = load_params_file(plant, interface.PLANT_NODE)
-    known = (_controller_names() | _plant_names(plant_params.get('model', MODEL_SPEC.default))
-             | {LATENCY})
+    model = plant_params.get('model', MODEL_SPEC.default)
+    known = controller_parameter_names() | plant_parameter_names(model) | {LATENCY}
     duration = float(_number(where, 'duration', document['duration'], minimum=1e-9))
     settle = float(_number(where, 'settle', document.get('settle', DEFAULT_SETTLE_S), 0.0))
     cutoff = float(_number(where, 'hf_cutoff', document.get('hf_cutoff', DEFAULT_CUTOFF_HZ),

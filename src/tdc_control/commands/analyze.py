@@ -41,7 +41,7 @@ from tdc_control.analysis.stability import (
     plot_nyquist,
 )
 from tdc_control.analysis.tde_model import describe_estimate, with_effort_argument
-from tdc_control.commands.common import add_config_arguments, load_configs, print_json
+from tdc_control.commands.common import add_config_arguments, print_json
 from tdc_control.commands.summaries import SUMMARIES
 from tdc_control.latency.model import check_latency
 from tdc_control.laws import LAWS, build_law
@@ -49,6 +49,7 @@ from tdc_control.laws.filtered_tdc import FilteredTdc
 from tdc_control.laws.gains import TdcGains, tdcim_gains_from_ipid
 from tdc_control.params import ConfigError, Params, apply_defaults, check_choice, positive_float
 from tdc_control.progress import track
+from tdc_control.sim.configs import load_configs
 from tdc_plant_sim import build_plant
 from tdc_plant_sim.arm_1dof import Arm1Dof
 from tdc_plant_sim.azimuth_stage import AzimuthStage

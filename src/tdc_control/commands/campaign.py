@@ -70,7 +70,7 @@ def rerun(directory: str, run_id: str, output: str | None) -> int:
     from tdc_control.campaign.results import read_results
     from tdc_control.campaign.runner import stored_spec
     from tdc_control.commands.common import print_json
-    from tdc_control.commands.sim import summarise
+    from tdc_control.sim.summary import summarise
     spec = stored_spec(directory)
     table = read_results(directory)
     rows = [row for row in table.to_pylist() if row['run_id'].startswith(run_id)]

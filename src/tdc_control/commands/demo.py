@@ -16,7 +16,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from tdc_control.commands.common import check_duration, format_joint_values, load_configs
+from tdc_control.commands.common import format_joint_values
 from tdc_control.commands.demo_realtime import add_arguments as add_realtime_arguments
 from tdc_control.commands.demo_realtime import run_realtime
 from tdc_control.commands.live_run import compare, run_live
@@ -24,6 +24,7 @@ from tdc_control.commands.summaries import SUMMARIES
 from tdc_control.commands.view import add_demo_arguments, view_beside
 from tdc_control.params import ConfigError
 from tdc_control.progress import Progress
+from tdc_control.sim.configs import check_duration, load_configs
 from tdc_control.sim.simulate import SimResult, simulate
 
 

@@ -29,10 +29,11 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
-from tdc_control.commands.common import format_joint_values, load_configs
+from tdc_control.commands.common import format_joint_values
 from tdc_control.latency.model import LatencyModel
 from tdc_control.params import ConfigError
 from tdc_control.progress import Progress
+from tdc_control.sim.configs import load_configs
 from tdc_control.sim.simulate import SimResult, simulate
 
 REALTIME_PRIORITY = 80

@@ -22,9 +22,9 @@ from typing import Any
 import numpy as np
 
 from tdc_control import interface
-from tdc_control.commands.common import load_configs
 from tdc_control.params import period_count
 from tdc_control.ros.processes import Nodes, executable, private_domain, ros_args, spin_until
+from tdc_control.sim.configs import load_configs
 from tdc_control.sim.simulate import SimResult
 
 # the law's state layout, which the collector reads (~/controller_state carries it too where

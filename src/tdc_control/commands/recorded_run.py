@@ -25,8 +25,8 @@ from typing import Any
 import numpy as np
 
 from tdc_control import interface
-from tdc_control.commands.common import load_configs
 from tdc_control.params import period_count
+from tdc_control.sim.configs import load_configs
 from tdc_control.sim.simulate import SimResult
 
 

@@ -20,11 +20,12 @@ from typing import Any
 
 import numpy as np
 
-from tdc_control.commands.common import load_controller, print_json
+from tdc_control.commands.common import print_json
 from tdc_control.commands.plot import add_topic_arguments
 from tdc_control.commands.summaries import SUMMARIES
 from tdc_control.metrics.run import run_metrics
 from tdc_control.params import ConfigError
+from tdc_control.sim.configs import load_controller
 
 
 def register(subparsers: Any) -> None:

@@ -8,18 +8,14 @@ from typing import Any
 
 import numpy as np
 
-from tdc_control.commands.common import (
-    add_config_arguments,
-    format_joint_values,
-    load_configs,
-    print_json,
-)
+from tdc_control.commands.common import add_config_arguments, format_joint_values, print_json
 from tdc_control.commands.summaries import SUMMARIES
 from tdc_control.latency.model import add_latency_arguments, latency_from_arguments
 from tdc_control.metrics.run import DEFAULT_CUTOFF_HZ, DEFAULT_SETTLE_S, RunMetrics
-from tdc_control.metrics.step import step_metrics
 from tdc_control.progress import Progress
-from tdc_control.sim.simulate import Event, SimResult, simulate
+from tdc_control.sim.configs import load_configs
+from tdc_control.sim.simulate import Event, simulate
+from tdc_control.sim.summary import summarise
 
 
 def register(subparsers: Any) -> None:
@@ -66,27 +62,6 @@ def print_metrics(metrics: RunMetrics) -> None:
           f'{format_joint_values(metrics.effort_hf_rms)}')
     for line in metrics.warnings():
         print(f'  {line}')
-
-
-def summarise(result: SimResult, settle_s: float = DEFAULT_SETTLE_S,
-              cutoff_hz: float = DEFAULT_CUTOFF_HZ) -> dict[str, Any]:
-    """The run's summary with :mod:`tdc_control.metrics.run` (key ``metrics``, and its
-    CHATTER/SATURATED lines under ``warnings``); for a step reference also overshoot (%),
-    2 % settling time (s) and steady-state error (rad) per joint
-    (:mod:`tdc_control.metrics.step`)."""
-    summary = result.summary()
-    metrics = result.metrics(settle_s, cutoff_hz)
-    summary['metrics'] = metrics.as_dict()
-    summary['warnings'] = [f'start: {note}' for note in result.meta.get('start_notes', [])
-                           ] + metrics.warnings()
-    summary['events'] = result.meta.get('events', [])
-    step = step_metrics(result.time_s, result.reference, result.position)
-    if step is not None:
-        summary['step_time_s'] = step.step_time_s
-        summary['overshoot_pct'] = step.overshoot_pct
-        summary['settling_time_s'] = step.settling_time_s
-        summary['steady_state_error_rad'] = step.steady_state_error_rad
-    return summary
 
 
 def run(args: argparse.Namespace) -> int:

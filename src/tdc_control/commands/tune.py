@@ -25,16 +25,7 @@ from tdc_control.analysis.tde_model import describe_estimate, with_effort_argume
 from tdc_control.analysis.tune import LoopTuneResult, tune_loop, workspace_samples
 from tdc_control.analysis.tune_estimate import CANDIDATES, choose_estimate, wants_choice
 from tdc_control.commands.analyze import warn_start
-from tdc_control.commands.common import (
-    CONTROLLER_NODE,
-    PLANT_NODE,
-    add_config_arguments,
-    check_controller,
-    check_plant,
-    format_joint_values,
-    load_node_params,
-    print_json,
-)
+from tdc_control.commands.common import add_config_arguments, format_joint_values, print_json
 from tdc_control.commands.gains import _floats
 from tdc_control.commands.summaries import SUMMARIES
 from tdc_control.latency.model import check_latency
@@ -46,6 +37,13 @@ from tdc_control.params import (
     positive_float,
 )
 from tdc_control.progress import Progress
+from tdc_control.sim.configs import (
+    CONTROLLER_NODE,
+    PLANT_NODE,
+    check_controller,
+    check_plant,
+    load_node_params,
+)
 from tdc_plant_sim import build_plant
 from tdc_plant_sim.arm_1dof import Arm1Dof
 from tdc_plant_sim.plant import InertiaModel, Plant
