@@ -30,7 +30,7 @@ from tdc_control.bag import schema
 from tdc_control.bag.metadata import BagError
 from tdc_control.bag.qos import profile_to_dict, request_for_offers
 from tdc_control.bag.writer import BagWriter
-from tdc_control.ros.input import RawTaker, take_all
+from tdc_control.ros.input import RawTaker, single_type, take_all
 
 BATCH_S = 0.002
 
@@ -131,15 +131,11 @@ class Recorder:
                 continue
             if not self.selection.selects(name):
                 continue
-            if len(types) != 1:
-                self.node.get_logger().warning(
-                    f'not recording {name} yet: published with {len(types)} types '
-                    f'({", ".join(types)})', throttle_duration_sec=5.0)
+            type_name = single_type(self.node, name, types, 'recording')
+            publishers = self.node.get_publishers_info_by_topic(name) if type_name else None
+            if type_name is None or not publishers:
                 continue
-            publishers = self.node.get_publishers_info_by_topic(name)
-            if not publishers:
-                continue
-            self._subscribe(name, types[0], publishers)
+            self._subscribe(name, type_name, publishers)
 
     def _subscribe(self, name: str, type_name: str, publishers: list[Any]) -> None:
         try:

@@ -291,3 +291,14 @@ def _jtc_fields(msg: Any) -> tuple[tuple[str, ...], dict[str, np.ndarray]]:
         elif values.size and name in ('reference', 'position', 'error', 'effort'):
             raise ValueError(f'{values.size} {name} values for {n} joints {list(joints)!r}')
     return joints, table
+
+
+def loop_series(reader: BagReader, joint_states: str | None = None,
+                commands: str | None = None
+                ) -> tuple[LoopTopics, JointSeries, tuple[np.ndarray, np.ndarray] | None]:
+    """A recorded loop's topics (:func:`select_loop_topics`), its joint states and its
+    commands (:func:`command_series`; None without a command topic or without positions)."""
+    topics = select_loop_topics(reader, joint_states, commands)
+    states = joint_series(reader, topics.joint_states)
+    sent = command_series(reader, topics, states) if states.position is not None else None
+    return topics, states, sent

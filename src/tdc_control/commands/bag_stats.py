@@ -55,17 +55,9 @@ def bag_metrics(bag: str, settle_s: float = DEFAULT_SETTLE_S,
     """The metrics of the run recorded in ``bag`` (module docstring)."""
     from tdc_control.bag.metadata import BagError
     from tdc_control.bag.reader import BagReader
-    from tdc_control.bag.series import (
-        command_series,
-        controller_state_series,
-        joint_series,
-        select_loop_topics,
-        state_topic,
-    )
+    from tdc_control.bag.series import controller_state_series, loop_series, state_topic
     reader = BagReader(bag)
-    topics = select_loop_topics(reader, joint_states, commands)
-    states = joint_series(reader, topics.joint_states)
-    sent = command_series(reader, topics, states) if states.position is not None else None
+    topics, states, sent = loop_series(reader, joint_states, commands)
     if sent is None:
         raise BagError(f'{bag}: no positions in {topics.joint_states} or no command topic '
                        f'(--commands)')

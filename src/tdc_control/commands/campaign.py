@@ -15,6 +15,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from tdc_control.commands.summaries import SUMMARIES
 from tdc_control.params import ConfigError
 
 PICTURE = 'campaign.png'
@@ -22,8 +23,7 @@ PICTURE = 'campaign.png'
 
 def register(subparsers: Any) -> None:
     parser = subparsers.add_parser(
-        'campaign', help='many tdc sim runs over a grid and random samples (local pool or '
-        'Dask), results as a parquet table, a summary and a picture')
+        'campaign', help=SUMMARIES['campaign'])
     parser.add_argument('spec', nargs='?', metavar='SPEC.yaml',
                         help='campaign spec (e.g. config/campaign_arm_1dof.yaml)')
     parser.add_argument('--out', metavar='DIR', help='results directory (resumed when it '

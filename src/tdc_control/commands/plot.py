@@ -56,13 +56,7 @@ def load_trace(bag: str, joint_states: str | None = None, commands: str | None =
                ) -> Trace:
     from tdc_control.bag.metadata import BagError
     from tdc_control.bag.reader import BagReader
-    from tdc_control.bag.series import (
-        command_series,
-        controller_state_series,
-        joint_series,
-        select_loop_topics,
-        state_topic,
-    )
+    from tdc_control.bag.series import controller_state_series, loop_series, state_topic
     reader = BagReader(bag)
     label = Path(bag).resolve().name
     if state_topic(reader) is not None and joint_states is None and commands is None:
@@ -70,11 +64,9 @@ def load_trace(bag: str, joint_states: str | None = None, commands: str | None =
         stamp = fields['stamp'][:, 0]
         return Trace(label, joints, stamp - stamp[0], fields['reference'], fields['position'],
                      fields['effort'])
-    topics = select_loop_topics(reader, joint_states, commands)
-    states = joint_series(reader, topics.joint_states)
+    topics, states, sent = loop_series(reader, joint_states, commands)
     if states.position is None:
         raise BagError(f'{bag}: {topics.joint_states} carries no positions')
-    sent = command_series(reader, topics, states)
     if sent is None:
         if states.effort is None:
             raise BagError(f'{bag}: no command topic and {topics.joint_states} reports no '

@@ -3,6 +3,8 @@ without importing any command's module; each module's parser takes its help from
 
 SUMMARIES: dict[str, str] = {
     'sim': 'run a law on a plant in-process (deterministic) and print the tracking summary',
+    'campaign': ('run a grid of tdc sim runs times seeded random samples on a local pool or a '
+                 'Dask cluster: results.parquet, summary, picture, rerun'),
     'gains': ('convert TDCIM gains (M̄, K_D, K_P) to iPID gains (K, T_D, T_I) by Table 1, or back'
               ' with --from-ipid'),
     'bag': 'record, play, inspect and recover rosbag2 (MCAP) bags',

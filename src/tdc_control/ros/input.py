@@ -129,3 +129,13 @@ class DedicatedSubscription:
             pass
         self._thread.join(2.0)
         self._io.destroy_node()
+
+
+def single_type(node: Node, name: str, types: list[str], doing: str) -> str | None:
+    """The one type ``name`` is published with, or None (warned, throttled) while publishers
+    disagree on it: a subscription of one type would miss the others' messages."""
+    if len(types) == 1:
+        return types[0]
+    node.get_logger().warning(f'not {doing} {name} yet: published with {len(types)} types '
+                              f'({", ".join(types)})', throttle_duration_sec=5.0)
+    return None

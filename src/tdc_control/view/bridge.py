@@ -24,7 +24,7 @@ from rclpy.serialization import deserialize_message
 
 from tdc_control.bag import schema
 from tdc_control.optional import FOXGLOVE, require
-from tdc_control.ros.input import RawTaker, take_all
+from tdc_control.ros.input import RawTaker, single_type, take_all
 from tdc_control.view.channels import (
     CONTROLLER_STATE_NAME,
     LAW_STATE_NAME,
@@ -70,17 +70,14 @@ class ViewBridge:
         for name, types in graph:
             if name not in self.topics or name in self._subscriptions:
                 continue
-            if len(types) != 1:
-                self.node.get_logger().warning(
-                    f'not viewing {name} yet: published with {len(types)} types '
-                    f'({", ".join(types)})', throttle_duration_sec=5.0)
+            type_name = single_type(self.node, name, types, 'viewing')
+            if type_name is None or name not in published:
                 continue
-            if name in published:
-                if (name == self.controller_state_topic and types[0] == STATE_TYPE
-                        and self.law_state_topic in published):
-                    self._subscriptions[name] = None     # the layout again: ~/law_state has it
-                    continue
-                self._subscribe(name, types[0])
+            if (name == self.controller_state_topic and type_name == STATE_TYPE
+                    and self.law_state_topic in published):
+                self._subscriptions[name] = None     # the layout again: ~/law_state has it
+                continue
+            self._subscribe(name, type_name)
 
     def _subscribe(self, name: str, type_name: str) -> None:
         try:
