@@ -31,8 +31,11 @@ def test_the_1dof_arm_steps_in_python_without_numba(monkeypatch, caplog) -> None
     from tdc_plant_sim import arm_1dof
     monkeypatch.setitem(sys.modules, 'numba', None)
     arm_1dof.compiled_substeps.cache_clear()
+    # a library configuring logging earlier in the process (dictConfig) may have disabled
+    # the module's logger: the warning is what is checked here, so it is enabled
+    monkeypatch.setattr(logging.getLogger(arm_1dof.__name__), 'disabled', False)
     try:
-        with caplog.at_level(logging.WARNING):
+        with caplog.at_level(logging.WARNING, logger=arm_1dof.__name__):
             assert arm_1dof.compiled_substeps() is arm_1dof.substeps
         assert [r.getMessage() for r in caplog.records if 'numba' in r.getMessage()] == [
             f'{optional.message(optional.NUMBA)}; stepping in Python (slower)']

@@ -178,7 +178,8 @@ def test_loop_launch_runs_the_namespaced_loop_and_records_a_complete_bag(
     try:
         states = checker.listen('/tdc_test/joint_states', JointState)
         commands = checker.listen('/tdc_test/effort_commands', JointState)
-        controller_state = checker.listen('/tdc_test/tdc_controller/controller_state',
+        # the law's layout (~/controller_state is control_msgs' type where it is installed)
+        controller_state = checker.listen('/tdc_test/tdc_controller/law_state',
                                           Float64MultiArray)
         launch = launched('tdc_loop.launch.py', 'namespace:=tdc_test', f'mode:={mode}',
                           f'record:={bag}')
@@ -206,6 +207,7 @@ def test_loop_launch_runs_the_namespaced_loop_and_records_a_complete_bag(
     counts = BagReader(bag).verify()
     assert counts.get('/tdc_test/joint_states', 0) >= 200, counts
     assert counts.get('/tdc_test/effort_commands', 0) >= 200, counts
+    assert counts.get('/tdc_test/tdc_controller/law_state', 0) > 0, counts
     assert counts.get('/tdc_test/tdc_controller/controller_state', 0) > 0, counts
 
 

@@ -48,7 +48,7 @@ def test_both_nodes_start_on_one_file_and_warn_only_about_a_name_of_neither(
     procs: dict[str, tuple[subprocess.Popen[bytes], Path]] = {}
     ready = {'controller': 'law tdcim on joint1', 'plant': 'model arm_1dof (joint1)'}
     try:
-        for name, module in (('controller', 'tdc_control.controller_node'),
+        for name, module in (('controller', 'tdc_control.ros.controller_node'),
                              ('plant', 'tdc_plant_sim.plant_node')):
             log = tmp_path / f'{name}.log'
             with open(log, 'wb') as out:
@@ -75,7 +75,7 @@ def test_both_nodes_start_on_one_file_and_warn_only_about_a_name_of_neither(
 
 
 @pytest.mark.parametrize(('module', 'section', 'typo', 'hint'), [
-    ('tdc_control.controller_node', 'tdc_controller', {'m_barr': [0.4]}, 'm_bar'),
+    ('tdc_control.ros.controller_node', 'tdc_controller', {'m_barr': [0.4]}, 'm_bar'),
     ('tdc_plant_sim.plant_node', '/tdc_plant_sim', {'masss': 2.0}, 'mass')])
 def test_a_typo_in_the_node_s_own_section_stops_it(ros_env: dict[str, str], tmp_path: Path,
                                                    module: str, section: str,

@@ -97,7 +97,9 @@ def test_reception_threads_get_the_tick_priority_and_no_other_thread_does() -> N
     thread.start()
     try:
         assert named.wait(10.0)
-        assert reception_threads() == tid
+        # the middleware's own receivers too, where earlier tests started DDS in this process
+        found = reception_threads()
+        assert tid[0] in found and threading.get_native_id() not in found
         logger = Logger()
         set_reception_priority(7, logger)
         if logger.warnings:                              # no CAP_SYS_NICE here

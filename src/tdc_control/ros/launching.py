@@ -41,7 +41,8 @@ def config_file(launch_file: str, name: str) -> str:
 # what a loop's bag holds (the topics of ``tdc demo``'s bag), relative names: in the namespace
 RECORDED = (interface.JOINT_STATES, interface.EFFORT_COMMANDS,
             f'{interface.CONTROLLER_NODE}/controller_state',
-            f'{interface.PLANT_NODE}/applied_commands', interface.CLOCK, interface.DIAGNOSTICS)
+            f'{interface.PLANT_NODE}/applied_commands', interface.CLOCK, interface.DIAGNOSTICS,
+            f'{interface.CONTROLLER_NODE}/law_state')
 
 
 def recorded_topics(namespace: str = '') -> list[str]:
