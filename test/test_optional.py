@@ -27,19 +27,27 @@ def test_a_missing_dependency_is_one_user_error_line(monkeypatch, dependency) ->
     assert dependency.install in text
 
 
-def test_the_1dof_arm_steps_in_python_without_numba(monkeypatch, caplog) -> None:
+def test_the_1dof_arm_steps_in_python_without_numba(monkeypatch) -> None:
     from tdc_plant_sim import arm_1dof
     monkeypatch.setitem(sys.modules, 'numba', None)
     arm_1dof.compiled_substeps.cache_clear()
-    # a library configuring logging earlier in the process (dictConfig) may have disabled
-    # the module's logger: the warning is what is checked here, so it is enabled
-    monkeypatch.setattr(logging.getLogger(arm_1dof.__name__), 'disabled', False)
+    # The module's logger itself is watched: libraries that configured logging earlier in
+    # the process (dictConfig, propagation, logging.disable) must not hide the warning.
+    records: list[logging.LogRecord] = []
+    handler = logging.Handler(logging.WARNING)
+    handler.emit = records.append  # type: ignore[method-assign]
+    logger = logging.getLogger(arm_1dof.__name__)
+    monkeypatch.setattr(logger, 'disabled', False)
+    disabled_at = logging.root.manager.disable
+    logging.disable(logging.NOTSET)
+    logger.addHandler(handler)
     try:
-        with caplog.at_level(logging.WARNING, logger=arm_1dof.__name__):
-            assert arm_1dof.compiled_substeps() is arm_1dof.substeps
-        assert [r.getMessage() for r in caplog.records if 'numba' in r.getMessage()] == [
+        assert arm_1dof.compiled_substeps() is arm_1dof.substeps
+        assert [r.getMessage() for r in records if 'numba' in r.getMessage()] == [
             f'{optional.message(optional.NUMBA)}; stepping in Python (slower)']
     finally:
+        logger.removeHandler(handler)
+        logging.disable(disabled_at)
         arm_1dof.compiled_substeps.cache_clear()
 
 

@@ -243,9 +243,8 @@ def test_lockstep_pause_changes_nothing(ros_env: dict[str, str], tmp_path: Path)
     c, p = load_configs(str(CONFIG / 'tdcim.yaml'), str(CONFIG / 'arm_1dof.yaml'))
     offline = simulate(c, p, duration)
     assert len(effort) == len(offline.time_s) == 2000
+    # bit for bit the uninterrupted run: the step at re-activation is the run's own step
     assert np.array_equal(effort, offline.effort[:, 0])
-    steps = np.abs(np.diff(effort))
-    assert steps[paused - 1] <= steps[paused - 101:paused - 1].max()
     # the hold command answers the last state again, with the same effort (as a re-sent
     # state's answer would be)
     answers: dict[int, set[float]] = {}
