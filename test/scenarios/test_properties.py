@@ -94,6 +94,12 @@ def valid_sets(draw: Any) -> tuple[dict[str, Any], int]:
     params['lqr.zeta_n'] = [draw(st.floats(0.05, 5.0))]
     params['lqr.r'] = [draw(st.floats(1e-3, 1e3))]
     params['law'] = draw(st.sampled_from(tuple(LAWS)))
+    # the aligned estimate's loop delay: at most two sample periods (laws.tde_effort)
+    if 'loop_delay' in params:
+        params['loop_delay'] = draw(st.floats(0.0, 2.0)) * params['sample_period']
+    # and filtered TDC aligns it only inside its time-delay estimate
+    if params.get('tde_effort') == 'aligned' and params['law'] == 'filtered_tdc':
+        params['filter_placement'] = 'tde_loop'
     return params, n
 
 
