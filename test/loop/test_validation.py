@@ -39,7 +39,7 @@ def one_line_error(capsys: Any, *args: str) -> str:
     return lines[0]
 
 
-ITEM8 = [({'b_hat': [math.nan]}, 'b_hat'), ({'lqr.r': [-1.0]}, 'lqr.r'),
+INACTIVE_LAW_CHANGES = [({'b_hat': [math.nan]}, 'b_hat'), ({'lqr.r': [-1.0]}, 'lqr.r'),
          ({'lqr.q': [1.0, 2.0]}, 'lqr.q'), ({'omega_c': [-5.0]}, 'omega_c'),
          ({'filter_placement': 'bogus'}, 'filter_placement'),
          ({'ipid.t_d': [math.nan]}, 'ipid.t_d'), ({'lqr.b': [0.0]}, 'lqr.b'),
@@ -47,7 +47,7 @@ ITEM8 = [({'b_hat': [math.nan]}, 'b_hat'), ({'lqr.r': [-1.0]}, 'lqr.r'),
                                               'reference.frequency')]
 
 
-@pytest.mark.parametrize('change,field', ITEM8)
+@pytest.mark.parametrize('change,field', INACTIVE_LAW_CHANGES)
 def test_parameters_of_laws_not_in_use_are_checked(change: dict[str, Any],
                                                          field: str) -> None:
     """Refused while tdcim runs, naming the field, on one line."""
