@@ -24,7 +24,6 @@ from __future__ import annotations
 import argparse
 import os
 import shutil
-import signal
 import socket
 import subprocess
 import sys
@@ -40,9 +39,11 @@ import yaml
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / 'src'))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(0, str(ROOT / 'test'))      # the process-group stop the tests use too
 
 import mujoco  # noqa: E402
 from arm7_model import arm7_configs, write_arm7  # noqa: E402
+from support.process_group import stop_group  # noqa: E402
 from timing import best_of_each  # noqa: E402
 
 from tdc_control.campaign.engines import DaskCluster, InProcess, LocalPool  # noqa: E402
@@ -142,13 +143,7 @@ def start_dask(scratch: Path) -> tuple[str, list[subprocess.Popen[bytes]]]:
 
 def stop(processes: list[subprocess.Popen[bytes]]) -> None:
     for process in reversed(processes):
-        if process.poll() is None:
-            os.killpg(process.pid, signal.SIGTERM)
-            try:
-                process.wait(timeout=15)
-            except subprocess.TimeoutExpired:
-                os.killpg(process.pid, signal.SIGKILL)
-                process.wait(timeout=15)
+        stop_group(process)
 
 
 def mujoco_pair(scratch: Path) -> tuple[Callable[[], None], Callable[[], None]]:

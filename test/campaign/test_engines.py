@@ -4,7 +4,6 @@ cluster (a ``dask scheduler`` and two ``dask worker`` processes on localhost).""
 from __future__ import annotations
 
 import os
-import signal
 import subprocess
 import sys
 from collections.abc import Iterator
@@ -12,6 +11,7 @@ from pathlib import Path
 
 import pytest
 from support.campaign import REPO, free_port, rows_without_timing, write_spec
+from support.process_group import stop_group
 
 from tdc_control.campaign import load_spec
 from tdc_control.campaign.engines import DaskCluster, InProcess, LocalPool
@@ -20,16 +20,6 @@ from tdc_control.campaign.runner import run_campaign
 
 DASK = str(Path(sys.executable).parent / 'dask')
 START_TIMEOUT_S = 120.0
-
-
-def _stop(process: subprocess.Popen[bytes]) -> None:
-    if process.poll() is None:
-        os.killpg(process.pid, signal.SIGTERM)
-        try:
-            process.wait(timeout=15)
-        except subprocess.TimeoutExpired:
-            os.killpg(process.pid, signal.SIGKILL)
-            process.wait(timeout=15)
 
 
 @pytest.fixture
@@ -56,7 +46,7 @@ def dask_cluster(tmp_path: Path) -> Iterator[str]:
         yield address
     finally:
         for process in reversed(processes):
-            _stop(process)
+            stop_group(process)
         for log in logs:
             log.close()
 
