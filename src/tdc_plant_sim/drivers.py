@@ -16,7 +16,9 @@ what the returned :class:`Action` says: publish the state, re-send it, finish.
   a drive does: the arm stopped where it is and held by the brake, the model not stepped,
   as before the first command), ``hold`` (the static holding effort at the position where
   commands stopped) or ``zero`` (no effort: a gravity-loaded arm falls). It times itself:
-  tick lateness, state → answer round trip.
+  tick lateness, state → answer round trip. The silence the watchdog measures leaves out a
+  late tick's own lateness: a simulator that stalled (a loaded host) took no commands in
+  that time either, and a drive's watchdog, running in its firmware, would not have stalled.
 
 :class:`StateFaults` (test only) loses, delays, duplicates and reorders the outgoing states,
 seeded, so a test can run the controller through a bad network deterministically.
@@ -349,12 +351,13 @@ class RealtimeDriver(Driver):
         self._last_command_wall = now_s
         return NOTHING
 
-    def tick(self, now_s: float) -> Action:
-        """One period of wall time has passed: step the model over it."""
+    def tick(self, now_s: float, late_s: float = 0.0) -> Action:
+        """One period of wall time has passed (this tick woke ``late_s`` after its
+        deadline): step the model over it."""
         report = False
         if not self.braked:
             if (self._last_command_wall is not None
-                    and now_s - self._last_command_wall > self.command_timeout_s):
+                    and now_s - late_s - self._last_command_wall > self.command_timeout_s):
                 if not self.watchdog_active:
                     report = True
                     self._trip()

@@ -188,7 +188,7 @@ class PlantNode(CheckedParameters):
         self._applied_pub = None
         if mode == 'realtime' or getattr(self.driver, 'delay', None) is not None:
             self._applied_pub = self.create_publisher(TimeReference, interface.APPLIED_COMMANDS,
-                                                      qos.STREAM)
+                                                      qos.RECORDS)
             self._applied_encoder = TimeReferenceEncoder(interface.APPLIED_COMMANDS_SOURCE)
         joint_state_commands = self.command_type == interface.JOINT_STATE_COMMAND
         # The input thread and the executor's callbacks share the driver: one lock.
@@ -305,15 +305,16 @@ class PlantNode(CheckedParameters):
             delay = deadline - time.perf_counter()
             if delay > 0.0:
                 time.sleep(delay)
-                driver.tick_late.add(time.perf_counter() - deadline)
+                late_s = time.perf_counter() - deadline
             else:
-                driver.tick_late.add(-delay)
+                late_s = -delay
                 deadline = time.perf_counter()
+            driver.tick_late.add(late_s)
             with self._lock:
                 if self.finished is not None and self.finished.done():
                     return
                 self._release_delayed()
-                self._act(driver.tick(time.perf_counter()))
+                self._act(driver.tick(time.perf_counter(), late_s))
                 if isinstance(driver, ForwardCommandDriver):
                     driver.advance()        # the coming period, after the state is out
 

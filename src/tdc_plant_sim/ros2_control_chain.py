@@ -122,9 +122,11 @@ class ForwardCommandDriver(RealtimeDriver):
             self._log(logging.INFO, 'commands resumed', None)
         return NOTHING
 
-    def tick(self, now_s: float) -> Action:
-        """The update at wall time ``now_s``: the state of this instant is published (the
-        model was stepped up to it by :meth:`advance`), the latest command written."""
+    def tick(self, now_s: float, late_s: float = 0.0) -> Action:
+        """The update at wall time ``now_s`` (``late_s`` after its deadline, left out of the
+        watchdog's silence as in :meth:`RealtimeDriver.tick`): the state of this instant is
+        published (the model was stepped up to it by :meth:`advance`), the latest command
+        written."""
         report = False
         self.step_index += 1                        # the state published now
         self._period_start = now_s
@@ -136,7 +138,7 @@ class ForwardCommandDriver(RealtimeDriver):
                 self._step_pending = True
         else:
             if (self._last_command_wall is not None
-                    and now_s - self._last_command_wall > self.command_timeout_s):
+                    and now_s - late_s - self._last_command_wall > self.command_timeout_s):
                 if not self.watchdog_active:
                     report = True
                     self._trip()

@@ -69,3 +69,41 @@ def test_tdc_sim_latency_option_is_seeded(capsys) -> None:
     assert runs[1] == runs[2] and runs[1] != runs[3] and runs[0] != runs[1]
     assert cli.main(base + ['--latency', 'gamma:1:2']) == 2
     assert 'latency' in capsys.readouterr().err
+
+
+@pytest.mark.parametrize('action', ['brake', 'hold', 'zero'])
+def test_delay_line_watchdog_acts_as_the_real_time_drives(action: str) -> None:
+    """160 ms without a command (never arrived) on the delay line with the drive's watchdog
+    and on the real-time plant node's driver fed the same arrivals: the same trip, the same
+    arm tick by tick (stopped and held, held by the holding effort, or falling), the same
+    recovery when commands come back."""
+    from support.drivers import L, arm
+
+    from tdc_control.latency.delay_line import Watchdog
+    from tdc_control.latency.model import NEVER_ARRIVED_S
+    from tdc_plant_sim.drivers import RealtimeDriver
+    ticks, silent, arrival_s = 400, range(100, 260), 0.0003
+    latency = tuple(NEVER_ARRIVED_S if k in silent else arrival_s for k in range(ticks))
+    line_plant, drive_plant = arm(), arm()
+    line = DelayLine(LatencyModel('bag_sequence', samples_s=latency, period_s=L), L,
+                     line_plant, Watchdog(0.1, action))
+    driver = RealtimeDriver(drive_plant, L, 0, 0.05, 0.1, on_command_timeout=action)
+    driver.command(drive_plant.measure().effort.copy(), None, 0.0)     # brake released
+    for k in range(ticks):
+        effort = np.array([9.8 + 20.0 * np.sin(k / 20.0)])
+        if k not in silent:
+            driver.command(effort, None, k * L + arrival_s)
+        driver.tick((k + 1) * L)
+        reported = line.step(effort)
+        np.testing.assert_allclose(line_plant.measure().position,
+                                   drive_plant.measure().position, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(reported, driver.reported_effort, rtol=0, atol=1e-9)
+    assert line.watchdog_trips == driver.watchdog_trips == 1
+    assert not driver.watchdog_active
+    # the watchdog mattered: without it the arm went on under the last command
+    unguarded_plant = arm()
+    unguarded = DelayLine(LatencyModel('bag_sequence', samples_s=latency, period_s=L), L,
+                          unguarded_plant)
+    for k in range(ticks):
+        unguarded.step(np.array([9.8 + 20.0 * np.sin(k / 20.0)]))
+    assert np.abs(unguarded_plant.measure().position - line_plant.measure().position) > 0.01

@@ -52,8 +52,8 @@ def test_bag_sequence_is_the_plants_record_late_and_stale_commands_too(tmp_path)
     recovered = np.array(LatencyModel.parse(f'bag-sequence:{tmp_path / "bag"}').samples_s)
     assert run.command_applied_s is not None
     took_effect = np.isfinite(run.command_applied_s)[:recovered.size]
-    first = int(np.argmax(took_effect))       # ticks before it take its latency (a live run
-    took_effect[:first] = True                # starts braked, at its first command)
+    first = int(np.argmax(took_effect))       # ticks before it take its latency (their
+    took_effect[:first] = True                # records may be missing: a late recorder)
     truth[:first] = truth[first]
     assert 10 < np.count_nonzero(~took_effect) < 0.5 * recovered.size      # some dropped
     assert np.count_nonzero(truth[:recovered.size][took_effect] > PERIOD) > 0.3 * recovered.size
@@ -98,3 +98,56 @@ def test_bag_latency_without_the_plants_record_is_read_from_its_efforts(tmp_path
     assert abs(replayed.low_s - np.median(truth)) < 2e-5
     again = simulate(controller, plant, 1.0, latency=replayed)
     assert np.abs(again.position - run.position).max() < 1e-6
+
+
+def test_a_replay_skips_the_samples_the_live_controller_skipped(tmp_path) -> None:
+    """The live controller's input keeps only the newest sample: one that fell behind skips
+    samples, and its loop re-initialises the law's history on the next (a SKIP). The live
+    loop (ControlLoop behind a delay line, its input missing samples 100–101, 250 and 400)
+    and ``tdc sim`` with that latency sequence and those ticks skipped are the same run; the
+    bag of the run tells which ticks were skipped, and its replay is the run again."""
+    from support.loop_params import default_params
+
+    from tdc_control.latency.delay_line import DelayLine
+    from tdc_control.loop.control_loop import ControlLoop
+    from tdc_control.loop.envelope import Sample
+    from tdc_control.sim.bag_output import write_sim_bag
+    from tdc_control.sim.configs import load_configs
+    from tdc_control.sim.simulate import simulate
+    from tdc_plant_sim import build_plant
+    controller, plant_config = load_configs(str(CONFIG / 'tdcim.yaml'),
+                                            str(CONFIG / 'arm_1dof.yaml'))
+    ticks, skipped = 500, (100, 101, 250, 400)
+    sequence = tuple(0.0002 + 0.0001 * ((k * 7) % 6) for k in range(ticks))   # 0.2–0.7 ms
+    model = LatencyModel('bag_sequence', 0.0005, 0.0007, samples_s=sequence,
+                         period_s=PERIOD, unanswered_ticks=skipped)
+    replay = simulate(controller, plant_config, ticks * PERIOD, latency=model)
+
+    plant = build_plant(plant_config)
+    loop = ControlLoop(default_params(**controller), plant.n_joints)
+    line = DelayLine(model, PERIOD, plant)
+    reported, live = None, []
+    for k in range(ticks):
+        m = plant.measure()
+        live.append(m.position.copy())
+        effort = m.effort if reported is None else reported
+        answer = None
+        if k not in skipped:
+            answer = loop.tick(Sample(k * 1_000_000, m.position, m.velocity, effort)).effort
+            assert answer is not None
+        reported = line.step(answer)
+    assert loop.stats.skipped == 3
+    np.testing.assert_allclose(replay.position, np.array(live), rtol=0, atol=1e-12)
+    assert replay.answered is not None
+    assert list(np.flatnonzero(~replay.answered)) == list(skipped)
+    # the skips matter: the same latencies with every sample answered are another run
+    every = simulate(controller, plant_config, ticks * PERIOD,
+                     latency=LatencyModel('bag_sequence', 0.0005, 0.0007, samples_s=sequence,
+                                          period_s=PERIOD))
+    assert np.abs(every.position - replay.position).max() > 1e-6
+
+    write_sim_bag(replay, tmp_path / 'bag')
+    again = LatencyModel.parse(f'bag-sequence:{tmp_path / "bag"}')
+    assert again.unanswered_ticks == skipped
+    rerun = simulate(controller, plant_config, ticks * PERIOD, latency=again)
+    assert np.abs(rerun.position - replay.position).max() < 1e-7

@@ -94,6 +94,17 @@ def test_realtime_brake_zero_order_hold_and_watchdog() -> None:
     assert not driver.watchdog_active and driver.watchdog_trips == 1
 
 
+def test_realtime_watchdog_leaves_out_the_plants_own_stall() -> None:
+    """A tick that woke 0.15 s late (the simulator stalled, its input with it) is no
+    command timeout; the same silence with the ticks on time is."""
+    driver = RealtimeDriver(arm(), L, 0, 0.05, 0.1)
+    driver.command(np.array([1.0]), 1_000_000, 0.0)              # brake off
+    driver.tick(0.001)
+    stalled = driver.tick(0.151, late_s=0.149)
+    assert not stalled.report and not driver.watchdog_active
+    assert driver.tick(0.152, late_s=0.0).report and driver.watchdog_active
+
+
 def test_realtime_times_the_answers_to_recent_states() -> None:
     driver = RealtimeDriver(arm(), L, 0, 0.05, 0.1)
     driver.command(np.array([0.0]), None, 0.0)                   # brake off

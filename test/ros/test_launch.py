@@ -176,24 +176,22 @@ def test_loop_launch_runs_the_namespaced_loop_and_records_a_complete_bag(
     bag = tmp_path / 'bag'
     checker = Checker(ros_env)
     try:
-        states = checker.listen('/tdc_test/joint_states', JointState)
         commands = checker.listen('/tdc_test/effort_commands', JointState)
         # the law's layout (~/controller_state is control_msgs' type where it is installed)
         controller_state = checker.listen('/tdc_test/tdc_controller/law_state',
                                           Float64MultiArray)
         launch = launched('tdc_loop.launch.py', 'namespace:=tdc_test', f'mode:={mode}',
                           f'record:={bag}')
-        flowing = checker.spin_until(
-            lambda: len(states) >= 100 and len(commands) >= 100 and len(controller_state) > 0,
-            UP_S)
-        assert flowing, (len(states), len(commands), len(controller_state), launch.log())
-        # The plant started once the recorder recorded the controller's topics; the checker,
-        # a joint_states subscriber too, may have let its first state go before the recorder
-        # took joint_states: the bag holds at least what came after it said so.
+        # The plant's first state waits for two joint_states subscribers, meant to be the
+        # controller and the recorder: this checker, a third, subscribes only after the
+        # recorder did, or it could take the recorder's place and the bag miss the start.
         assert checker.spin_until(
             lambda: 'recording /tdc_test/joint_states ' in launch.log(), UP_S), launch.log()
-        recorded_from = len(states)
-        assert checker.spin_until(lambda: len(states) >= recorded_from + 200, UP_S)
+        states = checker.listen('/tdc_test/joint_states', JointState)
+        flowing = checker.spin_until(
+            lambda: len(states) >= 200 and len(commands) >= 200 and len(controller_state) > 0,
+            UP_S)
+        assert flowing, (len(states), len(commands), len(controller_state), launch.log())
         assert {'/tdc_test/tdc_controller', '/tdc_test/tdc_plant_sim'} <= checker.nodes()
         assert '/joint_states' not in checker.topics(), checker.topics()   # all namespaced
         assert all(list(msg.name) == ['joint1'] for msg in commands)

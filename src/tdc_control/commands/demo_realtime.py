@@ -89,10 +89,12 @@ def realtime_overrides() -> tuple[dict[str, Any], dict[str, Any]]:
 
 
 def replayed(controller_file: str, plant_file: str, duration_s: float, bag: Path) -> SimResult:
-    """The in-process run with the recorded run's latencies (``bag-sequence``)."""
+    """The in-process run with the recorded run's latencies (``bag-sequence``), from the
+    first sample the live controller answered and as long as the live run went on from it."""
     controller, plant = load_configs(str(controller_file), str(plant_file))
-    return simulate(controller, plant, duration_s,
-                    latency=LatencyModel.parse(f'bag-sequence:{bag}'))
+    latency = LatencyModel.parse(f'bag-sequence:{bag}')
+    recorded_s = len(latency.samples_s) * float(controller.get('sample_period', 0.001))
+    return simulate(controller, plant, min(duration_s, recorded_s), latency=latency)
 
 
 def run_realtime(args: argparse.Namespace, plant_file: str, lockstep: Any, offline: SimResult,

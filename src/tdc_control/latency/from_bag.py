@@ -13,7 +13,6 @@ from tdc_control import interface
 from tdc_control.latency.model import (
     NEVER_ARRIVED_S,
     OUTAGE_PERIODS,
-    SIM_TIME_START_S,
     LatencyModel,
 )
 from tdc_control.params import ConfigError
@@ -32,20 +31,49 @@ def bag_round_trips(directory: str) -> Array:
 
 
 def bag_delay_sequence(directory: str) -> Array:
-    """The latencies (s) of :func:`bag_delays` per tick, tick 0 at stamp 0 when the stamps
-    are the plant's simulated time (``tdc_plant_sim``: the first recorded command may answer
-    tick 1; earlier ticks take its latency), else at the first command's stamp. A tick whose
-    command the bag does not hold gets ``NEVER_ARRIVED_S``."""
+    """The latencies (s) of :func:`bag_delays` per tick, tick 0 at the first answered
+    sample: where the live controller started (its law and its reference start from the
+    first sample it answers; a real-time plant node holds its brake until that command). A
+    tick whose command never took effect gets ``NEVER_ARRIVED_S``; the ticks before the first
+    that did take its latency (a recorder that joined late missed their records)."""
     stamps, delays, period = bag_delays(directory)
+    first, _ = _answered_ticks(directory, period)
+    ticks = np.rint((stamps - first) * 1e-9 / period).astype(int)
+    sequence = np.full(int(ticks[-1]) + 1, NEVER_ARRIVED_S)
+    sequence[:max(int(ticks[0]), 0)] = delays[0]
+    sequence[ticks] = delays
+    return sequence
+
+
+def bag_unanswered_ticks(directory: str) -> tuple[int, ...]:
+    """The ticks (numbered as in :func:`bag_delay_sequence`) whose ``/joint_states`` sample
+    no ``/effort_commands`` message answers, between the first and the last answered one: the
+    samples the controller never saw (its input keeps only the newest sample, so a loop that
+    fell behind skips to it, and the live loop re-initialises its history on the next one)."""
+    _, _, period = bag_delays(directory)
+    return _answered_ticks(directory, period)[1]
+
+
+def _answered_ticks(directory: str, period: float) -> tuple[int, tuple[int, ...]]:
+    """(the stamp (ns) of the first sample a command answers, the unanswered ticks from it
+    up to the last answered one)."""
+    from tdc_control.bag.cdr import deserialize
+    from tdc_control.bag.reader import BagReader
+    from tdc_control.ros.stamps import stamp_to_ns
     if not period > 0:
         raise ConfigError(f'latency: bag-sequence:{directory}: /joint_states has fewer than '
                           'two distinct stamps: no period to lay the latencies out on')
-    first = stamps[0] if stamps[0] * 1e-9 > SIM_TIME_START_S else 0
-    ticks = np.rint((stamps - first) * 1e-9 / period).astype(int)
-    sequence = np.full(int(ticks[-1]) + 1, NEVER_ARRIVED_S)
-    sequence[:ticks[0]] = delays[0]
-    sequence[ticks] = delays
-    return sequence
+    seen: dict[str, set[int]] = {'/joint_states': set(), '/effort_commands': set()}
+    for message in BagReader(directory).messages(list(seen)):
+        stamp = deserialize(message.data, message.type).header.stamp
+        seen[message.topic].add(stamp_to_ns(stamp))
+    answered = seen['/effort_commands'] & seen['/joint_states']
+    if not answered:
+        raise ConfigError(f'latency: bag-sequence:{directory}: no /effort_commands answering '
+                          'a /joint_states stamp')
+    first, last = min(answered), max(answered)
+    missed = sorted(s for s in seen['/joint_states'] - answered if first < s < last)
+    return first, tuple(int(round((s - first) * 1e-9 / period)) for s in missed)
 
 
 def bag_delays(directory: str, records: bool = True) -> tuple[Array, Array, float]:

@@ -5,13 +5,14 @@ and is applied from then on (zero-order hold); until it arrives the plant keeps 
 command. This is what the live loop does (the real-time plant node applies each command from
 its arrival, piecewise within the period, and reports the period's mean applied effort), so
 an offline run with a latency shows what the live loop will do; :mod:`tdc_control.
-loop_analysis` models the same thing exactly.
+analysis` models the same thing exactly.
 
 The latency is a constant, or drawn per command from ``uniform:LOW:HIGH``,
 ``normal:MEAN:STD`` (clipped at 0) or ``bag:DIR`` (the sample → application latencies of a
 recorded live run, :func:`bag_delays`, resampled) with a seeded generator: the same seed, the
 same run; or ``bag-sequence:DIR``, those latencies tick by tick in their recorded order (a
-live loop's late commands come in bursts, which resampling breaks up); or ``ros2_control``,
+live loop's late commands come in bursts, which resampling breaks up; the samples its
+controller skipped are skipped too); or ``ros2_control``,
 exactly one period L (a stock ros2_control chain writes the command of update k at k+1).
 A command that arrives after a newer one has taken effect is dropped (it is stale).
 Segment boundaries are rounded to the plant's integration quantum when it has one (MuJoCo
@@ -22,6 +23,7 @@ from __future__ import annotations
 
 import itertools
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -52,10 +54,6 @@ NEVER_ARRIVED_S = 1.0
 OUTAGE_PERIODS = 10
 
 
-# stamps below this (s) are a simulated time from 0, not a wall-clock time
-SIM_TIME_START_S = 1.0
-
-
 @dataclass(frozen=True)
 class LatencyModel:
     """State → command latency in seconds: ``constant`` (``low_s``), ``uniform`` on
@@ -73,6 +71,9 @@ class LatencyModel:
     outage_s: float = math.inf
     # the period L (s) the bag was recorded at (bag specs; 0: unknown)
     period_s: float = 0.0
+    # bag_sequence: the ticks whose sample the live controller never answered (skipped to a
+    # newer one); a replay skips them too (cycled with the sequence)
+    unanswered_ticks: tuple[int, ...] = ()
 
     def __post_init__(self) -> None:
         check_choice('latency distribution', self.distribution, DISTRIBUTIONS)
@@ -90,13 +91,19 @@ class LatencyModel:
         for prefix, distribution in BAG_SPECS.items():
             if str(text).startswith(prefix):
                 # reading bags is needed only here (and imports the bag package)
-                from tdc_control.latency.from_bag import bag_delay_sequence, bag_delays
+                from tdc_control.latency.from_bag import (
+                    bag_delay_sequence,
+                    bag_delays,
+                    bag_unanswered_ticks,
+                )
                 directory = str(text)[len(prefix):]
                 _, trips, period = bag_delays(directory)
-                samples = trips if distribution == 'bag' else bag_delay_sequence(directory)
+                sequence = distribution == 'bag_sequence'
+                samples = bag_delay_sequence(directory) if sequence else trips
                 return cls(distribution, float(np.median(trips)), float(trips.max()), seed,
                            tuple(float(v) for v in samples), directory,
-                           OUTAGE_PERIODS * period if period > 0 else math.inf, period)
+                           OUTAGE_PERIODS * period if period > 0 else math.inf, period,
+                           bag_unanswered_ticks(directory) if sequence else ())
         parts = str(text).split(':')
         try:
             if len(parts) == 1:
@@ -123,6 +130,14 @@ class LatencyModel:
         """The analysis' constant latency (s) at period L: :attr:`mean_s`, or L for
         ``ros2_control``."""
         return float(period_s) if self.distribution == ROS2_CONTROL else self.mean_s
+
+    def answers(self) -> Callable[[int], bool]:
+        """A function tick → whether the controller answered that tick's sample (always,
+        except the ``unanswered_ticks`` of a ``bag_sequence``, cycled with it)."""
+        if not self.unanswered_ticks:
+            return lambda tick: True
+        skipped, length = frozenset(self.unanswered_ticks), max(len(self.samples_s), 1)
+        return lambda tick: tick % length not in skipped
 
     def describe(self) -> str:
         if self.distribution == ROS2_CONTROL:

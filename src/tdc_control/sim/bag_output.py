@@ -117,19 +117,23 @@ def write_sim_bag(result: SimResult, output: str | Path,
             state = joint_t(header, names, result.position[k],
                             result.velocity[k] if has_velocity[k] else empty, applied[k])
             writer.write(JOINT_STATES, bytes(serialize(state, joint_t.__msgtype__)), t_ns)
-            command = joint_t(header, names, empty, empty, result.effort[k])
-            writer.write(EFFORT_COMMANDS, bytes(serialize(command, joint_t.__msgtype__)), t_ns)
-            internals = LawInternals(
-                result.reference[k], result.position[k],
-                result.reference[k] - result.position[k], error_star[k],
-                result.time_delay_estimate[k], result.effort_unsaturated[k], result.effort[k])
-            data = bytes(serialize(array_t(dims, pack(t_ns * 1e-9, internals)),
-                                   array_t.__msgtype__))
-            writer.write(LAW_STATE, data, t_ns)
-            if jtc:
-                data = _jtc_state(store, header, names, result, k,
-                                  result.velocity[k] if has_velocity[k] else empty)
-            writer.write(CONTROLLER_STATE, data, t_ns)
+            # a sample the controller skipped (a replay): nothing answers it
+            if result.answered is None or result.answered[k]:
+                command = joint_t(header, names, empty, empty, result.effort[k])
+                writer.write(EFFORT_COMMANDS, bytes(serialize(command, joint_t.__msgtype__)),
+                             t_ns)
+                internals = LawInternals(
+                    result.reference[k], result.position[k],
+                    result.reference[k] - result.position[k], error_star[k],
+                    result.time_delay_estimate[k], result.effort_unsaturated[k],
+                    result.effort[k])
+                data = bytes(serialize(array_t(dims, pack(t_ns * 1e-9, internals)),
+                                       array_t.__msgtype__))
+                writer.write(LAW_STATE, data, t_ns)
+                if jtc:
+                    data = _jtc_state(store, header, names, result, k,
+                                      result.velocity[k] if has_velocity[k] else empty)
+                writer.write(CONTROLLER_STATE, data, t_ns)
             if t_ns % 1_000_000_000 < period_ns:
                 writer.write(DIAGNOSTICS, _diagnostics(store, header, result), t_ns)
     finally:

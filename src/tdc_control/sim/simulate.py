@@ -28,15 +28,24 @@ from typing import Any, Literal
 
 import numpy as np
 
-from tdc_control.latency.delay_line import DelayLine
+from tdc_control.latency.delay_line import DelayLine, Watchdog
 from tdc_control.latency.model import LatencyModel
 from tdc_control.laws import Law, build_law, law_specs
+from tdc_control.loop.envelope import Sample
+from tdc_control.loop.restarts import resumed_history
 from tdc_control.loop.validation import validate_params
 from tdc_control.metrics.run import DEFAULT_CUTOFF_HZ, DEFAULT_SETTLE_S, RunMetrics, run_metrics
-from tdc_control.params import ConfigError, parse_override, period_count, positive_float
+from tdc_control.params import (
+    ConfigError,
+    apply_defaults,
+    parse_override,
+    period_count,
+    positive_float,
+)
 from tdc_control.reference.blend import BlendedReference, blended, start_gap_warning
 from tdc_control.reference.generators import REFERENCE_SPECS, Reference
 from tdc_plant_sim import build_plant
+from tdc_plant_sim.node_specs import PLANT_NODE_SPECS
 from tdc_plant_sim.plant import Measurement, Plant
 
 Array = np.ndarray
@@ -63,6 +72,9 @@ class SimResult:
     # With a latency: when each tick's command took effect (s; NaN: never, a newer one came
     # first), what the plant node reports on applied_commands; None: at its sample.
     command_applied_s: Array | None = None
+    # Per tick, whether the controller answered its sample (a replay of a live run whose
+    # controller skipped samples: there ``effort`` holds the command in effect); None: all.
+    answered: Array | None = None
 
     @property
     def error(self) -> Array:
@@ -183,14 +195,16 @@ def run_closed_loop(law: Law, plant: Plant, reference: Reference, duration_s: fl
                     start: Literal['reference', 'plant'] = 'reference',
                     events: EventSchedule | None = None, latency: LatencyModel | None = None,
                     use_measured_effort: bool = True,
-                    progress: Callable[[float], None] | None = None) -> SimResult:
+                    progress: Callable[[float], None] | None = None,
+                    watchdog: Watchdog | None = None) -> SimResult:
     """Run ``law`` on ``plant`` tracking ``reference`` for ``duration_s`` seconds.
 
     ``start``: ``reference`` resets the plant at rest at θ_d(0) (paper 000); ``plant`` starts
     from the plant as it is (built at its ``initial_position``), the law reset from its
     measurement, as the live nodes start. ``events``: run-time changes by tick.
     ``latency``: each command reaches the plant that long after its sample and the plant
-    reports the period's mean applied effort (:class:`tdc_control.latency.delay_line.DelayLine`).
+    reports the period's mean applied effort (:class:`tdc_control.latency.delay_line.DelayLine`),
+    its drive ``watchdog`` acting on a silence as the real-time plant node's does.
     ``use_measured_effort`` false: the law takes its own previous output as τ(k−1).
 
     An unstable loop is stopped at the first tick whose position or effort is non-finite or
@@ -225,8 +239,10 @@ def run_closed_loop(law: Law, plant: Plant, reference: Reference, duration_s: fl
     law_ticks = set(events.law) if events else set()
     plant_ticks = set(events.plant) if events else set()
     step_law, step_plant, measure = law.step, plant.step, plant.measure
-    delay = None if latency is None else DelayLine(latency, period, plant)
+    delay = None if latency is None else DelayLine(latency, period, plant, watchdog)
     applied_at = None if delay is None else np.full(ticks, np.nan)
+    answers = None if latency is None or not latency.unanswered_ticks else latency.answers()
+    answered = None if answers is None else np.ones(ticks, dtype=bool)
     reported: Array | None = None
     diverged = False
     for k in range(ticks):
@@ -246,6 +262,21 @@ def run_closed_loop(law: Law, plant: Plant, reference: Reference, duration_s: fl
             ref_pos[k:], new_vel, new_acc = reference.sample_many(times[k:])
             if ref_vel is not None and ref_acc is not None:
                 ref_vel[k:], ref_acc[k:] = new_vel, new_acc
+        if answered is not None and k > 0:
+            assert answers is not None and delay is not None
+            if not answers(k):
+                # the live controller skipped this sample: no command, no law step
+                answered[k] = False
+                position[k], applied[k], effort[k] = m.position, m.effort, delay.in_effect
+                raw[k], tde[k] = raw[k - 1], tde[k - 1]
+                if m.velocity is not None:
+                    velocity[k] = m.velocity
+                reported = delay.step(None)
+                continue
+            if not answered[k - 1]:
+                law.restore(resumed_history(
+                    law, Sample(0, m.position, m.velocity, m.effort),
+                    lambda back: ref_pos[max(k - back, 0)]))
         tau = step_law(ref_pos[k], m.position,
                        None if ref_vel is None else ref_vel[k],
                        None if ref_acc is None else ref_acc[k],
@@ -274,7 +305,8 @@ def run_closed_loop(law: Law, plant: Plant, reference: Reference, duration_s: fl
                      position[:ticks], velocity[:ticks], effort[:ticks], raw[:ticks],
                      tde[:ticks], applied[:ticks],
                      {'diverged': diverged, 'effort_limit': law.effort_limit.tolist()},
-                     None if applied_at is None else applied_at[:ticks])
+                     None if applied_at is None else applied_at[:ticks],
+                     None if answered is None else answered[:ticks])
 
 
 def check_joints(controller: Mapping[str, Any], plant: Plant) -> None:
@@ -311,6 +343,15 @@ def effort_limit_notes(controller: Mapping[str, Any], plant: Plant) -> list[str]
             "effort_limit to the drive's"]
 
 
+def plant_watchdog(plant_params: Mapping[str, Any]) -> Watchdog:
+    """The drive watchdog of the real-time plant node with ``plant_params``."""
+    params = apply_defaults({k: v for k, v in plant_params.items()
+                             if k in ('command_timeout', 'on_command_timeout')},
+                            [spec for spec in PLANT_NODE_SPECS
+                             if spec.name in ('command_timeout', 'on_command_timeout')])
+    return Watchdog(float(params['command_timeout']), str(params['on_command_timeout']))
+
+
 def simulate(controller: Mapping[str, Any], plant_params: Mapping[str, Any],
              duration_s: float, events: Sequence[Event] = (),
              latency: LatencyModel | None = None,
@@ -340,7 +381,7 @@ def simulate(controller: Mapping[str, Any], plant_params: Mapping[str, Any],
                              events=schedule, latency=latency,
                              use_measured_effort=bool(controller.get('use_measured_effort',
                                                                      True)),
-                             progress=progress)
+                             progress=progress, watchdog=plant_watchdog(plant_params))
     result.meta['events'] = [{'time_s': e.time_s, 'name': e.name, 'value': e.value}
                              for e in events]
     result.meta['plant_notes'] = list(getattr(plant, 'notes', ())) + notes
