@@ -128,16 +128,18 @@ def _cases() -> Iterator[tuple[str, ParamSpec, Callable[[Any], bool]]]:
 
 
 _NUMERIC = ('double', 'integer', 'double_array', 'integer_array')
-# envelope.position_limits: its one rule beyond each value's is an order within each pair
-# (low < high), which no per-value range expresses; test_position_limits_are_ordered_pairs
-# holds it to what its description says.
+# envelope.position_limits, trajectory_position_limits: their one rule beyond each value's is
+# an order within each pair (low < high), which no per-value range expresses;
+# test_position_limits_are_ordered_pairs holds them to what their descriptions say.
+RANGE_PAIRS = ('envelope.position_limits', 'trajectory_position_limits')
 CASES = [(f'{where}:{spec.name}', spec, accepts) for where, spec, accepts in _cases()
          if spec.type in _NUMERIC and spec.name not in ('initial_position', 'joints',
-                                                         'envelope.position_limits')]
+                                                         *RANGE_PAIRS)]
 
 
-def test_position_limits_are_ordered_pairs() -> None:
-    spec = next(s for s in controller_specs() if s.name == 'envelope.position_limits')
+@pytest.mark.parametrize('name', RANGE_PAIRS)
+def test_position_limits_are_ordered_pairs(name: str) -> None:
+    spec = next(s for s in controller_specs() if s.name == name)
     assert '[low, high]' in spec.description
     assert _controller_accepts(spec, [-1.0, 1.0]) and _controller_accepts(spec, [-1e9, 1e9])
     assert _controller_accepts(spec, [float('-inf'), float('inf')])
@@ -194,7 +196,7 @@ def test_open_bound_is_said_in_the_descriptor() -> None:
 def test_every_node_spec_is_generated() -> None:
     names = {case[0].split(':', 1)[1] for case in CASES}
     for spec in CONTROLLER_NODE_SPECS:
-        if spec.type in _NUMERIC and spec.name != 'envelope.position_limits':  # (its own test)
+        if spec.type in _NUMERIC and spec.name not in RANGE_PAIRS:          # (their own test)
             assert spec.name in names
 
 

@@ -1,5 +1,6 @@
 """Joint limits from a URDF (tdc_control.loop.urdf_limits): parsed as the URDF spec defines them,
-taken as the default effort_limit, a configured one above them refused naming both values."""
+taken as the default effort_limit and trajectory_position_limits, a configured effort above
+them or a configured range wider than them refused naming both values."""
 
 from __future__ import annotations
 
@@ -13,6 +14,7 @@ from tdc_control.loop.urdf_limits import (
     effort_limit,
     joint_limits,
     parse_limits,
+    position_limits,
 )
 from tdc_control.params import ConfigError
 
@@ -44,8 +46,10 @@ def test_unset_effort_limit_takes_the_urdf_efforts_and_says_so() -> None:
     values, line = effort_limit([math.inf], joints, limits)
     assert values == [12.5, 80.0]
     assert line == 'effort_limit from robot_description: wrist 12.5, shoulder 80'
-    assert describe(joints, limits, line).endswith(
-        'position limits (rad) wrist [-inf, inf], shoulder [-1.5, 1.25]')
+    ranges, said = position_limits([-math.inf, math.inf], joints, limits)
+    assert describe(joints, limits, line, said).endswith(
+        'trajectory_position_limits from robot_description: position limits (rad) '
+        'wrist [-inf, inf], shoulder [-1.5, 1.25]')
 
 
 def test_configured_effort_limit_within_the_urdf_is_kept() -> None:
@@ -78,3 +82,28 @@ def test_a_bad_urdf_is_a_config_error_naming_the_problem(text: str, message: str
 def test_a_controlled_joint_missing_from_the_urdf_is_named() -> None:
     with pytest.raises(ConfigError, match="no joint 'elbow'"):
         joint_limits(['shoulder', 'elbow'], parse_limits(URDF))
+
+
+def test_unset_trajectory_position_limits_take_the_urdf_ranges() -> None:
+    joints = ['shoulder', 'wrist']
+    limits = joint_limits(joints, parse_limits(URDF))
+    ranges, said = position_limits([-math.inf, math.inf], joints, limits)
+    assert ranges == [-1.5, 1.25, -math.inf, math.inf]
+    assert said == 'trajectory_position_limits from robot_description'
+
+
+def test_configured_position_ranges_within_the_urdf_are_kept() -> None:
+    joints = ['shoulder', 'wrist']
+    limits = joint_limits(joints, parse_limits(URDF))
+    ranges, said = position_limits([-1.0, 1.0, -6.0, 6.0], joints, limits)
+    assert ranges == [-1.0, 1.0, -6.0, 6.0] and 'as configured' in said
+    assert position_limits([-1.0, 1.0], joints, limits)[0] == [-1.0, 1.0, -1.0, 1.0]
+
+
+def test_configured_position_range_wider_than_the_urdf_is_refused_naming_both() -> None:
+    joints = ['shoulder', 'wrist']
+    limits = joint_limits(joints, parse_limits(URDF))
+    with pytest.raises(ConfigError, match=r'shoulder: \[-2, 1\] not within \[-1\.5, 1\.25\]'):
+        position_limits([-2.0, 1.0, -6.0, 6.0], joints, limits)
+    with pytest.raises(ConfigError, match=r'has 3 values; expected 2 .* or 4'):
+        position_limits([-1.0, 1.0, 2.0], joints, limits)

@@ -31,7 +31,8 @@ PERIOD = MS
 BASE = 5000 * 1_000_000_000          # the clock of the first tick (ns)
 JOINTS = ('a', 'b', 'c')
 # Where this package is stricter than JTC on purpose (README): JTC accepts these.
-STRICTER = ('duplicate_joint_names', 'accelerations_without_velocities', 'non_finite')
+STRICTER = ('duplicate_joint_names', 'accelerations_without_velocities', 'non_finite',
+            'position_limit')
 
 
 def tick_time(k: int) -> int:
@@ -295,6 +296,22 @@ def test_stricter_than_jtc_where_jtc_would_command_nonsense() -> None:
         if msg is nan:
             assert math.isnan(jtc.update(BASE + 50 * MS, [0.1, 0.2], [0.0, 0.0]).positions[0])
     assert set(STRICTER) < set(REASONS)
+
+
+def test_a_point_outside_its_joints_range_is_refused_naming_joint_value_and_range() -> None:
+    """trajectory_position_limits (by default the URDF's): every point's position of every
+    named joint within its controller joint's range; the partial trajectory's joint is
+    checked against its own range, not the one of its index in the message."""
+    options = TrajectoryOptions(allow_partial_joints_goal=True, position_low=(-1.0, -0.5),
+                                position_high=(1.0, 0.5))
+    inside = Msg(['b', 'a'], [point(100, [0.5, -1.0]), point(200, [-0.5, 1.0])])
+    assert check_trajectory(to_ours(inside), TWO, options, BASE) is None
+    outside = Msg(['b', 'a'], [point(100, [0.5, 0.9]), point(200, [0.6, 0.9])])
+    rejection = check_trajectory(to_ours(outside), TWO, options, BASE)
+    assert rejection == Rejection('position_limit', 'joint_trajectory.points[1].positions: b '
+                                  '0.6 rad is outside its range [-0.5, 0.5] rad '
+                                  '(trajectory_position_limits)')
+    assert check_trajectory(to_ours(outside), TWO, DEFAULT, BASE) is None     # no ranges
 
 
 def test_joint_states_without_velocity_start_at_rest() -> None:

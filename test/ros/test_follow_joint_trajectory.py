@@ -4,6 +4,7 @@ the same commands as the same trajectory sent on ``~/joint_trajectory``."""
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -186,6 +187,24 @@ def test_invalid_goals_are_rejected_as_jtc_rejects_them(rig: Rig) -> None:
     handle = rig.send(trajectory([(1.0, 0.0)], joint='elbow'))
     assert not handle.accepted
     assert 'goal rejected (INVALID_JOINTS)' in rig.procs.log('controller')
+
+
+def test_a_goal_outside_the_position_limits_is_rejected_naming_the_point(rig: Rig) -> None:
+    """trajectory_position_limits (a robot_description's ranges by default) set at run time:
+    a goal with a point outside is INVALID_GOAL, the log naming point, joint, value, range."""
+    results = rig.client.set_parameters({'trajectory_position_limits': [-0.5, 0.5]})
+    assert all(r.successful for r in results), [r.reason for r in results]
+    try:
+        applied_at = rig.now_s()
+        assert rig.client.spin_until(lambda: rig.now_s() > applied_at + 0.01, 30.0)
+        handle = rig.send(trajectory([(0.5, 0.2), (1.0, 0.8)]))
+        assert not handle.accepted
+        log = rig.procs.log('controller')
+        assert 'goal rejected (INVALID_GOAL)' in log, log
+        assert ('points[1].positions: joint1 0.8 rad is outside its range [-0.5, 0.5] rad'
+                in log), log
+    finally:
+        rig.client.set_parameters({'trajectory_position_limits': [-math.inf, math.inf]})
 
 
 def test_invalid_goals_abort_with_their_result_codes_when_asked(rig: Rig) -> None:

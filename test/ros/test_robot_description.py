@@ -21,8 +21,8 @@ URDF = """<robot name="one">
   <joint name="joint1" type="revolute"><parent link="base"/><child link="arm"/>
     <limit effort="42.5" velocity="3" lower="-2" upper="2"/></joint>
 </robot>"""
-TAKEN = ('effort_limit from robot_description: joint1 42.5; position limits (rad) '
-         'joint1 [-2, 2]')
+TAKEN = ('effort_limit from robot_description: joint1 42.5; trajectory_position_limits '
+         'from robot_description: position limits (rad) joint1 [-2, 2]')
 
 
 def params_file(tmp_path: Path, **values: object) -> Path:

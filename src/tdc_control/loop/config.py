@@ -4,13 +4,16 @@ built and checked as one (:func:`build_config`).
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
 from tdc_control.laws import Law, build_law, law_specs
 from tdc_control.laws.tde_effort import resolve_tde_effort
-from tdc_control.loop.envelope import Envelope
+from tdc_control.loop.envelope import Envelope, joint_ranges
 from tdc_control.loop.node_specs import LOOP_SPECS, REFERENCE_MODES
 from tdc_control.loop.validation import validate_params
 from tdc_control.params import (
@@ -69,7 +72,13 @@ def build_config(params: Params, n_joints: int) -> Config:
     gap = finite_float('max_stamp_gap', params['max_stamp_gap'])
     if gap < 0.0:
         gap = 10.0 * law.sample_period
-    return Config(params, law, generator, mode, TrajectoryOptions.from_params(params),
+    low, high = joint_ranges('trajectory_position_limits',
+                             params['trajectory_position_limits'], n_joints)
+    trajectory = TrajectoryOptions.from_params(params)
+    if np.isfinite(low).any() or np.isfinite(high).any():
+        trajectory = dataclasses.replace(trajectory, position_low=tuple(low.tolist()),
+                                         position_high=tuple(high.tolist()))
+    return Config(params, law, generator, mode, trajectory,
                   positive_float('reference.timeout', params['reference.timeout']),
                   positive_float('state_timeout', params['state_timeout']),
                   int(round(gap * 1e9)), law.tde.reads_measured,

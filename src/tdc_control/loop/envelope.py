@@ -7,7 +7,7 @@ from __future__ import annotations
 import operator
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -42,6 +42,24 @@ class Rejected:
     reason: str
 
 
+def joint_ranges(name: str, pairs: Any, n_joints: int) -> tuple[np.ndarray, np.ndarray]:
+    """(low, high) per joint from a parameter of ``[low, high]`` for every joint or ``low1,
+    high1, low2, high2, …`` per joint; ConfigError names ``name``, the value and the rule."""
+    try:
+        flat = np.array(pairs, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise ConfigError(f'{name}: {pairs!r} is not a list of numbers') from None
+    if flat.size == 2:
+        flat = np.tile(flat, n_joints)
+    if flat.size != 2 * n_joints:
+        raise ConfigError(f'{name}: {pairs!r} has {flat.size} values; expected 2 (low, high '
+                          f'for every joint) or {2 * n_joints} (low, high per joint)')
+    low, high = flat[0::2], flat[1::2]
+    if np.isnan(flat).any() or not (low < high).all():
+        raise ConfigError(f'{name}: {pairs!r} must be pairs of numbers with low < high')
+    return low, high
+
+
 @dataclass(frozen=True)
 class Envelope:
     """The range of a plausible sample per joint: position (rad) in [low, high], |velocity|
@@ -57,19 +75,7 @@ class Envelope:
     def from_params(cls, params: Params, n_joints: int) -> Envelope:
         """From the ``envelope.*`` parameters; ConfigError names the field, value and rule."""
         name = 'envelope.position_limits'
-        pairs = params.get(name, [-INF, INF])
-        try:
-            flat = np.array(pairs, dtype=float).reshape(-1)
-        except (TypeError, ValueError):
-            raise ConfigError(f'{name}: {pairs!r} is not a list of numbers') from None
-        if flat.size == 2:
-            flat = np.tile(flat, n_joints)
-        if flat.size != 2 * n_joints:
-            raise ConfigError(f'{name}: {pairs!r} has {flat.size} values; expected 2 (low, high '
-                              f'for every joint) or {2 * n_joints} (low, high per joint)')
-        low, high = flat[0::2], flat[1::2]
-        if np.isnan(flat).any() or not (low < high).all():
-            raise ConfigError(f'{name}: {pairs!r} must be pairs of numbers with low < high')
+        low, high = joint_ranges(name, params.get(name, [-INF, INF]), n_joints)
         velocity = joint_array('envelope.velocity_limit',
                                params.get('envelope.velocity_limit', INF), n_joints,
                                positive=True, allow_inf=True)

@@ -61,6 +61,13 @@ LOOP_SPECS: tuple[ParamSpec, ...] = (
               'high2, … per joint. A joint_states position outside is rejected '
               '(rejected.out_of_envelope), never fed to the law. Infinite by default; any '
               f'|value| > {MAX_SAMPLE_MAGNITUDE:g} is rejected regardless.', finite=False),
+    ParamSpec('trajectory_position_limits', [-INF, INF], 'double_array',
+              'Position range (rad) of every trajectory point (~/joint_trajectory, '
+              '~/follow_joint_trajectory): [low, high] for every joint, or low1, high1, low2, '
+              'high2, … per joint; a point outside is refused (position_limit; the action: '
+              "INVALID_GOAL). Infinite by default: with a robot_description, its joints' "
+              "<limit lower upper>, and a configured range wider than the URDF's is refused.",
+              finite=False),
     ParamSpec('envelope.velocity_limit', [INF], 'double_array',
               'Sample envelope (rad/s): a reported |velocity| above this (one value, or one '
               'per joint) is rejected (rejected.out_of_envelope). Infinite by default.',

@@ -9,7 +9,8 @@ for a continuous joint) gives the controller:
 - a ceiling for a configured ``effort_limit``: a value above the URDF's is refused, both
   values named (the drive would clamp first, and the law and its saturation counts would not
   know it);
-- the position range (rad) of each joint, for whatever checks positions against it.
+- the default ``trajectory_position_limits`` (rad: every trajectory point within its joint's
+  range), and the bounds of configured ones.
 
 ROS-free: the URDF text in, limits out (``xml.etree``; a URDF has no entities to expand).
 """
@@ -122,16 +123,47 @@ def effort_limit(configured: Sequence[float], joints: Sequence[str],
     return values, f'effort_limit as configured, within {PARAM}: {kept}'
 
 
+def position_limits(configured: Sequence[float], joints: Sequence[str],
+                    limits: Sequence[JointLimits]) -> tuple[list[float], str]:
+    """The ``trajectory_position_limits`` to use (low1, high1, … per joint) and what the log
+    line says of them.
+
+    ``configured`` all infinite: not set, the URDF's ranges are taken. Otherwise each joint's
+    configured range (one pair broadcasts) must lie within the URDF's, else a ConfigError
+    naming both ranges.
+    """
+    values = [float(v) for v in configured]
+    if len(values) == 2:
+        values = values * len(joints)
+    if len(values) != 2 * len(joints):
+        raise ConfigError(f'trajectory_position_limits: {list(configured)!r} has '
+                          f'{len(values)} values; expected 2 (low, high for every joint) or '
+                          f'{2 * len(joints)} (low, high per joint)')
+    if all(math.isinf(v) for v in values):
+        taken = [bound for limit in limits for bound in (limit.lower, limit.upper)]
+        return taken, f'trajectory_position_limits from {PARAM}'
+    wider = [f'{name}: [{low:g}, {high:g}] not within [{limit.lower:g}, {limit.upper:g}]'
+             for name, low, high, limit in zip(joints, values[0::2], values[1::2], limits)
+             if low < limit.lower or high > limit.upper]
+    if wider:
+        raise ConfigError(f"trajectory_position_limits: wider than the {PARAM}'s <limit lower "
+                          f'upper> on {"; ".join(wider)} (configured, URDF; rad): narrow it or '
+                          "leave it unset to take the URDF's")
+    return values, 'trajectory_position_limits as configured, within the URDF'
+
+
 ROBOT_DESCRIPTION_SPEC = ParamSpec(
     PARAM, '', 'string',
     "The robot's URDF (as ros2_control nodes take it; '' : none, or the last one published "
     "on the transient-local robot_description topic before configure): each joint's "
-    '<limit effort> is the default effort_limit and a ceiling for a configured one.',
+    '<limit effort> is the default effort_limit and a ceiling for a configured one, its '
+    '<limit lower upper> the default trajectory_position_limits and their bounds.',
     read_only=True)
 
 
-def describe(joints: Sequence[str], limits: Sequence[JointLimits], effort_line: str) -> str:
+def describe(joints: Sequence[str], limits: Sequence[JointLimits], effort_line: str,
+             position_line: str) -> str:
     """The one log line of what was taken from the URDF: efforts and position ranges."""
     ranges = ', '.join(f'{name} [{limit.lower:g}, {limit.upper:g}]'
                        for name, limit in zip(joints, limits))
-    return f'{effort_line}; position limits (rad) {ranges}'
+    return f'{effort_line}; {position_line}: position limits (rad) {ranges}'

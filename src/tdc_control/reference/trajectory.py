@@ -37,7 +37,10 @@ Stricter than JTC, on purpose (each a rejection reason of its own):
 - ``duplicate_joint_names`` (JTC's reordering then writes one joint twice and leaves
   another with a stale value);
 - ``accelerations_without_velocities`` on a point (no interpolation branch of JTC matches a
-  segment with accelerations but no velocities: it outputs position 0).
+  segment with accelerations but no velocities: it outputs position 0);
+- ``position_limit``: a point's position outside the joint's range (the controller's
+  ``trajectory_position_limits``, by default the URDF's ``<limit lower upper>``), the
+  check MoveIt and ros2_control's joint limiters make before a path reaches the arm.
 
 Efforts on points are accepted and ignored (JTC with an effort interface adds them as a
 feed-forward; here the law computes the effort). Times are integer nanoseconds, as
@@ -64,7 +67,8 @@ FLOAT_EPSILON = float(np.finfo(np.float32).eps)
 
 REASONS = ('joint_count', 'no_joint_names', 'no_points', 'unknown_joint',
            'nonzero_end_velocity', 'ended_in_past', 'time_not_increasing', 'length_mismatch',
-           'duplicate_joint_names', 'accelerations_without_velocities', 'non_finite')
+           'duplicate_joint_names', 'accelerations_without_velocities', 'non_finite',
+           'position_limit')
 """Every rejection reason, JTC's first (in its order of checking), then the stricter ones."""
 
 Array = np.ndarray
@@ -92,11 +96,14 @@ class Trajectory:
 
 @dataclass(frozen=True)
 class TrajectoryOptions:
-    """JTC's parameters of the same names (defaults as JTC Jazzy)."""
+    """JTC's parameters of the same names (defaults as JTC Jazzy), and the position range
+    (rad) of each controller joint that every point must keep (empty: none)."""
 
     allow_partial_joints_goal: bool = False
     allow_nonzero_velocity_at_trajectory_end: bool = False
     interpolate_from_desired_state: bool = False
+    position_low: tuple[float, ...] = ()
+    position_high: tuple[float, ...] = ()
 
     @classmethod
     def from_params(cls, params: Any) -> TrajectoryOptions:
@@ -172,6 +179,22 @@ def check_trajectory(trajectory: Trajectory, joints: Sequence[str], options: Tra
             if not all(math.isfinite(v) for v in values):
                 return Rejection('non_finite', f'joint_trajectory.points[{i}].{name}: '
                                  f'{list(values)!r} must be finite')
+    return _outside_limits(trajectory, joints, options)
+
+
+def _outside_limits(trajectory: Trajectory, joints: Sequence[str], options: TrajectoryOptions
+                    ) -> Rejection | None:
+    """The first point position outside its joint's range (``position_limit``), or None."""
+    if not options.position_low:
+        return None
+    index = [joints.index(name) for name in trajectory.joint_names]
+    for i, point in enumerate(trajectory.points):
+        for name, j, value in zip(trajectory.joint_names, index, point.positions):
+            low, high = options.position_low[j], options.position_high[j]
+            if not low <= value <= high:
+                return Rejection('position_limit', f'joint_trajectory.points[{i}].positions: '
+                                 f'{name} {value:g} rad is outside its range [{low:g}, '
+                                 f'{high:g}] rad (trajectory_position_limits)')
     return None
 
 

@@ -136,8 +136,10 @@ class ControllerNode(ManagedNode):
             limits = urdf_limits.joint_limits(joints, urdf_limits.parse_limits(urdf))
             params['effort_limit'], said = urdf_limits.effort_limit(params['effort_limit'],
                                                                     joints, limits)
+            params['trajectory_position_limits'], ranges = urdf_limits.position_limits(
+                params['trajectory_position_limits'], joints, limits)
             self._urdf_limits = limits
-            self.get_logger().info(urdf_limits.describe(joints, limits, said))
+            self.get_logger().info(urdf_limits.describe(joints, limits, said, ranges))
         self.joints, self.n = joints, len(joints)
         self.command_type = check_choice('command_type', params['command_type'], COMMAND_TYPES)
         loop = ControlLoop(params, self.n, log=NodeEventLog(self.get_logger()),
@@ -262,9 +264,14 @@ class ControllerNode(ManagedNode):
         try:
             check_types(self._specs, parameters)
             changes = parameters_to_dict(parameters)
-            if 'effort_limit' in changes and self._urdf_limits is not None:
-                changes['effort_limit'] = urdf_limits.effort_limit(
-                    changes['effort_limit'], self.joints, self._urdf_limits)[0]
+            if self._urdf_limits is not None:
+                if 'effort_limit' in changes:
+                    changes['effort_limit'] = urdf_limits.effort_limit(
+                        changes['effort_limit'], self.joints, self._urdf_limits)[0]
+                if 'trajectory_position_limits' in changes:
+                    changes['trajectory_position_limits'] = urdf_limits.position_limits(
+                        changes['trajectory_position_limits'], self.joints,
+                        self._urdf_limits)[0]
             with self._lock:
                 # unconfigured: each value checked by its rule; the whole set at configure
                 if self.loop is not None:
