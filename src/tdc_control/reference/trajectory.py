@@ -107,7 +107,7 @@ class TrajectoryOptions:
 
     @classmethod
     def from_params(cls, params: Any) -> TrajectoryOptions:
-        return cls(*(bool(params[name]) for name in OPTION_NAMES))
+        return cls(**{name: bool(params[name]) for name in OPTION_NAMES})
 
 
 OPTION_NAMES = ('allow_partial_joints_goal', 'allow_nonzero_velocity_at_trajectory_end',
