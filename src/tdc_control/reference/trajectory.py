@@ -107,7 +107,8 @@ class TrajectoryOptions:
 
     @classmethod
     def from_params(cls, params: Any) -> TrajectoryOptions:
-        return cls(**{name: bool(params[name]) for name in OPTION_NAMES})
+        partial, nonzero_end, from_desired = (bool(params[name]) for name in OPTION_NAMES)
+        return cls(partial, nonzero_end, from_desired)
 
 
 OPTION_NAMES = ('allow_partial_joints_goal', 'allow_nonzero_velocity_at_trajectory_end',
