@@ -46,7 +46,6 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from tdc_control.loop.config import Config, ConfigQueue, build_config
-from tdc_control.loop.diagnostics import HealthReport, diagnostics_values
 from tdc_control.loop.envelope import Rejected, Sample
 from tdc_control.loop.health import EventLog, Health, silent
 from tdc_control.loop.period_check import PeriodMonitor
@@ -54,7 +53,8 @@ from tdc_control.loop.reference_source import ReferenceSource
 from tdc_control.loop.restarts import HistoryTransitions, initial_effort
 from tdc_control.loop.sample_rules import apply_field_rules
 from tdc_control.loop.stats import TickCounters
-from tdc_control.loop.supervisor import LoopState, Supervisor, Transition
+from tdc_control.loop.supervisor import LoopState, Supervisor
+from tdc_control.loop.tick_record import TickRecord
 from tdc_control.params import (
     Params,
     all_finite,
@@ -113,20 +113,16 @@ class ControlLoop:
         self.law = self.config.law
         self._queue = ConfigQueue()
         self.stats = TickCounters()
-        # The last command's statistics, taken by record_tick() once it is out (θ_d, θ, τ,
-        # compute time): not on the path from sample to command.
-        self._unrecorded: tuple[np.ndarray, np.ndarray, np.ndarray, float] | None = None
         self.supervisor = Supervisor(self.stats, log)
         self.reference = ReferenceSource(joint_names, self.config, self.period_ns, self.stats,
                                          log)
         self._last_effort: np.ndarray | None = None
-        self._activating = False           # activate() called, its first sample not yet taken
-        self._report = HealthReport()
         self._transitions = HistoryTransitions(self.reference, self.stats, self.supervisor,
                                                log, joint_names)
         self._clock = clock
         self._log = log
         self.period_monitor = PeriodMonitor(self.law.sample_period)
+        self._record = TickRecord(self.stats, self.period_monitor, log)
         self._non_finite_field = ''
         if self.config.tde_note:
             log(logging.WARNING, self.config.tde_note, 'tde_effort')
@@ -198,8 +194,7 @@ class ControlLoop:
         ``error.<kind>`` (``law_error`` for a ValueError), and the law restarted from the
         sample; :data:`MAX_TICK_FAILURES` in a row is a fault."""
         started = self._clock()
-        if self._unrecorded is not None:
-            self.record_tick()
+        self.record_tick()
         stats, supervisor = self.stats, self.supervisor
         stats.samples += 1
         reason = (sample.reason if isinstance(sample, Rejected)
@@ -207,7 +202,7 @@ class ControlLoop:
         if reason == 'non_finite' and isinstance(sample, Sample):
             sample, reason = self._field_rules(sample)
         if not reason and isinstance(sample, Sample):
-            self._period_report(sample.stamp_ns)
+            self._record.stamp(sample.stamp_ns)
         if not reason and supervisor.out_of_order(sample.stamp_ns,
                                                   self.config.max_stamp_gap_ns):
             reason = 'out_of_order'
@@ -222,7 +217,7 @@ class ControlLoop:
             # effort_limit (it may have been lowered since the answer was computed).
             if not reason:
                 stats.repeats += 1
-                self._accepted(started)
+                supervisor.accepted(started)
             limit = (self._queue.pending or self.config).law.effort_limit
             return TickResult(np.minimum(np.maximum(self._last_effort, -limit), limit),
                               Outcome.REPEAT)
@@ -232,12 +227,8 @@ class ControlLoop:
         try:
             if self._queue.pending is not None:
                 self._apply_pending(sample.stamp_ns)
-            transition = supervisor.classify(sample.stamp_ns, self.period_ns,
-                                             self.config.max_stamp_gap_ns)
-            if self._activating:
-                self._activating = False
-                if transition in (Transition.GAP, Transition.SKIP):
-                    transition = Transition.ACTIVATE
+            transition = supervisor.transition(sample.stamp_ns, self.period_ns,
+                                               self.config.max_stamp_gap_ns)
             self._transitions.enter(transition, sample, self.law, self.config, self.period_ns)
             result = self._step(sample, started)
         except Exception as exc:            # never die on a sample: count, restart, go on
@@ -255,21 +246,6 @@ class ControlLoop:
             self.stats.bump(self.stats.non_finite, bad)
             return sample, 'non_finite'
         return sample, self.config.envelope.violation(sample)
-
-    def _period_report(self, stamp_ns: int) -> None:
-        """The measured sample period against L, reported once (:mod:`tdc_control.
-        period_check`)."""
-        text = self.period_monitor.add(stamp_ns)
-        if text:
-            self._log(logging.WARNING, text, 'sample_period')
-
-    def _accepted(self, started: float) -> None:
-        """An accepted sample at wall time ``started``: the timeout clock restarts."""
-        supervisor = self.supervisor
-        if supervisor.last_wall is not None:
-            self.stats.periods.add(started - supervisor.last_wall)
-        supervisor.last_wall = started
-        supervisor.unaccepted = 0
 
     def _tick_failed(self, sample: Sample, exc: Exception) -> TickResult:
         kind = 'law_error' if isinstance(exc, ValueError) else type(exc).__name__
@@ -300,27 +276,18 @@ class ControlLoop:
         self.supervisor.last_ns = sample.stamp_ns
         self._last_effort = effort
         self.stats.ticks += 1
-        self._accepted(started)
-        self._unrecorded = (reference.position, sample.position, effort,
-                            self._clock() - started)
+        self.supervisor.accepted(started)
+        self._record.command(reference.position, sample.position, effort,
+                             self._clock() - started)
         return TickResult(effort, Outcome.COMMAND)
 
     def record_tick(self) -> None:
         """Count the last command in the run statistics (saturated ticks, RMS and max error,
         effort steps, compute time). The node calls it once the command is out; the next
         tick and every report call it too, so nothing is ever left uncounted. O(1)."""
-        if self._unrecorded is None:
-            return
-        reference, position, effort, elapsed_s = self._unrecorded
-        self._unrecorded = None
-        stats = self.stats
         # the law is still the one that computed it: a swap or reset comes after this
-        if (effort != self.law.effort_unsaturated).any():
-            stats.saturated += 1
-        stats.run.add(reference - position, effort)
-        stats.compute.add(elapsed_s)
         last_ns = self.supervisor.last_ns
-        if last_ns is not None:                 # the next tick's θ_d, off its path
+        if self._record.record(self.law) and last_ns is not None:   # the next tick's θ_d
             self.reference.prepare(self._queue.pending or self.config, last_ns + self.period_ns)
 
     # ------------------------------------------------------------------ faults
@@ -334,7 +301,7 @@ class ControlLoop:
         """The node stops commanding (its lifecycle's deactivate): the last effort it
         commanded (None before the first), for the one command that hands the arm over to
         the drive. Nothing else changes: the law keeps its state for :meth:`activate`."""
-        self._activating = False
+        self.supervisor.activating = False
         if self._last_effort is None:
             return None
         limit = (self._queue.pending or self.config).law.effort_limit   # as a repeat's answer
@@ -344,24 +311,18 @@ class ControlLoop:
         """The node commands again. The first accepted sample resumes the law: if its stamp
         follows the last answered one (a lockstep plant waited) the history is valid and
         the run goes on as if never paused; if the stamps went on (the plant kept running)
-        it is :attr:`Transition.ACTIVATE`, bumpless (:meth:`_activated`). Before any sample
-        it starts as at start-up. The ``state_timeout`` clock starts now, not at the last
-        sample before the pause."""
-        supervisor = self.supervisor
-        self._activating = supervisor.state is not LoopState.WAITING
-        if supervisor.last_wall is not None:
-            supervisor.last_wall = self._clock()
-        supervisor.unaccepted = 0
+        it is :attr:`Transition.ACTIVATE`, bumpless (:meth:`Supervisor.activate`). Before any
+        sample it starts as at start-up. The ``state_timeout`` clock starts now, not at the
+        last sample before the pause."""
+        self.supervisor.activate(self._clock())
 
     # ------------------------------------------------------------------ diagnostics
     def diagnostics_values(self) -> dict[str, str]:
-        """The ``/diagnostics`` key-values of the run so far (:func:`diagnostics_values`)."""
+        """The ``/diagnostics`` key-values of the run so far (:meth:`TickRecord.values`)."""
         self.record_tick()
-        return diagnostics_values(self.stats, self.supervisor, self.law.name, self.config.mode,
-                                  self.period_monitor)
+        return self._record.values(self.supervisor, self.law.name, self.config.mode)
 
     def health(self) -> Health:
         """The report since the last one, and the start of a new one (:class:`HealthReport`)."""
         self.record_tick()
-        return self._report.health(self.stats, self.supervisor, self.law.name, self.config.mode,
-                                   self.period_monitor)
+        return self._record.health(self.supervisor, self.law.name, self.config.mode)

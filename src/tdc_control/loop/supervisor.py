@@ -49,6 +49,7 @@ class Supervisor:
         self.failures = 0                     # failed ticks in a row
         self.fault_reason = ''
         self.fault_latched = False            # a fault not yet reported by health()
+        self.activating = False               # activate() called, its first sample not yet taken
 
     def out_of_order(self, stamp_ns: int, max_gap_ns: int) -> bool:
         """A stamp behind the last answered one by at most ``max_gap_ns``: a late,
@@ -72,6 +73,31 @@ class Supervisor:
         if self.state is LoopState.FAULT:
             return Transition.RECOVER
         return Transition.CONTINUE
+
+    def transition(self, stamp_ns: int, period_ns: int, max_gap_ns: int) -> Transition:
+        """:meth:`classify`, except for the first sample after :meth:`activate`: a gap or a
+        skip there is :attr:`Transition.ACTIVATE` (stamps went on while paused)."""
+        transition = self.classify(stamp_ns, period_ns, max_gap_ns)
+        if self.activating:
+            self.activating = False
+            if transition in (Transition.GAP, Transition.SKIP):
+                transition = Transition.ACTIVATE
+        return transition
+
+    def activate(self, now_s: float) -> None:
+        """Commands again from wall time ``now_s``: the first sample resumes the law
+        (:meth:`transition`), the ``state_timeout`` clock starts now."""
+        self.activating = self.state is not LoopState.WAITING
+        if self.last_wall is not None:
+            self.last_wall = now_s
+        self.unaccepted = 0
+
+    def accepted(self, started_s: float) -> None:
+        """An accepted sample at wall time ``started_s``: the timeout clock restarts."""
+        if self.last_wall is not None:
+            self._stats.periods.add(started_s - self.last_wall)
+        self.last_wall = started_s
+        self.unaccepted = 0
 
     def fault(self, reason: str) -> bool:
         """Enter the fault state (latched until reported); True if it was not in it."""
