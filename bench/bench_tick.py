@@ -56,14 +56,14 @@ def stage_medians_us(node: Any, data: list[bytes], pause_s: float) -> list[float
         if pause_s:
             sleep(pause_s)
         t0 = perf()
-        sample = node._sample(item)
+        sample = node._samples.read(item)
         t1 = perf()
         result = node.loop.tick(sample)
         t2 = perf()
-        node._publish_command(sample.stamp_ns, result.effort)
+        node._out.command(sample.stamp_ns, result.effort)
         t3 = perf()
-        node._since_state = node._state_every - 1        # controller_state every time
-        node._publish(sample, result.effort, node.loop)
+        node._out.since_state = node._out.state_every - 1   # controller_state every time
+        node._out.tick(sample, result.effort, node.loop)
         node.loop.record_tick()
         t4 = perf()
         for stage, seconds in zip(times, (t1 - t0, t2 - t1, t3 - t2, t4 - t3)):

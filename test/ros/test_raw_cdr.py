@@ -317,7 +317,7 @@ def test_command_bytes_deserialise_to_the_ordinary_message():
         for _ in range(50):
             effort = random_values(rng, n)
             stamp_ns = int(rng.integers(0, (1 << 31) * 10**9))
-            # The ordinary path (controller_node._publish): one JointState refilled per tick.
+            # The ordinary path: one JointState refilled per tick.
             ordinary = JointState(name=joints, effort=effort)
             ordinary.header.stamp.sec, ordinary.header.stamp.nanosec = divmod(stamp_ns, 10**9)
             data = encoder.encode(stamp_ns, np.array(effort))

@@ -19,8 +19,9 @@ from __future__ import annotations
 
 import math
 import xml.etree.ElementTree as ElementTree
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping, MutableMapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 from tdc_control.params import ConfigError, ParamSpec
 
@@ -150,6 +151,21 @@ def position_limits(configured: Sequence[float], joints: Sequence[str],
                           f'upper> on {"; ".join(wider)} (configured, URDF; rad): narrow it or '
                           "leave it unset to take the URDF's")
     return values, 'trajectory_position_limits as configured, within the URDF'
+
+
+def constrain(params: MutableMapping[str, Any], joints: Sequence[str],
+              limits: Sequence[JointLimits]) -> tuple[str, str]:
+    """``effort_limit`` and ``trajectory_position_limits`` in ``params`` (those it has)
+    replaced, in place, by the values to use within the URDF's ``limits``
+    (:func:`effort_limit`, :func:`position_limits`); their log lines ('' for one absent)."""
+    effort_line = position_line = ''
+    if 'effort_limit' in params:
+        params['effort_limit'], effort_line = effort_limit(params['effort_limit'], joints,
+                                                           limits)
+    if 'trajectory_position_limits' in params:
+        params['trajectory_position_limits'], position_line = position_limits(
+            params['trajectory_position_limits'], joints, limits)
+    return effort_line, position_line
 
 
 ROBOT_DESCRIPTION_SPEC = ParamSpec(

@@ -8,8 +8,10 @@ What this node maps (the loop decides everything else):
   lengths, non-finite, bytes that are not a well-formed message); one message is one tick,
   and the loop checks the values (inside ``envelope.*``). Taken as serialized CDR and
   decoded by :class:`~tdc_control.ros.raw_cdr.decode.JointStateDecoder` (a layout cached per name
-  list; anything new or malformed parsed and validated in full), the command written by
-  :class:`~tdc_control.ros.raw_cdr.encode.EffortCommandEncoder` into one preallocated message;
+  list; anything new or malformed parsed and validated in full;
+  :mod:`tdc_control.ros.joint_state_samples`), the command written by
+  :class:`~tdc_control.ros.raw_cdr.encode.EffortCommandEncoder` into one preallocated message
+  (:mod:`tdc_control.ros.controller_outputs`, as the messages below);
 - the tick's effort → one ``effort_commands`` message (``command_type``: JointState stamped
   with the state it answers, or Float64MultiArray in ``joints`` order), then (every
   ``state_publish_every``) one ``~/controller_state`` — control_msgs/JointTrajectoryController
@@ -56,41 +58,36 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray, String
+from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory
 
 from tdc_control import interface
-from tdc_control.loop import state_layout, urdf_limits
+from tdc_control.loop import urdf_limits
 from tdc_control.loop.control_loop import ControlLoop, Outcome
-from tdc_control.loop.envelope import JointMap, Rejected, Sample
+from tdc_control.loop.envelope import JointMap, Sample
 from tdc_control.loop.health import Health, Level
 from tdc_control.loop.node_specs import CONTROLLER_NODE_SPECS, ON_DEACTIVATE
 from tdc_control.loop.validation import controller_specs
 from tdc_control.params import ConfigError, check_choice
 from tdc_control.reference.stream import make_knot
 from tdc_control.ros import jtc_interfaces, qos
-from tdc_control.ros.controller_state import ControllerStateMessage
+from tdc_control.ros.controller_outputs import ControllerOutputs
 from tdc_control.ros.diagnostics import diagnostic_array
 from tdc_control.ros.events import NodeEventLog
 from tdc_control.ros.follow_joint_trajectory import FollowJointTrajectoryServer
 from tdc_control.ros.input import DedicatedSubscription
+from tdc_control.ros.joint_state_samples import JointStateSamples
 from tdc_control.ros.lifecycle import ManagedNode
 from tdc_control.ros.params import check_types, node_params, parameters_to_dict, run_node
-from tdc_control.ros.raw_cdr.decode import JointStateDecoder, peek_stamp_ns
-from tdc_control.ros.raw_cdr.encode import EffortCommandEncoder, Float64MultiArrayEncoder
 from tdc_control.ros.realtime import CpuLatencyRequest, apply_process_settings
 from tdc_control.ros.stamps import stamp_to_ns
 from tdc_control.ros.trajectory_msg import from_msg
 
 NODE_NAME = interface.CONTROLLER_NODE
 COMMAND_TYPES = interface.COMMAND_TYPES
-# The stamp a rejected sample whose bytes carry none is counted under: equal to no state's
-# (so it is never answered as a repeat of the last one).
-NO_STAMP = -(1 << 63)
 
 NODE_SPECS = CONTROLLER_NODE_SPECS
 
@@ -134,10 +131,7 @@ class ControllerNode(ManagedNode):
         self._urdf_limits = None
         if urdf:
             limits = urdf_limits.joint_limits(joints, urdf_limits.parse_limits(urdf))
-            params['effort_limit'], said = urdf_limits.effort_limit(params['effort_limit'],
-                                                                    joints, limits)
-            params['trajectory_position_limits'], ranges = urdf_limits.position_limits(
-                params['trajectory_position_limits'], joints, limits)
+            said, ranges = urdf_limits.constrain(params, joints, limits)
             self._urdf_limits = limits
             self.get_logger().info(urdf_limits.describe(joints, limits, said, ranges))
         self.joints, self.n = joints, len(joints)
@@ -145,40 +139,14 @@ class ControllerNode(ManagedNode):
         loop = ControlLoop(params, self.n, log=NodeEventLog(self.get_logger()),
                            joint_names=self.joints)
         self._reference_map = JointMap(self.joints)
-        command_msg = (JointState if self.command_type == interface.JOINT_STATE_COMMAND
-                       else Float64MultiArray)
-        # Lifecycle publishers: nothing goes out while inactive, even if a path forgot.
-        self._command_pub = self.create_lifecycle_publisher(
-            command_msg, interface.EFFORT_COMMANDS, qos.STREAM)
+        self._out = ControllerOutputs(self, self.joints, self.command_type,
+                                      int(params['state_publish_every']))
         # The tick path in raw CDR (tdc_control.ros.raw_cdr): joint_states decoded from the
-        # serialized bytes straight into the joint order (a layout cached per name list),
-        # the command written into one preallocated message; no message object per tick.
-        # serialize_message's slack accepted too: what ros2 bag play publishes from a bag
-        # that a rosbag2_py script wrote with it (as rclpy's deserialiser accepts it)
-        # NaN passes the decoder: the loop rejects it only in a field its law reads
-        self._decoder = JointStateDecoder(self.joints, from_serialize_message=True,
-                                          finite_only=False)
-        self._encoder = EffortCommandEncoder(self.joints, self.command_type)
-        # ~/controller_state as joint_trajectory_controller publishes it where control_msgs
-        # is here (else the law's layout), ~/law_state the law's internals (state_layout)
-        self._jtc_state = (ControllerStateMessage(self.joints) if jtc_interfaces.available()
-                           else None)
-        self._state_pub = self.create_lifecycle_publisher(
-            Float64MultiArray if self._jtc_state is None else self._jtc_state.msg_type,
-            interface.CONTROLLER_STATE, qos.STREAM)
-        self._law_pub = self.create_lifecycle_publisher(
-            Float64MultiArray, interface.LAW_STATE, qos.STREAM)
-        self._state_encoder = _state_encoder(self.joints)
-        self._state_every = int(params['state_publish_every'])
-        self._since_state = self._state_every - 1       # the first command's state goes out
-        # a plain publisher: /diagnostics goes on while inactive
-        self._diag_pub = self.create_publisher(DiagnosticArray, interface.DIAGNOSTICS,
-                                               qos.RELIABLE)
+        # serialized bytes straight into the joint order, the command written into one
+        # preallocated message; no message object per tick.
+        self._samples = JointStateSamples(self.joints)
         self._entities = [
-            (self.destroy_lifecycle_publisher, self._command_pub),
-            (self.destroy_lifecycle_publisher, self._state_pub),
-            (self.destroy_lifecycle_publisher, self._law_pub),
-            (self.destroy_publisher, self._diag_pub),
+            *self._out.entities(),
             (self.destroy_subscription,
              self.create_subscription(JointState, interface.REFERENCE, self._on_reference,
                                       qos.STREAM)),
@@ -188,7 +156,7 @@ class ControllerNode(ManagedNode):
             (self.destroy_timer, self.create_timer(1.0, self._publish_diagnostics))]
         with self._lock:
             self.loop = loop
-        if self._jtc_state is not None:
+        if self._out.jtc_state is not None:
             self._goals = FollowJointTrajectoryServer(
                 self, self._lock, lambda: self.loop, lambda: self._active, params, self.joints)
         else:
@@ -232,7 +200,7 @@ class ControllerNode(ManagedNode):
             if mode == 'zero':
                 effort = np.zeros(self.n)
             if effort is not None:
-                self._publish_command(self.loop.supervisor.last_ns or 0, effort)
+                self._out.command(self.loop.supervisor.last_ns or 0, effort)
         said = 'no command yet' if effort is None else f'{mode} {effort.tolist()}'
         self.get_logger().info(f'inactive: last command {said}; joint_states ignored')
 
@@ -265,13 +233,7 @@ class ControllerNode(ManagedNode):
             check_types(self._specs, parameters)
             changes = parameters_to_dict(parameters)
             if self._urdf_limits is not None:
-                if 'effort_limit' in changes:
-                    changes['effort_limit'] = urdf_limits.effort_limit(
-                        changes['effort_limit'], self.joints, self._urdf_limits)[0]
-                if 'trajectory_position_limits' in changes:
-                    changes['trajectory_position_limits'] = urdf_limits.position_limits(
-                        changes['trajectory_position_limits'], self.joints,
-                        self._urdf_limits)[0]
+                urdf_limits.constrain(changes, self.joints, self._urdf_limits)
             with self._lock:
                 # unconfigured: each value checked by its rule; the whole set at configure
                 if self.loop is not None:
@@ -285,9 +247,10 @@ class ControllerNode(ManagedNode):
         return SetParametersResult(successful=True)
 
     def _on_commit(self) -> None:
-        self._state_every = int(self.get_parameter('state_publish_every').value)
+        state_every = int(self.get_parameter('state_publish_every').value)
         with self._lock:
             if self.loop is not None:
+                self._out.state_every = state_every
                 self.loop.commit()
 
     def _on_robot_description(self, msg: String) -> None:
@@ -304,7 +267,7 @@ class ControllerNode(ManagedNode):
 
     # ------------------------------------------------------------------ inputs
     def _on_joint_states(self, data: bytes) -> None:
-        sample = self._sample(data)
+        sample = self._samples.read(data)
         with self._lock:
             if not self._active or self.loop is None:    # an inactive node answers nothing
                 return
@@ -312,23 +275,13 @@ class ControllerNode(ManagedNode):
             if result.effort is None:
                 return
             if result.outcome is Outcome.REPEAT:   # re-saturated: the limit may be lower now
-                self._publish_command(sample.stamp_ns, result.effort)
+                self._out.command(sample.stamp_ns, result.effort)
                 return
             assert isinstance(sample, Sample)    # a command answers an accepted sample
-            self._publish(sample, result.effort, self.loop)
+            self._out.tick(sample, result.effort, self.loop)
             self.loop.record_tick()
             if self._goals is not None:
                 self._goals.on_tick(sample, self.loop.reference.last)
-
-    def _sample(self, data: bytes) -> Sample | Rejected:
-        """The serialized message in ``joints`` order, or the reason it is rejected (the
-        decoder's: missing_joint, duplicate_names, length_mismatch, non_finite, malformed,
-        unsupported_encoding), under its stamp where the bytes have one."""
-        decoded = self._decoder.decode(data)
-        if isinstance(decoded, str):
-            stamp_ns = peek_stamp_ns(data)
-            return Rejected(NO_STAMP if stamp_ns is None else stamp_ns, decoded)
-        return Sample(*decoded)
 
     def _on_reference(self, msg: JointState) -> None:
         index, error = self._reference_map.lookup(msg.name)
@@ -361,28 +314,6 @@ class ControllerNode(ManagedNode):
                     self._goals.on_trajectory(trajectory)   # it replaces a goal's, as in JTC
 
     # ------------------------------------------------------------------ outputs
-    def _publish_command(self, stamp_ns: int, effort: np.ndarray) -> None:
-        self._command_pub.publish(self._encoder.encode(stamp_ns, effort))
-
-    def _publish(self, sample: Sample, effort: np.ndarray, loop: ControlLoop) -> None:
-        """The command, then (every ``state_publish_every`` commands) this tick's
-        ~/controller_state and the law's internals on ~/law_state."""
-        stamp_ns = sample.stamp_ns
-        self._publish_command(stamp_ns, effort)
-        self._since_state += 1
-        if self._since_state < self._state_every:
-            return
-        self._since_state = 0
-        law_state = self._state_encoder.encode(state_layout.pack(stamp_ns * 1e-9,
-                                                                  loop.law.internals))
-        self._law_pub.publish(law_state)
-        if self._jtc_state is None:
-            self._state_pub.publish(law_state)
-        elif loop.reference.last is not None:
-            self._state_pub.publish(self._jtc_state.fill(stamp_ns, loop.reference.last,
-                                                         sample.position, sample.velocity,
-                                                         effort))
-
     def _watchdog(self) -> None:
         with self._lock:   # inactive: no samples are taken, so none are missed
             faulted = self._active and self.loop is not None and self.loop.check_timeout()
@@ -402,18 +333,8 @@ class ControllerNode(ManagedNode):
             health = Health(health.level, health.message, values)
         else:              # paused on purpose: not a warning (a fault still is an error)
             health = Health(Level.OK, 'inactive: no commands', values)
-        self._diag_pub.publish(diagnostic_array(self, 'control loop', health,
+        self._out.diag_pub.publish(diagnostic_array(self, 'control loop', health,
                                                 self.get_name()))
-
-
-def _state_encoder(joints: Sequence[str]) -> Float64MultiArrayEncoder:
-    """The ``~/controller_state`` bytes with their self-describing layout, written in place
-    (raw CDR, as the command: no message object to fill and serialise per tick)."""
-    layout = state_layout.layout_for(joints)
-    return Float64MultiArrayEncoder(
-        [(layout.field_label, layout.n_fields, layout.n_fields * layout.n_joints),
-         (layout.joint_label, layout.n_joints, layout.n_joints)],
-        layout.n_fields * layout.n_joints)
 
 
 def main(args: Sequence[str] | None = None) -> int:
