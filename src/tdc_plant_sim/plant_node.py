@@ -55,29 +55,23 @@ time) lose, delay, duplicate and reorder the published joint_states
 
 from __future__ import annotations
 
-import copy
 import sys
 import threading
 import time
 from collections.abc import Sequence
 from typing import Any
 
-from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.duration import Duration
 from rclpy.parameter import Parameter
 from rclpy.task import Future
-from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import JointState, TimeReference
+from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from tdc_control import interface
-from tdc_control.latency.delay_line import DelayLine
-from tdc_control.latency.model import ROS2_CONTROL, LatencyModel
 from tdc_control.loop.health import Health
-from tdc_control.params import ConfigError, check_choice, period_count, positive_float
+from tdc_control.params import check_choice, period_count, positive_float
 from tdc_control.ros import qos
-from tdc_control.ros.diagnostics import diagnostic_array
 from tdc_control.ros.events import NodeEventLog
 from tdc_control.ros.input import DedicatedSubscription
 from tdc_control.ros.params import (
@@ -88,20 +82,18 @@ from tdc_control.ros.params import (
     run_node,
 )
 from tdc_control.ros.raw_cdr.decode import EffortCommandDecoder
-from tdc_control.ros.raw_cdr.encode import JointStateEncoder, TimeReferenceEncoder, encode_clock
 from tdc_control.ros.realtime import apply_process_settings, freeze_heap, set_thread_priority
-from tdc_control.ros.stamps import set_stamp
 from tdc_plant_sim import build_plant, plant_specs
+from tdc_plant_sim.driver_setup import build_driver
 from tdc_plant_sim.drivers import (
-    DRIVERS,
     FAULT_SPECS,
     ON_COMMAND_TIMEOUT,
     Action,
     LockstepDriver,
     RealtimeDriver,
-    StateFaults,
 )
 from tdc_plant_sim.node_specs import PLANT_MODES, PLANT_NODE_SPECS
+from tdc_plant_sim.plant_outputs import PlantOutputs
 from tdc_plant_sim.registry import MODEL_SPEC
 from tdc_plant_sim.ros2_control_chain import (
     ROS2_CONTROL_SPECS,
@@ -143,53 +135,17 @@ class PlantNode(CheckedParameters):
         # duration 0: run until shut down; else a whole number of periods, at least one
         total_steps = period_count(duration, self.period) if duration > 0 else 0
         self.finished: Future | None = Future() if total_steps else None
-        driver_class = (ForwardCommandDriver if self.chain is not None and mode == 'realtime'
-                        else DRIVERS[mode])
-        self.driver = driver_class(self.plant, self.period, total_steps,
-                                    float(self.params['lockstep_timeout']),
-                                    float(self.params['command_timeout']),
-                                    NodeEventLog(self.get_logger()),
-                                    str(self.params['on_command_timeout']))
-        self.driver.faults = StateFaults.from_params(self.params)
-        if self.driver.faults.active:
-            self.get_logger().warning('TEST ONLY fault injection on joint_states: ' + ', '.join(
-                f'{s.name} = {self.params[s.name]}' for s in FAULT_SPECS))
-        latency = LatencyModel.parse(str(self.params['latency']),
-                                     int(self.params['latency_seed']))
-        if latency.distribution != 'constant' or latency.low_s > 0:
-            if mode != 'lockstep':
-                raise ConfigError(f'latency: {self.params["latency"]!r} is for lockstep mode; '
-                                  f'mode is {mode!r} (its transport has its own delay)')
-            assert isinstance(self.driver, LockstepDriver)
-            if self.chain is not None:
-                raise ConfigError(f'latency: {self.params["latency"]!r}: interface '
-                                  'ros2_control has its own delay (one period); expected 0')
-            self.driver.delay = DelayLine(latency, self.period, self.plant)
-            self.get_logger().info(f'lockstep with latency {latency.describe()} s')
-        if self.chain is not None and isinstance(self.driver, LockstepDriver):
-            # read → update → write: the answer to state k takes effect at update k+1
-            self.driver.delay = DelayLine(LatencyModel.parse(ROS2_CONTROL), self.period,
-                                          self.plant)
+        self.driver = build_driver(self.plant, self.params, mode, self.chain, self.period,
+                                   total_steps, NodeEventLog(self.get_logger()))
         self.rejected: dict[str, int] = {}
         self._stopping = False
 
-        # joint_states reliable like joint_state_broadcaster (matches both kinds of
-        # subscriber), deep (a stalled recorder catches up); commands taken best effort,
-        # which matches both kinds of publisher, depth 1 (zero-order hold: the newest).
-        self._state_pub = self.create_publisher(
-            JointState, interface.JOINT_STATES,
-            qos.STREAM if self.chain is None else qos.RELIABLE)   # SystemDefaultsQoS
-        self._clock_pub = (self.create_publisher(Clock, interface.CLOCK, qos.STREAM)
-                           if self.params['publish_clock'] else None)
-        self._diag_pub = self.create_publisher(DiagnosticArray, interface.DIAGNOSTICS,
-                                               qos.RELIABLE)
-        # when each command took effect, where that is not its sample (a latency is in
-        # play): what a replay of a recorded run needs (tdc_control.latency.from_bag.bag_delays)
-        self._applied_pub = None
-        if mode == 'realtime' or getattr(self.driver, 'delay', None) is not None:
-            self._applied_pub = self.create_publisher(TimeReference, interface.APPLIED_COMMANDS,
-                                                      qos.RECORDS)
-            self._applied_encoder = TimeReferenceEncoder(interface.APPLIED_COMMANDS_SOURCE)
+        # ~/applied_commands where a command does not take effect at its sample
+        self._out = PlantOutputs(
+            self, self.joints, self.chain, bool(self.params['publish_clock']),
+            mode == 'realtime' or getattr(self.driver, 'delay', None) is not None)
+        # commands taken best effort, which matches both kinds of publisher, depth 1
+        # (zero-order hold: the newest).
         joint_state_commands = self.command_type == interface.JOINT_STATE_COMMAND
         # The input thread and the executor's callbacks share the driver: one lock.
         self._lock = threading.Lock()
@@ -211,12 +167,8 @@ class PlantNode(CheckedParameters):
                 f'velocity {self.chain.has_velocity.tolist()}, effort '
                 f'{self.chain.has_effort.tolist()}), effort controller on {command_topic}: '
                 'each command applied at the next update')
-        # built at the first state: velocity where the model measures it, the same for
-        # every state of a model (an extra measure() now would draw a noise sample)
-        self._encoder: JointStateEncoder | None = None
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.create_timer(1.0, self._report)
-        self._msg = JointState(name=list(self.joints))
         self._clock_thread: threading.Thread | None = None
         if isinstance(self.driver, RealtimeDriver):
             # A thread on the monotonic clock, not an executor timer: the executor's
@@ -282,13 +234,13 @@ class PlantNode(CheckedParameters):
         matched (commands sent before the match would be lost, and the controller would
         integrate its error against a braked arm)."""
         wanted = int(self.params['wait_for_subscribers'])
-        return self._state_pub.get_subscription_count() >= wanted and (
+        return self._out.state_pub.get_subscription_count() >= wanted and (
             wanted == 0 or self._input.subscription.get_publisher_count() > 0)
 
     # ------------------------------------------------------------------ timing
     def _lockstep_watch(self, driver: LockstepDriver) -> None:
         with self._lock:
-            self._release_delayed()
+            self._out.release_delayed(self.driver)
             self._act(driver.watch(time.perf_counter(), driver.started or self._ready()))
 
     def _realtime_loop(self, driver: RealtimeDriver) -> None:
@@ -313,7 +265,7 @@ class PlantNode(CheckedParameters):
             with self._lock:
                 if self.finished is not None and self.finished.done():
                     return
-                self._release_delayed()
+                self._out.release_delayed(self.driver)
                 self._act(driver.tick(time.perf_counter(), late_s))
                 if isinstance(driver, ForwardCommandDriver):
                     driver.advance()        # the coming period, after the state is out
@@ -326,45 +278,7 @@ class PlantNode(CheckedParameters):
         if action.finish:
             self._finish()
         elif action.publish or action.resend:
-            self._publish_state(resend=action.resend)
-
-    def _publish_state(self, resend: bool = False) -> None:
-        measurement = self.plant.measure()
-        stamp_ns = self.driver.state_ns
-        faults = self.driver.faults
-        names, position, velocity, effort = (self.joints, measurement.position,
-                                             measurement.velocity, self.driver.reported_effort)
-        if self.chain is not None:                # as joint_state_broadcaster sends them
-            names = self.chain.names
-            position, velocity, effort = self.chain.arrays(position, velocity, effort)
-        if not faults.active:
-            if self._encoder is None:
-                self._encoder = JointStateEncoder(names, velocity is not None)
-            self._state_pub.publish(self._encoder.encode(stamp_ns, position, velocity, effort))
-        else:                                   # test only: each state its own message
-            msg = self._msg
-            msg.name = list(names)
-            set_stamp(msg.header.stamp, stamp_ns)
-            msg.position = position.tolist()
-            msg.velocity = [] if velocity is None else velocity.tolist()
-            msg.effort = effort.tolist()
-            for state in faults.send(time.perf_counter(), copy.deepcopy(msg)):
-                self._state_pub.publish(state)
-        if self._clock_pub is not None and not resend:
-            self._clock_pub.publish(encode_clock(stamp_ns))
-        self.driver.sent(time.perf_counter(), resend)
-        if self._applied_pub is not None and self.driver.applied:
-            # after the state: it delays no answer
-            for command_ns, at_ns in self.driver.applied:
-                self._applied_pub.publish(self._applied_encoder.encode(at_ns, command_ns))
-            self.driver.applied.clear()
-
-    def _release_delayed(self) -> None:
-        """Publish the (test-only) delayed states whose time has come."""
-        faults = self.driver.faults
-        if faults.active:
-            for state in faults.due(time.perf_counter()):
-                self._state_pub.publish(state)
+            self._out.state(self.plant, self.driver, resend=action.resend)
 
     def _finish(self) -> None:
         driver = self.driver
@@ -392,7 +306,7 @@ class PlantNode(CheckedParameters):
         self._publish_health(self.driver.health(self.rejected))
 
     def _publish_health(self, health: Health) -> None:
-        self._diag_pub.publish(diagnostic_array(self, 'plant', health, self.plant.model))
+        self._out.health(health, self.plant.model)
 
     def close(self) -> None:
         """Stop the input and clock threads, withdraw the CPU latency request (before
@@ -405,7 +319,7 @@ class PlantNode(CheckedParameters):
         if self.context.ok():
             # A reliable reader (a bag recorder) must get the last states and whatever it
             # is still missing: destroying the writer now would drop the unacknowledged.
-            for publisher in (self._state_pub, self._clock_pub):
+            for publisher in (self._out.state_pub, self._out.clock_pub):
                 if publisher is not None:
                     try:
                         publisher.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S))
