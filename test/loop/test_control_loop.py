@@ -480,3 +480,22 @@ def test_staged_changes_reach_the_law_together_at_commit() -> None:
     loop.commit()
     run(loop, clock, range(6, 7))
     assert loop.stats.configs_applied == 1       # a rejected change stages nothing
+
+
+def test_supervisor_takes_a_gap_or_skip_after_activate_as_activate_once() -> None:
+    stats = TickCounters()
+    supervisor = Supervisor(stats, silent)
+    supervisor.activate(5.0)                      # before any sample: starts as at start-up
+    assert not supervisor.activating and supervisor.last_wall is None
+    supervisor.state, supervisor.last_ns = LoopState.RUNNING, 5
+    supervisor.accepted(1.0)
+    supervisor.accepted(1.25)
+    assert stats.periods.count == 1 and supervisor.last_wall == 1.25
+    supervisor.unaccepted = 3
+    supervisor.activate(9.0)                      # the timeout clock starts now
+    assert supervisor.activating and supervisor.last_wall == 9.0 and supervisor.unaccepted == 0
+    assert supervisor.transition(16, 1, 10) is Transition.ACTIVATE     # a gap, once
+    assert supervisor.transition(16, 1, 10) is Transition.GAP
+    supervisor.activate(9.5)
+    assert supervisor.transition(6, 1, 10) is Transition.CONTINUE      # stamps that continue
+    assert not supervisor.activating

@@ -10,6 +10,7 @@ import pytest
 
 from tdc_control.loop.urdf_limits import (
     JointLimits,
+    constrain,
     describe,
     effort_limit,
     joint_limits,
@@ -107,3 +108,19 @@ def test_configured_position_range_wider_than_the_urdf_is_refused_naming_both() 
         position_limits([-2.0, 1.0, -6.0, 6.0], joints, limits)
     with pytest.raises(ConfigError, match=r'has 3 values; expected 2 .* or 4'):
         position_limits([-1.0, 1.0, 2.0], joints, limits)
+
+
+def test_constrain_replaces_only_the_limits_present_and_says_each() -> None:
+    joints = ['shoulder', 'wrist']
+    limits = joint_limits(joints, parse_limits(URDF))
+    both = {'effort_limit': [math.inf], 'trajectory_position_limits': [-math.inf, math.inf],
+            'state_timeout': 0.1}
+    effort_line, position_line = constrain(both, joints, limits)
+    assert both == {'effort_limit': [80.0, 12.5],
+                    'trajectory_position_limits': [-1.5, 1.25, -math.inf, math.inf],
+                    'state_timeout': 0.1}
+    assert effort_line.startswith('effort_limit from') and 'from' in position_line
+    one = {'effort_limit': [50.0, 12.5]}
+    assert constrain(one, joints, limits)[1] == '' and one == {'effort_limit': [50.0, 12.5]}
+    with pytest.raises(ConfigError, match='shoulder: 90 > 80'):
+        constrain({'effort_limit': [90.0, 1.0]}, joints, limits)
