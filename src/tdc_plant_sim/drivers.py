@@ -16,9 +16,10 @@ what the returned :class:`Action` says: publish the state, re-send it, finish.
   a drive does: the arm stopped where it is and held by the brake, the model not stepped,
   as before the first command), ``hold`` (the static holding effort at the position where
   commands stopped) or ``zero`` (no effort: a gravity-loaded arm falls). It times itself:
-  tick lateness, state → answer round trip. The silence the watchdog measures leaves out a
-  late tick's own lateness: a simulator that stalled (a loaded host) took no commands in
-  that time either, and a drive's watchdog, running in its firmware, would not have stalled.
+  tick lateness, state → answer round trip. The watchdog counts the model's time (the
+  periods stepped), as a drive's counts its own cycles: a simulator that stalled (a loaded
+  host) took no commands while it stalled either, and ``tdc sim --latency bag-sequence``
+  replays the same trips from the recorded arrivals.
 
 :class:`StateFaults` (test only) loses, delays, duplicates and reorders the outgoing states,
 seeded, so a test can run the controller through a bad network deterministically.
@@ -319,7 +320,8 @@ class RealtimeDriver(Driver):
         self.braked = True
         self.watchdog_active = False
         self.watchdog_trips = 0
-        self._last_command_wall: float | None = None
+        # when the last command arrived, in the model's time (s)
+        self._last_command_sim_s: float | None = None
         self._period_start = 0.0
         # (arrival from the period's start (wall s), effort, the command's stamp)
         self._segments: list[tuple[float, np.ndarray, int | None]] = []
@@ -348,16 +350,26 @@ class RealtimeDriver(Driver):
         if self.watchdog_active:
             self.watchdog_active = False
             self._log(logging.INFO, 'commands resumed', None)
-        self._last_command_wall = now_s
+        self._heard(now_s)
         return NOTHING
 
-    def tick(self, now_s: float, late_s: float = 0.0) -> Action:
-        """One period of wall time has passed (this tick woke ``late_s`` after its
-        deadline): step the model over it."""
+    def _heard(self, now_s: float) -> None:
+        """A command arrived at wall time ``now_s``: when that is in the model's time (its
+        offset into the present period, at most the period)."""
+        offset = min(max(now_s - self._period_start, 0.0), self.period)
+        self._last_command_sim_s = self.sim_time + offset
+
+    def _silent(self, end_s: float) -> bool:
+        """Whether no command arrived for more than ``command_timeout`` of model time up to
+        ``end_s``."""
+        return (self._last_command_sim_s is not None
+                and end_s - self._last_command_sim_s > self.command_timeout_s)
+
+    def tick(self, now_s: float) -> Action:
+        """One period of wall time has passed: step the model over it."""
         report = False
         if not self.braked:
-            if (self._last_command_wall is not None
-                    and now_s - late_s - self._last_command_wall > self.command_timeout_s):
+            if self._silent(self.sim_time + self.period):
                 if not self.watchdog_active:
                     report = True
                     self._trip()

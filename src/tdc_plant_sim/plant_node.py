@@ -305,16 +305,15 @@ class PlantNode(CheckedParameters):
             delay = deadline - time.perf_counter()
             if delay > 0.0:
                 time.sleep(delay)
-                late_s = time.perf_counter() - deadline
+                driver.tick_late.add(time.perf_counter() - deadline)
             else:
-                late_s = -delay
+                driver.tick_late.add(-delay)
                 deadline = time.perf_counter()
-            driver.tick_late.add(late_s)
             with self._lock:
                 if self.finished is not None and self.finished.done():
                     return
                 self._release_delayed()
-                self._act(driver.tick(time.perf_counter(), late_s))
+                self._act(driver.tick(time.perf_counter()))
                 if isinstance(driver, ForwardCommandDriver):
                     driver.advance()        # the coming period, after the state is out
 

@@ -116,17 +116,15 @@ class ForwardCommandDriver(RealtimeDriver):
 
     def command(self, effort: np.ndarray, stamp_ns: int | None, now_s: float) -> Action:
         self._latest = (effort, stamp_ns)           # latest wins
-        self._last_command_wall = now_s
+        self._heard(now_s)
         if self.watchdog_active:
             self.watchdog_active = False
             self._log(logging.INFO, 'commands resumed', None)
         return NOTHING
 
-    def tick(self, now_s: float, late_s: float = 0.0) -> Action:
-        """The update at wall time ``now_s`` (``late_s`` after its deadline, left out of the
-        watchdog's silence as in :meth:`RealtimeDriver.tick`): the state of this instant is
-        published (the model was stepped up to it by :meth:`advance`), the latest command
-        written."""
+    def tick(self, now_s: float) -> Action:
+        """The update at wall time ``now_s``: the state of this instant is published (the
+        model was stepped up to it by :meth:`advance`), the latest command written."""
         report = False
         self.step_index += 1                        # the state published now
         self._period_start = now_s
@@ -137,8 +135,7 @@ class ForwardCommandDriver(RealtimeDriver):
                 self._write_latest()
                 self._step_pending = True
         else:
-            if (self._last_command_wall is not None
-                    and now_s - late_s - self._last_command_wall > self.command_timeout_s):
+            if self._silent(self.sim_time):
                 if not self.watchdog_active:
                     report = True
                     self._trip()

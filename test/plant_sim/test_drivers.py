@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from support.drivers import L, arm
+from support.drivers import L, arm, silent_ticks
 
 from tdc_control.loop.health import Level
 from tdc_control.params import load_params_file
@@ -83,8 +83,11 @@ def test_realtime_brake_zero_order_hold_and_watchdog() -> None:
     np.testing.assert_array_equal(plant.measure().position, reference.measure().position)
     np.testing.assert_allclose(driver.reported_effort, [2.5], rtol=0, atol=1e-12)
     assert not np.array_equal(holding, driver.reported_effort)
-    # no command for longer than command_timeout: zero effort, reported at once
-    tripped = driver.tick(0.2)
+    # no command for longer than command_timeout (of the model's time, from the last
+    # arrival at 0.25 ms): zero effort, reported at once, at the period ending after 100.25 ms
+    actions = silent_ticks(driver, 0.001, 100)
+    assert [k for k, action in enumerate(actions) if action.report] == [99]
+    tripped = actions[-1]
     assert tripped.report and tripped.publish and driver.watchdog_active
     np.testing.assert_array_equal(driver.reported_effort, [0.0])
     health = driver.health({})
@@ -94,15 +97,19 @@ def test_realtime_brake_zero_order_hold_and_watchdog() -> None:
     assert not driver.watchdog_active and driver.watchdog_trips == 1
 
 
-def test_realtime_watchdog_leaves_out_the_plants_own_stall() -> None:
-    """A tick that woke 0.15 s late (the simulator stalled, its input with it) is no
-    command timeout; the same silence with the ticks on time is."""
+def test_realtime_watchdog_counts_the_models_time_not_the_plants_stall() -> None:
+    """A tick that woke 0.15 s late (the simulator stalled, its input with it) closes one
+    period of the model's time: no command timeout; 100 ms of periods without a command
+    are one."""
     driver = RealtimeDriver(arm(), L, 0, 0.05, 0.1)
     driver.command(np.array([1.0]), 1_000_000, 0.0)              # brake off
     driver.tick(0.001)
-    stalled = driver.tick(0.151, late_s=0.149)
+    stalled = driver.tick(0.151)
     assert not stalled.report and not driver.watchdog_active
-    assert driver.tick(0.152, late_s=0.0).report and driver.watchdog_active
+    driver.command(np.array([1.0]), 2_000_000, 0.1512)           # taken after the stall
+    actions = silent_ticks(driver, 0.151, 101)
+    assert [k for k, action in enumerate(actions) if action.report] == [100]
+    assert driver.watchdog_active and driver.watchdog_trips == 1
 
 
 def test_realtime_times_the_answers_to_recent_states() -> None:
@@ -119,8 +126,8 @@ def test_realtime_records_when_each_command_took_effect() -> None:
     """driver.applied (published on applied_commands): (command stamp, the sim time it took
     effect) — the brake's release at the period's start, a command in its own period, one
     that came after the next tick (taken in that period), one past the period's end (a late
-    tick: held to the end), none for a command without a stamp or one the watchdog
-    discarded."""
+    tick: held to the end), none for a command without a stamp; a command before a tick
+    that woke 0.19 s late is applied (the watchdog counts the model's time)."""
     driver = RealtimeDriver(arm(), L, 0, 0.05, 0.1, on_command_timeout='zero')
     driver.tick(0.0)
     s1 = driver.state_ns                                         # braked: time passes
@@ -145,9 +152,10 @@ def test_realtime_records_when_each_command_took_effect() -> None:
                               (s4, s4 + 400_000), (s5, s5 + ms)]
     assert s2 == s1 + ms and s5 == s4 + ms
     driver.applied.clear()
-    driver.command(np.array([7.0]), driver.state_ns, 0.0056)
-    tripped = driver.tick(0.2)                                   # watchdog: discarded
-    assert tripped.report and driver.applied == []
+    s6 = driver.state_ns
+    driver.command(np.array([7.0]), s6, 0.0056)                  # 0.2 ms into its period
+    stalled = driver.tick(0.2)                     # 0.19 s late: one period of model time
+    assert not stalled.report and driver.applied == [(s6, s6 + 200_000)]
 
 
 def test_lockstep_with_a_latency_records_when_each_command_took_effect() -> None:
