@@ -31,7 +31,6 @@ from __future__ import annotations
 
 import copy
 import math
-import sys
 from collections.abc import Mapping
 from dataclasses import replace
 from pathlib import Path
@@ -39,46 +38,17 @@ from typing import Any
 
 import numpy as np
 
-from tdc_control.params import (
-    ConfigError,
-    ParamSpec,
-    check_choice,
-    finite_float,
-    positive_float,
+from tdc_control.params import ConfigError, finite_float, positive_float
+from tdc_plant_sim.mujoco_choices import split_period
+from tdc_plant_sim.mujoco_model import LoadOptions, import_mujoco, load_model
+from tdc_plant_sim.mujoco_params import (
+    MUJOCO_SPECS,
+    check_start,
+    load_options,
+    resolve_model_path,
 )
-from tdc_plant_sim.mujoco_model import (
-    ACTUATOR_MODES,
-    FREE_JOINT_MODES,
-    MESH_MODES,
-    PERIOD_TOLERANCE,
-    LoadOptions,
-    import_mujoco,
-    load_model,
-    parse_package_paths,
-)
+from tdc_plant_sim.mujoco_payload import Payload, find_body
 from tdc_plant_sim.plant import Array, Measurement, Plant, joint_names_from
-
-PACKAGE = 'tdc_control'
-
-
-def package_config_dir() -> Path:
-    """The package's ``config/`` directory (source tree first, then the install share)."""
-    source = Path(__file__).resolve().parents[2] / 'config'
-    if (source / 'models').is_dir():
-        return source
-    try:
-        from ament_index_python.packages import get_package_share_directory
-        return Path(get_package_share_directory(PACKAGE)) / 'config'
-    except Exception:      # no ament index (pip install): the data_files prefix
-        return Path(sys.prefix) / 'share' / PACKAGE / 'config'
-
-
-def resolve_model_path(value: Any) -> Path:
-    """``mujoco.model`` as a path: absolute as given, relative against the config dir."""
-    if not isinstance(value, str) or not value:
-        raise ValueError(f'mujoco.model: {value!r} must name an MJCF or URDF file')
-    path = Path(value).expanduser()
-    return path if path.is_absolute() else package_config_dir() / path
 
 
 def _index(indices: Array) -> Array | slice:
@@ -92,49 +62,7 @@ class MujocoPlant(Plant):
     """A MuJoCo model stepped at MuJoCo's timestep inside each control period."""
 
     model = 'mujoco'
-    SPECS = (
-        ParamSpec('mujoco.model', '', 'string',
-                  'MJCF or URDF model file; a relative path is resolved against the '
-                  'package config/ directory (e.g. models/arm6.xml).', read_only=True),
-        ParamSpec('joints', [], 'string_array',
-                  "Controlled joints by name, in the controller's order; empty: every hinge "
-                  'and slide joint not tied by an equality (mimic) nor excluded.',
-                  read_only=True),
-        ParamSpec('mujoco.exclude_joints', [], 'string_array',
-                  'With joints empty: joint name patterns (fnmatch) left to the model, e.g. '
-                  'finger_*.', read_only=True),
-        ParamSpec('mujoco.actuators', 'torque', 'string',
-                  "The model's actuators on controlled joints: torque (disable them; effort "
-                  'as joint torque within their force range), motor (drive through motor '
-                  'actuators; refuse servos) or error (refuse any).', read_only=True,
-                  choices=ACTUATOR_MODES),
-        ParamSpec('mujoco.substeps', 0, 'integer',
-                  "MuJoCo steps per control period; 0: the model's timestep if it divides "
-                  'sample_period, else the nearest finer one that does.', min_value=0,
-                  read_only=True),
-        ParamSpec('mujoco.meshes', 'all', 'string',
-                  'all (a missing mesh is an error), collision_only (drop visual meshes) or '
-                  "skip (dynamics only, from each body's <inertial>).", read_only=True,
-                  choices=MESH_MODES),
-        ParamSpec('mujoco.free_joints', 'error', 'string',
-                  'Free and ball joints on a body that carries controlled joints (a floating '
-                  'base): error (refuse them) or fix (weld the body to its parent at its '
-                  'initial pose); the others (loose objects) are left as they are.',
-                  read_only=True, choices=FREE_JOINT_MODES),
-        ParamSpec('mujoco.package_paths', [], 'string_array',
-                  'NAME=DIR entries for package://NAME/ (before the ament index and '
-                  'ROS_PACKAGE_PATH).', read_only=True),
-        ParamSpec('mujoco.payload_body', '', 'string',
-                  'Body whose mass is the payload (empty: none); a moving link (a body with '
-                  'a joint, e.g. the flange link of a zoo model) carries it instead.',
-                  read_only=True),
-        ParamSpec('mujoco.payload_mass', -1.0, 'double',
-                  "Mass of the payload body (kg; the body's inertia scales with it), or on a "
-                  "moving link the payload added to the link's own mass at its centre of "
-                  'mass; negative: as in the model. Changeable at run time.'),
-        ParamSpec('initial_position', [], 'double_array',
-                  "θ(0) per controlled joint (rad); empty: the model's qpos0."),
-    )
+    SPECS = MUJOCO_SPECS
     RUNTIME_PARAMS = ('mujoco.payload_mass',)
 
     def __init__(self, model_path: Path, joint_names: tuple[str, ...] = (),
@@ -168,21 +96,12 @@ class MujocoPlant(Plant):
         self._force_index = _index(self._dofs[self._by_force])
         self._all_by_force = self._by_force.size == self.n_joints
         self._periods: dict[float, tuple[int, float]] = {}
-        self._payload_body = self._body_id(payload_body) if payload_body else -1
-        self._payload_mass0 = 0.0
-        self._payload_inertia0 = np.zeros(3)
-        # A body with a joint of its own is a link the arm moves (a zoo model's flange
-        # link): the payload is carried by it, added to its mass. A body without one (a
-        # tool or payload body fixed to the flange) is the payload: its mass is replaced.
-        self._payload_on_link = bool(self._payload_body >= 0
-                                     and m.body_jntnum[self._payload_body] > 0)
-        if self._payload_body >= 0:
-            self._payload_mass0 = float(m.body_mass[self._payload_body])
-            self._payload_inertia0 = m.body_inertia[self._payload_body].copy()
-            if self._payload_on_link:
-                self.notes += (f'payload: body {payload_body!r} is a moving link (mass '
-                               f'{self._payload_mass0:g} kg): mujoco.payload_mass is added to '
-                               'it, at its centre of mass',)
+        self._payload = Payload(m, find_body(mujoco, m, payload_body, self._describe())
+                                if payload_body else -1)
+        if self._payload.on_link:
+            self.notes += (f'payload: body {payload_body!r} is a moving link (mass '
+                           f'{self._payload.mass0:g} kg): mujoco.payload_mass is added to '
+                           'it, at its centre of mass',)
         self._data = mujoco.MjData(m)
         self._scratch = mujoco.MjData(m)
         if payload_mass is not None:
@@ -191,25 +110,8 @@ class MujocoPlant(Plant):
         given = not (initial_position is None or np.size(initial_position) == 0)
         start = (self._position('initial_position', initial_position) if given
                  else m.qpos0[self._qpos])
-        self._check_start(start, given)
+        self.notes += check_start(m, self._joint_ids, self.joint_names, start, given)
         self.reset(start)
-
-    def _check_start(self, start: Array, given: bool) -> None:
-        """A start outside a limited joint's range: refused when given, a note when it is
-        the model's qpos0 (zoo models ship some: the limit then pushes the joint in)."""
-        m = self._model
-        lower, upper = m.jnt_range[self._joint_ids].T
-        outside = [f'{name} = {q:g} outside [{lo:g}, {hi:g}]' for name, q, lo, hi, limited
-                   in zip(self.joint_names, start, lower, upper, m.jnt_limited[self._joint_ids])
-                   if limited and not lo <= q <= hi]
-        if not outside:
-            return
-        if given:
-            raise ConfigError(f'initial_position: {start.tolist()!r} has {"; ".join(outside)}; '
-                              "expected within each joint's range")
-        self.notes += (f"initial position: the model's qpos0 has {'; '.join(outside)} (its "
-                       'range): the joint limit pushes it in at the start; set '
-                       'initial_position',)
 
     def __deepcopy__(self, memo: dict[int, Any]) -> MujocoPlant:
         """A copy with its own model and data (how a run-time change is tried before it is
@@ -225,15 +127,6 @@ class MujocoPlant(Plant):
     def _describe(self) -> str:
         return f'mujoco.model {str(self.model_path)!r}'
 
-    def _body_id(self, name: str) -> int:
-        mj, m = self._mj, self._model
-        body = mj.mj_name2id(m, mj.mjtObj.mjOBJ_BODY, name)
-        if body < 0:
-            bodies = [mj.mj_id2name(m, mj.mjtObj.mjOBJ_BODY, b) for b in range(1, m.nbody)]
-            raise ConfigError(f'mujoco.payload_body: {self._describe()} has no body named '
-                              f'{name!r} (bodies: {", ".join(map(repr, bodies))})')
-        return body
-
     @classmethod
     def from_params(cls, params: Mapping[str, Any]) -> MujocoPlant:
         path = resolve_model_path(params.get('mujoco.model', ''))
@@ -242,71 +135,38 @@ class MujocoPlant(Plant):
         if not isinstance(body, str):
             raise ConfigError(f'mujoco.payload_body: {body!r} must be a body name')
         mass = finite_float('mujoco.payload_mass', params.get('mujoco.payload_mass', -1.0))
-        period = params.get('sample_period')
-        substeps = params.get('mujoco.substeps', 0)
-        if isinstance(substeps, bool) or not isinstance(substeps, int):
-            raise ValueError(f'mujoco.substeps: {substeps!r} must be an integer >= 0')
-        exclude = params.get('mujoco.exclude_joints', []) or []
-        if isinstance(exclude, str) or not all(isinstance(p, str) for p in exclude):
-            raise ValueError(f'mujoco.exclude_joints: {exclude!r} must be a list of patterns')
-        options = LoadOptions(
-            exclude_joints=tuple(exclude),
-            actuators=check_choice('mujoco.actuators', params.get('mujoco.actuators', 'torque'),
-                                   ACTUATOR_MODES),
-            meshes=check_choice('mujoco.meshes', params.get('mujoco.meshes', 'all'),
-                                MESH_MODES),
-            free_joints=check_choice('mujoco.free_joints',
-                                     params.get('mujoco.free_joints', 'error'),
-                                     FREE_JOINT_MODES),
-            package_paths=parse_package_paths(params.get('mujoco.package_paths', []) or []),
-            sample_period=None if period is None else finite_float('sample_period', period),
-            substeps=substeps)
+        options = load_options(params)
         return cls(path, joints, body, None if mass < 0 else mass,
                    params.get('initial_position'), options)
 
     # ------------------------------------------------------------------ run-time params
     def _set_payload_mass(self, mass: float) -> None:
-        if self._payload_body < 0:
+        if self._payload.body < 0:
             mj, m = self._mj, self._model
             last = mj.mj_id2name(m, mj.mjtObj.mjOBJ_BODY,
                                  int(m.jnt_bodyid[self._joint_ids[-1]]))
             raise ConfigError('mujoco.payload_mass: set mujoco.payload_body to the body that '
                               f'carries the payload, e.g. the last link {last!r} '
                               f'({self._describe()})')
-        mass = finite_float('mujoco.payload_mass', mass)
-        if mass < 0:
-            raise ConfigError(f'mujoco.payload_mass: {mass!r} must be >= 0')
-        m, b = self._model, self._payload_body
-        if self._payload_on_link:
-            # A moving link keeps its own mass and inertia: the payload adds a point mass at
-            # its centre of mass (no inertia about it). Replacing them would leave the link
-            # without inertia at mass 0, and M(θ) singular.
-            m.body_mass[b] = self._payload_mass0 + mass
-        else:
-            m.body_mass[b] = mass
-            ratio = mass / self._payload_mass0 if self._payload_mass0 > 0 else 0.0
-            m.body_inertia[b] = self._payload_inertia0 * ratio
+        self._payload.set_mass(mass)
         # Constants derived from the masses (subtree masses, the constraint solver's
         # inverse weights) as if the model had been loaded with this payload; on scratch
         # data so the running state is untouched.
-        self._mj.mj_setConst(m, self._scratch)
+        self._mj.mj_setConst(self._model, self._scratch)
 
     def set_runtime_params(self, params: Mapping[str, Any]) -> None:
         super().set_runtime_params(params)
         value = params['mujoco.payload_mass']
         mass = finite_float('mujoco.payload_mass', value)
         if mass < 0:                                  # as in the model
-            mass = 0.0 if self._payload_on_link else self._payload_mass0
+            mass = self._payload.as_loaded
         self._set_payload_mass(mass)
 
     @property
     def payload_mass(self) -> float:
         """The payload now (kg): the payload body's mass, or what a moving link carries on
         top of its own; NaN without a payload body."""
-        if self._payload_body < 0:
-            return math.nan
-        mass = float(self._model.body_mass[self._payload_body])
-        return mass - self._payload_mass0 if self._payload_on_link else mass
+        return math.nan if self._payload.body < 0 else self._payload.mass
 
     # ------------------------------------------------------------------ plant API
     def _position(self, name: str, position: Any) -> Array:
@@ -398,13 +258,7 @@ class MujocoPlant(Plant):
 
     def _split(self, duration: float) -> tuple[int, float]:
         """``duration`` as n whole timesteps and a rest (s; 0 when it is a whole number)."""
-        timestep = float(self._model.opt.timestep)
-        ratio = duration / timestep
-        n = round(ratio)
-        if n >= 1 and abs(n * timestep - duration) <= PERIOD_TOLERANCE * duration:
-            return n, 0.0
-        n = math.floor(ratio)
-        return n, duration - n * timestep
+        return split_period(float(self._model.opt.timestep), duration)
 
     def step(self, effort: Any, duration: float) -> None:
         """One zero-order-hold interval: whole MuJoCo timesteps, and a last shorter one where

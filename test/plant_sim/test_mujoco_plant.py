@@ -13,7 +13,8 @@ from tdc_control.params import ConfigError, load_params_file
 from tdc_control.sim.simulate import simulate
 from tdc_plant_sim import build_plant
 from tdc_plant_sim.arm_2link import Arm2LinkParams, gravity_vector, mass_matrix
-from tdc_plant_sim.mujoco_plant import MujocoPlant, package_config_dir
+from tdc_plant_sim.mujoco_params import package_config_dir
+from tdc_plant_sim.mujoco_plant import MujocoPlant
 
 TWIN = {'model': 'mujoco', 'mujoco.model': 'models/arm_2link.xml',
         'mujoco.payload_body': 'payload'}
