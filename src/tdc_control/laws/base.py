@@ -34,12 +34,15 @@ from typing import Any, ClassVar, overload
 
 import numpy as np
 
-from tdc_control.laws.tde_effort import TDE_EFFORT_SPEC, TdeEffort, with_resolved_tde_effort
+from tdc_control.laws.limits import Saturation, SlewLimit
+from tdc_control.laws.tde_effort import (
+    TDE_EFFORT_SPEC,
+    TdeEffort,
+    older_commands,
+    with_resolved_tde_effort,
+)
+from tdc_control.laws.vectors import Array, PathVectors, Values, reject_non_finite
 from tdc_control.params import ConfigError, ParamSpec, spec_array
-
-Array = np.ndarray
-# A per-joint vector on the hot path: a list (or tuple) of floats, or an array.
-Values = Any
 
 # Up to this many joints the kernels run on Python floats (measured: bench/bench_laws.py).
 SCALAR_MAX_JOINTS = 8
@@ -108,6 +111,15 @@ class LastSample:
     effort_unsaturated: Values
     effort: Values
 
+    def internals(self) -> LawInternals:
+        """As arrays: the reference, position, e, e*, Ĥ, unsaturated and applied effort."""
+        theta_d, theta, theta_prev, tde, raw, effort = (np.array(v, dtype=float) for v in (
+            self.reference, self.position, self.position_prev, self.time_delay_estimate,
+            self.effort_unsaturated, self.effort))
+        return LawInternals(theta_d, theta, theta_d - theta, error_star(theta_d, theta,
+                                                                        theta_prev),
+                            tde, raw, effort)
+
 
 class JointVector:
     """A per-joint state vector of a law: an array to whoever reads or sets it (reset,
@@ -145,6 +157,17 @@ def acceleration_prev(theta: Values, theta1: Values, theta2: Values, inv_l2: Val
 def velocity(theta: Values, theta1: Values, inv_l: Values) -> Values:
     """θ̇(k) = (θ(k) − θ(k−1)) / L, the backward difference of 000-eq. (15)."""
     return (theta - theta1) * inv_l
+
+
+def check_coefficients(fields: str, **coefficients: Array) -> None:
+    """Constants derived from the gains must be finite: a combination each rule accepts
+    can still overflow double precision (``ipid.k = 1e300`` with ``ipid.t_i = 1e-12``
+    gives L²·K/T_I = inf); refused naming the fields instead of a non-finite τ later."""
+    for name, value in coefficients.items():
+        if not np.all(np.isfinite(value)):
+            raise ConfigError(f'{fields}: gives {name} = {np.asarray(value).tolist()!r}; '
+                              'expected finite (values too small or large for double '
+                              'precision)')
 
 
 class Law(abc.ABC):
@@ -186,26 +209,15 @@ class Law(abc.ABC):
         self.n_joints = n_joints
         self.sample_period = float(SAMPLE_PERIOD_SPEC.check(sample_period))
         self.effort_limit = spec_array(EFFORT_LIMIT_SPEC, effort_limit, n_joints)
-        self._limited = bool(np.isfinite(self.effort_limit).any())
         # which effort the time-delay estimate reads (laws without one: never used)
         self.tde = TdeEffort(tde_effort, loop_delay, self.sample_period)
         self._nan = np.full(n_joints, np.nan)
         self._scalar = n_joints <= SCALAR_MAX_JOINTS
+        self._vectors = PathVectors(n_joints, self._scalar)
         self._kernel_constants: tuple[Values, ...] | None = None
         self.reset(np.zeros(n_joints), np.zeros(n_joints))
 
     # ----------------------------------------------------------------- construction
-    @staticmethod
-    def _check_coefficients(fields: str, **coefficients: Array) -> None:
-        """Constants derived from the gains must be finite: a combination each rule accepts
-        can still overflow double precision (``ipid.k = 1e300`` with ``ipid.t_i = 1e-12``
-        gives L²·K/T_I = inf); refused naming the fields instead of a non-finite τ later."""
-        for name, value in coefficients.items():
-            if not np.all(np.isfinite(value)):
-                raise ConfigError(f'{fields}: gives {name} = {np.asarray(value).tolist()!r}; '
-                                  'expected finite (values too small or large for double '
-                                  'precision)')
-
     @classmethod
     def from_params(cls, params: Mapping[str, Any], n_joints: int) -> Law:
         """Build the law from flat parameters (params-file names), defaults filled in."""
@@ -224,24 +236,24 @@ class Law(abc.ABC):
         """Start from the present state: θ(k−1) = position, the arm at rest unless
         ``previous_position`` (θ(k−2)) is given, θ_d(k−1) = ``reference`` (default: the
         position), τ(k−1) = ``effort`` (the effort applied now, e.g. the holding torque)."""
-        theta = self._vector('position', position)
-        theta_prev = theta if previous_position is None else self._vector(
+        finite = self._vectors.finite
+        theta = finite('position', position)
+        theta_prev = theta if previous_position is None else finite(
             'previous_position', previous_position)
-        ref = theta if reference is None else self._vector('reference', reference)
+        ref = theta if reference is None else finite('reference', reference)
         self._theta1 = theta.copy()
         self._theta2 = theta_prev.copy()
         self._ref1 = ref.copy()
         self._ref2 = ref.copy()
-        self._effort_prev = self._vector('effort', effort).copy()
+        self._effort_prev = finite('effort', effort).copy()
         self._effort_before_v = self._effort_prev_v
         self._older_v = (self._effort_prev_v,) * (self.tde_history - 1)
-        self._slew: Array | None = None
-        self._slew_ticks = 0
+        self._slew: SlewLimit | None = None
         self._error_star_sum = np.zeros(self.n_joints)
         self._reset_law_state(None)
         effort = self._effort_prev_v
         self._last = LastSample(self._ref1_v, self._theta1_v, self._theta2_v,
-                                self._joint(self._nan), effort, effort)
+                                self._vectors.constant(self._nan), effort, effort)
 
     def history(self) -> LawHistory:
         """Export the state a successor needs (see :class:`LawHistory`)."""
@@ -253,16 +265,18 @@ class Law(abc.ABC):
 
     def restore(self, history: LawHistory) -> None:
         """Continue from another law's (or an older configuration's) state."""
-        self._theta1 = self._vector('position_prev', history.position_prev).copy()
-        self._theta2 = self._vector('position_prev2', history.position_prev2).copy()
-        self._ref1 = self._vector('reference_prev', history.reference_prev).copy()
-        self._ref2 = self._vector('reference_prev2', history.reference_prev2).copy()
-        self._effort_prev = self._vector('effort_prev', history.effort_prev).copy()
+        finite = self._vectors.finite
+        self._theta1 = finite('position_prev', history.position_prev).copy()
+        self._theta2 = finite('position_prev2', history.position_prev2).copy()
+        self._ref1 = finite('reference_prev', history.reference_prev).copy()
+        self._ref2 = finite('reference_prev2', history.reference_prev2).copy()
+        self._effort_prev = finite('effort_prev', history.effort_prev).copy()
         self._error_star_sum = (np.zeros(self.n_joints) if history.error_star_sum is None
-                                else self._vector('error_star_sum', history.error_star_sum))
+                                else finite('error_star_sum', history.error_star_sum))
         self._effort_before_v = self._effort_prev_v
-        self._restore_commands(history.recent_commands)
-        self._slew, self._slew_ticks = None, 0
+        self._older_v = older_commands(self._effort_prev, history.recent_commands,
+                                       self.tde_history, self._vectors)
+        self._slew = None
         other = history.family or history.law
         if history.effort_step is not None and other != (self.family or self.name):
             self.limit_slew(history.effort_step)
@@ -271,31 +285,12 @@ class Law(abc.ABC):
     # u(k−1) … u(k−tde_history) are kept for the aligned estimate
     tde_history: ClassVar[int] = 4
 
-    def _restore_commands(self, commands: Array | None) -> None:
-        """u(k−2), u(k−3), … from a history (its rows, newest first); the ones it does not
-        carry repeat the oldest known (u(k−1) when none)."""
-        older = [] if commands is None else [self._vector('recent_commands', row)
-                                             for row in np.asarray(commands, dtype=float)]
-        rows = [self._effort_prev] + older
-        rows = (rows + [rows[-1]] * self.tde_history)[1:self.tde_history]
-        self._older_v = tuple(row.tolist() if self._scalar else row for row in rows)
-
     def _estimate_effort(self) -> Values:
         """τ̃(k−1) from the law's own commands: u(k−1), or the aligned sum Σ w_i·u(k−i)
-        (:mod:`tdc_control.laws.tde_effort`), summed in one order on both paths."""
+        (:meth:`TdeEffort.estimate <tdc_control.laws.tde_effort.TdeEffort.estimate>`)."""
         if self.tde.last_command_only:
             return self._effort_prev_v
-        columns = (self._effort_prev_v,) + self._older_v
-        (lag, weight), *rest = self.tde.terms
-        if self._scalar:
-            total = [weight * u for u in columns[lag - 1]]
-            for lag, weight in rest:
-                total = [t + weight * u for t, u in zip(total, columns[lag - 1])]
-            return total
-        total = weight * columns[lag - 1]
-        for lag, weight in rest:
-            total = total + weight * columns[lag - 1]
-        return total
+        return self.tde.estimate((self._effort_prev_v,) + self._older_v, self._scalar)
 
     def limit_slew(self, effort_step: Any) -> None:
         """Start the slew limit from τ(k−1): the next command moves from it by at most
@@ -304,10 +299,8 @@ class Law(abc.ABC):
         a pause resumes from the applied effort (``ControlLoop.activate``)."""
         if self.SLEW_TICKS <= 0:
             return
-        step = self._vector('effort_step', effort_step)
-        # never a zero limit: a loop at rest still gets moving (doubling from a floor)
-        floor = 1e-6 * np.maximum(1.0, np.abs(self._effort_prev))
-        self._slew, self._slew_ticks = np.maximum(step, floor), self.SLEW_TICKS
+        step = self._vectors.finite('effort_step', effort_step)
+        self._slew = SlewLimit.start(step, self._effort_prev, self.SLEW_TICKS)
 
     def _reset_law_state(self, history: LawHistory | None) -> None:
         """Initialise law-specific state; from ``history.extra`` if it came from this law."""
@@ -324,11 +317,12 @@ class Law(abc.ABC):
         clamped output of the previous sample is used. ``velocity_ref`` and
         ``acceleration_ref`` (θ̇_d, θ̈_d) are used by laws that take them.
         """
-        theta_d = self._input('reference', reference)
-        theta = self._input('position', position)
+        vectors = self._vectors
+        theta_d = vectors.input('reference', reference)
+        theta = vectors.input('position', position)
         effort_prev = (self._estimate_effort() if applied_effort is None
                        or not self.tde.reads_measured
-                       else self._input('applied_effort', applied_effort))
+                       else vectors.input('applied_effort', applied_effort))
         constants = self._kernel_constants or self._prepare()
         raw, tde, law_state = self._equation(theta_d, theta, effort_prev, velocity_ref,
                                              acceleration_ref, constants)
@@ -336,23 +330,14 @@ class Law(abc.ABC):
         # covers them all (the inputs are searched only when it fails). Nothing is
         # committed before it: a rejected sample leaves the law as it was.
         if not math.isfinite(sum(raw) if self._scalar else np.add.reduce(raw)):
-            self._reject_non_finite(raw, reference=reference, position=position,
-                                    velocity_ref=velocity_ref,
-                                    acceleration_ref=acceleration_ref,
-                                    applied_effort=(applied_effort if self.tde.reads_measured
-                                                    else None))
-        if not self._limited:
-            effort = raw
-        elif self._scalar:
-            # Within the smallest limit no joint saturates: two comparisons, no clamping.
-            if self._floor_min <= min(raw) and max(raw) <= self._limit_min:
-                effort = raw
-            else:
-                effort = tuple(map(min, map(max, raw, self._floor_v), self._limit_v))
-        else:
-            effort = np.minimum(np.maximum(raw, -self.effort_limit), self.effort_limit)
+            reject_non_finite(raw, reference=reference, position=position,
+                              velocity_ref=velocity_ref, acceleration_ref=acceleration_ref,
+                              applied_effort=(applied_effort if self.tde.reads_measured
+                                              else None))
+        effort = self._saturation.clamp(raw)
         if self._slew is not None:
-            effort = self._limit_slew(effort)
+            effort, self._slew = self._slew.apply(effort, self._effort_prev,
+                                                  self.effort_limit, self._scalar)
         self._commit(law_state, effort_prev)
         last = self._last
         last.reference, last.position, last.position_prev = theta_d, theta, self._theta1_v
@@ -367,21 +352,6 @@ class Law(abc.ABC):
         self._effort_prev_v = effort
         return np.array(effort) if self._scalar else effort
 
-    def _limit_slew(self, effort: Values) -> Values:
-        """The first ticks after a switch: |τ(k) − τ(k−1)| ≤ limit, the limit doubling each
-        tick from the predecessor's last step (see ``SLEW_TICKS``). On arrays on both paths
-        (a few ticks per switch), so float and array paths give the same bits."""
-        limit = self._slew
-        assert limit is not None
-        base = self._effort_prev
-        limited = np.minimum(np.maximum(np.asarray(effort, dtype=float), base - limit),
-                             base + limit)
-        self._slew_ticks -= 1
-        wider = 2.0 * limit
-        done = self._slew_ticks <= 0 or bool(np.all(wider > 2.0 * self.effort_limit))
-        self._slew = None if done else wider
-        return tuple(limited.tolist()) if self._scalar else limited
-
     def _run(self, kernel: Callable[..., tuple[Values, ...]], *values: Values
              ) -> tuple[Values, ...]:
         """``kernel`` over the joints: mapped on floats (scalar path) or once on arrays;
@@ -393,24 +363,11 @@ class Law(abc.ABC):
     def _prepare(self) -> tuple[Values, ...]:
         """The kernel's constant per-joint arguments in the path's representation (built at
         the first step: the laws set their constants after the base constructor)."""
-        self._floor_v = self._joint(-self.effort_limit)
-        self._limit_v = self._joint(self.effort_limit)
-        self._limit_min = float(np.min(self.effort_limit))
-        self._floor_min = -self._limit_min
-        self._nan_v = self._joint(np.nan)          # Ĥ of the laws that have none
-        self._kernel_constants = tuple(self._joint(c) for c in self._constants())
+        constant = self._vectors.constant
+        self._saturation = Saturation(self.effort_limit, self._vectors)
+        self._nan_v = constant(np.nan)          # Ĥ of the laws that have none
+        self._kernel_constants = tuple(constant(c) for c in self._constants())
         return self._kernel_constants
-
-    def _joint(self, value: Any) -> Values:
-        """A per-joint constant (array, or a number broadcast) in the path's representation."""
-        array = np.broadcast_to(np.asarray(value, dtype=float), (self.n_joints,))
-        return array.tolist() if self._scalar else np.array(array)
-
-    def _optional(self, name: str, value: Any) -> Values:
-        """An optional per-joint input (θ̇_d, θ̈_d): None per joint when not given."""
-        if value is not None:
-            return self._input(name, value)
-        return [None] * self.n_joints if self._scalar else None
 
     @abc.abstractmethod
     def _constants(self) -> tuple[Any, ...]:
@@ -426,13 +383,6 @@ class Law(abc.ABC):
     def _commit(self, law_state: Any, effort_prev: Values) -> None:
         """Commit law-specific state after an accepted sample (``effort_prev``: τ(k−1) as
         used by the sample)."""
-
-    def _reject_non_finite(self, raw: Values, **inputs: Any) -> None:
-        for name, value in inputs.items():
-            if value is not None and not np.all(np.isfinite(np.asarray(value, dtype=float))):
-                raise ValueError(f'{name}: {value!r} must be finite')
-        raise ValueError(f'effort: the law computed a non-finite τ {np.asarray(raw)!r} from '
-                         'finite inputs (the loop has blown up)')
 
     @property
     def _inv_l(self) -> float:
@@ -456,43 +406,4 @@ class Law(abc.ABC):
     @property
     def internals(self) -> LawInternals:
         """The last sample's reference, position, e, e*, Ĥ, unsaturated and applied effort."""
-        last = self._last
-        theta_d, theta, theta_prev, tde, raw, effort = (np.array(v, dtype=float) for v in (
-            last.reference, last.position, last.position_prev, last.time_delay_estimate,
-            last.effort_unsaturated, last.effort))
-        return LawInternals(theta_d, theta, theta_d - theta, error_star(theta_d, theta,
-                                                                        theta_prev),
-                            tde, raw, effort)
-
-    def _input(self, name: str, value: Any) -> Values:
-        """A per-joint input in the path's representation (a copy), or a ValueError."""
-        if self._scalar:
-            if (type(value) is np.ndarray and value.dtype == np.float64
-                    and value.shape == (self.n_joints,)):
-                return value.tolist()
-            return self._as_vector(name, value).tolist()
-        return self._as_vector(name, value)
-
-    def _vector(self, name: str, value: Any) -> Array:
-        """``value`` as a finite float array of length n, or a ValueError naming ``name``."""
-        array = self._as_vector(name, value)
-        if not math.isfinite(np.add.reduce(array)):
-            raise ValueError(f'{name}: {value!r} must be finite')
-        return array
-
-    def _as_vector(self, name: str, value: Any) -> Array:
-        """``value`` as a float array of length n (a copy), or a ValueError naming ``name``."""
-        if type(value) is np.ndarray and value.dtype == np.float64 and value.shape == (
-                self.n_joints,):
-            array = value.copy()
-        else:
-            try:
-                array = np.asarray(value, dtype=float).reshape(-1)
-            except (TypeError, ValueError):
-                raise ValueError(f'{name}: {value!r} is not a list of numbers') from None
-            if array.size == 1 and self.n_joints > 1:
-                array = np.full(self.n_joints, array[0])
-            if array.shape != (self.n_joints,):
-                raise ValueError(f'{name}: {value!r} has {array.size} values; expected '
-                                 f'{self.n_joints}')
-        return array
+        return self._last.internals()

@@ -24,6 +24,7 @@ from tdc_control.laws.base import (
     LawHistory,
     Values,
     acceleration_prev,
+    check_coefficients,
     velocity,
 )
 from tdc_control.laws.tde_effort import TDE_EFFORT_SPECS
@@ -171,8 +172,8 @@ class FilteredTdc(Law):
             self.a_f0, self.a_f1 = filter_coefficients(self.omega_c, self.sample_period)
             self._inv_b = 1.0 / self.b_hat
             inv_a_f1 = 1.0 / self.a_f1
-        self._check_coefficients('omega_c', a_f1=self.a_f1, inv_a_f1=inv_a_f1)
-        self._check_coefficients('b_hat', inv_b_hat=self._inv_b)
+        check_coefficients('omega_c', a_f1=self.a_f1, inv_a_f1=inv_a_f1)
+        check_coefficients('b_hat', inv_b_hat=self._inv_b)
         self._w2 = self.omega_r**2
         self._2zw = 2.0 * self.zeta_r * self.omega_r
         self._in_loop = self.filter_placement == 'tde_loop'
@@ -182,7 +183,8 @@ class FilteredTdc(Law):
         # u(k−2): the filter state of the command placement (u(k−1) when not known).
         self._effort_prev2 = self._effort_prev.copy()
         if history is not None and history.law == self.name and 'effort_prev2' in history.extra:
-            self._effort_prev2 = self._vector('effort_prev2', history.extra['effort_prev2'])
+            self._effort_prev2 = self._vectors.finite('effort_prev2',
+                                                      history.extra['effort_prev2'])
 
     def _law_state(self) -> dict[str, Array]:
         return {'effort_prev2': self._effort_prev2.copy()}

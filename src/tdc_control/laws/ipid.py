@@ -6,7 +6,7 @@ from typing import Any
 
 import numpy as np
 
-from tdc_control.laws.base import COMMON_SPECS, Law, Values, error_star
+from tdc_control.laws.base import COMMON_SPECS, Law, Values, check_coefficients, error_star
 from tdc_control.laws.gains import TDC_GAIN_SPECS, TdcGains, ipid_gains_from_tdcim
 from tdc_control.laws.tde_effort import TDE_EFFORT_SPECS
 from tdc_control.params import ConfigError, ParamSpec, spec_array
@@ -95,8 +95,8 @@ class IPid(Law):
             self._c_derivative = self.k * self.t_d
             self._c_proportional = self.k * period
             self._c_integral = self.k * period * period / self.t_i
-        self._check_coefficients('ipid.k, ipid.t_d, ipid.t_i', K_T_D=self._c_derivative,
-                                 L_K=self._c_proportional, L2_K_over_T_I=self._c_integral)
+        check_coefficients('ipid.k, ipid.t_d, ipid.t_i', K_T_D=self._c_derivative,
+                           L_K=self._c_proportional, L2_K_over_T_I=self._c_integral)
 
     def _constants(self) -> tuple[Any, ...]:
         return self._c_derivative, self._c_proportional, self._c_integral

@@ -59,6 +59,6 @@ class Tdc(Law):
                   ) -> tuple[Values, Values, Any]:
         raw, tde = self._run(
             tdc_effort, theta_d, theta, self._theta1_v, self._theta2_v, self._ref1_v,
-            self._ref2_v, effort_prev, self._optional('velocity_ref', velocity_ref),
-            self._optional('acceleration_ref', acceleration_ref), *constants)
+            self._ref2_v, effort_prev, self._vectors.optional('velocity_ref', velocity_ref),
+            self._vectors.optional('acceleration_ref', acceleration_ref), *constants)
         return raw, tde, None

@@ -53,6 +53,9 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
+import numpy as np
+
+from tdc_control.laws.vectors import Array, PathVectors, Values
 from tdc_control.params import ConfigError, ParamSpec
 
 TDE_EFFORTS = ('commanded', 'measured', 'aligned')
@@ -124,11 +127,38 @@ class TdeEffort:
         """Whether the estimate reads the sample's effort (``measured``)."""
         return self.kind == 'measured'
 
+    def estimate(self, commands: tuple[Values, ...], scalar: bool) -> Values:
+        """τ̃(k−1) = Σ w_i·u(k−i) from the law's commands ``commands`` = (u(k−1), u(k−2), …)
+        (lists of floats when ``scalar``, else arrays), summed in one order on both paths so
+        they give the same bits."""
+        (lag, weight), *rest = self.terms
+        if scalar:
+            total = [weight * u for u in commands[lag - 1]]
+            for lag, weight in rest:
+                total = [t + weight * u for t, u in zip(total, commands[lag - 1])]
+            return total
+        total = weight * commands[lag - 1]
+        for lag, weight in rest:
+            total = total + weight * commands[lag - 1]
+        return total
+
     def describe(self) -> str:
         if self.kind != 'aligned':
             return self.kind
         terms = ' + '.join(f'{w:.4g}·u(k−{lag})' for lag, w in self.terms)
         return f'aligned to {self.loop_delay * 1e3:g} ms: τ̃(k−1) = {terms}'
+
+
+def older_commands(effort_prev: Array, commands: Array | None, count: int,
+                   vectors: PathVectors) -> tuple[Values, ...]:
+    """u(k−2), …, u(k−count) in the path's representation from a history's rows (newest
+    first); the ones it does not carry repeat the oldest known (u(k−1) = ``effort_prev`` when
+    none)."""
+    older = [] if commands is None else [vectors.finite('recent_commands', row)
+                                         for row in np.asarray(commands, dtype=float)]
+    rows = [effort_prev] + older
+    rows = (rows + [rows[-1]] * count)[1:count]
+    return tuple(row.tolist() if vectors.scalar else row for row in rows)
 
 
 def resolve_tde_effort(params: Mapping[str, Any]) -> tuple[str, str]:
