@@ -6,7 +6,13 @@ import numpy as np
 import pytest
 
 from tdc_control.laws import FilteredTdc, IPid, Tdc, Tdcim, build_law, law_specs
-from tdc_control.laws.tde_effort import aligned_weights, resolve_tde_effort
+from tdc_control.laws.tde_effort import (
+    TdeEffort,
+    aligned_weights,
+    older_commands,
+    resolve_tde_effort,
+)
+from tdc_control.laws.vectors import PathVectors
 from tdc_control.params import ConfigError
 
 L = 0.001
@@ -168,3 +174,24 @@ def test_switching_the_estimate_at_run_time_carries_the_commands():
     acceleration = (theta - 2 * 1e-5 * 49 + 1e-5 * 36) / L**2
     expected = 0.5 * (commands[-2] + commands[-3]) - 0.3 * acceleration
     assert float(aligned.time_delay_estimate[0]) == pytest.approx(expected, rel=1e-12)
+
+
+@pytest.mark.parametrize('scalar', [True, False])
+def test_estimate_is_the_weighted_sum_of_the_commands(scalar):
+    tde = TdeEffort('aligned', 0.0015, L)
+    commands = tuple([float(k), 10.0 * k] for k in (1, 2, 3, 4))
+    if not scalar:
+        commands = tuple(np.array(u) for u in commands)
+    expected = sum(w * np.asarray(commands[lag - 1]) for lag, w in tde.terms)
+    assert np.allclose(tde.estimate(commands, scalar), expected)
+    assert isinstance(tde.estimate(commands, scalar), list if scalar else np.ndarray)
+
+
+def test_older_commands_repeat_the_oldest_known():
+    vectors = PathVectors(2, True)
+    effort_prev = np.array([1.0, 1.0])
+    assert older_commands(effort_prev, None, 4, vectors) == ([1.0, 1.0],) * 3
+    rows = np.array([[2.0, 2.0]])
+    assert older_commands(effort_prev, rows, 4, vectors) == ([2.0, 2.0],) * 3
+    with pytest.raises(ValueError, match='recent_commands'):
+        older_commands(effort_prev, np.array([[np.nan, 0.0]]), 4, vectors)

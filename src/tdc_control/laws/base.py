@@ -12,7 +12,8 @@ common state (last two positions and references, the last applied effort and the
 of it, the accumulated Σe* that TDCIM and iPID share) and ``restore()`` starts another law
 from it. A law of another family (not TDCIM ↔ iPID, which compute the same τ) starts under a
 slew limit: its first steps are no larger than the step the loop was making, doubling per
-tick, so its first commands start from the applied effort instead of jumping.
+tick, so its first commands start from the applied effort instead of jumping (the limit and
+the saturation: :mod:`tdc_control.laws.limits`).
 
 Speed without a second copy of any equation: each law writes its sample update once, as a
 *kernel* — a function of per-joint values that is pure arithmetic, so it runs on floats (one
@@ -21,7 +22,8 @@ therefore the same bits. Up to ``SCALAR_MAX_JOINTS`` joints the kernel is mapped
 joints on Python floats (numpy's per-call overhead, about a microsecond per operation on tiny
 arrays, would be most of the step); above it, it is called once on arrays. The per-joint state
 is stored in the representation of the path (lists of floats, or arrays) and reads as arrays
-everywhere else (:class:`JointVector`).
+everywhere else (:class:`JointVector`); inputs are checked and converted to it by
+:class:`~tdc_control.laws.vectors.PathVectors`.
 """
 
 from __future__ import annotations

@@ -28,7 +28,8 @@ class Saturation:
         self._floor_min = -self._limit_min
 
     def clamp(self, raw: Values) -> Values:
-        """τ(k) clamped to ±``effort_limit`` (``raw`` itself when no joint saturates)."""
+        """τ(k) clamped to ±``effort_limit`` (on floats, ``raw`` itself when every joint is
+        within the smallest limit)."""
         if not self.limited:
             return raw
         if self.scalar:
