@@ -57,6 +57,9 @@ def test_demo_realtime_runs_records_and_plots_both(ros_env: dict[str, str],
     assert timing is not None, out
     p50, p99, peak = map(float, timing.groups())
     assert 0 < p50 <= p99 <= peak
+    # the samples the controller answered (fewer where it fell behind and skipped ahead)
+    samples = re.search(r'samples answered +1000 +(\d+)\n', out)
+    assert samples is not None and 500 < int(samples.group(1)) <= 1000, out
     for bag in ('run', 'run_realtime'):
         assert (tmp_path / bag / 'metadata.yaml').exists()
     # the real-time bag holds the plant's record of when each command took effect (the

@@ -37,6 +37,7 @@ from support.ros import CONFIG, Processes
 from support.ros_env import isolated_ros_env
 
 from tdc_control import interface
+from tdc_control.commands.demo_realtime import WATCHDOG_TRIP
 from tdc_control.bag.cdr import deserialize
 from tdc_control.bag.reader import BagReader
 from tdc_control.bag.series import controller_state_series
@@ -91,17 +92,19 @@ class LiveRun:
 
     def real_time(self) -> bool:
         answered, sent = self.answered()
-        return answered >= ANSWERED_IN_TIME * sent
+        return answered >= ANSWERED_IN_TIME * sent and WATCHDOG_TRIP not in self.plant_log
 
     def check_real_time(self) -> None:
         """test_ros_realtime's criterion of a real-time run on this host: at least 80 % of
-        the states answered before the next one. Below it the run is the host's stalls (a
-        loaded 2-core host has given 62 % and a mean latency of 6 ms), not the loop's
-        latency, and no figure of it is a measurement of the loop."""
+        the states answered before the next one, and no command timeout (the drive's
+        watchdog braking the arm after a controller stall of 0.1 s, which a loaded 2-core
+        host gives now and then). Otherwise the run is the host's stalls (a loaded 2-core
+        host has given 62 % and a mean latency of 6 ms), not the loop's latency, and no
+        figure of it is a measurement of the loop."""
         answered, sent = self.answered()
-        assert answered >= ANSWERED_IN_TIME * sent, (
+        assert self.real_time(), (
             f'M̄ = {self.m_bar}: host stalls dominated the run, {answered}/{sent} states '
-            'answered in time')
+            f'answered in time, watchdog trips {self.plant_log.count(WATCHDOG_TRIP)}')
 
     def chatter_hz(self) -> float:
         """The effort's spectral peak above 5 Hz (the 0.2 s moving mean removed)."""
@@ -150,7 +153,8 @@ def live_runs(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[float, 
                 if runs[m].real_time():
                     break
                 print(f'M̄ = {m}: run {attempt + 1} stalled by the host '
-                      f'({"/".join(map(str, runs[m].answered()))} answered in time)')
+                      f'({"/".join(map(str, runs[m].answered()))} answered in time, '
+                      f'{runs[m].plant_log.count(WATCHDOG_TRIP)} watchdog trips)')
     for run in runs.values():
         run.check_real_time()
     yield runs

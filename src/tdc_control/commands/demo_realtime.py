@@ -37,8 +37,10 @@ from tdc_control.sim.configs import load_configs
 from tdc_control.sim.simulate import SimResult, simulate
 
 REALTIME_PRIORITY = 80
-# A real-time run is complete with this share of the controller's states collected.
+# A real-time run's recording is complete with this share of the plant's states in the bag.
 COLLECTED_AT_LEAST = 0.9
+# the plant's log line when its drive watchdog trips (tdc_plant_sim.drivers)
+WATCHDOG_TRIP = 'no command for '
 _DONE = re.compile(r'done: (\d+) periods .*? answered (\d+)/(\d+)')
 _TIMING = re.compile(r'(answer_p50_us|answer_p99_us|answer_max_us) ([0-9.e+]+)')
 
@@ -134,6 +136,11 @@ def run_realtime(args: argparse.Namespace, plant_file: str, lockstep: Any, offli
           f'{figures.answered}/{figures.states} ({100.0 * figures.answered_fraction:.1f} %)')
     print(f'  {"state → command [µs]":<28} {"-":>18} p50 {figures.answer_p50_us:g}, p99 '
           f'{figures.answer_p99_us:g}, max {figures.answer_max_us:g}')
+    print(f'  {"samples answered":<28} {ticks:>18} {len(live.result.time_s):>18}')
+    trips = live.logs.get('plant', '').count(WATCHDOG_TRIP)
+    if trips:
+        print(f'  the drive watchdog braked {trips}× (no command for command_timeout: the '
+              'controller stalled, the host overloaded); the replay brakes there too')
     replay = replayed(args.config, plant_file, args.duration, bag)
     print(f'  {"RMS error, replayed [rad]":<28} {"-":>18} '
           f'{format_joint_values(replay.summary()["rms_error_rad"]):>18} (tdc sim --latency '

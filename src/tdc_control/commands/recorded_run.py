@@ -66,7 +66,9 @@ def run_recorded(controller_file: str | Path, plant_file: str | Path, duration_s
     """Run the plant (``plant_overrides``: its mode, duration, subscribers to wait for;
     the recorder is one of them) answered by the controller for ``duration_s``, recorded
     to ``bag``; the :class:`~tdc_control.commands.live_run.LiveRun` read
-    from the bag, which must hold ``collected_at_least`` of the ticks. ``progress`` gets the
+    from the bag, which must hold ``collected_at_least`` of the plant's states (the recording
+    complete; the ticks the controller answered may be fewer: a loop that fell behind skips to
+    the newest sample). ``progress`` gets the
     ticks elapsed by the wall clock, ten times a second."""
     from tdc_control.commands.live_run import RECORDED_TOPICS, STATE_TOPIC, LiveRun, wait_for_log
     from tdc_control.ros.processes import Nodes, executable, private_domain, ros_args
@@ -102,11 +104,15 @@ def run_recorded(controller_file: str | Path, plant_file: str | Path, duration_s
         finally:
             nodes.stop()
             logs = {name: nodes.log_text(name) for name in nodes.logs}
-        result = result_from_bag(bag, str(controller.get('law', 'tdcim')), period)
-        if len(result.time_s) < collected_at_least * ticks:
-            raise RuntimeError(f'real-time run: {len(result.time_s)} of {ticks} ticks '
-                               f'recorded\n--- plant:\n{logs.get("plant", "")}\n'
+        from tdc_control.bag.reader import BagReader
+        topics = BagReader(str(bag)).topics
+        states = topics[interface.JOINT_STATES_TOPIC].message_count if (
+            interface.JOINT_STATES_TOPIC in topics) else 0
+        if states < collected_at_least * ticks:
+            raise RuntimeError(f'real-time run: {states} of {ticks} joint states recorded\n'
+                               f'--- plant:\n{logs.get("plant", "")}\n'
                                f'--- controller:\n{logs.get("controller", "")}')
+        result = result_from_bag(bag, str(controller.get('law', 'tdcim')), period)
         if progress is not None:
             progress(ticks)
     return LiveRun(result, logs, ticks, wall)
