@@ -73,8 +73,10 @@ def test_demo_realtime_runs_records_and_plots_both(ros_env: dict[str, str],
     replay_rms = re.search(r'RMS error, replayed \[rad\] +- +(\S+) \(tdc sim --latency '
                            r'bag-sequence:', out)
     assert replay_rms is not None, out
-    # (the replay has the run's latencies, skipped samples and watchdog tick by tick: the
-    # same run but for the float rounding of the records' nanoseconds)
-    assert abs(float(replay_rms.group(1)) / float(live_rms) - 1.0) <= 0.1, out
+    # (the replay has the run's latencies, skipped samples and watchdog trips tick by tick,
+    # its RMS over the samples the controller answered as the live one's: the same run but
+    # for the float rounding of the records' nanoseconds; measured within 0.05 % on a loaded
+    # host, watchdog trips included)
+    assert abs(float(replay_rms.group(1)) / float(live_rms) - 1.0) <= 0.05, out
     assert (tmp_path / 'p.png').stat().st_size > 10_000
     assert 'plot (lockstep, real time, in-process)' in out

@@ -29,6 +29,8 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from tdc_control.commands.common import format_joint_values
 from tdc_control.latency.model import LatencyModel
 from tdc_control.params import ConfigError
@@ -99,6 +101,14 @@ def replayed(controller_file: str, plant_file: str, duration_s: float, bag: Path
     return simulate(controller, plant, min(duration_s, recorded_s), latency=latency)
 
 
+def answered_rms(result: SimResult) -> list[float]:
+    """RMS tracking error (rad) per joint over the ticks whose sample the controller
+    answered (all of them where ``result.answered`` is None), as the live run's RMS is
+    over the samples its controller answered (its ``~/controller_state``)."""
+    error = result.error if result.answered is None else result.error[result.answered]
+    return np.sqrt(np.mean(error**2, axis=0)).tolist()
+
+
 def run_realtime(args: argparse.Namespace, plant_file: str, lockstep: Any, offline: SimResult,
                  lockstep_bag: Path) -> RealtimeFigures:
     """Run, print and plot the real-time run (``lockstep``: the demo's :class:`LiveRun`),
@@ -143,7 +153,7 @@ def run_realtime(args: argparse.Namespace, plant_file: str, lockstep: Any, offli
               'controller stalled, the host overloaded); the replay brakes there too')
     replay = replayed(args.config, plant_file, args.duration, bag)
     print(f'  {"RMS error, replayed [rad]":<28} {"-":>18} '
-          f'{format_joint_values(replay.summary()["rms_error_rad"]):>18} (tdc sim --latency '
+          f'{format_joint_values(answered_rms(replay)):>18} (tdc sim --latency '
           f'bag-sequence:{bag}: the latencies the plant applied, tick by tick)')
     print(f'bag written to {bag}/')
     inprocess = Trace('in-process (tdc sim)', offline.joint_names, offline.time_s,
