@@ -37,10 +37,10 @@ from support.ros import CONFIG, Processes
 from support.ros_env import isolated_ros_env
 
 from tdc_control import interface
-from tdc_control.commands.demo_realtime import WATCHDOG_TRIP
 from tdc_control.bag.cdr import deserialize
 from tdc_control.bag.reader import BagReader
 from tdc_control.bag.series import controller_state_series
+from tdc_control.commands.demo_realtime import WATCHDOG_TRIP, answered_rms
 from tdc_control.latency.from_bag import bag_delays, bag_round_trips
 from tdc_control.latency.model import LatencyModel
 from tdc_control.ros.stamps import stamp_to_ns
@@ -167,7 +167,8 @@ def offline(m_bar: float, latency: LatencyModel | None) -> SimResult:
 
 
 def rms(result: SimResult) -> float:
-    return float(np.sqrt(np.mean(result.error**2)))
+    """Over the samples the controller answered, as a live run's (its controller_state)."""
+    return float(answered_rms(result)[0])
 
 
 def plant_timing_us(log: str) -> dict[str, float]:
