@@ -17,6 +17,8 @@ CONTROLLER_STATE = '~/controller_state'
 # the law's internals (tdc_control.state_layout) beside a control_msgs ~/controller_state
 LAW_STATE = '~/law_state'
 FOLLOW_JOINT_TRAJECTORY = '~/follow_joint_trajectory'
+# control_msgs/srv/QueryTrajectoryState: the running trajectory's desired state at a time
+QUERY_STATE = '~/query_state'
 REFERENCE = '~/reference'
 JOINT_TRAJECTORY = '~/joint_trajectory'
 DIAGNOSTICS = '/diagnostics'

@@ -183,6 +183,37 @@ def test_outside_goal_tolerance_after_goal_time_is_goal_tolerance_violated(rig: 
     assert result.error_string.startswith('Aborted due to goal_time_tolerance exceeding by')
 
 
+def test_query_state_samples_the_running_goal_as_jtc(rig: Rig) -> None:
+    """~/query_state (control_msgs/srv/QueryTrajectoryState) while a 30 s goal runs: a time
+    inside it is its desired state, one past its end fails as JTC's does."""
+    from control_msgs.srv import QueryTrajectoryState
+    client = rig.client.node.create_client(QueryTrajectoryState, '/tdc_controller/query_state')
+    assert client.wait_for_service(timeout_sec=30.0), rig.procs.log('controller')
+
+    def ask(time_s: float) -> Any:
+        request = QueryTrajectoryState.Request()
+        request.time.sec, request.time.nanosec = divmod(int(round(time_s * S)), S)
+        future = client.call_async(request)
+        assert rig.client.spin_until(future.done, 30.0), 'no query_state response'
+        return future.result()
+    start = rig.position()
+    handle = rig.send(trajectory([(30.0, start + 0.3)]))
+    assert handle.accepted
+    try:
+        now = rig.now_s()
+        inside = ask(now + 15.0)
+        assert inside.success, inside.message
+        assert list(inside.name) == ['joint1'] and len(inside.velocity) == 1
+        assert start < inside.position[0] < start + 0.3, (start, inside.position)
+        after = ask(now + 100.0)
+        assert not after.success and 'end time' in after.message, after
+    finally:
+        cancel = handle.cancel_goal_async()
+        rig.client.spin_until(cancel.done, 30.0)
+        rig.result(handle)
+        rig.client.node.destroy_client(client)
+
+
 def test_invalid_goals_are_rejected_as_jtc_rejects_them(rig: Rig) -> None:
     handle = rig.send(trajectory([(1.0, 0.0)], joint='elbow'))
     assert not handle.accepted

@@ -16,7 +16,6 @@ from tdc_control.metrics.moments import LatencyHistogram, RunningMoments
 from tdc_control.ros.realtime import (
     CPU_DMA_LATENCY_DEVICE,
     CpuLatencyRequest,
-    apply_process_settings,
     reception_threads,
     set_cpu_affinity,
     set_reception_priority,
@@ -116,30 +115,6 @@ def test_reception_threads_get_the_tick_priority_and_no_other_thread_does() -> N
     finally:
         release.set()
         thread.join(10.0)
-
-
-def test_process_settings_put_the_calling_executor_thread_one_below_the_tick() -> None:
-    """apply_process_settings, called from the executor's thread (here a thread of its
-    own, so this one stays as it is): that thread SCHED_FIFO at thread_priority − 1 (or a
-    warning without the privilege); thread_priority 0 leaves it at the normal priority."""
-    seen: dict[int, tuple[int, int]] = {}
-
-    def executor(priority: int) -> None:
-        request = apply_process_settings({'cpu_affinity': [], 'thread_priority': priority,
-                                          'cpu_dma_latency': -1}, logger)
-        request.close()
-        seen[priority] = (os.sched_getscheduler(0), os.sched_getparam(0).sched_priority)
-    logger = Logger()
-    for priority in (0, 9):
-        thread = threading.Thread(target=executor, args=(priority,))
-        thread.start()
-        thread.join(10.0)
-    assert seen[0] == (os.SCHED_OTHER, 0)
-    if logger.warnings:                                  # no CAP_SYS_NICE here
-        assert all('not applied' in warning for warning in logger.warnings)
-    else:
-        assert seen[9] == (os.SCHED_FIFO, 8)
-    assert os.sched_getscheduler(threading.get_native_id()) == os.SCHED_OTHER
 
 
 def test_latency_histogram_percentiles_agree_with_numpy_to_one_bin() -> None:

@@ -29,11 +29,14 @@ from tdc_plant_sim import build_plant
 REPO = Path(__file__).resolve().parents[2]
 VENV_BIN = Path(sys.executable).parent
 COLCON = str(VENV_BIN / 'colcon')
-# What CI runs through colcon test: the ROS-free tests. The DDS tests run in the same CI job
-# through `make test` (and under `colcon test` too when no selection is given); running them
-# twice would double the job for no new information: the installed executables are checked
-# over DDS by the lockstep test below.
+# What CI runs through colcon test: the ROS-free tests of the laws and the rosdep keys' check
+# (which reads the package's files from the source tree). The whole suite runs in the same CI
+# job through `make test` (and under `colcon test` when no selection is given); running it
+# twice would double the job for no new information: this checks that colcon test runs the
+# package's tests and counts them, and the installed executables are checked over DDS by the
+# lockstep test below.
 COLCON_TEST_SELECTION = 'not ros and not slow'
+COLCON_TEST_PATHS = ('test/laws', 'test/scenarios/test_rosdep_keys.py')
 
 pytestmark = pytest.mark.ros
 
@@ -54,7 +57,7 @@ def workspace(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Path]:
 def test_colcon_test_runs_the_package_tests_and_test_result_counts_them(
         workspace: Path) -> None:
     test = subprocess.run([COLCON, 'test', '--packages-select', 'tdc_control',
-                           '--pytest-args', '-m', COLCON_TEST_SELECTION],
+                           '--pytest-args', '-m', COLCON_TEST_SELECTION, *COLCON_TEST_PATHS],
                           cwd=workspace, capture_output=True, text=True, timeout=900)
     assert test.returncode == 0, test.stdout[-4000:] + test.stderr[-4000:]
     result = subprocess.run([COLCON, 'test-result', '--all'], cwd=workspace,
@@ -70,7 +73,8 @@ def test_colcon_test_runs_the_package_tests_and_test_result_counts_them(
     cases = list(suite.iter('testcase'))
     assert len(cases) == tests
     collected = subprocess.run([sys.executable, '-m', 'pytest', '--collect-only', '-q',
-                                '-m', COLCON_TEST_SELECTION, '-p', 'no:cacheprovider'],
+                                '-m', COLCON_TEST_SELECTION, '-p', 'no:cacheprovider',
+                                *COLCON_TEST_PATHS],
                                cwd=REPO, capture_output=True, text=True, timeout=300)
     count = re.search(r'(\d+)(?:/\d+)? tests? collected|^(\d+) selected', collected.stdout,
                       re.M)

@@ -18,6 +18,8 @@ What this node maps (the loop decides everything else):
   State as joint_trajectory_controller publishes it (:mod:`tdc_control.ros.controller_state`),
   the state layout where control_msgs is missing — and one ``~/law_state``, the law's
   internals (:mod:`tdc_control.state_layout`); no effort, no message;
+- ``~/query_state`` (control_msgs/srv/QueryTrajectoryState, where control_msgs is here):
+  :mod:`tdc_control.ros.query_state`;
 - ``~/follow_joint_trajectory`` (control_msgs/action/FollowJointTrajectory, where control_msgs
   is here): :mod:`tdc_control.ros.follow_joint_trajectory`, its goals received by the loop as
   ``~/joint_trajectory`` messages are;
@@ -82,6 +84,7 @@ from tdc_control.ros.input import DedicatedSubscription
 from tdc_control.ros.joint_state_samples import JointStateSamples
 from tdc_control.ros.lifecycle import ManagedNode
 from tdc_control.ros.params import check_types, node_params, parameters_to_dict, run_node
+from tdc_control.ros.query_state import QueryStateService
 from tdc_control.ros.realtime import CpuLatencyRequest, apply_process_settings
 from tdc_control.ros.stamps import stamp_to_ns
 from tdc_control.ros.trajectory_msg import from_msg
@@ -159,6 +162,9 @@ class ControllerNode(ManagedNode):
         if self._out.jtc_state is not None:
             self._goals = FollowJointTrajectoryServer(
                 self, self._lock, lambda: self.loop, lambda: self._active, params, self.joints)
+            query = QueryStateService(self, self._lock, lambda: self.loop,
+                                      lambda: self._active, self.joints)
+            self._entities.append((self.destroy_service, query.service))
         else:
             self.get_logger().warning(f'no ~/follow_joint_trajectory and ~/controller_state '
                                       f'in the state layout: {jtc_interfaces.MISSING}')

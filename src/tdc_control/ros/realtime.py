@@ -89,23 +89,13 @@ def set_reception_priority(priority: int, logger: Any) -> None:
 
 
 def apply_process_settings(params: Any, logger: Any) -> CpuLatencyRequest:
-    """The process-wide settings of a node, once all its threads exist, called from its
-    executor's thread: pin them to ``cpu_affinity``, give the middleware's reception threads
-    ``thread_priority`` (:func:`set_reception_priority`) and the executor's thread one below
-    it, and hold the ``cpu_dma_latency`` request, returned for ``close()``. (The per-tick
-    thread sets its own ``thread_priority``.)
-
-    Why the executor's thread: it holds the GIL (and the node's lock) while it runs a
-    callback, and the per-tick thread waits for both; at the normal priority any busy
-    process on the core preempts it there, and the tick waits out the busy process's time
-    slices. Measured with two busy shells beside ``tdc demo --realtime``: the plant's tick
-    up to 75 ms late with the executor at the normal priority, within 1.1 ms with it one
-    below the tick's."""
-    priority = int(params['thread_priority'])
+    """The process-wide settings of a node, once all its threads exist: pin them to
+    ``cpu_affinity``, give the middleware's reception threads ``thread_priority``
+    (:func:`set_reception_priority`) and hold the ``cpu_dma_latency`` request, returned
+    for ``close()``. (``thread_priority`` is per thread: each per-tick thread sets its
+    own.)"""
     set_cpu_affinity(params['cpu_affinity'], logger)
-    set_reception_priority(priority, logger)
-    if priority > 0:
-        set_thread_priority(max(priority - 1, 1), logger)
+    set_reception_priority(int(params['thread_priority']), logger)
     return CpuLatencyRequest(params['cpu_dma_latency'], logger)
 
 
