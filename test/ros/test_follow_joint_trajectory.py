@@ -197,9 +197,12 @@ def test_query_state_samples_the_running_goal_as_jtc(rig: Rig) -> None:
         assert rig.client.spin_until(future.done, 30.0), 'no query_state response'
         return future.result()
     start = rig.position()
-    handle = rig.send(trajectory([(30.0, start + 0.3)]))
+    feedback: list[Any] = []
+    handle = rig.send(trajectory([(30.0, start + 0.3)]), feedback)
     assert handle.accepted
     try:
+        # the goal runs once its feedback comes (its trajectory started at a tick)
+        assert rig.client.spin_until(lambda: len(feedback) > 0, 30.0), 'no feedback'
         now = rig.now_s()
         inside = ask(now + 15.0)
         assert inside.success, inside.message

@@ -188,8 +188,9 @@ def test_loop_launch_runs_the_namespaced_loop_and_records_a_complete_bag(
         assert checker.spin_until(
             lambda: 'recording /tdc_test/joint_states ' in launch.log(), UP_S), launch.log()
         states = checker.listen('/tdc_test/joint_states', JointState)
+        # (twice what the bag must hold: the recorder may be behind this checker at the stop)
         flowing = checker.spin_until(
-            lambda: len(states) >= 200 and len(commands) >= 200 and len(controller_state) > 0,
+            lambda: len(states) >= 400 and len(commands) >= 400 and len(controller_state) > 0,
             UP_S)
         assert flowing, (len(states), len(commands), len(controller_state), launch.log())
         assert {'/tdc_test/tdc_controller', '/tdc_test/tdc_plant_sim'} <= checker.nodes()
