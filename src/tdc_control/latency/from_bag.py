@@ -30,28 +30,28 @@ def bag_round_trips(directory: str) -> Array:
     return bag_delays(directory)[1]
 
 
-def bag_delay_sequence(directory: str) -> Array:
-    """The latencies (s) of :func:`bag_delays` per tick, tick 0 at the first answered
-    sample: where the live controller started (its law and its reference start from the
-    first sample it answers; a real-time plant node holds its brake until that command). A
-    tick whose command never took effect gets ``NEVER_ARRIVED_S``; the ticks before the first
-    that did take its latency (a recorder that joined late missed their records)."""
-    stamps, delays, period = bag_delays(directory)
-    first, _ = _answered_ticks(directory, period)
+def bag_delay_sequence(directory: str,
+                       delays: tuple[Array, Array, float] | None = None
+                       ) -> tuple[Array, tuple[int, ...]]:
+    """The latencies (s) of :func:`bag_delays` per tick, and the ticks whose
+    ``/joint_states`` sample no ``/effort_commands`` message answers (``delays``: what
+    :func:`bag_delays` gave for the bag, if the caller has it).
+
+    Tick 0 is the first answered sample: where the live controller started (its law and its
+    reference start from the first sample it answers; a real-time plant node holds its brake
+    until that command). A tick whose command never took effect gets ``NEVER_ARRIVED_S``; the
+    ticks before the first that did take its latency (a recorder that joined late missed
+    their records). The unanswered ticks, between the first and the last answered one, are
+    the samples the controller never saw (its input keeps only the newest sample, so a loop
+    that fell behind skips to it, and the live loop re-initialises its history on the next
+    one)."""
+    stamps, latencies, period = bag_delays(directory) if delays is None else delays
+    first, unanswered = _answered_ticks(directory, period)
     ticks = np.rint((stamps - first) * 1e-9 / period).astype(int)
     sequence = np.full(int(ticks[-1]) + 1, NEVER_ARRIVED_S)
-    sequence[:max(int(ticks[0]), 0)] = delays[0]
-    sequence[ticks] = delays
-    return sequence
-
-
-def bag_unanswered_ticks(directory: str) -> tuple[int, ...]:
-    """The ticks (numbered as in :func:`bag_delay_sequence`) whose ``/joint_states`` sample
-    no ``/effort_commands`` message answers, between the first and the last answered one: the
-    samples the controller never saw (its input keeps only the newest sample, so a loop that
-    fell behind skips to it, and the live loop re-initialises its history on the next one)."""
-    _, _, period = bag_delays(directory)
-    return _answered_ticks(directory, period)[1]
+    sequence[:max(int(ticks[0]), 0)] = latencies[0]
+    sequence[ticks] = latencies
+    return sequence, unanswered
 
 
 def _answered_ticks(directory: str, period: float) -> tuple[int, tuple[int, ...]]:

@@ -91,19 +91,18 @@ class LatencyModel:
         for prefix, distribution in BAG_SPECS.items():
             if str(text).startswith(prefix):
                 # reading bags is needed only here (and imports the bag package)
-                from tdc_control.latency.from_bag import (
-                    bag_delay_sequence,
-                    bag_delays,
-                    bag_unanswered_ticks,
-                )
+                from tdc_control.latency.from_bag import bag_delay_sequence, bag_delays
                 directory = str(text)[len(prefix):]
-                _, trips, period = bag_delays(directory)
-                sequence = distribution == 'bag_sequence'
-                samples = bag_delay_sequence(directory) if sequence else trips
+                delays = bag_delays(directory)
+                _, trips, period = delays
+                samples = trips
+                unanswered: tuple[int, ...] = ()
+                if distribution == 'bag_sequence':
+                    samples, unanswered = bag_delay_sequence(directory, delays)
                 return cls(distribution, float(np.median(trips)), float(trips.max()), seed,
                            tuple(float(v) for v in samples), directory,
                            OUTAGE_PERIODS * period if period > 0 else math.inf, period,
-                           bag_unanswered_ticks(directory) if sequence else ())
+                           unanswered)
         parts = str(text).split(':')
         try:
             if len(parts) == 1:
