@@ -23,6 +23,7 @@ from collections.abc import Mapping, MutableMapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+from tdc_control.loop.envelope import joint_ranges
 from tdc_control.params import ConfigError, ParamSpec
 
 INF = math.inf
@@ -133,23 +134,18 @@ def position_limits(configured: Sequence[float], joints: Sequence[str],
     configured range (one pair broadcasts) must lie within the URDF's, else a ConfigError
     naming both ranges.
     """
-    values = [float(v) for v in configured]
-    if len(values) == 2:
-        values = values * len(joints)
-    if len(values) != 2 * len(joints):
-        raise ConfigError(f'trajectory_position_limits: {list(configured)!r} has '
-                          f'{len(values)} values; expected 2 (low, high for every joint) or '
-                          f'{2 * len(joints)} (low, high per joint)')
-    if all(math.isinf(v) for v in values):
+    lows, highs = joint_ranges('trajectory_position_limits', list(configured), len(joints))
+    if all(math.isinf(v) for v in (*lows, *highs)):
         taken = [bound for limit in limits for bound in (limit.lower, limit.upper)]
         return taken, f'trajectory_position_limits from {PARAM}'
     wider = [f'{name}: [{low:g}, {high:g}] not within [{limit.lower:g}, {limit.upper:g}]'
-             for name, low, high, limit in zip(joints, values[0::2], values[1::2], limits)
+             for name, low, high, limit in zip(joints, lows, highs, limits)
              if low < limit.lower or high > limit.upper]
     if wider:
         raise ConfigError(f"trajectory_position_limits: wider than the {PARAM}'s <limit lower "
                           f'upper> on {"; ".join(wider)} (configured, URDF; rad): narrow it or '
                           "leave it unset to take the URDF's")
+    values = [float(bound) for pair in zip(lows, highs) for bound in pair]
     return values, 'trajectory_position_limits as configured, within the URDF'
 
 
