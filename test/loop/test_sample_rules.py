@@ -123,6 +123,18 @@ def test_a_broadcaster_at_500_hz_is_reported_once_within_a_second():
     assert loop.health().level is Level.WARN
 
 
+def test_a_mismatch_after_the_stamps_went_back_is_still_found():
+    """A restarted simulator's stamps start over, earlier than those seen: the span counts
+    from the restart, not from the first stamp of the earlier run."""
+    loop, events = _loop(law='tdcim')
+    for k in range(2000):                                   # 2 s at L
+        loop.tick(Sample(10**12 + k * L_NS, np.zeros(1), np.zeros(1), np.zeros(1)))
+    assert not [e for e in events if e[2] == 'sample_period']
+    detected_at = _run_stamps(loop, 2 * L_NS, 1.0)          # from stamp 0, at 500 Hz
+    assert detected_at is not None and detected_at < 1.0
+    assert 'sample_period_mismatch' in loop.diagnostics_values()
+
+
 @pytest.mark.parametrize('jitter_ns', [0, 300_000])
 def test_samples_at_the_period_are_not_reported(jitter_ns):
     loop, events = _loop(law='tdcim')

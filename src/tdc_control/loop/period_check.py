@@ -7,7 +7,8 @@ takes the stamp of every sample and, once the stamps span :data:`SPAN_S` with at
 :data:`MIN_STEPS` steps, compares their median step with L: off by more than
 :data:`TOLERANCE` is a mismatch, reported once (:meth:`PeriodMonitor.add` returns the text),
 then in ``/diagnostics`` for as long as it lasts. Repeated stamps (a lockstep plant
-re-sending a state), steps back and gaps beyond :data:`GAP_PERIODS`·L are left out.
+re-sending a state) and gaps beyond :data:`GAP_PERIODS`·L are left out; a step back (a
+simulator restarted) starts the span anew from that stamp.
 """
 
 from __future__ import annotations
@@ -36,8 +37,9 @@ class PeriodMonitor:
         """Take one sample's stamp; the report text the first time a mismatch is found,
         else ''."""
         last, self._last_ns = self._last_ns, stamp_ns
-        if self._first_ns is None:
+        if self._first_ns is None or (last is not None and stamp_ns < last):
             self._first_ns = stamp_ns
+            self._steps.clear()
         if last is None or not 0 < stamp_ns - last <= GAP_PERIODS * self.period_ns:
             return ''
         self._steps.append(stamp_ns - last)
