@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
 from support.ros import CONFIG, Client, Processes, joint_state, values
 
 from tdc_control.ros.raw_cdr.encode import EffortCommandEncoder
@@ -86,6 +87,49 @@ def test_bad_commands_are_rejected_by_reason_and_never_applied(ros_env: dict[str
         publisher.publish(serialize_message(joint_state([JOINT], [], effort=[2.0])))
         assert client.spin_until(lambda: any(
             s.effort[0] == 2.0 for s in client.joint_states[count:]), 30.0), procs.log('plant')
+    finally:
+        client.close()
+        procs.kill_all()
+
+
+def test_chain_refuses_a_wrong_length_command_and_keeps_the_last_good_one(
+        ros_env: dict[str, str], tmp_path: Path) -> None:
+    """``interface: ros2_control``: forward_command_controller's rule for a Float64MultiArray
+    whose length is not the joints' count — refused, counted, logged; the command in effect
+    stays the last good one."""
+    procs = Processes(ros_env, tmp_path)
+    client = Client(ros_env, name='chain_commands', controller='/tdc_plant_sim',
+                    record=('joint_states',))
+    try:
+        procs.start('plant', 'tdc_plant_sim', [CONFIG / 'arm_1dof.yaml'],
+                    {'mode': 'realtime', 'duration': 0.0, 'wait_for_subscribers': 0,
+                     'interface': 'ros2_control',
+                     # the drive's watchdog would brake once no good command came for this
+                     # long; what is asserted is the command held before that
+                     'command_timeout': 60.0})
+        assert client.spin_until(lambda: len(client.joint_states) > 50, 60.0), \
+            procs.log('plant')
+        publisher = client.publisher('/effort_controller/commands', Float64MultiArray)
+
+        def applied_after(count: int, effort: float) -> bool:
+            return any(s.effort[0] == effort for s in client.joint_states[count:])
+        count = len(client.joint_states)
+        publisher.publish(Float64MultiArray(data=[1.0]))
+        assert client.spin_until(lambda: applied_after(count, 1.0), 30.0), procs.log('plant')
+        for wrong in ([5.0, 6.0], []):
+            publisher.publish(Float64MultiArray(data=wrong))
+            client.spin_for(0.2)         # the plant keeps the newest command only (depth 1)
+
+        def counted() -> dict[str, str]:
+            status = client.latest_diagnostic('plant')
+            return {} if status is None else values(status)
+        assert client.spin_until(lambda: counted().get('rejected.length_mismatch') == '2',
+                                 30.0), (counted(), procs.log('plant'))
+        count = len(client.joint_states)
+        assert client.spin_until(lambda: len(client.joint_states) > count + 50, 30.0)
+        assert {s.effort[0] for s in client.joint_states[count:]} == {1.0}   # the good one
+        assert 'effort command rejected (length_mismatch)' in procs.log('plant')
+        assert procs.procs['plant'].poll() is None, procs.log('plant')
     finally:
         client.close()
         procs.kill_all()

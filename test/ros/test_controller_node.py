@@ -89,21 +89,22 @@ def tick(client: Client, msg: object, timeout: float = 2.0, reliable: bool = Tru
 
 
 def run(client: Client, base: int, ticks: int, names: Sequence[str] = JOINTS,
-        extra: bool = False, reliable: bool = True) -> np.ndarray:
-    """Feed ``ticks`` samples of a plant that tracks perfectly and reports as effort the
-    last command; return the efforts (ticks × joints)."""
+        extra: bool = False, reliable: bool = True, period_ns: int = PERIOD_NS
+        ) -> np.ndarray:
+    """Feed ``ticks`` samples ``period_ns`` apart of a plant that tracks perfectly and
+    reports as effort the last command; return the efforts (ticks × joints)."""
     reference = Reference('eq33', 2)
     efforts: list[np.ndarray] = []
     last = np.array([0.0, 0.0])
     for k in range(ticks):
-        sample = reference.sample(k * 1e-3)
+        sample = reference.sample(k * period_ns * 1e-9)
         pos = dict(zip(JOINTS, sample.position + np.array([0.001, -0.002]) * k / ticks))
         vel = dict(zip(JOINTS, sample.velocity))
         eff = dict(zip(JOINTS, last))
         order = list(names) + (['extra_joint'] if extra else [])
         msg = joint_state(order, [pos.get(n, 9.0) for n in order],
                           [vel.get(n, 0.0) for n in order], [eff.get(n, 0.0) for n in order],
-                          base + k * PERIOD_NS)
+                          base + k * period_ns)
         effort = tick(client, msg, reliable=reliable)
         assert effort is not None, f'tick {k} not answered'
         efforts.append(effort)
@@ -174,6 +175,25 @@ def test_stamp_gap_is_reported_and_answered(rig: tuple) -> None:
     run(client, base + 1005 * PERIOD_NS, 3)             # one second later
     diag = wait_diag(client, lambda v, s: int(v.get('fault.stamp_gap', 0)) > faults)
     assert int(diag['fault.stamp_gap']) == faults + 1
+
+
+def test_states_at_another_period_are_reported_once_while_it_lasts(rig: tuple) -> None:
+    """A broadcaster at 500 Hz for a controller with L = 1 ms: found within a second of
+    stamps, logged once with the measured period, in /diagnostics until the rate is L."""
+    client, procs = rig
+    report = 'joint_states arrive every 2 ms (500 Hz) but sample_period is 1 ms'
+    logged = procs.log('controller').count(report)
+    run(client, fresh_base(), 400, period_ns=2 * PERIOD_NS)         # 0.8 s of stamps
+    found = wait_diag(client, lambda v, s: 'sample_period_mismatch' in v, 10.0)
+    assert float(found['sample_period_measured_s']) == pytest.approx(0.002)
+    assert report in found['sample_period_mismatch']
+    assert client.spin_until(lambda: procs.log('controller').count(report) == logged + 1,
+                             5.0), procs.log('controller')[-2000:]
+    run(client, fresh_base(), 400)                                   # back at 1 kHz
+    cleared = wait_diag(client, lambda v, s: 'sample_period_mismatch' not in v
+                        and float(v.get('sample_period_measured_s', 0)) == 0.001, 10.0)
+    assert 'sample_period_mismatch' not in cleared
+    assert procs.log('controller').count(report) == logged + 1       # reported once
 
 
 def test_state_timeout_puts_the_controller_in_its_fault_state(rig: tuple) -> None:

@@ -10,6 +10,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
+from std_msgs.msg import Float64MultiArray
 from support.ros import CONFIG, Client, Processes, module_ros_env, values
 
 from tdc_control.analysis.closed_loop import ClosedLoop, loop_spec_from_params
@@ -17,6 +20,8 @@ from tdc_control.analysis.linear_plant import linearise
 from tdc_control.commands.live_run import run_live
 from tdc_control.latency.model import LatencyModel
 from tdc_control.laws import build_law
+from tdc_control.metrics.run import CHATTER_LIMIT_SHARE, run_metrics
+from tdc_control.ros.input import DedicatedSubscription
 from tdc_control.ros.processes import executable
 from tdc_control.sim.configs import load_configs
 from tdc_control.sim.simulate import simulate
@@ -108,9 +113,16 @@ CLEAN_SATURATED = 0.03
 EDGE = 0.03
 
 
-def _realtime_run(env, tmp_path: Path, controller: dict) -> dict[str, str]:
+def _realtime_run(env, tmp_path: Path, controller: dict) -> tuple[dict[str, str], np.ndarray]:
+    """The controller's diagnostics and the plant's counts of one real-time run on the chain,
+    and the commands as sent (best effort, bytes kept as they come: a listener that cannot
+    slow the controller's reliable writer down)."""
     procs = Processes(env, tmp_path)
     client = Client(env, record=())
+    sent: list[bytes] = []
+    listener = DedicatedSubscription(
+        client.node, Float64MultiArray, '/effort_controller/commands', sent.append,
+        QoSProfile(depth=10_000, reliability=ReliabilityPolicy.BEST_EFFORT), raw=True)
     try:
         procs.start('controller', 'tdc_controller', [CONFIG / 'tdcim.yaml'],
                     {**controller, **CONTROLLER_RT},
@@ -124,6 +136,7 @@ def _realtime_run(env, tmp_path: Path, controller: dict) -> dict[str, str]:
         client.spin_for(1.2)                       # one more controller diagnostics message
         status = client.latest_diagnostic('tdc_controller')
     finally:
+        listener.close()
         client.close()
         procs.kill_all()
     diag = values(status)
@@ -131,7 +144,16 @@ def _realtime_run(env, tmp_path: Path, controller: dict) -> dict[str, str]:
     diag['plant_states'] = done.group(2) if done else '0'
     held = re.search(r'held_updates (\d+)', procs.log('plant'))
     diag['held_updates'] = held.group(1) if held else '-1'
-    return diag
+    efforts = np.array([deserialize_message(data, Float64MultiArray).data for data in sent])
+    return diag, efforts.reshape(len(sent), -1)
+
+
+def _effort_hf_rms(efforts: np.ndarray) -> float:
+    """The chatter figure of tdc_control.metrics.run: the RMS of the commands above 5 Hz after
+    the settling window, on the update grid (one command per update, L apart)."""
+    time_s = 0.001 * np.arange(len(efforts))
+    metrics = run_metrics(time_s, np.zeros_like(efforts), efforts, ['joint1'])
+    return metrics.effort_hf_rms[0]
 
 
 def test_realtime_chain_aligned_tracks_commanded_chatters_as_analysed(module_ros_env,
@@ -144,24 +166,34 @@ def test_realtime_chain_aligned_tracks_commanded_chatters_as_analysed(module_ros
     figures = {}
     for name, controller in (('aligned', ALIGNED), ('commanded', COMMANDED)):
         (tmp_path / name).mkdir()
-        diag = _realtime_run(module_ros_env, tmp_path / name, controller)
+        diag, efforts = _realtime_run(module_ros_env, tmp_path / name, controller)
         ticks = int(diag['run_ticks'])
         assert ticks >= 0.5 * DURATION_S / 0.001, diag           # a run, not a few ticks
+        assert len(efforts) >= 0.5 * ticks, (len(efforts), diag)  # the listener heard it
         held = int(diag['held_updates']) / int(diag['plant_states'])
         assert 0.0 <= held <= 1.0, diag
         figures[name] = (int(diag['saturated_ticks']) / ticks,
                          float(diag['run_rms_error_rad']), ticks, held,
-                         _radius(_configs(controller)[0], p, 0.001 * (1.0 + held)))
-    for name, (saturated, rms, ticks, held, radius) in figures.items():
+                         _radius(_configs(controller)[0], p, 0.001 * (1.0 + held)),
+                         _effort_hf_rms(efforts))
+    limit = float(c_aligned['effort_limit'][0])                        # |τ| limit, N·m
+    for name, (saturated, rms, ticks, held, radius, hf_rms) in figures.items():
         print(f'ros2_control chain, real time 1 kHz, TDCIM M̄ 0.5, {name}: {ticks} ticks, '
-              f'saturated {100 * saturated:.1f} %, RMS {rms:.4g} rad '
+              f'saturated {100 * saturated:.1f} %, effort above 5 Hz {hf_rms:.3g} N·m RMS '
+              f'({100 * hf_rms / limit:.2f} % of the limit), RMS {rms:.4g} rad '
               f'(delay-free sim {rms_free:.4g} rad); updates without a new command '
               f'{100 * held:.2f} %, mean delay {1 + held:.3f} L: analysed ρ {radius:.4f}')
-    saturated, _, _, _, radius = figures['commanded']
+    saturated, _, _, _, radius, hf_rms = figures['commanded']
     assert radius > 1.0 and saturated > CHATTER_SATURATED, figures
-    saturated, _, _, _, radius = figures['aligned']
+    assert hf_rms > CHATTER_LIMIT_SHARE * limit, figures                 # it chatters
+    saturated, rms, _, _, radius, hf_rms = figures['aligned']
     assert saturated < figures['commanded'][0], figures
+    assert hf_rms < figures['commanded'][5], figures
     if radius < 1.0 - EDGE:
+        # no chatter, and the trajectory within 2 mrad RMS of the delay-free run's: both
+        # follow the same θ_d, so RMS(θ − θ_free) ≤ RMS(e) + RMS(e_free)
         assert saturated < CLEAN_SATURATED, figures
+        assert hf_rms < CHATTER_LIMIT_SHARE * limit, figures
+        assert rms + rms_free < 2e-3, figures
     elif radius > 1.0 + EDGE:
         assert saturated > CLEAN_SATURATED, figures
