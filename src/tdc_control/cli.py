@@ -2,10 +2,16 @@
 
 Each sub-command lives in ``tdc_control.commands.<name>`` and offers ``register(subparsers)``
 (adds its parser, sets ``func``) so this module stays a thin dispatcher. Registering is
-cheap: a commands module imports at its top only what its arguments need and the heavy
-libraries (scipy, matplotlib, rclpy, MuJoCo, numba, the plant models) inside the function that
-runs the command, so ``tdc --help`` and ``tdc <cmd> --help`` answer at once. Errors that the
-user can fix (bad config, bad file, bad value) print one line and exit 2; no traceback.
+cheap: a commands module imports at its top only what its parser needs, from the standard
+library and the package's light modules, none of which imports numpy
+(:mod:`tdc_control.commands.common` with the shared argument groups,
+:mod:`tdc_control.params`, :mod:`tdc_control.analysis.choices`,
+:mod:`tdc_control.metrics.windows`); what the command runs (numpy, the laws, the plant models,
+the analysis, scipy, matplotlib, rclpy, MuJoCo, numba) is imported inside the function that
+runs it, or lives in a sibling module that function imports (``analyze_figures``), with
+``if TYPE_CHECKING:`` imports for the annotations. So ``tdc --help`` and ``tdc <cmd> --help``
+answer at once. Errors that the user can fix (bad config, bad file, bad value) print one line
+and exit 2; no traceback.
 """
 
 from __future__ import annotations

@@ -9,7 +9,9 @@ Every configurable value is described once by a :class:`ParamSpec` (name, defaul
 description, its rule, read-only flag). The laws and plants publish their specs; the nodes turn
 them into ``rcl_interfaces/ParameterDescriptor`` and validate with them, and the CLI refuses
 unknown names and checks every value against them: one rule per parameter, so what
-``ros2 param describe`` shows is what is accepted. No ROS import here.
+``ros2 param describe`` shows is what is accepted. No ROS import here, and numpy only inside
+the functions that make arrays: the CLI's parsers and errors come from here before any
+command runs.
 """
 
 from __future__ import annotations
@@ -19,16 +21,19 @@ import copy
 import difflib
 import functools
 import math
+import numbers
 import os
 import re
 import stat
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import numpy as np
 import yaml
+
+if TYPE_CHECKING:
+    import numpy as np
 
 ParamValue = bool | int | float | str | list[float] | list[int] | list[str] | list[bool]
 Params = dict[str, Any]
@@ -180,11 +185,13 @@ class ParamSpec:
             if self.choices and item not in self.choices:
                 raise self._refuse(whole, f'is not one of {", ".join(self.choices)}')
             return item
-        if isinstance(item, bool) or not isinstance(item, (int, float, np.integer, np.floating)):
+        # numbers.Real and numbers.Integral: Python's and numpy's numbers (numpy registers its
+        # scalar types with them), without importing numpy here
+        if isinstance(item, bool) or not isinstance(item, numbers.Real):
             noun = 'an integer' if kind == 'integer' else 'a number'
             raise self._refuse(whole, f'is not {noun} (type {self.type})')
         if kind == 'integer':
-            if not isinstance(item, (int, np.integer)):
+            if not isinstance(item, numbers.Integral):
                 raise self._refuse(whole, f'is not an integer (type {self.type})')
             number: float = int(item)
         else:
@@ -399,6 +406,7 @@ def spec_array(spec: ParamSpec, value: Any, n_joints: int) -> np.ndarray:
     """A per-joint parameter as a float array of length ``n_joints`` (length 1 broadcasts,
     ``per_joint = k`` gives k·n values), checked by ``spec``'s rule. Also takes numbers and
     numpy arrays (the Python API of the laws); a params-file value must be a list."""
+    import numpy as np
     shown = value
     if isinstance(value, np.ndarray) or isinstance(value, (int, float, np.number)) and (
             not isinstance(value, bool)):
@@ -424,6 +432,7 @@ def joint_array(name: str, value: Any, n_joints: int, *, positive: bool = False,
 
     Raises ``ValueError`` naming the parameter, the value and the rule that it breaks.
     """
+    import numpy as np
     try:
         array = np.array(value, dtype=float).reshape(-1)
     except (TypeError, ValueError):
@@ -473,13 +482,14 @@ def finite_float(name: str, value: Any) -> float:
 
 def positive_int(name: str, value: Any) -> int:
     """An integer >= 1, or a ValueError naming the parameter and the value."""
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 1:
         raise ConfigError(f'{name}: {value!r} must be an integer >= 1')
     return int(value)
 
 
 def to_param_value(value: Any) -> Any:
     """Convert numpy values to plain Python (lists of float) for YAML and ROS parameters."""
+    import numpy as np
     if isinstance(value, np.ndarray):
         return [float(v) for v in value.reshape(-1)]
     if isinstance(value, np.generic):

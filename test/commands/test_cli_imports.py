@@ -1,6 +1,6 @@
 """What the CLI imports before it answers (structure, not timing: bench/bench_cli_startup.py
-times it): `tdc --help` and `tdc <cmd> --help` load no heavy library, a 1-DOF `tdc sim` only
-what it runs."""
+times it): `tdc --help` and `tdc <cmd> --help` load no heavy library and no numpy, a 1-DOF
+`tdc sim` only what it runs."""
 
 from __future__ import annotations
 
@@ -67,8 +67,23 @@ def test_a_command_s_help_imports_no_other_command() -> None:
                          + [['bag', action, '--help'] for action in
                             ('record', 'play', 'info', 'recover', 'stats')],
                          ids=lambda argv: ' '.join(argv[:-1]))
-def test_command_help_imports_no_heavy_library(argv: list[str]) -> None:
-    assert heavy_in(loaded_modules(argv)) == []
+def test_command_help_imports_no_heavy_library_nor_numpy(argv: list[str]) -> None:
+    modules = loaded_modules(argv)
+    assert heavy_in(modules) == []
+    # numpy alone is a fifth of a second: no parser needs a module that imports it (yaml, a
+    # fiftieth, the params files' parser, is allowed)
+    assert 'numpy' not in modules, sorted(m for m in modules if m.startswith('tdc_'))
+
+
+@pytest.mark.parametrize('module', ['tdc_control.commands.common', 'tdc_control.params',
+                                    'tdc_control.analysis.choices',
+                                    'tdc_control.metrics.windows'])
+def test_the_modules_the_parsers_share_import_no_numpy(module: str) -> None:
+    env = {**os.environ, 'PYTHONPATH': str(SRC)}
+    done = subprocess.run([sys.executable, '-c', f'import sys, {module}; '
+                           "print('numpy' in sys.modules)"], cwd=REPO, env=env,
+                          capture_output=True, text=True, timeout=120, check=True)
+    assert done.stdout.strip() == 'False'
 
 
 def test_a_1dof_sim_imports_only_what_it_runs() -> None:

@@ -27,9 +27,6 @@ from tdc_control.reference.generators import Reference
 
 Array = np.ndarray
 
-# reported: the old name of measured
-EFFORT_CHOICES = ('reported', 'commanded', 'measured', 'aligned')
-
 
 def box_samples(lower: Any, upper: Any, count: int) -> Array:
     """``count`` configurations spread over the box [lower, upper] (rad), shape (count, n).
@@ -153,27 +150,3 @@ def parse_payload(text: str | None, count: int = 3) -> list[float | None]:
     if values[1] < values[0]:
         raise ConfigError(f'--payload: {text!r}: MIN must be <= MAX')
     return [float(v) for v in np.linspace(values[0], values[1], max(count, 2))]
-
-
-def add_region_arguments(parser: Any, region_help: str, samples: int, effort_help: str
-                         ) -> None:
-    """``--region``, ``--samples``, ``--duration``, ``--payload``, ``--latency`` and
-    ``--effort``: the operating range ``tdc analyze`` and ``tdc tune`` both take."""
-    parser.add_argument('--region', metavar='REGION', help=region_help)
-    parser.add_argument('--samples', '--workspace', type=int, default=samples, dest='samples',
-                        metavar='SAMPLES',
-                        help=f'poses sampled from the region (default {samples})')
-    parser.add_argument('--duration', type=float, default=10.0,
-                        help='seconds of the reference for --region reference (default 10)')
-    parser.add_argument('--payload', metavar='MIN:MAX',
-                        help="payload range (the plant's payload parameter, kg), 3 values")
-    parser.add_argument('--latency', default='0', metavar='SPEC',
-                        help='transport latency state → command: seconds (default 0), or '
-                        'uniform:LOW:HIGH / normal:MEAN:STD (their mean), bag:DIR or '
-                        'bag-sequence:DIR (the mean sample → command latency the plant '
-                        'applied in the recorded run), or ros2_control (one period: a stock '
-                        'ros2_control chain)')
-    parser.add_argument('--effort', choices=EFFORT_CHOICES, help=effort_help)
-    parser.add_argument('--loop-delay', type=float, metavar='S',
-                        help="loop_delay of the aligned estimate (default: the config's; "
-                        'with --effort aligned and none configured, the --latency)')

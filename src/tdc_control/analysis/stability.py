@@ -43,12 +43,12 @@ from typing import Any
 
 import numpy as np
 
+from tdc_control.analysis.choices import INERTIA_LAWS
 from tdc_control.laws.filtered_tdc import FILTER_PLACEMENTS, filter_coefficients
 from tdc_control.params import ConfigError, check_choice, positive_float
 
 Array = np.ndarray
 
-INERTIA_LAWS = ('tdc', 'tdcim', 'ipid')
 # A closed loop counts as stable when every pole is inside the unit circle by this margin
 # (poles closer than this to |z| = 1 are marginal, e.g. r → 0).
 STABILITY_TOLERANCE = 1e-9

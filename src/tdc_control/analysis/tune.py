@@ -51,16 +51,13 @@ from typing import Any
 
 import numpy as np
 
+from tdc_control.analysis.choices import INERTIA_LAWS
 from tdc_control.analysis.closed_loop import LoopSpec
 from tdc_control.analysis.law_models import law_model
 from tdc_control.analysis.linear_plant import mass_matrix_of, set_payload
 from tdc_control.analysis.pose import pose_loops
 from tdc_control.analysis.region import box_samples as workspace_samples
-from tdc_control.analysis.stability import (
-    INERTIA_LAWS,
-    STABILITY_TOLERANCE,
-    stable_intervals,
-)
+from tdc_control.analysis.stability import STABILITY_TOLERANCE, stable_intervals
 from tdc_control.analysis.tde_model import spec_fields
 from tdc_control.analysis.windows import disturbance_cost
 from tdc_control.laws import build_law

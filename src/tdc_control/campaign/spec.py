@@ -36,7 +36,7 @@ import yaml
 from tdc_control import interface
 from tdc_control.campaign.errors import SpecError
 from tdc_control.latency.model import LatencyModel
-from tdc_control.metrics.run import DEFAULT_CUTOFF_HZ, DEFAULT_SETTLE_S
+from tdc_control.metrics.windows import DEFAULT_CUTOFF_HZ, DEFAULT_SETTLE_S
 from tdc_control.params import ConfigError, load_params_file
 from tdc_control.sim.configs import controller_parameter_names, plant_parameter_names
 from tdc_control.sim.simulate import Event

@@ -13,18 +13,24 @@ took effect (``/tdc_plant_sim/applied_commands``), the sample → applied latenc
 from __future__ import annotations
 
 import argparse
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import numpy as np
+from tdc_control.commands.common import (
+    add_metrics_arguments,
+    add_topic_arguments,
+    format_joint_values,
+    print_json,
+)
+from tdc_control.metrics.windows import DEFAULT_CUTOFF_HZ, DEFAULT_SETTLE_S
 
-from tdc_control.commands.common import format_joint_values, print_json
-from tdc_control.metrics.run import DEFAULT_CUTOFF_HZ, DEFAULT_SETTLE_S, RunMetrics, run_metrics
+if TYPE_CHECKING:
+    import numpy as np
+
+    from tdc_control.metrics.run import RunMetrics
 
 
 def register(subparsers: Any) -> None:
     """``stats`` under ``tdc bag``."""
-    from tdc_control.commands.plot import add_topic_arguments
-    from tdc_control.commands.sim import add_metrics_arguments
     parser = subparsers.add_parser('stats', help='saturation, high-frequency effort, chatter '
                                    'and error/effort maxima per joint of a recorded run')
     parser.add_argument('bag', metavar='DIR')
@@ -40,6 +46,7 @@ def register(subparsers: Any) -> None:
 def by_stamp(stamps: np.ndarray, source_stamps: np.ndarray, values: np.ndarray) -> np.ndarray:
     """``values`` (rows at ``source_stamps``) at ``stamps``; the last row of a repeated stamp
     wins, NaN where a stamp has none."""
+    import numpy as np
     index = {int(s): k for k, s in enumerate(source_stamps)}
     out = np.full((len(stamps), values.shape[1]), np.nan)
     for k, stamp in enumerate(stamps):
@@ -53,9 +60,12 @@ def bag_metrics(bag: str, settle_s: float = DEFAULT_SETTLE_S,
                 cutoff_hz: float = DEFAULT_CUTOFF_HZ, effort_limit: Any = None,
                 joint_states: str | None = None, commands: str | None = None) -> RunMetrics:
     """The metrics of the run recorded in ``bag`` (module docstring)."""
+    import numpy as np
+
     from tdc_control.bag.metadata import BagError
     from tdc_control.bag.reader import BagReader
     from tdc_control.bag.series import controller_state_series, loop_series, state_topic
+    from tdc_control.metrics.run import run_metrics
     reader = BagReader(bag)
     topics, states, sent = loop_series(reader, joint_states, commands)
     if sent is None:

@@ -14,18 +14,16 @@ from __future__ import annotations
 import argparse
 import time
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from tdc_control.commands.common import format_joint_values
 from tdc_control.commands.demo_realtime import add_arguments as add_realtime_arguments
-from tdc_control.commands.demo_realtime import run_realtime
-from tdc_control.commands.live_run import compare, run_live
 from tdc_control.commands.summaries import SUMMARIES
 from tdc_control.commands.view import add_demo_arguments, view_beside
 from tdc_control.params import ConfigError
-from tdc_control.progress import Progress
-from tdc_control.sim.configs import check_duration, load_configs
-from tdc_control.sim.simulate import SimResult, simulate
+
+if TYPE_CHECKING:
+    from tdc_control.sim.simulate import SimResult
 
 
 def plot_from_bag(bag: str | Path, offline: SimResult, path: str | Path) -> None:
@@ -65,12 +63,18 @@ def register(subparsers: Any) -> None:
 
 
 def default_plant(config: str) -> str:
+    from tdc_control.sim.configs import load_configs
     controller, _ = load_configs(config, str(Path(config).with_name('arm_1dof.yaml')))
     name = 'azimuth_stage.yaml' if controller.get('law') == 'filtered_tdc' else 'arm_1dof.yaml'
     return str(Path(config).with_name(name))
 
 
 def run(args: argparse.Namespace) -> int:
+    from tdc_control.commands.demo_realtime import run_realtime
+    from tdc_control.commands.live_run import compare, run_live
+    from tdc_control.progress import Progress
+    from tdc_control.sim.configs import check_duration, load_configs
+    from tdc_control.sim.simulate import simulate
     plant_file = args.plant or default_plant(args.config)
     controller, plant = load_configs(args.config, plant_file)
     check_duration(controller, args.duration)

@@ -27,16 +27,13 @@ import os
 import re
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any
-
-import numpy as np
+from typing import TYPE_CHECKING, Any
 
 from tdc_control.commands.common import format_joint_values
-from tdc_control.latency.model import LatencyModel
 from tdc_control.params import ConfigError
-from tdc_control.progress import Progress
-from tdc_control.sim.configs import load_configs
-from tdc_control.sim.simulate import SimResult, simulate
+
+if TYPE_CHECKING:
+    from tdc_control.sim.simulate import SimResult
 
 REALTIME_PRIORITY = 80
 # A real-time run's recording is complete with this share of the plant's states in the bag.
@@ -95,6 +92,9 @@ def realtime_overrides() -> tuple[dict[str, Any], dict[str, Any]]:
 def replayed(controller_file: str, plant_file: str, duration_s: float, bag: Path) -> SimResult:
     """The in-process run with the recorded run's latencies (``bag-sequence``), from the
     first sample the live controller answered and as long as the live run went on from it."""
+    from tdc_control.latency.model import LatencyModel
+    from tdc_control.sim.configs import load_configs
+    from tdc_control.sim.simulate import simulate
     controller, plant = load_configs(str(controller_file), str(plant_file))
     latency = LatencyModel.parse(f'bag-sequence:{bag}')
     recorded_s = len(latency.samples_s) * float(controller.get('sample_period', 0.001))
@@ -105,6 +105,7 @@ def answered_rms(result: SimResult) -> list[float]:
     """RMS tracking error (rad) per joint over the ticks whose sample the controller
     answered (all of them where ``result.answered`` is None), as the live run's RMS is
     over the samples its controller answered (its ``~/controller_state``)."""
+    import numpy as np
     error = result.error if result.answered is None else result.error[result.answered]
     return np.sqrt(np.mean(error**2, axis=0)).tolist()
 
@@ -117,6 +118,7 @@ def run_realtime(args: argparse.Namespace, plant_file: str, lockstep: Any, offli
     from tdc_control.commands.plot import plot as plot_traces
     from tdc_control.commands.recorded_run import run_recorded
     from tdc_control.commands.view import view_beside
+    from tdc_control.progress import Progress
     bag = lockstep_bag.with_name(lockstep_bag.name + '_realtime')
     if bag.exists():
         raise ConfigError(f'--bag: {str(bag)!r} exists; a bag is never overwritten')

@@ -5,24 +5,9 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-import yaml
-
-from tdc_control.commands.common import print_json
+from tdc_control.commands.common import float_list, print_json
 from tdc_control.commands.summaries import SUMMARIES
-from tdc_control.laws import ipid_gains_from_tdcim, tdcim_gains_from_ipid
-from tdc_control.params import ConfigError, dump_params_yaml, yaml_load
-
-
-def _floats(text: str) -> list[float]:
-    try:
-        value = yaml_load(text)
-    except yaml.YAMLError:
-        raise argparse.ArgumentTypeError(f'{text!r} is not a number or a list') from None
-    values = value if isinstance(value, list) else [value]
-    try:
-        return [float(v) for v in values]
-    except (TypeError, ValueError):
-        raise argparse.ArgumentTypeError(f'{text!r} is not a number or a list') from None
+from tdc_control.params import ConfigError, dump_params_yaml
 
 
 def register(subparsers: Any) -> None:
@@ -30,19 +15,20 @@ def register(subparsers: Any) -> None:
         'gains', help=SUMMARIES['gains'])
     parser.add_argument('--sample-period', type=float, default=0.001, metavar='L',
                         help='sample period L in seconds (default 0.001)')
-    parser.add_argument('--m-bar', type=_floats, help='M̄ per joint, e.g. 0.5 or [0.5, 1.2]')
-    parser.add_argument('--k-d', type=_floats, help='K_D per joint')
-    parser.add_argument('--k-p', type=_floats, help='K_P per joint')
+    parser.add_argument('--m-bar', type=float_list, help='M̄ per joint, e.g. 0.5 or [0.5, 1.2]')
+    parser.add_argument('--k-d', type=float_list, help='K_D per joint')
+    parser.add_argument('--k-p', type=float_list, help='K_P per joint')
     parser.add_argument('--from-ipid', action='store_true',
                         help='convert iPID gains (--k, --t-d, --t-i) to TDCIM ones')
-    parser.add_argument('--k', type=_floats, help='iPID K per joint')
-    parser.add_argument('--t-d', type=_floats, help='iPID T_D per joint (s)')
-    parser.add_argument('--t-i', type=_floats, help='iPID T_I per joint (s)')
+    parser.add_argument('--k', type=float_list, help='iPID K per joint')
+    parser.add_argument('--t-d', type=float_list, help='iPID T_D per joint (s)')
+    parser.add_argument('--t-i', type=float_list, help='iPID T_I per joint (s)')
     parser.add_argument('--json', action='store_true', help='print one JSON object')
     parser.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
+    from tdc_control.laws import ipid_gains_from_tdcim, tdcim_gains_from_ipid
     period = args.sample_period
     m_bar: Any
     k_d: Any

@@ -10,14 +10,17 @@ type when not named (:func:`~tdc_control.bag.series.select_loop_topics`).
 from __future__ import annotations
 
 import argparse
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import numpy as np
-
+from tdc_control.commands.common import add_topic_arguments
 from tdc_control.commands.summaries import SUMMARIES
 from tdc_control.params import ConfigError
+
+if TYPE_CHECKING:
+    import numpy as np
 
 
 def register(subparsers: Any) -> None:
@@ -29,16 +32,6 @@ def register(subparsers: Any) -> None:
     parser.add_argument('--degrees', action='store_true', help='angles in degrees')
     add_topic_arguments(parser)
     parser.set_defaults(func=run)
-
-
-def add_topic_arguments(parser: Any) -> None:
-    """``--joint-states`` and ``--commands`` (shared by the commands that read a loop's bag)."""
-    parser.add_argument('--joint-states', metavar='TOPIC', default=None,
-                        help='sensor_msgs/msg/JointState topic of the measured states '
-                        '(default: the one JointState topic not named like commands)')
-    parser.add_argument('--commands', metavar='TOPIC', default=None,
-                        help='command topic, JointState or std_msgs/msg/Float64MultiArray '
-                        '(default: the one such topic named like commands, if any)')
 
 
 @dataclass
@@ -54,6 +47,8 @@ class Trace:
 
 def load_trace(bag: str, joint_states: str | None = None, commands: str | None = None
                ) -> Trace:
+    import numpy as np
+
     from tdc_control.bag.metadata import BagError
     from tdc_control.bag.reader import BagReader
     from tdc_control.bag.series import controller_state_series, loop_series, state_topic
@@ -86,7 +81,7 @@ def plot(traces: list[Trace], output: str, degrees: bool = False) -> None:
     import matplotlib.pyplot as plt
 
     joints = list(dict.fromkeys(j for t in traces for j in t.joints))
-    scale, unit = (180.0 / np.pi, 'deg') if degrees else (1.0, 'rad')
+    scale, unit = (180.0 / math.pi, 'deg') if degrees else (1.0, 'rad')
     fig, axes = plt.subplots(3, len(joints), figsize=(6.0 * len(joints), 8.0), sharex=True,
                              squeeze=False)
     for c, joint in enumerate(joints):

@@ -18,14 +18,9 @@ import csv
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
-from tdc_control.commands.common import print_json
-from tdc_control.commands.plot import add_topic_arguments
+from tdc_control.commands.common import add_topic_arguments, print_json
 from tdc_control.commands.summaries import SUMMARIES
-from tdc_control.metrics.run import run_metrics
 from tdc_control.params import ConfigError
-from tdc_control.sim.configs import load_controller
 
 
 def register(subparsers: Any) -> None:
@@ -47,10 +42,13 @@ def rerun_bag(bag: str, params: dict[str, Any], joint_states: str | None = None,
               commands: str | None = None) -> dict[str, Any]:
     """Re-run the law of ``params`` on ``bag``; arrays and the max difference per joint
     (None for a joint without a single recorded command matched)."""
+    import numpy as np
+
     from tdc_control.bag.metadata import BagError
     from tdc_control.bag.reader import BagReader
     from tdc_control.bag.series import command_series, joint_series, select_loop_topics
     from tdc_control.laws import build_law
+    from tdc_control.metrics.run import run_metrics
     from tdc_control.reference.generators import Reference, tick_time_s
 
     reader = BagReader(bag)
@@ -124,6 +122,9 @@ def _write_csv(directory: str, result: dict[str, Any]) -> Path:
 
 
 def run(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from tdc_control.sim.configs import load_controller
     params = load_controller(args.params_file, args.overrides)
     result = rerun_bag(args.bag, params, args.joint_states, args.commands)
     path = _write_csv(args.output, result) if args.output else None

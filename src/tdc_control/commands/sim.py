@@ -4,18 +4,19 @@ from __future__ import annotations
 
 import argparse
 import sys
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import numpy as np
-
-from tdc_control.commands.common import add_config_arguments, format_joint_values, print_json
+from tdc_control.commands.common import (
+    add_config_arguments,
+    add_latency_arguments,
+    add_metrics_arguments,
+    format_joint_values,
+    print_json,
+)
 from tdc_control.commands.summaries import SUMMARIES
-from tdc_control.latency.model import add_latency_arguments, latency_from_arguments
-from tdc_control.metrics.run import DEFAULT_CUTOFF_HZ, DEFAULT_SETTLE_S, RunMetrics
-from tdc_control.progress import Progress
-from tdc_control.sim.configs import load_configs
-from tdc_control.sim.simulate import Event, simulate
-from tdc_control.sim.summary import summarise
+
+if TYPE_CHECKING:
+    from tdc_control.metrics.run import RunMetrics
 
 
 def register(subparsers: Any) -> None:
@@ -36,19 +37,10 @@ def register(subparsers: Any) -> None:
     parser.set_defaults(func=run)
 
 
-def add_metrics_arguments(parser: Any) -> None:
-    """``--settle`` and ``--hf-cutoff``: the windows of :mod:`tdc_control.metrics.run`."""
-    parser.add_argument('--settle', type=float, default=DEFAULT_SETTLE_S, metavar='S',
-                        help='settling window (s) left out of the "after settle" maxima, the '
-                        f'saturation and chatter metrics (default {DEFAULT_SETTLE_S:g})')
-    parser.add_argument('--hf-cutoff', type=float, default=DEFAULT_CUTOFF_HZ, metavar='HZ',
-                        help='effort above this frequency is the high-frequency part of the '
-                        f'chatter metrics (default {DEFAULT_CUTOFF_HZ:g})')
-
-
 def print_metrics(metrics: RunMetrics) -> None:
     """The metrics lines of a text summary: maxima after settling, then CHATTER/SATURATED
     per joint in words (nothing when the run is clean)."""
+    import numpy as np
     if np.isnan(metrics.max_error_after_settle_rad).all():
         # nothing after the settling window: say so rather than print NaN
         print(f'  after {metrics.settle_s:g} s: n/a (the run ends before; --settle shortens '
@@ -65,6 +57,11 @@ def print_metrics(metrics: RunMetrics) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from tdc_control.latency.model import latency_from_arguments
+    from tdc_control.progress import Progress
+    from tdc_control.sim.configs import load_configs
+    from tdc_control.sim.simulate import Event, simulate
+    from tdc_control.sim.summary import summarise
     controller, plant = load_configs(args.controller, args.plant, args.overrides)
     events = [Event.parse(text) for text in args.events]
     latency = latency_from_arguments(args)

@@ -10,49 +10,33 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Callable
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import numpy as np
-
-from tdc_control.analysis.region import (
+from tdc_control.analysis.choices import INERTIA_LAWS
+from tdc_control.commands.common import (
+    add_config_arguments,
     add_region_arguments,
-    parse_box,
-    parse_payload,
-    region_poses,
+    float_list,
+    format_joint_values,
+    print_json,
 )
-from tdc_control.analysis.stability import INERTIA_LAWS
-from tdc_control.analysis.tde_model import describe_estimate, with_effort_argument
-from tdc_control.analysis.tune import LoopTuneResult, tune_loop, workspace_samples
-from tdc_control.analysis.tune_estimate import CANDIDATES, choose_estimate, wants_choice
-from tdc_control.commands.analyze import warn_start
-from tdc_control.commands.common import add_config_arguments, format_joint_values, print_json
-from tdc_control.commands.gains import _floats
 from tdc_control.commands.summaries import SUMMARIES
-from tdc_control.latency.model import check_latency
-from tdc_control.laws.tde_effort import resolve_tde_effort
-from tdc_control.params import (
-    ConfigError,
-    dump_params_yaml,
-    parse_override,
-    positive_float,
-)
-from tdc_control.progress import Progress
-from tdc_control.sim.configs import (
-    CONTROLLER_NODE,
-    PLANT_NODE,
-    check_controller,
-    check_plant,
-    load_node_params,
-)
-from tdc_plant_sim import build_plant
-from tdc_plant_sim.arm_1dof import Arm1Dof
-from tdc_plant_sim.plant import InertiaModel, Plant
+from tdc_control.params import ConfigError, dump_params_yaml, parse_override, positive_float
 
-Array = np.ndarray
+if TYPE_CHECKING:
+    import numpy as np
+
+    from tdc_control.analysis.tune import LoopTuneResult
+    from tdc_plant_sim.plant import Plant
 
 
-def plant_inertia_model(plant: Plant) -> tuple[Callable[[Array], Array], Array, Array]:
+def plant_inertia_model(plant: Plant) -> tuple[Callable[[np.ndarray], np.ndarray], np.ndarray,
+                                               np.ndarray]:
     """(θ ↦ M(θ), lower, upper joint range) of a plant, or a ValueError if it has none."""
+    import numpy as np
+
+    from tdc_plant_sim.arm_1dof import Arm1Dof
+    from tdc_plant_sim.plant import InertiaModel
     if isinstance(plant, Arm1Dof):
         inertia = plant.params.inertia_kg_m2            # m·l², constant
         return (lambda theta: np.array([[inertia]]), np.array([-np.pi]), np.array([np.pi]))
@@ -83,8 +67,8 @@ def register(subparsers: Any) -> None:
                         '0.25, the best predicted tracking')
     parser.add_argument('--law', choices=INERTIA_LAWS,
                         help="law (default: the controller config's, else tdcim)")
-    parser.add_argument('--k-d', type=_floats, default=None, help='K_D per joint (1/s)')
-    parser.add_argument('--k-p', type=_floats, default=None, help='K_P per joint (1/s²)')
+    parser.add_argument('--k-d', type=float_list, default=None, help='K_D per joint (1/s)')
+    parser.add_argument('--k-p', type=float_list, default=None, help='K_P per joint (1/s²)')
     parser.add_argument('--sample-period', type=float, default=None, metavar='L',
                         help="L in seconds (default: the controller's, the plant file's, or "
                         '0.001)')
@@ -94,6 +78,22 @@ def register(subparsers: Any) -> None:
 
 def tune_command(args: argparse.Namespace) -> tuple[LoopTuneResult, dict[str, Any]]:
     """Everything ``tdc tune`` decides, from its arguments (for tests and the CLI)."""
+    from tdc_control.analysis.region import parse_box, parse_payload, region_poses
+    from tdc_control.analysis.tde_model import with_effort_argument
+    from tdc_control.analysis.tune import tune_loop, workspace_samples
+    from tdc_control.analysis.tune_estimate import CANDIDATES, choose_estimate, wants_choice
+    from tdc_control.commands.analyze_figures import warn_start
+    from tdc_control.latency.model import check_latency
+    from tdc_control.laws.tde_effort import resolve_tde_effort
+    from tdc_control.progress import Progress
+    from tdc_control.sim.configs import (
+        CONTROLLER_NODE,
+        PLANT_NODE,
+        check_controller,
+        check_plant,
+        load_node_params,
+    )
+    from tdc_plant_sim import build_plant
     plant_params = load_node_params(args.plant, PLANT_NODE)
     controller: dict[str, Any] = (load_node_params(args.controller, CONTROLLER_NODE)
                                   if args.controller else {})
@@ -170,6 +170,7 @@ def tuned_params(result: LoopTuneResult, controller: dict[str, Any]) -> dict[str
 
 
 def run(args: argparse.Namespace) -> int:
+    from tdc_control.analysis.tde_model import describe_estimate
     result, info = tune_command(args)
     controller = info.pop('controller')
     if args.json:

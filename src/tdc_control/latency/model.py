@@ -200,20 +200,6 @@ def check_latency(value: Any, period_s: float | None = None) -> float:
     return latency
 
 
-def add_latency_arguments(parser: Any) -> None:
-    """``--latency SPEC`` and ``--latency-seed N`` (``tdc sim``)."""
-    parser.add_argument('--latency', metavar='SPEC',
-                        help='transport latency of each command: seconds (e.g. 0.0003), '
-                        "uniform:LOW:HIGH, normal:MEAN:STD, bag:DIR (a recorded live run's "
-                        'latencies, resampled) or bag-sequence:DIR (the same, tick by tick in '
-                        'their recorded order), or ros2_control (one period: read → '
-                        'update → write of a stock ros2_control chain); the plant then '
-                        'reports the '
-                        "period's mean applied effort, as the real-time plant node does")
-    parser.add_argument('--latency-seed', type=int, default=0, metavar='N',
-                        help='seed of the latency distribution (default 0)')
-
-
 def latency_from_arguments(args: Any) -> LatencyModel | None:
     text = getattr(args, 'latency', None)
     return None if text is None else LatencyModel.parse(text, args.latency_seed)

@@ -37,12 +37,11 @@ from typing import Any
 import numpy as np
 
 from tdc_control.metrics.spectrum import hann_power, zero_phase_highpass
+from tdc_control.metrics.windows import DEFAULT_CUTOFF_HZ, DEFAULT_SETTLE_S
 from tdc_control.params import ConfigError
 
 Array = np.ndarray
 
-DEFAULT_CUTOFF_HZ = 5.0
-DEFAULT_SETTLE_S = 0.2
 CHATTER_LIMIT_SHARE = 0.05
 CHATTER_LOW_SHARE = 0.25
 # The text summary says SATURATED above this share of the settled ticks.

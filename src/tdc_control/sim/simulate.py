@@ -34,7 +34,8 @@ from tdc_control.laws import Law, build_law, law_specs
 from tdc_control.loop.envelope import Sample
 from tdc_control.loop.restarts import resumed_history
 from tdc_control.loop.validation import validate_params
-from tdc_control.metrics.run import DEFAULT_CUTOFF_HZ, DEFAULT_SETTLE_S, RunMetrics, run_metrics
+from tdc_control.metrics.run import RunMetrics, run_metrics
+from tdc_control.metrics.windows import DEFAULT_CUTOFF_HZ, DEFAULT_SETTLE_S
 from tdc_control.params import (
     ConfigError,
     apply_defaults,

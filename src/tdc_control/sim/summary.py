@@ -7,8 +7,8 @@ from __future__ import annotations
 
 from typing import Any
 
-from tdc_control.metrics.run import DEFAULT_CUTOFF_HZ, DEFAULT_SETTLE_S
 from tdc_control.metrics.step import step_metrics
+from tdc_control.metrics.windows import DEFAULT_CUTOFF_HZ, DEFAULT_SETTLE_S
 from tdc_control.sim.simulate import SimResult
 
 
