@@ -10,8 +10,8 @@ library and the package's light modules, none of which imports numpy
 the analysis, scipy, matplotlib, rclpy, MuJoCo, numba) is imported inside the function that
 runs it, or lives in a sibling module that function imports (``analyze_figures``), with
 ``if TYPE_CHECKING:`` imports for the annotations. So ``tdc --help`` and ``tdc <cmd> --help``
-answer at once. Errors that the user can fix (bad config, bad file, bad value) print one line
-and exit 2; no traceback.
+answer at once (``test/commands/test_cli_imports.py`` checks every command). Errors that the
+user can fix (bad config, bad file, bad value) print one line and exit 2; no traceback.
 """
 
 from __future__ import annotations
@@ -86,7 +86,7 @@ def one_line(exc: BaseException) -> str:
 
 
 def __getattr__(name: str) -> object:
-    # the error classes stay importable from here without loading params (numpy) up front
+    # the error classes stay importable from here without loading params (and yaml) up front
     if name in ('ConfigError', 'UserError'):
         from tdc_control import params
         return getattr(params, name)
