@@ -8,22 +8,26 @@ runs are lost, the rest are in the table) and re-raises.
 
 from __future__ import annotations
 
+import math
 import multiprocessing
 import os
 import signal
+import uuid
 from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any, Protocol
 
 from tdc_control.campaign.errors import ResultsError
-from tdc_control.campaign.execute import Task, execute
+from tdc_control.campaign.execute import Task, execute, execute_batch
 from tdc_control.params import ConfigError
 
 Row = dict[str, Any]
 OnRow = Callable[[Task, Row], None]
 # Seconds to wait for a Dask scheduler to answer.
 CONNECT_TIMEOUT_S = 30.0
+# Dask tasks per worker slot (thread): see batches.
+BATCHES_PER_SLOT = 16
 
 
 class Engine(Protocol):
@@ -90,9 +94,22 @@ class LocalPool:
         pool.shutdown(wait=True)
 
 
+def batches(tasks: Sequence[Task], slots: int) -> list[list[Task]]:
+    """``tasks`` in consecutive batches, about :data:`BATCHES_PER_SLOT` per worker slot
+    (``slots``): few enough that the scheduler's round trip per task is a small part of a
+    batch, enough that the slots finish together."""
+    size = max(1, math.ceil(len(tasks) / (BATCHES_PER_SLOT * max(slots, 1))))
+    return [list(tasks[start:start + size]) for start in range(0, len(tasks), size)]
+
+
 class DaskCluster:
     """A Dask distributed scheduler at ``address`` (``tcp://HOST:PORT``) and its workers;
-    the workers need the package installed (the params files travel with the tasks)."""
+    the workers need the package installed (the params files travel with the spec).
+
+    The spec goes to every worker once (``scatter``, broadcast) and each Dask task is a
+    batch of runs (:func:`batches`): a task per run pays a scheduler round trip and the
+    spec's pickle for every run, about a tenth of a 2 s arm_1dof run. A batch's rows reach
+    the table when the batch ends; Ctrl-C loses the batches in flight."""
 
     def __init__(self, address: str) -> None:
         self.address = address
@@ -106,12 +123,23 @@ class DaskCluster:
             raise ConfigError(f'--scheduler {self.address}: cannot connect ({exc})') from None
         futures = []
         try:
-            keys = [f'tdc-run-{task.run.run_id}' for task in tasks]
-            futures = client.map(execute, list(tasks), key=keys, pure=False)
-            by_key = {future.key: task for future, task in zip(futures, tasks)}
+            slots = sum(client.nthreads().values())
+            # keys of this call's own: a scheduler keeps a key's result while a client
+            # holds it, and a resumed campaign's batch could start at the same run
+            call = uuid.uuid4().hex[:8]
+            submitted: dict[str, list[Task]] = {}
+            for spec in {id(task.spec): task.spec for task in tasks}.values():
+                shared = client.scatter(spec, broadcast=True, hash=False)
+                for batch in batches([task for task in tasks if task.spec is spec], slots):
+                    key = f'tdc-runs-{call}-{batch[0].run.run_id}-{len(batch)}'
+                    submitted[key] = batch
+                    futures.append(client.submit(execute_batch, shared,
+                                                 [task.run for task in batch], key=key,
+                                                 pure=False))
             for future in as_completed(futures, loop=client.loop):
-                on_row(by_key[future.key], future.result())
-                future.release()         # the row is in the table: free it on the cluster
+                for task, row in zip(submitted[future.key], future.result()):
+                    on_row(task, row)
+                future.release()         # the rows are in the table: free them on the cluster
         except BaseException:
             client.cancel(futures, force=True)
             raise
@@ -127,5 +155,5 @@ def make_engine(workers: int | None, scheduler: str | None) -> Engine:
     return InProcess() if count == 1 else LocalPool(count)
 
 
-__all__ = ['DaskCluster', 'Engine', 'InProcess', 'LocalPool', 'default_workers',
+__all__ = ['DaskCluster', 'Engine', 'InProcess', 'LocalPool', 'batches', 'default_workers',
            'make_engine']

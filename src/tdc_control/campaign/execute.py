@@ -129,5 +129,10 @@ def execute(task: Task) -> dict[str, Any]:
     return row
 
 
-__all__ = ['Task', 'check_grid_points', 'execute', 'simulate_overrides', 'simulate_run',
-           'summary_row']
+def execute_batch(spec: CampaignSpec, runs: list[Run]) -> list[dict[str, Any]]:
+    """:func:`execute` of each of ``runs`` of ``spec``, in order: their rows."""
+    return [execute(Task(spec, run)) for run in runs]
+
+
+__all__ = ['Task', 'check_grid_points', 'execute', 'execute_batch', 'simulate_overrides',
+           'simulate_run', 'summary_row']
