@@ -26,7 +26,7 @@ sys.path.insert(0, str(ROOT / 'src'))
 from timing import best_of_each  # noqa: E402
 
 from tdc_control.laws import LAWS, Law  # noqa: E402
-from tdc_control.params import load_params_file  # noqa: E402
+from tdc_control.params_files import load_params_file  # noqa: E402
 from tdc_control.sim.simulate import simulate  # noqa: E402
 
 L = 0.001

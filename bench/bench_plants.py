@@ -27,7 +27,7 @@ import mujoco  # noqa: E402
 from timing import best_of  # noqa: E402
 
 from tdc_control.laws import build_law  # noqa: E402
-from tdc_control.params import load_params_file  # noqa: E402
+from tdc_control.params_files import load_params_file  # noqa: E402
 from tdc_plant_sim import build_plant  # noqa: E402
 from tdc_plant_sim.mujoco_plant import MujocoPlant  # noqa: E402
 

@@ -26,7 +26,8 @@ from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from tdc_control.params import ConfigError, check_names, flatten, read_text_file, yaml_load
+from tdc_control.params import ConfigError, check_names
+from tdc_control.params_files import flatten, read_text_file, yaml_load
 
 _WILDCARDS = ('*', '**')
 

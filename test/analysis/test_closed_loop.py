@@ -48,7 +48,7 @@ from tdc_control.analysis.tune import tune_loop
 from tdc_control.analysis.windows import m_bar_window, scale_window
 from tdc_control.latency.model import LatencyModel
 from tdc_control.laws import FilteredTdc, build_law
-from tdc_control.params import load_params_file
+from tdc_control.params_files import load_params_file
 from tdc_plant_sim import build_plant
 
 UNIT = LinearPlant(np.eye(1), np.zeros((1, 1)), np.zeros((1, 1)))

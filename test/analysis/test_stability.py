@@ -22,7 +22,7 @@ from tdc_control.analysis.stability import (
 )
 from tdc_control.laws import FilteredTdc
 from tdc_control.laws.filtered_tdc import DEFAULT_K_D, DEFAULT_K_P, NOMINAL_B
-from tdc_control.params import load_params_file
+from tdc_control.params_files import load_params_file
 from tdc_control.reference.generators import Reference
 from tdc_control.sim.simulate import run_closed_loop, simulate
 from tdc_plant_sim.azimuth_stage import AzimuthStage, AzimuthStageParams

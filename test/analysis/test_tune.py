@@ -15,7 +15,7 @@ from tdc_control.analysis.stability import (
     lowest_stable_ratio,
 )
 from tdc_control.analysis.tune import workspace_samples
-from tdc_control.params import dump_params_yaml, load_params_file
+from tdc_control.params_files import dump_params_yaml, load_params_file
 from tdc_control.sim.configs import load_configs
 from tdc_control.sim.simulate import simulate
 

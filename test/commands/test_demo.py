@@ -13,7 +13,7 @@ from tdc_control.bag.reader import BagReader
 from tdc_control.bag.series import controller_state_series
 from tdc_control.commands.live_run import DEMO_TOPICS
 from tdc_control.commands.rerun import rerun_bag
-from tdc_control.params import load_params_file
+from tdc_control.params_files import load_params_file
 
 pytestmark = pytest.mark.ros
 REPO = Path(__file__).resolve().parents[2]

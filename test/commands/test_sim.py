@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from tdc_control.laws import Tdcim
-from tdc_control.params import load_params_file
+from tdc_control.params_files import load_params_file
 from tdc_control.reference.generators import Reference
 from tdc_control.sim.simulate import run_closed_loop, simulate
 from tdc_plant_sim.arm_1dof import Arm1Dof

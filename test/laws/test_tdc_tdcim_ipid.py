@@ -13,7 +13,7 @@ from tdc_control.laws import (
     ipid_gains_from_tdcim,
     tdcim_gains_from_ipid,
 )
-from tdc_control.params import load_params_file
+from tdc_control.params_files import load_params_file
 from tdc_control.sim.simulate import simulate
 
 # A hand-worked example: L = 0.01 s, M̄ = 2, K_D = 10, K_P = 50, reset at θ = 0.1 rad holding

@@ -15,7 +15,8 @@ import pytest
 
 from tdc_control.cli import main
 from tdc_control.loop.validation import validate_params
-from tdc_control.params import MAX_PERIODS, ConfigError, ParamSpec, parse_override
+from tdc_control.params import MAX_PERIODS, ConfigError, ParamSpec
+from tdc_control.params_files import parse_override
 from tdc_control.sim.configs import load_configs, load_controller, load_plant
 
 CONTROLLER = 'config/tdcim.yaml'

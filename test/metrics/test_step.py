@@ -17,7 +17,7 @@ import pytest
 from tdc_control.commands import sim as sim_command
 from tdc_control.laws import build_law
 from tdc_control.metrics.step import step_metrics
-from tdc_control.params import load_params_file
+from tdc_control.params_files import load_params_file
 from tdc_control.reference.generators import Reference
 from tdc_control.sim.simulate import run_closed_loop
 from tdc_plant_sim import build_plant

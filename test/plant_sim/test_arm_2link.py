@@ -10,7 +10,7 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.optimize import minimize
 
-from tdc_control.params import load_params_file
+from tdc_control.params_files import load_params_file
 from tdc_plant_sim import build_plant
 from tdc_plant_sim.arm_1dof import Arm1DofParams, Arm1DofState, arm_1dof_step
 from tdc_plant_sim.arm_2link import (

@@ -12,7 +12,7 @@ import pytest
 from support.drivers import L, arm, silent_ticks
 
 from tdc_control.loop.health import Level
-from tdc_control.params import load_params_file
+from tdc_control.params_files import load_params_file
 from tdc_plant_sim import build_plant
 from tdc_plant_sim.drivers import (
     FINISH,

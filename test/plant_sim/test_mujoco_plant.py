@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from tdc_control import cli
-from tdc_control.params import ConfigError, load_params_file
+from tdc_control.params import ConfigError
+from tdc_control.params_files import load_params_file
 from tdc_control.sim.simulate import simulate
 from tdc_plant_sim import build_plant
 from tdc_plant_sim.arm_2link import Arm2LinkParams, gravity_vector, mass_matrix

@@ -102,7 +102,8 @@ def test_the_live_loop_warns_at_its_first_sample(tmp_path: Path) -> None:
     from tdc_control.loop.config import loop_specs
     from tdc_control.loop.control_loop import ControlLoop
     from tdc_control.loop.envelope import Sample
-    from tdc_control.params import apply_defaults, load_params_file
+    from tdc_control.params import apply_defaults
+    from tdc_control.params_files import load_params_file
     controller, _ = configs(tmp_path)
     params = apply_defaults(load_params_file(controller, 'tdc_controller'), loop_specs())
     said: list[tuple[int, str]] = []
@@ -137,7 +138,8 @@ def test_the_live_loop_blends_from_its_first_sample(tmp_path: Path) -> None:
     from tdc_control.loop.config import loop_specs
     from tdc_control.loop.control_loop import ControlLoop
     from tdc_control.loop.envelope import Sample
-    from tdc_control.params import apply_defaults, load_params_file
+    from tdc_control.params import apply_defaults
+    from tdc_control.params_files import load_params_file
     from tdc_control.reference.generators import Reference
     controller, _ = configs(tmp_path)
     params = apply_defaults(load_params_file(controller, 'tdc_controller'), loop_specs())

@@ -13,7 +13,7 @@ import pytest
 from tdc_control import cli
 from tdc_control.analysis.tune import workspace_samples
 from tdc_control.laws import build_law
-from tdc_control.params import load_params_file
+from tdc_control.params_files import load_params_file
 from tdc_control.reference.generators import Reference
 from tdc_control.sim.simulate import SimResult, run_closed_loop, simulate
 from tdc_plant_sim import build_plant

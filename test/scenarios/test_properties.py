@@ -24,13 +24,8 @@ from hypothesis import strategies as st
 
 from tdc_control.laws import LAWS, build_law
 from tdc_control.loop.validation import controller_specs, validate_params
-from tdc_control.params import (
-    ConfigError,
-    ParamSpec,
-    dump_params_yaml,
-    load_params_file,
-    parse_override,
-)
+from tdc_control.params import ConfigError, ParamSpec
+from tdc_control.params_files import dump_params_yaml, load_params_file, parse_override
 
 SETTINGS = settings(max_examples=50, deadline=None, derandomize=True,
                     suppress_health_check=[HealthCheck.too_slow])

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from tdc_control.params import load_params_file
+from tdc_control.params_files import load_params_file
 from tdc_plant_sim import build_plant
 from tdc_plant_sim.drivers import Action, RealtimeDriver
 from tdc_plant_sim.plant import Plant

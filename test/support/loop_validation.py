@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from tdc_control.latency.model import LatencyModel
-from tdc_control.params import load_params_file
+from tdc_control.params_files import load_params_file
 from tdc_control.sim.simulate import simulate
 
 ROOT = Path(__file__).resolve().parents[2]

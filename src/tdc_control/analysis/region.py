@@ -22,7 +22,8 @@ from typing import Any
 
 import numpy as np
 
-from tdc_control.params import ConfigError, positive_int, yaml_load
+from tdc_control.params import ConfigError, positive_int
+from tdc_control.params_files import yaml_load
 from tdc_control.reference.generators import Reference
 
 Array = np.ndarray

@@ -51,7 +51,8 @@ from typing import Any
 
 import yaml
 
-from tdc_control.params import ConfigError, UserError, read_text_file
+from tdc_control.params import ConfigError, UserError
+from tdc_control.params_files import read_text_file
 
 VERSION = 9
 STORAGE = 'mcap'

@@ -51,7 +51,8 @@ from tdc_control.bag.storage import (
     open_file,
     storage_of,
 )
-from tdc_control.params import ConfigError, read_text_file
+from tdc_control.params import ConfigError
+from tdc_control.params_files import read_text_file
 
 STAGING = '.tdc_recover'
 ORIGINAL_SUFFIX = '.orig'

@@ -37,7 +37,8 @@ from tdc_control import interface
 from tdc_control.campaign.errors import SpecError
 from tdc_control.latency.model import LatencyModel
 from tdc_control.metrics.windows import DEFAULT_CUTOFF_HZ, DEFAULT_SETTLE_S
-from tdc_control.params import ConfigError, load_params_file
+from tdc_control.params import ConfigError
+from tdc_control.params_files import load_params_file
 from tdc_control.sim.configs import controller_parameter_names, plant_parameter_names
 from tdc_control.sim.simulate import Event
 from tdc_plant_sim.registry import MODEL_SPEC

@@ -17,7 +17,7 @@ import yaml
 
 from tdc_control.analysis.choices import EFFORT_CHOICES
 from tdc_control.metrics.windows import DEFAULT_CUTOFF_HZ, DEFAULT_SETTLE_S
-from tdc_control.params import yaml_load
+from tdc_control.params_files import yaml_load
 
 
 def add_config_arguments(parser: Any, controller_example: str | None,

@@ -7,7 +7,8 @@ from typing import Any
 
 from tdc_control.commands.common import float_list, print_json
 from tdc_control.commands.summaries import SUMMARIES
-from tdc_control.params import ConfigError, dump_params_yaml
+from tdc_control.params import ConfigError
+from tdc_control.params_files import dump_params_yaml
 
 
 def register(subparsers: Any) -> None:

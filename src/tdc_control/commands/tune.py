@@ -21,7 +21,8 @@ from tdc_control.commands.common import (
     print_json,
 )
 from tdc_control.commands.summaries import SUMMARIES
-from tdc_control.params import ConfigError, dump_params_yaml, parse_override, positive_float
+from tdc_control.params import ConfigError, positive_float
+from tdc_control.params_files import dump_params_yaml, parse_override
 
 if TYPE_CHECKING:
     import numpy as np

@@ -20,7 +20,8 @@ from typing import Any
 
 from tdc_control.commands.summaries import SUMMARIES
 from tdc_control.optional import FOXGLOVE, require
-from tdc_control.params import ConfigError, write_text_file
+from tdc_control.params import ConfigError
+from tdc_control.params_files import write_text_file
 
 DEFAULT_PORT = 8765
 DEFAULT_HOST = '127.0.0.1'

@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, Any
 
-from tdc_control.params import to_param_value, yaml_load
+from tdc_control.params_files import to_param_value, yaml_load
 
 LOCK_DIR = Path(os.environ.get('TMPDIR', '/tmp')) / 'tdc_control_domains'
 

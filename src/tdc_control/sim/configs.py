@@ -13,15 +13,8 @@ from typing import Any
 from tdc_control import interface
 from tdc_control.loop.validation import controller_specs, validate_params
 from tdc_control.param_sections import name_origins, package_parameter_names, sort_unknown
-from tdc_control.params import (
-    ConfigError,
-    Params,
-    check_names,
-    check_specs,
-    load_params_file,
-    parse_override,
-    period_count,
-)
+from tdc_control.params import ConfigError, Params, check_names, check_specs, period_count
+from tdc_control.params_files import load_params_file, parse_override
 from tdc_plant_sim.node_specs import PLANT_NODE_SPECS
 
 CONTROLLER_NODE = interface.CONTROLLER_NODE

@@ -36,13 +36,8 @@ from tdc_control.loop.restarts import resumed_history
 from tdc_control.loop.validation import validate_params
 from tdc_control.metrics.run import RunMetrics, run_metrics
 from tdc_control.metrics.windows import DEFAULT_CUTOFF_HZ, DEFAULT_SETTLE_S
-from tdc_control.params import (
-    ConfigError,
-    apply_defaults,
-    parse_override,
-    period_count,
-    positive_float,
-)
+from tdc_control.params import ConfigError, apply_defaults, period_count, positive_float
+from tdc_control.params_files import parse_override
 from tdc_control.reference.blend import BlendedReference, blended, start_gap_warning
 from tdc_control.reference.generators import REFERENCE_SPECS, Reference
 from tdc_plant_sim import build_plant
