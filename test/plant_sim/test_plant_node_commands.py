@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import struct
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -30,6 +31,23 @@ def _lying_count(data: bytes) -> bytes:
     """The JointState's name count (after the 4-byte header, the 8-byte stamp and the empty
     frame_id, its length, NUL and padding: offset 20) raised to 1000."""
     return data[:20] + struct.pack('<I', 1000) + data[24:]
+
+
+def rejected_count(client: Client, reason: str) -> int:
+    """The plant's count of commands rejected for ``reason``, from its last diagnostics."""
+    status = client.latest_diagnostic('plant')
+    return 0 if status is None else int(values(status).get(f'rejected.{reason}', 0))
+
+
+def send_counted(client: Client, procs: Processes, publisher: Any, message: Any, reason: str
+                 ) -> None:
+    """Publish one bad command and wait until the plant has counted it: the plant keeps the
+    newest command only (best effort, depth 1), so a command sent before the last one was
+    taken would replace it, uncounted."""
+    before = rejected_count(client, reason)
+    publisher.publish(message)
+    assert client.spin_until(lambda: rejected_count(client, reason) > before, 30.0), (
+        reason, before, procs.log('plant'))
 
 
 def test_bad_commands_are_rejected_by_reason_and_never_applied(ros_env: dict[str, str],
@@ -54,13 +72,9 @@ def test_bad_commands_are_rejected_by_reason_and_never_applied(ros_env: dict[str
             'malformed': [good[:len(good) // 2], _lying_count(good)],
         }
         publisher = client.publisher('effort_commands', JointState)
-        for messages in bad.values():
+        for reason, messages in bad.items():
             for message in (messages if isinstance(messages, list) else [messages] * 2):
-                publisher.publish(message)
-                # the plant keeps the newest command only (best effort, depth 1): one sent
-                # while its input thread is held up replaces the one before (50 ms once
-                # lost one on a host busy with other work)
-                client.spin_for(0.2)
+                send_counted(client, procs, publisher, message, reason)
 
         def counted() -> dict[str, str] | None:
             status = client.latest_diagnostic('plant')
@@ -117,8 +131,8 @@ def test_chain_refuses_a_wrong_length_command_and_keeps_the_last_good_one(
         publisher.publish(Float64MultiArray(data=[1.0]))
         assert client.spin_until(lambda: applied_after(count, 1.0), 30.0), procs.log('plant')
         for wrong in ([5.0, 6.0], []):
-            publisher.publish(Float64MultiArray(data=wrong))
-            client.spin_for(0.2)         # the plant keeps the newest command only (depth 1)
+            send_counted(client, procs, publisher, Float64MultiArray(data=wrong),
+                         'length_mismatch')
 
         def counted() -> dict[str, str]:
             status = client.latest_diagnostic('plant')
