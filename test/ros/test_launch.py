@@ -196,9 +196,15 @@ def test_loop_launch_runs_the_namespaced_loop_and_records_a_complete_bag(
         assert {'/tdc_test/tdc_controller', '/tdc_test/tdc_plant_sim'} <= checker.nodes()
         assert '/joint_states' not in checker.topics(), checker.topics()   # all namespaced
         assert all(list(msg.name) == ['joint1'] for msg in commands)
-        # each command answers a state (its stamp)
-        state_stamps = {stamp_ns(msg) for msg in states}
-        assert any(stamp_ns(msg) in state_stamps for msg in commands)
+        # the commands answer the states (by stamp): waited for, since this checker takes
+        # the two topics in whatever order its executor finds them ready
+
+        def answering() -> bool:
+            state_stamps = {stamp_ns(msg) for msg in states}
+            return any(stamp_ns(msg) in state_stamps for msg in commands)
+        assert checker.spin_until(answering, UP_S), (
+            len(states), len(commands), [stamp_ns(m) for m in (states[0], states[-1])],
+            [stamp_ns(m) for m in (commands[0], commands[-1])], launch.log())
         assert_clean_stop(launch, processes=3)
     finally:
         checker.close()

@@ -328,7 +328,18 @@ def test_view_of_a_live_lockstep_run_shows_the_controller_values(
         assert values['reference'] == live.result.reference[k, 0]
         assert values['position'] == live.result.position[k, 0]
         assert values['effort'] == live.result.effort[k, 0]
-    assert len(client.messages.get('/joint_states', [])) >= 0.5 * len(live.result.time_s)
+    # /joint_states passes through as it came: states of the run (the channel is advertised
+    # once the plant's publisher is seen, so the client may subscribe a few states late)
+    from rclpy.serialization import deserialize_message
+    from sensor_msgs.msg import JointState
+    passed = [deserialize_message(m.payload, JointState)
+              for m in client.messages.get('/joint_states', [])]
+    ticks = [tick_of.get(s.header.stamp.sec * 1_000_000_000 + s.header.stamp.nanosec)
+             for s in passed]
+    assert any(k is not None for k in ticks), (len(passed), sorted(client.messages))
+    for state, k in zip(passed, ticks):
+        if k is not None:            # (the plant's last state, after the run, has no tick)
+            assert state.position[0] == live.result.position[k, 0]
 
 
 @pytest.mark.ros
