@@ -25,6 +25,8 @@ from tdc_control.ros.raw_cdr.encode import EffortCommandEncoder
 pytestmark = pytest.mark.ros
 
 JOINT = 'joint1'
+# a command the plant took is counted in its next diagnostics (1 Hz): well within this
+RESEND_S = 5.0
 
 
 def _lying_count(data: bytes) -> bytes:
@@ -43,11 +45,14 @@ def send_counted(client: Client, procs: Processes, publisher: Any, message: Any,
                  ) -> None:
     """Publish one bad command and wait until the plant has counted it: the plant keeps the
     newest command only (best effort, depth 1), so a command sent before the last one was
-    taken would replace it, uncounted."""
+    taken would replace it, uncounted. Not counted within :data:`RESEND_S`, it was dropped
+    (a best-effort reader that had not matched this writer yet) and is sent again."""
     before = rejected_count(client, reason)
-    publisher.publish(message)
-    assert client.spin_until(lambda: rejected_count(client, reason) > before, 30.0), (
-        reason, before, procs.log('plant'))
+    for _ in range(6):
+        publisher.publish(message)
+        if client.spin_until(lambda: rejected_count(client, reason) > before, RESEND_S):
+            return
+    raise AssertionError((reason, before, procs.log('plant')))
 
 
 def test_bad_commands_are_rejected_by_reason_and_never_applied(ros_env: dict[str, str],

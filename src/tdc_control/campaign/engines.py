@@ -128,9 +128,12 @@ class DaskCluster:
             # holds it, and a resumed campaign's batch could start at the same run
             call = uuid.uuid4().hex[:8]
             submitted: dict[str, list[Task]] = {}
-            for spec in {id(task.spec): task.spec for task in tasks}.values():
-                shared = client.scatter(spec, broadcast=True, hash=False)
-                for batch in batches([task for task in tasks if task.spec is spec], slots):
+            by_spec: dict[int, list[Task]] = {}
+            for task in tasks:
+                by_spec.setdefault(id(task.spec), []).append(task)
+            for group in by_spec.values():
+                shared = client.scatter(group[0].spec, broadcast=True, hash=False)
+                for batch in batches(group, slots):
                     key = f'tdc-runs-{call}-{batch[0].run.run_id}-{len(batch)}'
                     submitted[key] = batch
                     futures.append(client.submit(execute_batch, shared,
