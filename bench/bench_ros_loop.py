@@ -62,6 +62,10 @@ from typing import Any
 import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO / 'src'))
+
+from tdc_control.ros.echo_responder import echo_command  # noqa: E402
+
 CONFIG = REPO / 'config'
 # QoS as the nodes use them: the state stream reliable and deep, the responder's input best
 # effort, depth 1 (the controller's), its command stream reliable and deep.
@@ -79,84 +83,6 @@ def _qos() -> tuple[Any, Any]:
     return sensor, stream
 
 
-def responder_settings(priority: int, cpus: list[int], cpu_dma_latency: int,
-                       logger: object) -> object:
-    """SCHED_FIFO ``priority`` on ``cpus`` and a CPU latency request, like the nodes'
-    ``thread_priority`` / ``cpu_affinity`` / ``cpu_dma_latency``; returns the request."""
-    from tdc_control.ros.realtime import CpuLatencyRequest, set_cpu_affinity, set_thread_priority
-    set_thread_priority(priority, logger)
-    set_cpu_affinity(cpus, logger)
-    return CpuLatencyRequest(cpu_dma_latency, logger)
-
-
-def executor_echo_main(priority: int = 0, cpus: list[int] | None = None,
-                       cpu_dma_latency: int = -1) -> None:
-    """An ordinary rclpy node: ``rclpy.spin``, a callback that answers each JointState with
-    one (its effort: the applied effort it was sent, i.e. hold)."""
-    import rclpy
-    from rclpy.executors import ExternalShutdownException
-    from sensor_msgs.msg import JointState
-
-    rclpy.init(args=sys.argv)
-    node = rclpy.create_node('echo')
-    sensor, stream = _qos()
-    publisher = node.create_publisher(JointState, 'effort_commands', stream)
-
-    def answer(msg: JointState) -> None:
-        publisher.publish(JointState(header=msg.header, name=msg.name, effort=msg.effort))
-    node.create_subscription(JointState, 'joint_states', answer, sensor)
-    latency = responder_settings(priority, cpus or [], cpu_dma_latency, node.get_logger())
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        latency.close()  # type: ignore[attr-defined]
-        node.destroy_node()
-        rclpy.try_shutdown()
-
-
-def raw_echo_main(priority: int = 0, cpus: list[int] | None = None,
-                  cpu_dma_latency: int = -1, busy_poll_s: float = 0.0) -> None:
-    """The floor: a one-entity wait set on the main thread; each state taken as CDR bytes
-    and the same bytes published as the command (a JointState with name and effort, the
-    applied effort: hold). No executor, no message objects, no parameter services.
-    ``busy_poll_s`` > 0: after each answer the wait set is polled (timeout 0) for up to
-    that long, as the controller's ``realtime.busy_poll`` does."""
-    import rclpy
-    from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
-    from sensor_msgs.msg import JointState
-
-    rclpy.init(args=sys.argv)
-    node = rclpy.create_node('echo_raw', start_parameter_services=False, enable_rosout=False)
-    sensor, stream = _qos()
-    publisher = node.create_publisher(JointState, 'effort_commands', stream)
-    subscription = node.create_subscription(JointState, 'joint_states', lambda _: None,
-                                            sensor, raw=True)
-    latency = responder_settings(priority, cpus or [], cpu_dma_latency, node.get_logger())
-    context, handle = node.context, subscription.handle
-    wait_set = _rclpy.WaitSet(1, 0, 0, 0, 0, 0, context.handle)
-    publish = publisher.publish
-    poll_until = 0.0
-    try:
-        while context.ok():
-            wait_set.clear_entities()
-            wait_set.add_subscription(handle)
-            wait_set.wait(0 if busy_poll_s and time.monotonic() < poll_until else 100_000_000)
-            answered = False
-            while (taken := handle.take_message(JointState, True)) is not None:
-                publish(taken[0])
-                answered = True
-            if answered and busy_poll_s:
-                poll_until = time.monotonic() + busy_poll_s
-    except (KeyboardInterrupt, Exception):  # noqa: BLE001 - shutdown interrupts the wait
-        pass
-    finally:
-        latency.close()  # type: ignore[attr-defined]
-        node.destroy_node()
-        rclpy.try_shutdown()
-
-
 def interrupt(process: subprocess.Popen[bytes]) -> None:
     """SIGINT (the nodes' clean shutdown), SIGKILL if it is not gone within 10 s."""
     process.send_signal(2)
@@ -164,10 +90,6 @@ def interrupt(process: subprocess.Popen[bytes]) -> None:
         process.wait(10.0)
     except subprocess.TimeoutExpired:
         process.kill()
-
-
-def echo_command(kind: str, *extra: str) -> list[str]:
-    return [sys.executable, str(Path(__file__).resolve()), '--echo', kind, *extra]
 
 
 @contextlib.contextmanager
@@ -554,21 +476,6 @@ def realtime_table(env: dict[str, str], rounds: int, seconds: float, logs: Path)
 
 
 def main() -> int:
-    sys.path.insert(0, str(REPO / 'src'))
-    if '--echo' in sys.argv:
-        arguments = argparse.ArgumentParser()
-        arguments.add_argument('--echo', choices=('raw', 'executor'), required=True)
-        arguments.add_argument('--priority', type=int, default=0)
-        arguments.add_argument('--cpus', default='')
-        arguments.add_argument('--cpu-dma-latency', type=int, default=-1)
-        arguments.add_argument('--busy-poll', type=float, default=0.0)
-        options, _ = arguments.parse_known_args()     # the rest: --ros-args for rclpy
-        cpus = [int(c) for c in options.cpus.split(',') if c]
-        if options.echo == 'raw':
-            raw_echo_main(options.priority, cpus, options.cpu_dma_latency, options.busy_poll)
-        else:
-            executor_echo_main(options.priority, cpus, options.cpu_dma_latency)
-        return 0
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--samples', type=int, default=2000,
                         help='round trips per responder and joint count')

@@ -28,8 +28,11 @@ EFFORT_LIMIT = 20.0
 STATE_TIMEOUT_S = 0.3
 SEED, COUNT = 16, 3000
 PACE_S = 2.5e-3             # between messages (s)
+# The input thread SCHED_FIFO, as on a real-time host: the oracle is judged on what the node
+# took, and on a busy 2-core host a default-priority node lost 10–27 % of a 400 Hz stream
+# (3–5 % at priority 50).
 PARAMS = {'joints': list(JOINTS), 'max_stamp_gap': 0.05, 'state_timeout': STATE_TIMEOUT_S,
-          'effort_limit': [EFFORT_LIMIT]}
+          'effort_limit': [EFFORT_LIMIT], 'thread_priority': 50}
 
 
 @pytest.fixture()

@@ -95,8 +95,8 @@ class LiveRun:
         return answered >= ANSWERED_IN_TIME * sent and WATCHDOG_TRIP not in self.plant_log
 
     def check_real_time(self) -> None:
-        """test_ros_realtime's criterion of a real-time run on this host: at least 80 % of
-        the states answered before the next one, and no command timeout (the drive's
+        """A real-time run on this host: at least 80 % of the states answered before the
+        next one, and no command timeout (the drive's
         watchdog braking the arm after a controller stall of 0.1 s, which a loaded 2-core
         host gives now and then). Otherwise the run is the host's stalls (a loaded 2-core
         host has given 62 % and a mean latency of 6 ms), not the loop's latency, and no

@@ -140,18 +140,20 @@ def _stamp_ns(msg: JointState) -> int:
 
 def publish_fuzz(publisher: Any, seed: int, count: int, joints: Sequence[str], base_ns: int,
                  pace_s: float, max_stamp_gap_ns: int) -> FuzzSent:
-    """Publish the fuzz, one message every ``pace_s`` (busy-waited: the controller's input
-    is depth 1, so a faster stream is partly overwritten — the node counts what it took)."""
+    """Publish the fuzz, one message every ``pace_s``: the controller's input is depth 1, so
+    a faster stream is partly overwritten (the node counts what it took). Slept, not
+    busy-waited (on a 2-core host a spinning publisher takes the core the node under test
+    needs), and a late publisher does not catch up in a burst, which would overwrite all
+    but the last message of it."""
     sent = FuzzSent(count, {}, base_ns)
-    started = time.monotonic()
-    for k, item in enumerate(fuzz_messages(seed, count, joints, base_ns, max_stamp_gap_ns)):
+    for item in fuzz_messages(seed, count, joints, base_ns, max_stamp_gap_ns):
+        published_at = time.monotonic()
         publisher.publish(item.msg)
         if item.rejection:
             sent.expected[item.rejection] = sent.expected.get(item.rejection, 0) + 1
         sent.repeats += item.repeat
         sent.last_stamp_ns = max(sent.last_stamp_ns, _stamp_ns(item.msg))
-        while time.monotonic() < started + (k + 1) * pace_s:
-            pass
+        time.sleep(max(0.0, published_at + pace_s - time.monotonic()))
     return sent
 
 
