@@ -110,7 +110,7 @@ SIM = ['sim', '--controller', str(CONFIG / 'tdcim.yaml'), '--plant', str(CONFIG 
        '--duration', '30']
 SWEEP = ['analyze', '--controller', str(CONFIG / 'filtered_tdc.yaml'), '--plant',
          str(CONFIG / 'azimuth_stage.yaml'), '--deg', '--sweep', 'b_hat=300:1500:40']
-TUNE = ['tune', '--plant', str(CONFIG / 'arm_2link.yaml'), '--samples', '100']
+TUNE = ['tune', '--plant', str(CONFIG / 'arm_2link.yaml'), '--samples', '400']
 
 
 @pytest.mark.parametrize('command, label', [(SIM, 'tdc sim:'), (SWEEP, 'sweep b_hat:'),
