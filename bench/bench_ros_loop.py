@@ -64,7 +64,7 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / 'src'))
 
-from tdc_control.ros.echo_responder import echo_command  # noqa: E402
+from tdc_control.ros.echo_responder import echo_command, settings_arguments  # noqa: E402
 
 CONFIG = REPO / 'config'
 # QoS as the nodes use them: the state stream reliable and deep, the responder's input best
@@ -444,8 +444,7 @@ def realtime_table(env: dict[str, str], rounds: int, seconds: float, logs: Path)
     """Rows: each responder with SCHED_FIFO and a core each (as test_ros_realtime), and
     with ``cpu_dma_latency`` 0 on top, alternating within every round."""
     from tdc_control.ros.processes import executable, ros_args
-    echo = echo_command('raw', '--priority', str(RESPONDER_PRIORITY), '--cpus',
-                        ','.join(map(str, RESPONDER_CPUS)))
+    echo = echo_command('raw', *settings_arguments(**CONTROLLER_RT))
 
     def controller(settings: dict[str, object]) -> list[str]:
         return [executable('tdc_controller')] + ros_args(

@@ -27,6 +27,7 @@ pytestmark = pytest.mark.ros
 JOINT = 'joint1'
 # a command the plant took is counted in its next diagnostics (1 Hz): well within this
 RESEND_S = 5.0
+SENDS = 6                   # 30 s in all
 
 
 def _lying_count(data: bytes) -> bytes:
@@ -48,7 +49,7 @@ def send_counted(client: Client, procs: Processes, publisher: Any, message: Any,
     taken would replace it, uncounted. Not counted within :data:`RESEND_S`, it was dropped
     (a best-effort reader that had not matched this writer yet) and is sent again."""
     before = rejected_count(client, reason)
-    for _ in range(6):
+    for _ in range(SENDS):
         publisher.publish(message)
         if client.spin_until(lambda: rejected_count(client, reason) > before, RESEND_S):
             return

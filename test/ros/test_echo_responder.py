@@ -7,7 +7,7 @@ import sys
 
 import pytest
 
-from tdc_control.ros.echo_responder import KINDS, echo_command
+from tdc_control.ros.echo_responder import KINDS, echo_command, settings_arguments
 
 
 @pytest.mark.parametrize('kind', KINDS)
@@ -28,3 +28,9 @@ def test_the_module_help_names_its_options() -> None:
     assert done.returncode == 0, done.stderr
     for option in ('--echo', '--priority', '--cpus', '--cpu-dma-latency', '--busy-poll'):
         assert option in done.stdout
+
+
+def test_a_nodes_settings_become_the_responders_options() -> None:
+    arguments = settings_arguments(thread_priority=50, cpu_affinity=[1], cpu_dma_latency=0)
+    assert arguments == ['--priority', '50', '--cpus', '1', '--cpu-dma-latency', '0']
+    assert settings_arguments() == ['--priority', '0', '--cpus', '', '--cpu-dma-latency', '-1']

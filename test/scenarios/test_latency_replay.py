@@ -69,9 +69,10 @@ REPLAY_RMS_TOLERANCE = 0.25
 EDGE_BAND = 0.10
 # Below the critical latency the edge reaches further: the mean latency is the latencies'
 # first-order model, and their spread, which it leaves out, takes stability margin away (it
-# does not add any). Measured on a loaded host: an M̄ = 0.3 run at a mean 0.58 ms (−11 %;
-# 11 % of its commands later than their period, p99 2.2 ms) chattered at 72 Hz, another at
-# 0.604 ms (−7.5 %, 9 % late) tracked as in lockstep.
+# does not add any). Measured on this VM with nothing else running (the hypervisor's steal
+# only): an M̄ = 0.3 run at a mean 0.58 ms (−11 %; 11 % of its commands later than their
+# period, p99 2.2 ms) chattered at 72 Hz, others at 0.585 and 0.604 ms (−10 %, −7.5 %; 8–9 %
+# late) tracked as in lockstep.
 STABLE_SIDE_EDGE_BAND = 0.20
 # A loop that chatters: RMS error this many times the lockstep run's or more (measured live
 # at M̄ = 0.5: 2.7–6.5×; at 0.3: 1.00× in three runs, 1.26–1.52× in three on a loaded host)

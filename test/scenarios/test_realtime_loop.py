@@ -21,7 +21,7 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from support.realtime_rig import COMMAND_TIMEOUT, CONTROLLER_RT, M_BAR, PLANT_RT, REALTIME
 from support.ros import CONFIG, Client, Processes, module_ros_env, values
 
-from tdc_control.ros.echo_responder import echo_command
+from tdc_control.ros.echo_responder import echo_command, settings_arguments
 from tdc_control.sim.configs import load_configs
 from tdc_control.sim.simulate import run_closed_loop, simulate
 
@@ -45,11 +45,13 @@ MISSES_ALLOWED = 0.1
 
 
 def realtime_round(procs: Processes, client: Client, name: str, responder: dict[str, Any],
-                   seconds: float) -> tuple[int, int, str, DiagnosticStatus | None]:
+                   seconds: float, report_wait_s: float = 0.0
+                   ) -> tuple[int, int, str, DiagnosticStatus | None]:
     """The plant run ``seconds`` in real time, answered by ``responder`` (``Processes.start``
     arguments) started first: (answered in time, states sent, the plant's log, the
-    controller's last diagnostics before the responder was stopped). The responder is stopped,
-    and gone from the graph, before this returns."""
+    controller's last diagnostics, taken ``report_wait_s`` after the plant ended and before
+    the responder was stopped). The responder is stopped, and gone from the graph, before
+    this returns."""
     procs.start(name, **responder)
     assert client.spin_until(lambda: client.node.count_publishers('effort_commands') > 0,
                              30.0), procs.log(name)
@@ -57,8 +59,7 @@ def realtime_round(procs: Processes, client: Client, name: str, responder: dict[
     procs.start(plant, 'tdc_plant_sim', [CONFIG / 'arm_1dof.yaml'],
                 {**REALTIME, **PLANT_RT, 'duration': seconds})
     assert procs.wait(plant, 60.0) == 0, procs.log(plant)
-    if name == 'controller':
-        client.spin_for(1.2)                   # one more controller diagnostics message
+    client.spin_for(report_wait_s)
     status = client.latest_diagnostic('tdc_controller')
     procs.kill(name, signal.SIGINT)
     assert client.spin_until(lambda: client.node.count_publishers('effort_commands') == 0,
@@ -73,16 +74,14 @@ def test_realtime_1khz_answers_in_time_and_tracks_like_lockstep(
         module_ros_env: dict[str, str], tmp_path: Path) -> None:
     procs = Processes(module_ros_env, tmp_path)
     client = Client(module_ros_env, record=())
-    echo = {'program': 'echo', 'command': echo_command(
-        'raw', '--priority', str(CONTROLLER_RT['thread_priority']), '--cpus',
-        ','.join(map(str, CONTROLLER_RT['cpu_affinity'])), '--cpu-dma-latency',
-        str(CONTROLLER_RT['cpu_dma_latency']))}
+    echo = {'program': 'echo',
+            'command': echo_command('raw', *settings_arguments(**CONTROLLER_RT))}
     controller = {'program': 'tdc_controller', 'files': [CONFIG / 'tdcim.yaml'],
                   'params': {'m_bar': M_BAR, **CONTROLLER_RT}}
     try:
         echo_before = realtime_round(procs, client, 'echo_before', echo, ECHO_SECONDS)
-        answered, sent, log, status = realtime_round(procs, client, 'controller', controller,
-                                                     5.0)
+        answered, sent, log, status = realtime_round(    # + one more diagnostics message
+            procs, client, 'controller', controller, 5.0, report_wait_s=1.2)
         echo_after = realtime_round(procs, client, 'echo_after', echo, ECHO_SECONDS)
     finally:
         client.close()

@@ -32,13 +32,22 @@ KINDS = ('raw', 'executor')
 
 def responder_settings(priority: int, cpus: Sequence[int], cpu_dma_latency: int,
                        logger: Any) -> Any:
-    """SCHED_FIFO ``priority`` on ``cpus`` and a CPU latency request, as the nodes'
-    ``thread_priority`` / ``cpu_affinity`` / ``cpu_dma_latency`` do; returns the request
-    (close it on shutdown)."""
-    from tdc_control.ros.realtime import CpuLatencyRequest, set_cpu_affinity, set_thread_priority
+    """The settings a node takes from ``thread_priority`` / ``cpu_affinity`` /
+    ``cpu_dma_latency``, applied the same way: SCHED_FIFO ``priority`` for the calling (the
+    answering) thread and for the middleware's reception threads, every thread on ``cpus``,
+    and the CPU latency request, returned (close it on shutdown)."""
+    from tdc_control.ros.realtime import apply_process_settings, set_thread_priority
     set_thread_priority(priority, logger)
-    set_cpu_affinity(list(cpus), logger)
-    return CpuLatencyRequest(cpu_dma_latency, logger)
+    return apply_process_settings({'thread_priority': priority, 'cpu_affinity': list(cpus),
+                                   'cpu_dma_latency': cpu_dma_latency}, logger)
+
+
+def settings_arguments(thread_priority: int = 0, cpu_affinity: Sequence[int] = (),
+                       cpu_dma_latency: int = -1) -> list[str]:
+    """The command-line options that give a responder a node's real-time settings (the
+    nodes' parameter names), e.g. ``echo_command('raw', *settings_arguments(**settings))``."""
+    return ['--priority', str(thread_priority), '--cpus', ','.join(map(str, cpu_affinity)),
+            '--cpu-dma-latency', str(cpu_dma_latency)]
 
 
 def executor_echo_main(priority: int = 0, cpus: Sequence[int] = (),
